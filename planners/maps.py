@@ -1,0 +1,493 @@
+"""Building maps: reading the assignment's PGM files and ROS map_server YAML sidecars.
+
+World frame
+-----------
+x to the right, y up, metres. The origin is the lower-left corner of the image, shifted by the
+YAML ``origin`` where one is given (map_server convention). The centre of pixel ``(col, row)`` of
+an image of height ``H`` is ``(x0 + (col + 0.5) * res, y0 + (H - row - 0.5) * res)``.
+
+Pixel values (the original assignment, also the defaults of a ``cuppe:`` section)
+------------------------------------------------------------------------------------
+=========  ===================================================================
+0          wall
+255        free floor
+150        a cup (one pixel each; the pixel itself is floor)
+100        an unload station (a blob of such pixels is one station; it is floor)
+128-132    elevator (not drivable)
+>= 250     free (scanner noise on white floor)
+others     wall (anti-aliased edges, stair glyphs, text)
+=========  ===================================================================
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from planners.errors import MapContentError, MapFormatError, ParameterError
+
+__all__ = [
+    "GridMap",
+    "PixelValues",
+    "load_map",
+    "read_pgm",
+    "write_pgm",
+    "grid_from_image",
+    "DEFAULT_RESOLUTION_M_PER_PX",
+]
+
+DEFAULT_RESOLUTION_M_PER_PX = 0.1
+"""The assignment's scale: 10 px per metre."""
+
+BoolGrid = npt.NDArray[np.bool_]
+Points = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PixelValues:
+    """How grey values of the image are read, on top of the free/wall classification."""
+
+    cup: int | None = 150
+    station: int | None = 100
+    elevator_min: int = 128
+    elevator_max: int = 132
+    free_min: int = 250
+    """Bare PGM only: values at or above this are free floor (besides cups and stations)."""
+
+
+@dataclass(frozen=True, eq=False)
+class GridMap:
+    """A building map on its pixel grid.
+
+    ``free`` is True where the robot may drive (floor, cup and station pixels). Coordinates of
+    cups, stations and the start are in the world frame, metres.
+    """
+
+    free: BoolGrid
+    resolution_m_per_px: float
+    origin_m: tuple[float, float]
+    cups_m: Points
+    stations_m: Points
+    elevator_px: int = 0
+    source: str = "<memory>"
+    start_m: tuple[float, float] | None = None
+    """An explicit start from the YAML; ``None``: the first station in row-major order."""
+    image: npt.NDArray[np.uint8] | None = field(default=None, repr=False)
+    """The raw grey image, kept for drawing."""
+
+    @property
+    def height_px(self) -> int:
+        return int(self.free.shape[0])
+
+    @property
+    def width_px(self) -> int:
+        return int(self.free.shape[1])
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        return (self.width_px * self.resolution_m_per_px, self.height_px * self.resolution_m_per_px)
+
+    def pixel_to_world(self, col: npt.ArrayLike, row: npt.ArrayLike) -> Points:
+        """World coordinates (N, 2) of pixel centres (or any fractional pixel position).
+
+        >>> g = GridMap(np.ones((10, 20), bool), 0.1, (0.0, 0.0), np.empty((0, 2)), np.empty((0, 2)))
+        >>> g.pixel_to_world(0, 9).round(3).tolist()
+        [[0.05, 0.05]]
+        """
+        c = np.asarray(col, dtype=np.float64).reshape(-1)
+        r = np.asarray(row, dtype=np.float64).reshape(-1)
+        res = self.resolution_m_per_px
+        x = self.origin_m[0] + (c + 0.5) * res
+        y = self.origin_m[1] + (self.height_px - r - 0.5) * res
+        return np.stack([x, y], axis=1)
+
+    def world_to_pixel(self, xy: npt.ArrayLike) -> Points:
+        """Fractional pixel positions (N, 2) as ``(col, row)``; integers at pixel centres."""
+        p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        res = self.resolution_m_per_px
+        col = (p[:, 0] - self.origin_m[0]) / res - 0.5
+        row = self.height_px - 0.5 - (p[:, 1] - self.origin_m[1]) / res
+        return np.stack([col, row], axis=1)
+
+    def world_to_index(self, xy: npt.ArrayLike) -> npt.NDArray[np.int64]:
+        """The pixel ``(col, row)`` that contains each world point (may be outside the image)."""
+        return np.floor(self.world_to_pixel(xy) + 0.5).astype(np.int64)
+
+    def inside(self, cols: npt.NDArray[np.int64], rows: npt.NDArray[np.int64]) -> BoolGrid:
+        return (cols >= 0) & (rows >= 0) & (cols < self.width_px) & (rows < self.height_px)
+
+    def line_of_sight(self, a: npt.ArrayLike, b: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+        """Whether each segment ``a[i] -> b[i]`` crosses no wall pixel.
+
+        Samples every segment at a quarter pixel, so a one-pixel wall always blocks the view.
+        ``a`` and ``b`` are (N, 2) or (2,) world points.
+        """
+        pa = self.world_to_pixel(a)
+        pb = self.world_to_pixel(b)
+        if len(pa) == 1 and len(pb) > 1:
+            pa = np.repeat(pa, len(pb), axis=0)
+        if len(pb) == 1 and len(pa) > 1:
+            pb = np.repeat(pb, len(pa), axis=0)
+        out = np.ones(len(pa), dtype=bool)
+        steps = np.ceil(np.abs(pb - pa).max(axis=1) * 4).astype(np.int64) + 1
+        # Group by step count so every group is one vectorised gather.
+        for n in np.unique(steps):
+            idx = np.nonzero(steps == n)[0]
+            t = np.linspace(0.0, 1.0, int(n) + 1)
+            pts = pa[idx, None, :] + (pb[idx] - pa[idx])[:, None, :] * t[None, :, None]
+            ij = np.floor(pts + 0.5).astype(np.int64)
+            cols, rows = ij[..., 0], ij[..., 1]
+            ok = self.inside(cols, rows)
+            free = np.zeros(cols.shape, dtype=bool)
+            free[ok] = self.free[rows[ok], cols[ok]]
+            out[idx] = free.all(axis=1)
+        return out
+
+
+# --------------------------------------------------------------------------- PGM
+
+
+def _pgm_tokens(data: bytes, count: int, path: str) -> tuple[list[int], int]:
+    """Read ``count`` whitespace-separated header integers (skipping ``#`` comments)."""
+    values: list[int] = []
+    i = 2
+    n = len(data)
+    while len(values) < count:
+        while i < n and data[i : i + 1].isspace():
+            i += 1
+        if i < n and data[i : i + 1] == b"#":
+            while i < n and data[i : i + 1] not in (b"\n", b"\r"):
+                i += 1
+            continue
+        start = i
+        while i < n and data[i : i + 1].isdigit():
+            i += 1
+        if start == i:
+            found = data[start : start + 8]
+            raise MapFormatError(path, f"truncated or malformed PGM header: expected a number, found {found!r}", found)
+        values.append(int(data[start:i]))
+    return values, i
+
+
+def read_pgm(path: str | os.PathLike[str]) -> npt.NDArray[np.uint8]:
+    """Read an 8-bit binary (P5) or plain (P2) PGM image.
+
+    Raises :class:`MapFormatError` for a missing file, a directory, an empty file, another
+    format, a truncated raster and a maxval above 255 (16-bit PGM is refused: convert it to 8
+    bit, for example with ``convert in.pgm -depth 8 out.pgm``).
+    """
+    p = str(path)
+    data = _read_bytes(p)
+    magic = data[:2]
+    if magic not in (b"P5", b"P2"):
+        raise MapFormatError(p, f"not a PGM image: magic {magic!r}, expected b'P5' or b'P2'", magic)
+    (width, height, maxval), end = _pgm_tokens(data, 3, p)
+    if width <= 0 or height <= 0:
+        raise MapFormatError(p, f"PGM size {width} x {height} is empty", (width, height))
+    if maxval <= 0 or maxval > 65535:
+        raise MapFormatError(p, f"PGM maxval {maxval} is out of range 1..65535", maxval)
+    if maxval > 255:
+        raise MapFormatError(p, f"16-bit PGM (maxval {maxval}) is not supported: convert it to 8 bit (maxval 255)", maxval)
+    npx = width * height
+    if magic == b"P5":
+        raster = data[end + 1 : end + 1 + npx]
+        if len(raster) < npx:
+            raise MapFormatError(p, f"truncated PGM raster: {len(raster)} of {npx} bytes ({width} x {height})", len(raster))
+        img = np.frombuffer(raster, dtype=np.uint8).reshape(height, width)
+    else:
+        try:
+            nums = np.array(data[end:].split(), dtype=np.int64)
+        except ValueError as exc:
+            raise MapFormatError(p, f"plain PGM raster holds a non-number: {exc}") from None
+        if len(nums) < npx:
+            raise MapFormatError(p, f"truncated PGM raster: {len(nums)} of {npx} values ({width} x {height})", len(nums))
+        nums = nums[:npx]
+        if nums.min() < 0 or nums.max() > maxval:
+            raise MapFormatError(p, f"plain PGM value {int(nums.max())} exceeds maxval {maxval}", int(nums.max()))
+        img = nums.astype(np.uint8).reshape(height, width)
+    if maxval != 255:
+        # Rescale so that the pixel values keep the meaning they have at maxval 255.
+        img = np.round(img.astype(np.float64) * (255.0 / maxval)).astype(np.uint8)
+    return img.copy()
+
+
+def write_pgm(path: str | os.PathLike[str], image: npt.NDArray[np.uint8], comment: str = "") -> None:
+    """Write a binary (P5) 8-bit PGM."""
+    img = np.ascontiguousarray(image, dtype=np.uint8)
+    h, w = img.shape
+    head = b"P5\n"
+    for line in comment.splitlines():
+        head += b"# " + line.encode("ascii", "replace") + b"\n"
+    head += f"{w} {h}\n255\n".encode()
+    with open(path, "wb") as f:
+        f.write(head)
+        f.write(img.tobytes())
+
+
+def _read_bytes(path: str) -> bytes:
+    if not os.path.exists(path):
+        raise MapFormatError(path, "no such file", path)
+    if os.path.isdir(path):
+        raise MapFormatError(path, "is a directory, expected a map file (.pgm or .yaml)", path)
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as exc:
+        raise MapFormatError(path, f"cannot read: {exc.strerror}") from None
+    if not data:
+        raise MapFormatError(path, "empty file", 0)
+    return data
+
+
+# --------------------------------------------------------------------------- grid
+
+
+def grid_from_image(
+    image: npt.NDArray[np.uint8],
+    *,
+    free: BoolGrid | None = None,
+    values: PixelValues = PixelValues(),
+    resolution_m_per_px: float = DEFAULT_RESOLUTION_M_PER_PX,
+    origin_m: tuple[float, float] = (0.0, 0.0),
+    cups_m: Points | None = None,
+    stations_m: Points | None = None,
+    start_m: tuple[float, float] | None = None,
+    source: str = "<memory>",
+) -> GridMap:
+    """Build a :class:`GridMap` from a grey image.
+
+    ``free`` overrides the free/wall classification (a YAML map uses map_server's thresholds);
+    by default a pixel is free when it is at least ``values.free_min``. Cup and station pixels
+    are always floor, elevator pixels never.
+    """
+    if not (isinstance(resolution_m_per_px, (int, float)) and math.isfinite(resolution_m_per_px) and resolution_m_per_px > 0):
+        raise ParameterError("resolution", resolution_m_per_px, "a positive number of metres per pixel")
+    img = np.asarray(image, dtype=np.uint8)
+    if img.ndim != 2 or img.size == 0:
+        raise MapFormatError(source, f"expected a 2-D grey image, got shape {img.shape}", img.shape)
+    floor = (img >= values.free_min) if free is None else np.asarray(free, dtype=bool).copy()
+    cup_mask = (img == values.cup) if values.cup is not None else np.zeros_like(floor)
+    station_mask = (img == values.station) if values.station is not None else np.zeros_like(floor)
+    elevator = (img >= values.elevator_min) & (img <= values.elevator_max)
+    floor |= cup_mask | station_mask
+    floor &= ~elevator
+    grid = GridMap(
+        free=floor,
+        resolution_m_per_px=float(resolution_m_per_px),
+        origin_m=(float(origin_m[0]), float(origin_m[1])),
+        cups_m=np.empty((0, 2)),
+        stations_m=np.empty((0, 2)),
+        elevator_px=int(elevator.sum()),
+        source=source,
+        start_m=start_m,
+        image=img,
+    )
+    rows, cols = np.nonzero(cup_mask)  # row-major order
+    cups = grid.pixel_to_world(cols, rows)
+    if cups_m is not None:
+        cups = np.concatenate([cups, np.asarray(cups_m, dtype=np.float64).reshape(-1, 2)])
+    stations = _station_centres(grid, station_mask)
+    if stations_m is not None:
+        stations = np.concatenate([stations, np.asarray(stations_m, dtype=np.float64).reshape(-1, 2)])
+    object.__setattr__(grid, "cups_m", cups)
+    object.__setattr__(grid, "stations_m", stations)
+    return grid
+
+
+def _station_centres(grid: GridMap, mask: BoolGrid) -> Points:
+    """One station per 8-connected blob, at its centroid, blobs in row-major order of first pixel."""
+    if not mask.any():
+        return np.empty((0, 2))
+    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    flat = labels.ravel()
+    nz = np.nonzero(flat)[0]
+    lab = flat[nz]
+    first = np.full(n, np.iinfo(np.int64).max)
+    np.minimum.at(first, lab, nz)
+    order = np.argsort(first[1:]) + 1
+    rows, cols = np.divmod(nz, grid.width_px)
+    cnt = np.bincount(lab, minlength=n).astype(np.float64)
+    mc = np.bincount(lab, weights=cols, minlength=n) / np.maximum(cnt, 1)
+    mr = np.bincount(lab, weights=rows, minlength=n) / np.maximum(cnt, 1)
+    return grid.pixel_to_world(mc[order], mr[order])
+
+
+# --------------------------------------------------------------------------- YAML
+
+_YAML_KEYS = {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode", "cuppe"}
+_CUPPE_KEYS = {"cup_value", "station_value", "elevator_values", "stations", "cups", "start"}
+
+
+def _number(path: str, name: str, value: Any, *, positive: bool = False, lo: float | None = None, hi: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise MapFormatError(path, f"{name} must be a number, got {value!r}", value)
+    v = float(value)
+    if positive and v <= 0:
+        raise MapFormatError(path, f"{name} must be > 0, got {value!r}", value)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise MapFormatError(path, f"{name} must be in [{lo}, {hi}], got {value!r}", value)
+    return v
+
+
+def _pixel_value(path: str, name: str, value: Any) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 255:
+        raise MapFormatError(path, f"cuppe.{name} must be a pixel value 0..255 or null, got {value!r}", value)
+    return int(value)
+
+
+def _points(path: str, name: str, value: Any) -> Points:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = np.empty((0,))
+    if arr.ndim != 2 or arr.shape[1] != 2 or not np.isfinite(arr).all():
+        raise MapFormatError(path, f"cuppe.{name} must be a list of [x, y] pairs in metres, got {value!r}", value)
+    return arr
+
+
+def _load_yaml(path: str) -> GridMap:
+    import yaml  # local: only YAML maps need it
+
+    text = _read_bytes(path)
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise MapFormatError(path, f"not valid YAML: {str(exc).splitlines()[0]}") from None
+    if not isinstance(doc, dict):
+        raise MapFormatError(path, f"expected a mapping of map_server keys, got {type(doc).__name__}", doc)
+    unknown = sorted(set(map(str, doc)) - _YAML_KEYS)
+    if unknown:
+        raise MapFormatError(path, f"unknown key {unknown[0]!r}; expected some of {sorted(_YAML_KEYS)}", unknown[0])
+    if "image" not in doc:
+        raise MapFormatError(path, "missing key 'image' (the map's image file)")
+    if not isinstance(doc["image"], str) or not doc["image"]:
+        raise MapFormatError(path, f"image must be a file name, got {doc['image']!r}", doc["image"])
+    if "resolution" not in doc:
+        raise MapFormatError(path, "missing key 'resolution' (metres per pixel)")
+    res = _number(path, "resolution", doc["resolution"], positive=True)
+    origin = doc.get("origin", [0.0, 0.0, 0.0])
+    if not isinstance(origin, list) or len(origin) not in (2, 3):
+        raise MapFormatError(path, f"origin must be [x, y, yaw], got {origin!r}", origin)
+    ox = _number(path, "origin[0]", origin[0])
+    oy = _number(path, "origin[1]", origin[1])
+    yaw = _number(path, "origin[2]", origin[2]) if len(origin) == 3 else 0.0
+    if yaw != 0.0:
+        raise MapFormatError(path, f"origin yaw {yaw!r} is not supported: rotate the image instead (yaw must be 0)", yaw)
+    negate = doc.get("negate", 0)
+    if negate not in (0, 1, True, False):
+        raise MapFormatError(path, f"negate must be 0 or 1, got {negate!r}", negate)
+    occ = _number(path, "occupied_thresh", doc.get("occupied_thresh", 0.65), lo=0.0, hi=1.0)
+    fre = _number(path, "free_thresh", doc.get("free_thresh", 0.196), lo=0.0, hi=1.0)
+    if fre > occ:
+        raise MapFormatError(path, f"free_thresh {fre} is above occupied_thresh {occ}", fre)
+    mode = doc.get("mode", "trinary")
+    if mode not in ("trinary", "scale", "raw"):
+        raise MapFormatError(path, f"mode must be trinary, scale or raw, got {mode!r}", mode)
+
+    section = doc.get("cuppe") or {}
+    if not isinstance(section, dict):
+        raise MapFormatError(path, f"cuppe must be a mapping, got {section!r}", section)
+    unknown = sorted(set(map(str, section)) - _CUPPE_KEYS)
+    if unknown:
+        raise MapFormatError(path, f"unknown key cuppe.{unknown[0]}; expected some of {sorted(_CUPPE_KEYS)}", unknown[0])
+    elev = section.get("elevator_values", [128, 132])
+    if (
+        not isinstance(elev, list)
+        or len(elev) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in elev)
+    ):
+        raise MapFormatError(path, f"cuppe.elevator_values must be [lowest, highest] pixel values, got {elev!r}", elev)
+    values = PixelValues(
+        cup=_pixel_value(path, "cup_value", section.get("cup_value", 150)),
+        station=_pixel_value(path, "station_value", section.get("station_value", 100)),
+        elevator_min=int(elev[0]),
+        elevator_max=int(elev[1]),
+    )
+    cups = _points(path, "cups", section["cups"]) if "cups" in section else None
+    stations = _points(path, "stations", section["stations"]) if "stations" in section else None
+    start = section.get("start")
+    start_m: tuple[float, float] | None = None
+    start_index: int | None = None
+    if start is not None:
+        if isinstance(start, int) and not isinstance(start, bool):
+            start_index = start
+        else:
+            pt = _points(path, "start", [start]) if isinstance(start, list) else None
+            if pt is None:
+                raise MapFormatError(path, f"cuppe.start must be a station index or [x, y], got {start!r}", start)
+            start_m = (float(pt[0, 0]), float(pt[0, 1]))
+
+    image_path = doc["image"] if os.path.isabs(doc["image"]) else os.path.join(os.path.dirname(path), doc["image"])
+    img = _read_image(image_path)
+    if negate:
+        p = img.astype(np.float64) / 255.0
+    else:
+        p = (255.0 - img.astype(np.float64)) / 255.0
+    free = p < fre if mode != "raw" else img == 0
+    grid = grid_from_image(
+        img,
+        free=free,
+        values=values,
+        resolution_m_per_px=res,
+        origin_m=(ox, oy),
+        cups_m=cups,
+        stations_m=stations,
+        start_m=start_m,
+        source=path,
+    )
+    if start_index is not None:
+        if not 0 <= start_index < len(grid.stations_m):
+            raise MapFormatError(
+                path, f"cuppe.start {start_index} is not a station index (the map has {len(grid.stations_m)} stations)", start_index
+            )
+        st = grid.stations_m[start_index]
+        object.__setattr__(grid, "start_m", (float(st[0]), float(st[1])))
+    return grid
+
+
+def _read_image(path: str) -> npt.NDArray[np.uint8]:
+    if path.lower().endswith((".pgm", ".pnm")):
+        return read_pgm(path)
+    _read_bytes(path)  # the same errors for missing, directory, empty
+    img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise MapFormatError(path, "not an image that OpenCV can read (expected PGM or PNG)")
+    if img.dtype != np.uint8:
+        raise MapFormatError(path, f"{img.dtype} pixels are not supported: expected 8-bit grey", str(img.dtype))
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
+    return img
+
+
+def load_map(path: str | os.PathLike[str], *, resolution_m_per_px: float | None = None) -> GridMap:
+    """Load a map from a ``.yaml`` sidecar (ROS map_server keys plus ``cuppe:``) or a bare PGM.
+
+    A bare PGM uses the assignment's pixel values and 10 px per metre (``resolution_m_per_px``
+    overrides the scale of a bare PGM). Raises :class:`MapFormatError` for unreadable files and
+    :class:`MapContentError` for a map without free floor or without a station.
+    """
+    p = str(path)
+    if Path(p).suffix.lower() in (".yaml", ".yml"):
+        grid = _load_yaml(p)
+    else:
+        img = read_pgm(p)
+        grid = grid_from_image(img, resolution_m_per_px=resolution_m_per_px or DEFAULT_RESOLUTION_M_PER_PX, source=p)
+    check_plannable(grid)
+    return grid
+
+
+def check_plannable(grid: GridMap) -> None:
+    """Raise :class:`MapContentError` when a map has no free floor or no station."""
+    if not grid.free.any():
+        raise MapContentError(grid.source, "no free floor: every pixel is wall", 0)
+    if len(grid.stations_m) == 0:
+        raise MapContentError(grid.source, "no unload station (pixel value 100, or cuppe.stations in the YAML)", 0)

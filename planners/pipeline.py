@@ -1,0 +1,203 @@
+"""The offline plan: every stage from a loaded map to an ordered set of coverage paths.
+
+``plan(grid, PlanOptions(...))`` runs configuration space -> cells -> road map -> coverage ->
+visiting order -> cup reachability and keeps the time each stage took.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from shapely.geometry import Point
+
+from planners.cells import Decomposition, decompose
+from planners.coverage import CoveragePath, boustrophedon
+from planners.cspace import ConfigSpace, build_cspace
+from planners.errors import ParameterError
+from planners.maps import GridMap
+from planners.roadmap import RoadMap
+
+__all__ = ["PlanOptions", "Plan", "plan", "cups_reachable", "TASKS"]
+
+XY = tuple[float, float]
+Task = Literal["sweep", "cups"]
+TASKS: tuple[str, ...] = ("sweep", "cups")
+VARIANTS = 4
+
+
+def _check_positive(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ParameterError(name, value, "a positive number of metres")
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Options of the offline plan (metres)."""
+
+    robot_radius_m: float = 0.4
+    task: Task = "sweep"
+    """``sweep``: lines twice the robot radius apart, the floor is swept; ``cups``: lines twice the
+    sight radius apart, the robot only hunts cups."""
+    spacing_m: float | None = None
+    """Distance between sweep lines; ``None``: from the task."""
+    start_m: XY | None = None
+    """Where the robot starts; ``None``: the map's start, else its first station."""
+    sight_m: float = 2.0
+    pickup_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        _check_positive("robot_radius_m", self.robot_radius_m)
+        _check_positive("sight_m", self.sight_m)
+        _check_positive("pickup_m", self.pickup_m)
+        if self.spacing_m is not None:
+            _check_positive("spacing_m", self.spacing_m)
+        if self.task not in TASKS:
+            raise ParameterError("task", self.task, f"one of {', '.join(TASKS)}")
+
+    @property
+    def spacing(self) -> float:
+        if self.spacing_m is not None:
+            return float(self.spacing_m)
+        return 2.0 * (self.robot_radius_m if self.task == "sweep" else self.sight_m)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    grid: GridMap
+    options: PlanOptions
+    cspace: ConfigSpace
+    decomposition: Decomposition
+    roadmap: RoadMap
+    start_cell: int
+    cells_to_cover: tuple[int, ...]
+    """The cells connected to the start cell (all of them, unless the outline pinches)."""
+    coverage: dict[int, tuple[CoveragePath, ...]]
+    """Per cell, its :data:`VARIANTS` equivalent coverage paths."""
+    dfs_order: tuple[int, ...]
+    order: tuple[tuple[int, int], ...]
+    """The default visiting order: ``(cell, variant of its coverage path)``."""
+    transit_dfs_m: float
+    transit_m: float
+    cups_reachable: npt.NDArray[np.bool_]
+    stage_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def coverage_length_m(self) -> float:
+        return float(sum(self.coverage[c][v].length_m for c, v in self.order))
+
+    def paths(self) -> list[CoveragePath]:
+        """Coverage paths in visiting order."""
+        return [self.coverage[c][v] for c, v in self.order]
+
+    def stats(self) -> dict[str, float | int]:
+        cs, d = self.cspace, self.decomposition
+        return {
+            "cells": len(d.cells),
+            "soft_edges": len(d.soft_edges),
+            "hard_edges": len(d.edges) - len(d.soft_edges),
+            "reflex_vertices": d.reflex_vertices,
+            "cells_unconnected": len(d.cells) - len(self.cells_to_cover),
+            "cspace_area_m2": round(cs.area_m2, 3),
+            "unreachable_regions": len(cs.unreachable),
+            "unreachable_area_m2": round(sum(u.area_m2 for u in cs.unreachable), 3),
+            "spacing_m": self.options.spacing,
+            "coverage_length_m": round(self.coverage_length_m, 3),
+            "transit_dfs_m": round(self.transit_dfs_m, 3),
+            "transit_m": round(self.transit_m, 3),
+            "transit_ratio": round(self.transit_m / self.transit_dfs_m, 4) if self.transit_dfs_m > 0 else 1.0,
+            "cups_total": int(len(self.grid.cups_m)),
+            "cups_reachable": int(self.cups_reachable.sum()),
+            "cups_unreachable": int((~self.cups_reachable).sum()),
+        }
+
+
+def cups_reachable(cspace: ConfigSpace, pickup_m: float) -> npt.NDArray[np.bool_]:
+    """Cups the robot can pick up: within ``pickup_m`` of a point of the reachable space that
+    sees the cup (no wall pixel on the line between them)."""
+    grid = cspace.grid
+    cups = grid.cups_m
+    if len(cups) == 0:
+        return np.zeros(0, bool)
+    poly = cspace.polygon
+    shapely.prepare(poly)
+    pts = shapely.points(cups)
+    dist = shapely.distance(poly, pts)
+    near = dist <= pickup_m + 1e-9
+    ok = np.zeros(len(cups), bool)
+    idx = np.nonzero(near)[0]
+    if len(idx) == 0:
+        return ok
+    nearest = shapely.get_coordinates(shapely.shortest_line(poly, pts[idx])).reshape(-1, 2, 2)[:, 0, :]
+    ok[idx] = grid.line_of_sight(nearest, cups[idx])
+    for i in np.nonzero(near & ~ok)[0]:
+        # The nearest point may be behind a corner: try the corners of the reachable disc.
+        region = poly.intersection(Point(cups[i]).buffer(pickup_m, 32))
+        cand = shapely.get_coordinates(region)
+        if len(cand) == 0:
+            continue
+        cand = np.concatenate([cand, shapely.get_coordinates(region.representative_point())])
+        if grid.line_of_sight(cand, cups[i][None, :]).any():
+            ok[i] = True
+    return ok
+
+
+def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> float:
+    total = 0.0
+    here = start
+    for entry, exit_ in legs:
+        total += roadmap.route(here, entry).length_m
+        here = exit_
+    return total
+
+
+def plan(grid: GridMap, options: PlanOptions = PlanOptions()) -> Plan:
+    """Plan the coverage of every cell reachable from the start."""
+    times: dict[str, float] = {}
+    t0 = time.perf_counter()
+    cs = build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m)
+    t1 = time.perf_counter()
+    times["cspace"] = t1 - t0
+    dec = decompose(cs.polygon)
+    t2 = time.perf_counter()
+    times["cells"] = t2 - t1
+    rm = RoadMap(dec)
+    start_cell = rm.locate(cs.start_m, what="start")
+    todo = tuple(rm.component(start_cell))
+    t3 = time.perf_counter()
+    times["roadmap"] = t3 - t2
+    spacing = options.spacing
+    coverage = {c: tuple(boustrophedon(dec.cells[c].polygon, spacing, cell=c, variant=v) for v in range(VARIANTS)) for c in todo}
+    t4 = time.perf_counter()
+    times["coverage"] = t4 - t3
+    dfs = rm.dfs_order(start_cell)
+    transit_dfs = _transit(rm, cs.start_m, [(coverage[c][0].start, coverage[c][0].end) for c in dfs])
+    entries = {c: np.array([p.start for p in coverage[c]]) for c in todo}
+    exits = {c: np.array([p.end for p in coverage[c]]) for c in todo}
+    order = rm.greedy_order(cs.start_m, entries, exits)
+    transit = _transit(rm, cs.start_m, [(coverage[c][v].start, coverage[c][v].end) for c, v in order])
+    t5 = time.perf_counter()
+    times["order"] = t5 - t4
+    cups = cups_reachable(cs, options.pickup_m)
+    times["cups"] = time.perf_counter() - t5
+    return Plan(
+        grid=grid,
+        options=options,
+        cspace=cs,
+        decomposition=dec,
+        roadmap=rm,
+        start_cell=start_cell,
+        cells_to_cover=todo,
+        coverage=coverage,
+        dfs_order=tuple(dfs),
+        order=tuple(order),
+        transit_dfs_m=transit_dfs,
+        transit_m=transit,
+        cups_reachable=cups,
+        stage_s=times,
+    )
