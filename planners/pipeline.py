@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -156,25 +156,34 @@ def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> float:
     return total
 
 
-def plan(grid: GridMap, options: PlanOptions = PlanOptions()) -> Plan:
-    """Plan the coverage of every cell reachable from the start."""
+def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Callable[[str], None] | None = None) -> Plan:
+    """Plan the coverage of every cell reachable from the start.
+
+    ``on_stage(name)`` is called as each stage begins (for progress reports).
+    """
     times: dict[str, float] = {}
+    say = on_stage or (lambda name: None)
+    say("cspace")
     t0 = time.perf_counter()
     cs = build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m)
     t1 = time.perf_counter()
     times["cspace"] = t1 - t0
+    say("cells")
     dec = decompose(cs.polygon)
     t2 = time.perf_counter()
     times["cells"] = t2 - t1
+    say("roadmap")
     rm = RoadMap(dec)
     start_cell = rm.locate(cs.start_m, what="start")
     todo = tuple(rm.component(start_cell))
     t3 = time.perf_counter()
     times["roadmap"] = t3 - t2
+    say("coverage")
     spacing = options.spacing
     coverage = {c: tuple(boustrophedon(dec.cells[c].polygon, spacing, cell=c, variant=v) for v in range(VARIANTS)) for c in todo}
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3
+    say("order")
     dfs = rm.dfs_order(start_cell)
     transit_dfs = _transit(rm, cs.start_m, [(coverage[c][0].start, coverage[c][0].end) for c in dfs])
     entries = {c: np.array([p.start for p in coverage[c]]) for c in todo}
@@ -183,6 +192,7 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions()) -> Plan:
     transit = _transit(rm, cs.start_m, [(coverage[c][v].start, coverage[c][v].end) for c, v in order])
     t5 = time.perf_counter()
     times["order"] = t5 - t4
+    say("cups")
     cups = cups_reachable(cs, options.pickup_m)
     times["cups"] = time.perf_counter() - t5
     return Plan(

@@ -1,0 +1,70 @@
+"""The ``cuppe`` command: argparse subcommands, one module each with ``add_arguments`` and ``main``.
+
+Every error the user can cause ends as exit status 2 and one line on stderr naming the file or the
+flag, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from types import ModuleType
+from typing import Sequence
+
+from cuppe_runtime import __version__
+from cuppe_runtime.cli import make_map, plan
+from cuppe_runtime.errors import CuppeError
+from planners.errors import PlannerError
+
+__all__ = ["main", "build_parser", "COMMANDS"]
+
+COMMANDS: dict[str, ModuleType] = {
+    "plan": plan,
+    "make-map": make_map,
+}
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    pass
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cuppe",
+        description="Cupp-E mission runner: plan a cup-collecting sweep of a whole building.",
+        formatter_class=_Formatter,
+        epilog="Run 'cuppe COMMAND --help' for the flags of one command.",
+    )
+    parser.add_argument("--version", action="version", version=f"cuppe {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
+    for name, module in COMMANDS.items():
+        p = sub.add_parser(
+            name,
+            help=module.SUMMARY,
+            description=module.DESCRIPTION,
+            epilog=module.EPILOG,
+            formatter_class=_Formatter,
+        )
+        module.add_arguments(p)
+        p.set_defaults(_module=module, _parser=p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._module.main(args))
+    except (PlannerError, CuppeError) as exc:
+        print(f"cuppe {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"cuppe {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

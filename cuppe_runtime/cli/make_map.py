@@ -1,0 +1,53 @@
+"""``cuppe make-map``: a synthetic building in the assignment's PGM format."""
+
+from __future__ import annotations
+
+import argparse
+
+from cuppe_runtime.cli._args import check_output, nonneg_int
+from planners.buildings import MIN_HEIGHT_PX, MIN_WIDTH_PX, generate_building
+from planners.maps import write_pgm
+
+SUMMARY = "generate a synthetic building map (seeded, deterministic) as a PGM"
+DESCRIPTION = """\
+Draw a synthetic institute building in the assignment's pixel format (0 wall, 255 free, 150 cup,
+100 unload station, 128-132 elevator, 10 px per metre): a canteen with two stations, a large
+hall, a main corridor and office wings with rooms, doors of 1 m, an elevator bank, a stairwell, a
+closed room and a room behind a door narrower than the robot, and some scanner noise. The same
+arguments always give the same file."""
+EPILOG = """\
+examples:
+  cuppe make-map -o building.pgm
+  cuppe make-map --width-px 5200 --height-px 1500 --cups 400 --seed 7 -o full.pgm
+"""
+
+
+def _size(lo: int):  # type: ignore[no-untyped-def]
+    def parse(text: str) -> int:
+        v = nonneg_int(text)
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= {lo}")
+        return v
+
+    return parse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-o", "--output", required=True, metavar="FILE.pgm", help="the PGM file to write")
+    p.add_argument("--width-px", type=_size(MIN_WIDTH_PX), default=1500, metavar="W", help=f"image width, pixels (>= {MIN_WIDTH_PX})")
+    p.add_argument("--height-px", type=_size(MIN_HEIGHT_PX), default=800, metavar="H", help=f"image height, pixels (>= {MIN_HEIGHT_PX})")
+    p.add_argument("--cups", type=nonneg_int, default=150, metavar="N", help="number of cups (>= 0)")
+    p.add_argument("--seed", type=nonneg_int, default=0, metavar="S", help="random seed (>= 0)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+
+
+def main(args: argparse.Namespace) -> int:
+    check_output(args.output, args.force)
+    img = generate_building(args.width_px, args.height_px, cups=args.cups, seed=args.seed)
+    comment = (
+        f"cuppe make-map --width-px {args.width_px} --height-px {args.height_px} --cups {args.cups} --seed {args.seed}\n"
+        "10 px per metre; 0 wall, 255 free, 150 cup, 100 unload station, 128-132 elevator"
+    )
+    write_pgm(args.output, img, comment)
+    print(f"wrote {args.output} ({args.width_px} x {args.height_px} px, {int((img == 150).sum())} cups)")
+    return 0

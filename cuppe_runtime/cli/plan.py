@@ -1,0 +1,93 @@
+"""``cuppe plan``: the offline plan of a map, its statistics, JSON and a picture."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from cuppe_runtime.cli._args import check_output, map_path, point, positive_float
+from cuppe_runtime.plan_io import plan_to_dict, write_json
+from planners.maps import load_map
+from planners.pipeline import TASKS, PlanOptions, plan
+
+SUMMARY = "plan a map offline: cells, road map, coverage paths, visiting order; statistics, JSON, PNG"
+DESCRIPTION = """\
+Plan the whole coverage of a building map offline: the configuration space of the robot, its
+convex cells with hard and soft edges, the road map, a boustrophedon path per cell and the order
+the cells are visited in (the seed's DFS is reported beside the default order). Prints the
+statistics and the time of every stage. Coordinates in the outputs are world metres: x right,
+y up, origin at the image's lower-left corner (plus the YAML origin)."""
+EPILOG = """\
+examples:
+  cuppe plan                                   the bundled institute map
+  cuppe plan maps/institute.yaml --png plan.png --json plan.json
+  cuppe plan building.pgm --task cups --start 12.5,40
+  cuppe plan building.pgm --robot-radius 0.3 --spacing 0.5
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("map", nargs="?", default="institute", type=map_path, metavar="MAP",
+                   help="a map: .yaml (ROS map_server sidecar) or .pgm (the assignment's format, 10 px/m), or a bundled map's name")
+    p.add_argument("--robot-radius", type=positive_float, default=0.4, metavar="M",
+                   help="robot radius, metres (> 0)")
+    p.add_argument("--task", choices=TASKS, default="sweep",
+                   help="sweep: lines 2 x robot radius apart (the floor is swept); cups: 2 x sight radius apart (cups only)")
+    p.add_argument("--spacing", type=positive_float, default=None, metavar="M",
+                   help="distance between sweep lines, metres (> 0); default: from --task")
+    p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
+    p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius for cups, metres (> 0)")
+    p.add_argument("--start", type=point, default=None, metavar="X,Y",
+                   help="start point, world metres; default: the map's start, else its first station")
+    p.add_argument("--json", default=None, metavar="PLAN.json", help="write the plan as JSON")
+    p.add_argument("--png", default=None, metavar="PLAN.png", help="draw the plan as a PNG")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+
+
+def main(args: argparse.Namespace) -> int:
+    check_output(args.json, args.force)
+    check_output(args.png, args.force)
+    options = PlanOptions(
+        robot_radius_m=args.robot_radius,
+        task=args.task,
+        spacing_m=args.spacing,
+        start_m=args.start,
+        sight_m=args.sight,
+        pickup_m=args.pickup,
+    )
+    progress = (lambda stage: None) if args.quiet else (lambda stage: print(f"  {stage} ...", file=sys.stderr, flush=True))
+    progress("load")
+    t0 = time.perf_counter()
+    grid = load_map(args.map)
+    load_s = time.perf_counter() - t0
+    result = plan(grid, options, on_stage=progress)
+    doc = plan_to_dict(result, load_s=load_s)
+    _print_stats(doc)
+    if args.json:
+        write_json(args.json, doc)
+        print(f"wrote {args.json}")
+    if args.png:
+        from cuppe_runtime.render import render_plan, write_png
+
+        write_png(args.png, render_plan(result))
+        print(f"wrote {args.png}")
+    return 0
+
+
+def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
+    st = doc["stats"]
+    m = doc["map"]
+    lines = [
+        f"map            {m['source']}  ({m['width_px']} x {m['height_px']} px, {m['size_m'][0]:g} x {m['size_m'][1]:g} m)",
+        f"robot          radius {doc['robot']['radius_m']:g} m, task {doc['robot']['task']}, spacing {st['spacing_m']:g} m",
+        f"start          ({doc['start'][0]:.2f}, {doc['start'][1]:.2f}) m",
+        f"cells          {st['cells']} convex cells ({st['reflex_vertices']} reflex vertices), {st['soft_edges']} soft and {st['hard_edges']} hard edges",
+        f"reachable      {st['cspace_area_m2']:.1f} m2 of configuration space; {st['unreachable_regions']} unreachable regions ({st['unreachable_area_m2']:.1f} m2)",
+        f"coverage       {st['coverage_length_m']:.1f} m of sweep paths",
+        f"transit        {st['transit_m']:.1f} m in the default order, {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)",
+        f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable",
+        "time per stage " + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items()) + f"  (total {sum(st['stage_s'].values()):.3f} s)",
+    ]
+    print("\n".join(lines))
