@@ -150,24 +150,45 @@ def _cross(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArra
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _ray_hits(origins: npt.NDArray[np.float64], dirs: npt.NDArray[np.float64], p: npt.NDArray[np.float64], q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Distance along each unit ray to the first segment ``p[j] -> q[j]`` it meets (inf: none)."""
-    out = np.full(len(origins), np.inf)
-    if len(p) == 0:
-        return out
+def _hits(o: npt.NDArray[np.float64], d: npt.NDArray[np.float64], p: npt.NDArray[np.float64], q: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """For unit rays ``o + t d`` and segments ``p + s (q - p)`` (row by row): ``t`` and ``s``.
+
+    Parallel pairs give ``nan``.
+    """
     e = q - p
-    chunk = max(1, 4_000_000 // max(len(p), 1))
-    for s0 in range(0, len(origins), chunk):
-        o = origins[s0 : s0 + chunk, None, :]
-        d = dirs[s0 : s0 + chunk, None, :]
-        w = p[None, :, :] - o
-        denom = _cross(d, e[None, :, :])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = _cross(w, e[None, :, :]) / denom
-            s = _cross(w, d) / denom
-        ok = (np.abs(denom) > 1e-12) & (t > 1e-7) & (s >= -1e-9) & (s <= 1 + 1e-9)
-        t = np.where(ok, t, np.inf)
-        out[s0 : s0 + chunk] = t.min(axis=1)
+    w = p - o
+    denom = _cross(d, e)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = _cross(w, e) / denom
+        s = _cross(w, d) / denom
+    bad = np.abs(denom) <= 1e-12
+    t[bad] = np.nan
+    s[bad] = np.nan
+    return t, s
+
+
+def _first_hits(
+    o: npt.NDArray[np.float64], d: npt.NDArray[np.float64], p: npt.NDArray[np.float64], q: npt.NDArray[np.float64], reach: float
+) -> npt.NDArray[np.float64]:
+    """Distance along each unit ray to the first of the segments it meets (inf: none).
+
+    Batch queries of an STR-tree of the segments' boxes with every ray clipped, first at a short
+    reach (most cuts cross a corridor or a room) and then, for the rays that met nothing, at
+    ``reach``; the exact crossing is computed in numpy.
+    """
+    tree = STRtree(shapely.linestrings(np.stack([p, q], axis=1)))
+    out = np.full(len(o), np.inf)
+    todo = np.arange(len(o))
+    for r in (min(reach, 30.0), reach):
+        if len(todo) == 0:
+            break
+        rays = shapely.linestrings(np.stack([o[todo], o[todo] + d[todo] * r], axis=1))
+        ri, si = tree.query(rays, predicate=None)
+        ri = todo[ri]
+        t, s = _hits(o[ri], d[ri], p[si], q[si])
+        ok = (t > 1e-7) & (t <= r) & (s >= -1e-9) & (s <= 1 + 1e-9)
+        np.minimum.at(out, ri[ok], t[ok])
+        todo = todo[~np.isfinite(out[todo])]
     return out
 
 
@@ -178,9 +199,14 @@ def _ccw_angle(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> float:
 
 
 def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
-    """Cuts that leave no reflex vertex; and the number of reflex vertices."""
+    """Cuts that leave no reflex vertex; and the number of reflex vertices.
+
+    Both candidate cuts of every reflex vertex are first clipped at the outline (one batch query);
+    the crossings between candidates are found in a second batch query. The sequential pass then
+    only looks up, for each candidate, the earlier chosen cuts that it crosses.
+    """
     rings = _rings(polygon)
-    seg_p = np.concatenate([r for r in rings])
+    seg_p = np.concatenate(rings)
     seg_q = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
     verts, prev, nxt = [], [], []
     for r in rings:
@@ -195,31 +221,47 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     v = np.concatenate(verts)
     u = np.concatenate(prev)
     w = np.concatenate(nxt)
-    if len(v) == 0:
+    nv = len(v)
+    if nv == 0:
         return [], 0
     d1 = v - u
     d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
     d2 = v - w
     d2 /= np.linalg.norm(d2, axis=1, keepdims=True)
-    t1 = _ray_hits(v, d1, seg_p, seg_q)
-    t2 = _ray_hits(v, d2, seg_p, seg_q)
-    order = np.lexsort((np.arange(len(v)), np.minimum(t1, t2)))
+    # Candidate k < nv extends the incoming edge of vertex k, candidate nv + k its outgoing edge.
+    co = np.concatenate([v, v])
+    cd = np.concatenate([d1, d2])
+    minx, miny, maxx, maxy = polygon.bounds
+    reach = 2.0 * math.hypot(maxx - minx, maxy - miny) + 1.0
+    tb = _first_hits(co, cd, seg_p, seg_q, reach)
+    tb[~np.isfinite(tb)] = 0.0  # cannot happen inside a closed outline; such a candidate is never cut
+    ends = co + cd * tb[:, None]
+    # Crossings between candidates: (a, b, t along a, t along b).
+    ctree = STRtree(shapely.linestrings(np.stack([co, ends], axis=1)))
+    ia, ib = ctree.query(shapely.linestrings(np.stack([co, ends], axis=1)), predicate=None)
+    keep = (ia % nv) != (ib % nv)
+    ia, ib = ia[keep], ib[keep]
+    ta, sb = _hits(co[ia], cd[ia], co[ib], ends[ib])
+    tb_along = sb * tb[ib]
+    ok = (ta > 1e-7) & (sb >= -1e-9) & (sb <= 1 + 1e-9)
+    ia, ib, ta, tb_along = ia[ok], ib[ok], ta[ok], tb_along[ok]
+    srt = np.argsort(ia, kind="stable")
+    ia, ib, ta, tb_along = ia[srt], ib[srt], ta[srt], tb_along[srt]
+    starts = np.searchsorted(ia, np.arange(2 * nv + 1))
+
+    order = np.lexsort((np.arange(nv), np.minimum(tb[:nv], tb[nv:])))
 
     def key(pt: npt.NDArray[np.float64]) -> tuple[int, int]:
         return (round(float(pt[0]) * 1e7), round(float(pt[1]) * 1e7))
 
-    index = {key(v[i]): i for i in range(len(v))}
+    index = {key(v[i]): i for i in range(nv)}
     incident: dict[int, list[npt.NDArray[np.float64]]] = defaultdict(list)
-    cut_p: list[npt.NDArray[np.float64]] = []
-    cut_q: list[npt.NDArray[np.float64]] = []
+    chosen_len = np.full(2 * nv, -np.inf)  # length of the cut made from a candidate, -inf: not made
     lines: list[LineString] = []
-    cp = np.empty((0, 2))
-    cq = np.empty((0, 2))
-    for i in order:
+    for i in order.tolist():
         vi = v[i]
         a_out = w[i] - vi
-        a_in = u[i] - vi
-        theta = _ccw_angle(a_out, a_in)
+        theta = _ccw_angle(a_out, u[i] - vi)
         resolved = False
         for c in incident.get(i, ()):
             phi = _ccw_angle(a_out, c)
@@ -228,26 +270,27 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
                 break
         if resolved:
             continue
-        if len(cut_p) != len(cp):
-            cp = np.asarray(cut_p)
-            cq = np.asarray(cut_q)
-        rays_o = np.stack([vi, vi])
-        rays_d = np.stack([d1[i], d2[i]])
-        hit_cuts = _ray_hits(rays_o, rays_d, cp, cq)
-        ta = min(t1[i], hit_cuts[0])
-        tb = min(t2[i], hit_cuts[1])
-        d, t = (d1[i], ta) if ta <= tb else (d2[i], tb)
-        if not math.isfinite(t):
-            continue  # cannot happen inside a closed outline; keep the face, the merge fallback handles it
-        end = vi + d * t
-        cut_p.append(vi)
-        cut_q.append(end)
+        best_t, best_k = math.inf, -1
+        for k in (i, nv + i):
+            t = float(tb[k])
+            lo, hi = starts[k], starts[k + 1]
+            if hi > lo:
+                valid = chosen_len[ib[lo:hi]] >= tb_along[lo:hi] - 1e-9
+                if valid.any():
+                    t = min(t, float(ta[lo:hi][valid].min()))
+            if t > 1e-7 and t < best_t:
+                best_t, best_k = t, k
+        if best_k < 0:
+            continue
+        chosen_len[best_k] = best_t
+        d = cd[best_k]
+        end = vi + d * best_t
         j = index.get(key(end))
         if j is not None:
             incident[j].append(vi - end)
         # Overshoot by a hair so that noding always finds the crossing.
-        lines.append(LineString([vi, vi + d * (t + 1e-6)]))
-    return lines, len(v)
+        lines.append(LineString([vi, vi + d * (best_t + 1e-6)]))
+    return lines, nv
 
 
 # --------------------------------------------------------------------------- faces and merging

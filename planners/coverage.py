@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from planners.errors import ParameterError
 
-__all__ = ["CoveragePath", "boustrophedon", "sweep_direction", "path_length", "clean_path"]
+__all__ = ["CoveragePath", "boustrophedon", "boustrophedon_variants", "sweep_direction", "path_length", "clean_path"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -85,16 +85,78 @@ def sweep_direction(ring: Points) -> tuple[int, float]:
     """The edge index whose direction gives the narrowest width, and that width (metres)."""
     v = np.asarray(ring, dtype=np.float64)
     e = np.roll(v, -1, axis=0) - v
-    ln = np.hypot(*e.T)
+    ln = np.hypot(e[:, 0], e[:, 1])
     ok = ln > 1e-12
-    u = np.zeros_like(e)
-    u[ok] = e[ok] / ln[ok, None]
-    nrm = np.stack([-u[:, 1], u[:, 0]], axis=1)  # left normal: into a CCW polygon
-    depth = np.einsum("ijk,ik->ij", v[None, :, :] - v[:, None, :], nrm)
+    safe = np.where(ok, ln, 1.0)
+    nx, ny = -e[:, 1] / safe, e[:, 0] / safe  # left normal: into a CCW polygon
+    depth = (v[None, :, 0] - v[:, None, 0]) * nx[:, None] + (v[None, :, 1] - v[:, None, 1]) * ny[:, None]
     width = np.where(ok, depth.max(axis=1), np.inf)
     # Ties (a rectangle has two pairs): prefer the longer edge, then the lower index.
     i = int(np.lexsort((np.arange(len(v)), -ln, np.round(width, 9)))[0])
     return i, float(width[i])
+
+
+def _chain(v: Points, depth: Points, idx: list[int]) -> tuple[Points, Points]:
+    """Depths (strictly increasing) and points of one side chain of the polygon."""
+    d = depth[idx]
+    keep = np.ones(len(idx), bool)
+    keep[1:] = d[1:] > d[:-1] + 1e-12  # a convex side rises monotonically; drop flat repeats
+    return d[keep], v[np.asarray(idx)[keep]]
+
+
+def _at(depths: Points, pts: Points, o: Points) -> Points:
+    return np.column_stack([np.interp(o, depths, pts[:, 0]), np.interp(o, depths, pts[:, 1])])
+
+
+def _boustrophedon_pair(v: Points, spacing_m: float) -> tuple[Points, Points, int, Points]:
+    """Paths of variants 0 and 1 (first line run from its -u or its +u end), lines, direction."""
+    n = len(v)
+    i, width = sweep_direction(v)
+    u = v[(i + 1) % n] - v[i]
+    u /= np.hypot(u[0], u[1])
+    nrm = np.array([-u[1], u[0]])
+    depth = (v - v[i]) @ nrm
+    depth[i] = depth[(i + 1) % n] = 0.0
+    lines = 1 if width <= 1e-9 else int(math.ceil(width / spacing_m - 1e-9)) + 1
+    offsets = np.array([0.0]) if lines == 1 else np.linspace(0.0, width, lines)
+    # Two side chains from the base edge up to the far side: the +u side starts at the base
+    # edge's end and runs forward in ring order, the -u side starts at its start and runs back.
+    top = float(depth.max())
+    k = (i + 1) % n
+    plus = [k]
+    while depth[k] < top - 1e-12:
+        k = (k + 1) % n
+        plus.append(k)
+    k = i
+    minus = [k]
+    while depth[k] < top - 1e-12:
+        k = (k - 1) % n
+        minus.append(k)
+    pd, pp = _chain(v, depth, plus)
+    md, mp = _chain(v, depth, minus)
+    hi = _at(pd, pp, offsets) if len(pd) > 1 else np.repeat(pp[:1], lines, axis=0)
+    lo = _at(md, mp, offsets) if len(md) > 1 else np.repeat(mp[:1], lines, axis=0)
+    # Vertices strictly between consecutive lines, per side: the joins along the boundary.
+    p_cut = np.searchsorted(pd, offsets + 1e-9, side="left")
+    m_cut = np.searchsorted(md, offsets + 1e-9, side="left")
+    p_cut_hi = np.searchsorted(pd, offsets - 1e-9, side="left")
+    m_cut_hi = np.searchsorted(md, offsets - 1e-9, side="left")
+
+    def assemble(first_forward: bool) -> Points:
+        out: list[Points] = []
+        forward = first_forward
+        for j in range(lines):
+            if j > 0:
+                # The previous line ended on the side it ran towards.
+                if forward:  # previous ran backwards, ended on the -u side
+                    out.append(mp[m_cut[j - 1] : m_cut_hi[j]])
+                else:
+                    out.append(pp[p_cut[j - 1] : p_cut_hi[j]])
+            out.append(np.stack([lo[j], hi[j]]) if forward else np.stack([hi[j], lo[j]]))
+            forward = not forward
+        return clean_path(np.concatenate(out))
+
+    return assemble(True), assemble(False), lines, u
 
 
 def boustrophedon(
@@ -113,56 +175,21 @@ def boustrophedon(
     >>> p.lines, p.points[:3]
     (3, ((0.0, 0.0), (4.0, 0.0), (4.0, 0.5)))
     """
+    return boustrophedon_variants(ring, spacing_m, cell=cell)[variant]
+
+
+def boustrophedon_variants(ring: Sequence[XY] | Points, spacing_m: float, *, cell: int = 0) -> tuple[CoveragePath, ...]:
+    """All four variants of :func:`boustrophedon` from one computation of the sweep lines."""
     if isinstance(spacing_m, bool) or not isinstance(spacing_m, (int, float)) or not math.isfinite(spacing_m) or spacing_m <= 0:
         raise ParameterError("spacing_m", spacing_m, "a positive number of metres")
     v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
     if len(v) < 3:
         pts = clean_path(v)
-        return CoveragePath(cell, tuple(map(tuple, pts.tolist())), path_length(pts), 1, (1.0, 0.0))
-    n = len(v)
-    i, width = sweep_direction(v)
-    u = v[(i + 1) % n] - v[i]
-    u /= np.hypot(*u)
-    nrm = np.array([-u[1], u[0]])
-    depth = (v - v[i]) @ nrm
-    lines = 1 if width <= 1e-9 else int(math.ceil(width / spacing_m - 1e-9)) + 1
-    offsets = np.array([0.0]) if lines == 1 else np.linspace(0.0, width, lines)
-    # The two chains from the base edge to the far side: the one on the +u side starts at the
-    # base edge's end and runs forward in ring order; the -u side starts at its beginning and runs
-    # backward. Both have non-decreasing depth.
-    top = int(np.argmax(depth))
-    plus = [(i + 1 + k) % n for k in range((top - i - 1) % n + 1)]
-    minus = [(i - k) % n for k in range((i - top) % n + 1)]
-
-    def chord(o: float) -> tuple[Points, Points]:
-        d = depth - o
-        a = np.arange(n)
-        b = (a + 1) % n
-        pts = [v[np.abs(d) <= 1e-9]]
-        cross = d[a] * d[b] < 0
-        if cross.any():
-            t = d[a[cross]] / (d[a[cross]] - d[b[cross]])
-            pts.append(v[a[cross]] + (v[b[cross]] - v[a[cross]]) * t[:, None])
-        allp = np.concatenate(pts)
-        s = (allp - v[i]) @ u
-        lo = allp[int(np.argmin(s))]
-        hi = allp[int(np.argmax(s))]
-        return lo, hi
-
-    def between(chain: list[int], o0: float, o1: float) -> Points:
-        idx = [k for k in chain if o0 + 1e-9 < depth[k] < o1 - 1e-9]
-        return v[idx] if idx else np.empty((0, 2))
-
-    out: list[Points] = []
-    forward = (variant & 1) == 0
-    for j, o in enumerate(offsets):
-        lo, hi = chord(float(o))
-        if j > 0:
-            side = minus if forward else plus
-            out.append(between(side, float(offsets[j - 1]), float(o)))
-        out.append(np.stack([lo, hi]) if forward else np.stack([hi, lo]))
-        forward = not forward
-    pts = clean_path(np.concatenate(out))
-    if variant & 2:
-        pts = pts[::-1]
-    return CoveragePath(cell, tuple((float(x), float(y)) for x, y in pts), path_length(pts), lines, (float(u[0]), float(u[1])))
+        one = CoveragePath(cell, tuple(map(tuple, pts.tolist())), path_length(pts), 1, (1.0, 0.0))
+        return (one, one, one, one)
+    p0, p1, lines, u = _boustrophedon_pair(v, float(spacing_m))
+    direction = (float(u[0]), float(u[1]))
+    out = []
+    for pts in (p0, p1, p0[::-1], p1[::-1]):
+        out.append(CoveragePath(cell, tuple(map(tuple, pts.tolist())), path_length(pts), lines, direction))
+    return tuple(out)

@@ -17,7 +17,7 @@ import shapely
 from shapely.geometry import Point
 
 from planners.cells import Decomposition, decompose
-from planners.coverage import CoveragePath, boustrophedon
+from planners.coverage import CoveragePath, boustrophedon_variants
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError
 from planners.maps import GridMap
@@ -180,14 +180,14 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     times["roadmap"] = t3 - t2
     say("coverage")
     spacing = options.spacing
-    coverage = {c: tuple(boustrophedon(dec.cells[c].polygon, spacing, cell=c, variant=v) for v in range(VARIANTS)) for c in todo}
+    coverage = {c: boustrophedon_variants(dec.cells[c].polygon, spacing, cell=c) for c in todo}
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3
     say("order")
     dfs = rm.dfs_order(start_cell)
     transit_dfs = _transit(rm, cs.start_m, [(coverage[c][0].start, coverage[c][0].end) for c in dfs])
-    entries = {c: np.array([p.start for p in coverage[c]]) for c in todo}
-    exits = {c: np.array([p.end for p in coverage[c]]) for c in todo}
+    entries = {c: [p.start for p in coverage[c]] for c in todo}
+    exits = {c: [p.end for p in coverage[c]] for c in todo}
     order = rm.greedy_order(cs.start_m, entries, exits)
     transit = _transit(rm, cs.start_m, [(coverage[c][v].start, coverage[c][v].end) for c, v in order])
     t5 = time.perf_counter()

@@ -99,27 +99,34 @@ def _length(points: Sequence[XY]) -> float:
 
 
 class RoadMap:
-    """Routes and visiting orders over a :class:`~planners.cells.Decomposition`."""
+    """Routes and visiting orders over a :class:`~planners.cells.Decomposition`.
 
-    def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 1.0) -> None:
+    The search graph is plain Python lists (no per-node numpy calls): every soft edge contributes
+    its two ends, its midpoint and, on long edges, points at most ``sample_spacing_m`` apart.
+    """
+
+    def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0) -> None:
         self.decomposition = d = decomposition
-        soft = [e for e in d.edges if e.kind is EdgeKind.SOFT]
-        xy: list[npt.NDArray[np.float64]] = []
+        xs: list[float] = []
+        ys: list[float] = []
         node_edge: list[int] = []
-        for e in soft:
+        for e in d.edges:
+            if e.kind is not EdgeKind.SOFT:
+                continue
             n = max(3, int(math.ceil(e.length_m / sample_spacing_m)) + 1)
-            t = np.linspace(0.0, 1.0, n)[:, None]
-            a, b = np.asarray(e.a), np.asarray(e.b)
-            xy.append(a + (b - a) * t)
-            node_edge.extend([e.id] * n)
-        self.node_xy = np.concatenate(xy) if xy else np.empty((0, 2))
-        self.node_edge = np.asarray(node_edge, dtype=np.int64)
+            for i in range(n):
+                t = i / (n - 1)
+                xs.append(e.a[0] + (e.b[0] - e.a[0]) * t)
+                ys.append(e.a[1] + (e.b[1] - e.a[1]) * t)
+                node_edge.append(e.id)
+        self._x, self._y, self._edge = xs, ys, node_edge
+        self.node_xy = np.column_stack([xs, ys]) if xs else np.empty((0, 2))
         cell_nodes: list[list[int]] = [[] for _ in d.cells]
         for k, eid in enumerate(node_edge):
             for c in d.edges[eid].cells:
                 cell_nodes[c].append(k)
-        self.cell_nodes = [np.asarray(ns, dtype=np.int64) for ns in cell_nodes]
-        self._node_list = self.node_xy.tolist()
+        self._cell_nodes = cell_nodes
+        self._edge_cells = [e.cells for e in d.edges]
         self._components = self._label_components()
 
     # ------------------------------------------------------------------ graph basics
@@ -154,124 +161,113 @@ class RoadMap:
             raise RouteError(f"{what} ({point[0]:.3f}, {point[1]:.3f}) m is outside the reachable configuration space", point)
         return c
 
-    # ------------------------------------------------------------------ routes
+    def _cells_at(self, p: XY) -> list[int]:
+        tree = self.decomposition._tree  # type: ignore[attr-defined]
+        return sorted(int(i) for i in tree.query(Point(p), predicate="dwithin", distance=1e-6))
+
+    # ------------------------------------------------------------------ search
 
     def _search(
         self,
         start: XY,
-        start_cell: int,
+        start_cells: Sequence[int],
         goal_cost: Callable[[int], float | None],
-        heuristic: Callable[[npt.NDArray[np.int64]], npt.NDArray[np.float64]] | None,
-        stop: Callable[[float], bool] | None = None,
-    ) -> tuple[dict[int, float], dict[int, int], list[tuple[float, int]]]:
-        """A* / Dijkstra over soft-edge points from ``start`` inside ``start_cell``.
+        target: XY | None,
+        bound: float = math.inf,
+    ) -> tuple[float, int, dict[int, int]]:
+        """A* (``target`` given) or Dijkstra over soft-edge points from ``start``.
 
-        ``goal_cost(k)`` gives the cost from point ``k`` to the goal through one of its cells (or
-        None). Returns the costs, parents, and the goal candidates found, best first.
+        ``goal_cost(k)`` is the cost from point ``k`` to the goal, or None where the goal is not
+        next to ``k``. Returns the best total, the last point before the goal (-1: none cheaper
+        than ``bound``) and the parents.
         """
+        xs, ys, node_edge, cell_nodes, edge_cells = self._x, self._y, self._edge, self._cell_nodes, self._edge_cells
+        tx, ty = target if target is not None else (0.0, 0.0)
+        astar = target is not None
         g: dict[int, float] = {}
         parent: dict[int, int] = {}
         heap: list[tuple[float, float, int]] = []
-        seeds = self.cell_nodes[start_cell]
-        if len(seeds):
-            dist = np.hypot(*(self.node_xy[seeds] - np.asarray(start)).T)
-            h = heuristic(seeds) if heuristic is not None else np.zeros(len(seeds))
-            for k, dk, hk in zip(seeds.tolist(), dist.tolist(), h.tolist()):
+        sx, sy = start
+        for c in start_cells:
+            for k in cell_nodes[c]:
+                dk = math.hypot(xs[k] - sx, ys[k] - sy)
                 if dk < g.get(k, math.inf):
                     g[k] = dk
                     parent[k] = -1
-                    heap.append((dk + hk, dk, k))
+                    heap.append((dk + (math.hypot(xs[k] - tx, ys[k] - ty) if astar else 0.0), dk, k))
         heapq.heapify(heap)
         done: set[int] = set()
-        goals: list[tuple[float, int]] = []
-        best = math.inf
-        edges = self.decomposition.edges
+        best, best_k = bound, -1
+        pop, push, hypot = heapq.heappop, heapq.heappush, math.hypot
         while heap:
-            f, gk, k = heapq.heappop(heap)
-            if k in done or gk > g.get(k, math.inf):
-                continue
-            if f >= best or (stop is not None and stop(gk)):
+            f, gk, k = pop(heap)
+            if f >= best:
                 break
+            if k in done:
+                continue
             done.add(k)
             gc = goal_cost(k)
             if gc is not None and gk + gc < best:
-                best = gk + gc
-                goals.append((best, k))
-            eid = int(self.node_edge[k])
-            pk = self._node_list[k]
-            for c in edges[eid].cells:
-                nodes = self.cell_nodes[c]
-                nodes = nodes[self.node_edge[nodes] != eid]
-                if not len(nodes):
-                    continue
-                d = np.hypot(self.node_xy[nodes, 0] - pk[0], self.node_xy[nodes, 1] - pk[1]) + gk
-                h = heuristic(nodes) if heuristic is not None else None
-                for i, (j, dj) in enumerate(zip(nodes.tolist(), d.tolist())):
+                best, best_k = gk + gc, k
+            kx, ky, ke = xs[k], ys[k], node_edge[k]
+            for c in edge_cells[ke]:
+                for j in cell_nodes[c]:
+                    if node_edge[j] == ke or j in done:
+                        continue
+                    dj = gk + hypot(xs[j] - kx, ys[j] - ky)
                     if dj < g.get(j, math.inf):
                         g[j] = dj
                         parent[j] = k
-                        heapq.heappush(heap, (dj + (float(h[i]) if h is not None else 0.0), dj, j))
-        goals.sort()
-        return g, parent, goals
+                        push(heap, (dj + (hypot(xs[j] - tx, ys[j] - ty) if astar else 0.0), dj, j))
+        return best, best_k, parent
 
     def route(self, a: XY, b: XY) -> Route:
         """The shortest route from ``a`` to ``b`` through the cells (both inside them)."""
         a = (float(a[0]), float(a[1]))
         b = (float(b[0]), float(b[1]))
-        ca = self.locate(a, what="route start")
-        cb = self.locate(b, what="route goal")
-        if ca == cb or set(self._cells_at(a)) & set(self._cells_at(b)):
-            return Route((a, b) if a != b else (a,), math.hypot(b[0] - a[0], b[1] - a[1]), (ca,))
-        if not self.connected(ca, cb):
+        start_cells = self._cells_at(a)
+        goal_cells = self._cells_at(b)
+        if not start_cells:
+            self.locate(a, what="route start")
+        if not goal_cells:
+            self.locate(b, what="route goal")
+        if set(start_cells) & set(goal_cells):
+            c = min(set(start_cells) & set(goal_cells))
+            return Route((a, b) if a != b else (a,), math.hypot(b[0] - a[0], b[1] - a[1]), (c,))
+        if not self.connected(start_cells[0], goal_cells[0]):
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b))
-        goal_cells = set(self._cells_at(b))
-        bx = np.asarray(b)
-        edges = self.decomposition.edges
+        goal_set = set(goal_cells)
+        xs, ys, node_edge, edge_cells = self._x, self._y, self._edge, self._edge_cells
+        bx, by = b
 
         def goal_cost(k: int) -> float | None:
-            if goal_cells.intersection(edges[int(self.node_edge[k])].cells):
-                p = self._node_list[k]
-                return math.hypot(p[0] - b[0], p[1] - b[1])
+            for c in edge_cells[node_edge[k]]:
+                if c in goal_set:
+                    return math.hypot(xs[k] - bx, ys[k] - by)
             return None
 
-        def heuristic(nodes: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
-            return np.hypot(*(self.node_xy[nodes] - bx).T)
-
-        start_cells = self._cells_at(a)
-        best: tuple[float, int, dict[int, int]] | None = None
-        for sc in start_cells:
-            _, parent, goals = self._search(a, sc, goal_cost, heuristic)
-            if goals and (best is None or goals[0][0] < best[0]):
-                best = (goals[0][0], goals[0][1], parent)
-        if best is None:
+        _, k, parent = self._search(a, start_cells, goal_cost, b)
+        if k < 0:
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m", (a, b))
-        _, k, parent = best
         chain = []
         while k != -1:
-            chain.append(int(self.node_edge[k]))
+            e = node_edge[k]
+            if not chain or chain[-1] != e:
+                chain.append(e)
             k = parent[k]
         chain.reverse()
-        channel_edges = [e for i, e in enumerate(chain) if i == 0 or chain[i - 1] != e]
-        return self._pull(a, b, start_cells, goal_cells, channel_edges)
+        return self._pull(a, b, start_cells, chain)
 
-    def _cells_at(self, p: XY) -> list[int]:
-        tree = self.decomposition._tree  # type: ignore[attr-defined]
-        return sorted(int(i) for i in tree.query(Point(p), predicate="dwithin", distance=1e-6))
-
-    def _pull(self, a: XY, b: XY, start_cells: Iterable[int], goal_cells: set[int], chain: list[int]) -> Route:
+    def _pull(self, a: XY, b: XY, start_cells: Sequence[int], chain: list[int]) -> Route:
         edges = self.decomposition.edges
-        cells_of = [set(edges[e].cells) for e in chain]
-        seq: list[int] = []
-        prev = next(iter(set(start_cells) & cells_of[0]), None) if chain else None
-        if prev is None:
-            prev = self.locate(a)
-        seq.append(prev)
+        first = set(edges[chain[0]].cells)
+        prev = next((c for c in start_cells if c in first), start_cells[0])
+        seq = [prev]
         portals: list[tuple[XY, XY]] = []
-        for i, e in enumerate(chain):
-            nxt = edges[e].other(prev)
+        for e in chain:
             edge = edges[e]
-            cx, cy = self.decomposition.cells[nxt].centroid
-            if _tri(edge.a, edge.b, (cx, cy)) > 0:
+            nxt = edge.other(prev)
+            if _tri(edge.a, edge.b, self.decomposition.cells[nxt].centroid) > 0:
                 portals.append((edge.a, edge.b))
             else:
                 portals.append((edge.b, edge.a))
@@ -302,8 +298,8 @@ class RoadMap:
     def greedy_order(
         self,
         start: XY,
-        entries: Mapping[int, npt.NDArray[np.float64]],
-        exits: Mapping[int, npt.NDArray[np.float64]],
+        entries: Mapping[int, Sequence[XY]],
+        exits: Mapping[int, Sequence[XY]],
     ) -> list[tuple[int, int]]:
         """Nearest-entry-first order over the cells of ``entries``, as ``(cell, variant)`` pairs.
 
@@ -311,49 +307,58 @@ class RoadMap:
         starts and ends. Each step is a Dijkstra from the current point that stops once nothing
         nearer than the best entry found can remain, so most steps look only at neighbouring cells.
         """
-        todo = set(entries)
+        ent = {c: [(float(p[0]), float(p[1])) for p in pts] for c, pts in entries.items()}
+        todo = set(ent)
         here = (float(start[0]), float(start[1]))
-        cell_here = self.locate(here, what="start")
+        cells_here = self._cells_at(here) or [self.locate(here, what="start")]
         out: list[tuple[int, int]] = []
         while todo:
-            c, v, _ = self.nearest_entry(here, cell_here, todo, entries)
+            c, v, _ = self.nearest_entry(here, cells_here, todo, ent)
             out.append((c, v))
             todo.discard(c)
             ex = exits[c][v]
-            here, cell_here = (float(ex[0]), float(ex[1])), c
+            here, cells_here = (float(ex[0]), float(ex[1])), [c]
         return out
 
     def nearest_entry(
-        self, here: XY, cell_here: int, todo: set[int], entries: Mapping[int, npt.NDArray[np.float64]]
+        self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]]
     ) -> tuple[int, int, float]:
         """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost)."""
-        edges = self.decomposition.edges
-        found: list[tuple[float, int, int]] = []
-        if cell_here in todo:
-            dd = np.hypot(*(entries[cell_here] - np.asarray(here)).T)
-            v = int(np.argmin(dd))
-            found.append((float(dd[v]), cell_here, v))
-        bound = found[0][0] if found else math.inf
+
+        def nearest(c: int, x: float, y: float) -> tuple[float, int]:
+            best_d, best_v = math.inf, -1
+            for v, (ex, ey) in enumerate(entries[c]):
+                dv = math.hypot(ex - x, ey - y)
+                if dv < best_d:
+                    best_d, best_v = dv, v
+            return best_d, best_v
+
+        found: tuple[float, int, int] = (math.inf, -1, -1)
+        for c in cells_here:
+            if c in todo:
+                dd, v = nearest(c, *here)
+                found = min(found, (dd, c, v))
+        xs, ys, node_edge, edge_cells = self._x, self._y, self._edge, self._edge_cells
         via: dict[int, tuple[int, int]] = {}
 
         def goal_cost(k: int) -> float | None:
-            out = math.inf
-            p = self.node_xy[k]
-            for c in edges[int(self.node_edge[k])].cells:
+            out: tuple[float, int, int] | None = None
+            for c in edge_cells[node_edge[k]]:
                 if c in todo:
-                    dd = np.hypot(*(entries[c] - p).T)
-                    v = int(np.argmin(dd))
-                    if dd[v] < out:
-                        out = float(dd[v])
-                        via[k] = (c, v)
-            return out if via.get(k) is not None and math.isfinite(out) else None
+                    dd, v = nearest(c, xs[k], ys[k])
+                    if out is None or (dd, c, v) < out:
+                        out = (dd, c, v)
+            if out is None:
+                return None
+            via[k] = (out[1], out[2])
+            return out[0]
 
-        _, _, goals = self._search(here, cell_here, goal_cost, None, stop=lambda gk: gk >= bound)
-        found.extend((cost, *via[k]) for cost, k in goals)
-        if not found:
+        cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0])
+        if k >= 0 and cost < found[0]:
+            found = (cost, *via[k])
+        if found[1] < 0:
             raise RouteError("no cell left to visit is reachable from here", here)
-        cost, c, v = min(found)
-        return c, v, cost
+        return found[1], found[2], found[0]
 
 
 def geodesic_length(polygon: Polygon, a: XY, b: XY) -> float:
