@@ -102,10 +102,11 @@ class RoadMap:
     """Routes and visiting orders over a :class:`~planners.cells.Decomposition`.
 
     The search graph is plain Python lists (no per-node numpy calls): every soft edge contributes
-    its two ends, its midpoint and, on long edges, points at most ``sample_spacing_m`` apart.
+    its midpoint if it is at most ``short_edge_m`` long, else its two ends, its midpoint and points
+    at most ``sample_spacing_m`` apart.
     """
 
-    def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0) -> None:
+    def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0, short_edge_m: float = 1.0) -> None:
         self.decomposition = d = decomposition
         xs: list[float] = []
         ys: list[float] = []
@@ -113,9 +114,11 @@ class RoadMap:
         for e in d.edges:
             if e.kind is not EdgeKind.SOFT:
                 continue
-            n = max(3, int(math.ceil(e.length_m / sample_spacing_m)) + 1)
+            # A short portal (a door: 0.2 m of configuration space for a 1 m door) is one point;
+            # a long one (a cut across a hall) its ends and points at most the spacing apart.
+            n = 1 if e.length_m <= short_edge_m else max(3, int(math.ceil(e.length_m / sample_spacing_m)) + 1)
             for i in range(n):
-                t = i / (n - 1)
+                t = 0.5 if n == 1 else i / (n - 1)
                 xs.append(e.a[0] + (e.b[0] - e.a[0]) * t)
                 ys.append(e.a[1] + (e.b[1] - e.a[1]) * t)
                 node_edge.append(e.id)
