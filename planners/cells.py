@@ -296,48 +296,74 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
 # --------------------------------------------------------------------------- faces and merging
 
 
-def _faces(polygon: Polygon, cuts: list[LineString]) -> list[Polygon]:
+def _key(x: float, y: float) -> tuple[int, int]:
+    return (round(x * 1e7), round(y * 1e7))
+
+
+def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt.NDArray[np.float64], bool]:
+    """Convex faces of the outline plus the cuts, the noded segments (S, 2, 2), and whether every
+    face is a face of those segments (False when a non-convex leftover had to be triangulated)."""
     boundary = [LineString(r) for r in [polygon.exterior, *polygon.interiors]]
-    noded = shapely.unary_union(MultiLineString([*boundary, *cuts]))
-    faces = [f for f in shapely.get_parts(shapely.polygonize(shapely.get_parts(noded))) if f.area > 1e-10]
+    noded = shapely.get_parts(shapely.unary_union(MultiLineString([*boundary, *cuts])))
+    coords, index = shapely.get_coordinates(noded, return_index=True)
+    same = index[1:] == index[:-1]
+    segs = np.stack([coords[:-1][same], coords[1:][same]], axis=1)
+    faces = [f for f in shapely.get_parts(shapely.polygonize(noded)) if f.area > 1e-10]
     if not faces:
-        return []
+        return [], segs, True
     pts = shapely.point_on_surface(faces)
     shapely.prepare(polygon)
     inside = shapely.covers(polygon, pts)
     out: list[Polygon] = []
+    exact = True
     for f, ok in zip(faces, inside):
         if not ok:
             continue
         if is_convex(f):
             out.append(f)
         else:  # numerical leftovers: triangulate, the merge puts them together again
+            exact = False
             out.extend(g for g in shapely.get_parts(shapely.constrained_delaunay_triangles(f)) if g.area > 1e-12)
-    return out
+    return out, segs, exact
 
 
-def _shared_length(a: Polygon, b: Polygon) -> float:
-    inter = a.boundary.intersection(b.boundary)
-    return float(inter.length)
+def _face_sides(faces: list[Polygon], segs: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """For every noded segment ``p -> q``, the face on its left and on its right (-1: none).
+
+    Face rings are made of the noded segments themselves, so a directed segment of a
+    counter-clockwise ring has that face on its left.
+    """
+    side: dict[tuple[tuple[int, int], tuple[int, int]], int] = {}
+    for f, poly in enumerate(faces):
+        ring = orient(poly, sign=1.0).exterior.coords
+        ks = [_key(x, y) for x, y in ring]
+        for p, q in zip(ks, ks[1:]):
+            side[(p, q)] = f
+    left = np.full(len(segs), -1, np.int64)
+    right = np.full(len(segs), -1, np.int64)
+    for i, ((px, py), (qx, qy)) in enumerate(segs.tolist()):
+        kp, kq = _key(px, py), _key(qx, qy)
+        left[i] = side.get((kp, kq), -1)
+        right[i] = side.get((kq, kp), -1)
+    return left, right
 
 
-def _merge(faces: list[Polygon]) -> list[Polygon]:
+def _merge(
+    faces: list[Polygon], left: npt.NDArray[np.int64], right: npt.NDArray[np.int64], length: npt.NDArray[np.float64]
+) -> tuple[list[Polygon], list[int]]:
+    """Greedy convex merging, longest shared border first: the cells and each face's cell.
+
+    Shared border lengths come from the noded segments (summed per pair of faces), so no
+    geometry is intersected; a merge is kept when the union equals its convex hull.
+    """
     cells: dict[int, Polygon] = dict(enumerate(faces))
-    tree = STRtree(faces)
-    left, right = tree.query(faces, predicate="intersects")
-    pairs = [(int(a), int(b)) for a, b in zip(left, right) if a < b]
-    nbr: dict[int, set[int]] = defaultdict(set)
-    heap: list[tuple[float, int, int]] = []
-    if pairs:
-        ia = np.array([p[0] for p in pairs])
-        ib = np.array([p[1] for p in pairs])
-        bnd = shapely.boundary(np.array(faces, dtype=object))
-        lengths = shapely.length(shapely.intersection(bnd[ia], bnd[ib]))
-        for (a, b), ln in zip(pairs, lengths):
-            if ln > 1e-9:
-                nbr[a].add(b)
-                nbr[b].add(a)
-                heap.append((-float(ln), a, b))
+    members: dict[int, list[int]] = {i: [i] for i in range(len(faces))}
+    both = (left >= 0) & (right >= 0) & (left != right)
+    shared: dict[int, dict[int, float]] = defaultdict(dict)
+    for a, b, ln in zip(left[both].tolist(), right[both].tolist(), length[both].tolist()):
+        shared[a][b] = shared[a].get(b, 0.0) + ln
+        shared[b][a] = shared[b].get(a, 0.0) + ln
+    heap = [(-ln, a, b) for a, nb in shared.items() for b, ln in nb.items() if a < b]
     heapq.heapify(heap)
     next_id = len(faces)
     while heap:
@@ -350,76 +376,80 @@ def _merge(faces: list[Polygon]) -> list[Polygon]:
         new = next_id
         next_id += 1
         cells[new] = union
+        members[new] = members.pop(a) + members.pop(b)
         del cells[a], cells[b]
-        around = (nbr.pop(a) | nbr.pop(b)) - {a, b}
-        for k in around:
-            nbr[k].discard(a)
-            nbr[k].discard(b)
-            ln = _shared_length(union, cells[k])
-            if ln > 1e-9:
-                nbr[k].add(new)
-                nbr[new].add(k)
-                heapq.heappush(heap, (-ln, min(k, new), max(k, new)))
-    return [shapely.simplify(c, 0.0) for c in cells.values()]
+        sa, sb = shared.pop(a, {}), shared.pop(b, {})
+        merged: dict[int, float] = {}
+        for k, ln in [*sa.items(), *sb.items()]:
+            if k in (a, b):
+                continue
+            merged[k] = merged.get(k, 0.0) + ln
+        shared[new] = merged
+        for k, ln in merged.items():
+            shared[k].pop(a, None)
+            shared[k].pop(b, None)
+            shared[k][new] = ln
+            heapq.heappush(heap, (-ln, min(k, new), max(k, new)))
+    out: list[Polygon] = []
+    face_cell = [0] * len(faces)
+    for cid, (k, poly) in enumerate(cells.items()):
+        out.append(poly)
+        for f in members[k]:
+            face_cell[f] = cid
+    return out, face_cell
 
 
-# --------------------------------------------------------------------------- edges
+def _owners_by_query(cells: Sequence[Polygon]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Fallback: node the cells' borders anew and look up the cells along every piece."""
+    noded = shapely.get_parts(shapely.unary_union(MultiLineString([LineString(c.exterior.coords) for c in cells])))
+    coords, index = shapely.get_coordinates(noded, return_index=True)
+    same = index[1:] == index[:-1]
+    segs = np.stack([coords[:-1][same], coords[1:][same]], axis=1)
+    mids = shapely.points(segs.mean(axis=1))
+    si, ci = STRtree(list(cells)).query(mids, predicate="dwithin", distance=1e-7)
+    o0 = np.full(len(segs), -1, np.int64)
+    o1 = np.full(len(segs), -1, np.int64)
+    for sg, c in zip(si.tolist(), ci.tolist()):
+        if o0[sg] < 0:
+            o0[sg] = c
+        else:
+            o1[sg] = c
+    return segs, o0, o1
 
 
-def _edges(cells: Sequence[Polygon]) -> tuple[list[tuple[XY, XY, tuple[int, ...]]], int]:
-    noded = shapely.unary_union(MultiLineString([LineString(c.exterior.coords) for c in cells]))
-    segs: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]] = []
-    for line in shapely.get_parts(noded):
-        c = np.asarray(line.coords)
-        for i in range(len(c) - 1):
-            if np.hypot(*(c[i + 1] - c[i])) > 1e-9:
-                segs.append((c[i], c[i + 1]))
-    if not segs:
-        return [], 0
-    mids = shapely.points(np.array([(p + q) / 2 for p, q in segs]))
-    tree = STRtree(list(cells))
-    si, ci = tree.query(mids, predicate="dwithin", distance=1e-7)
-    owners: dict[int, list[int]] = defaultdict(list)
-    for s, c in zip(si, ci):
-        owners[int(s)].append(int(c))
-    # Join collinear pieces with the same owners through vertices of degree two.
-    def key(pt: npt.NDArray[np.float64]) -> tuple[int, int]:
-        return (round(float(pt[0]) * 1e7), round(float(pt[1]) * 1e7))
+def _edges(segs: npt.NDArray[np.float64], o0: npt.NDArray[np.int64], o1: npt.NDArray[np.int64]) -> list[tuple[XY, XY, tuple[int, ...]]]:
+    """Edges from noded segments with their cells ``o0``/``o1`` (-1: none).
 
-    at: dict[tuple[int, int], list[int]] = defaultdict(list)
-    for i, (p, q) in enumerate(segs):
-        at[key(p)].append(i)
-        at[key(q)].append(i)
-    parent = list(range(len(segs)))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for ids in at.values():
-        if len(ids) != 2:
-            continue
-        i, j = ids
-        if sorted(owners[i]) != sorted(owners[j]):
-            continue
-        di = segs[i][1] - segs[i][0]
-        dj = segs[j][1] - segs[j][0]
-        if abs(float(_cross(di, dj))) <= 1e-9 * float(np.linalg.norm(di) * np.linalg.norm(dj)):
-            parent[find(i)] = find(j)
-    groups: dict[int, list[int]] = defaultdict(list)
-    for i in range(len(segs)):
-        groups[find(i)].append(i)
+    Segments on one line with the same cells that touch end to end are one edge: grouped by
+    (cells, direction, offset of the line), sorted along the line, runs split where a gap opens.
+    """
+    lo = np.minimum(o0, o1)
+    hi = np.maximum(o0, o1)
+    lo = np.where(lo < 0, hi, lo)
+    hi = np.where(np.minimum(o0, o1) < 0, -1, hi)
+    d = segs[:, 1] - segs[:, 0]
+    ln = np.hypot(d[:, 0], d[:, 1])
+    keep = (lo >= 0) & (lo != hi) & (ln > 1e-9)
+    segs, lo, hi, d, ln = segs[keep], lo[keep], hi[keep], d[keep], ln[keep]
+    flip = (d[:, 0] < -1e-12) | ((np.abs(d[:, 0]) <= 1e-12) & (d[:, 1] < 0))
+    segs = np.where(flip[:, None, None], segs[:, ::-1], segs)
+    u = np.where(flip[:, None], -d, d) / ln[:, None]
+    ang = np.round(np.arctan2(u[:, 1], u[:, 0]) * 1e6).astype(np.int64)
+    off = np.round((u[:, 0] * segs[:, 0, 1] - u[:, 1] * segs[:, 0, 0]) * 1e6).astype(np.int64)
+    t0 = (segs[:, 0] * u).sum(axis=1)
+    t1 = (segs[:, 1] * u).sum(axis=1)
+    order = np.lexsort((t0, off, ang, hi, lo))
+    segs, lo, hi, ang, off, t0, t1 = segs[order], lo[order], hi[order], ang[order], off[order], t0[order], t1[order]
+    start = np.ones(len(segs), bool)
+    start[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1]) | (ang[1:] != ang[:-1]) | (off[1:] != off[:-1]) | (t0[1:] > t1[:-1] + 1e-7)
+    first = np.nonzero(start)[0]
+    last = np.append(first[1:], len(segs)) - 1
     out = []
-    for ids in groups.values():
-        pts = np.array([pt for i in ids for pt in segs[i]])
-        d = segs[ids[0]][1] - segs[ids[0]][0]
-        proj = pts @ d
-        a, b = pts[int(np.argmin(proj))], pts[int(np.argmax(proj))]
-        own = tuple(sorted(set(owners[ids[0]])))
+    for f, l_ in zip(first.tolist(), last.tolist()):
+        a, b = segs[f, 0], segs[l_, 1]
+        own = (int(lo[f]),) if hi[f] < 0 else (int(lo[f]), int(hi[f]))
         out.append(((float(a[0]), float(a[1])), (float(b[0]), float(b[1])), own))
-    return out, len(segs)
+    return out
 
 
 def decompose(polygon: Polygon) -> Decomposition:
@@ -433,13 +463,23 @@ def decompose(polygon: Polygon) -> Decomposition:
         return Decomposition((), (), 0, 0, 0)
     polygon = orient(polygon, sign=1.0)
     cuts, n_reflex = _cut(polygon)
-    faces = _faces(polygon, cuts)
-    merged = _merge(faces)
-    merged = [orient(c, sign=1.0) for c in merged if c.area > 1e-10]
-    cents = [c.centroid for c in merged]
-    order = sorted(range(len(merged)), key=lambda i: (round(-cents[i].y, 6), round(cents[i].x, 6)))
-    polys = [merged[i] for i in order]
-    raw_edges, _ = _edges(polys)
+    faces, segs, exact = _faces(polygon, cuts)
+    left, right = _face_sides(faces, segs)
+    seg_len = np.hypot(*(segs[:, 1] - segs[:, 0]).T)
+    merged, face_cell = _merge(faces, left, right, seg_len)
+    cents = shapely.centroid(np.array(merged, dtype=object))
+    cx, cy = shapely.get_x(cents), shapely.get_y(cents)
+    order = sorted(range(len(merged)), key=lambda i: (round(-float(cy[i]), 6), round(float(cx[i]), 6)))
+    rank = np.zeros(len(merged) + 1, np.int64)
+    rank[np.asarray(order, dtype=np.int64)] = np.arange(len(merged))
+    rank[-1] = -1  # face -1 (none) maps to cell -1
+    polys = [orient(shapely.simplify(merged[i], 0.0), sign=1.0) for i in order]
+    if exact:
+        fc = np.append(np.asarray(face_cell, dtype=np.int64), len(merged))  # index -1 -> "none"
+        o0, o1 = rank[fc[left]], rank[fc[right]]
+    else:
+        segs, o0, o1 = _owners_by_query(polys)
+    raw_edges = _edges(segs, o0, o1)
     raw_edges.sort(key=lambda e: (len(e[2]) == 1, e[2], e[0], e[1]))
     edges: list[Edge] = []
     by_cell: dict[int, list[int]] = defaultdict(list)
@@ -452,6 +492,5 @@ def decompose(polygon: Polygon) -> Decomposition:
     cells = []
     for i, p in enumerate(polys):
         ring = tuple((float(x), float(y)) for x, y in list(p.exterior.coords)[:-1])
-        c = p.centroid
-        cells.append(Cell(i, ring, tuple(by_cell[i]), float(p.area), (float(c.x), float(c.y))))
+        cells.append(Cell(i, ring, tuple(by_cell[i]), float(p.area), (float(cx[order[i]]), float(cy[order[i]]))))
     return Decomposition(tuple(cells), tuple(edges), n_reflex, len(cuts), len(faces))

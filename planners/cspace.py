@@ -99,32 +99,51 @@ def erode_free(free: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
 def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: float = SIMPLIFY_PX) -> MultiPolygon:
     """The union of the pixel squares of ``mask`` as polygons in world metres.
 
-    Runs of pixels in a row that repeat in the next rows are one rectangle, so an axis-aligned
-    building is the union of a few thousand boxes. Staircases of one-pixel steps (diagonal walls)
-    are then simplified to straight edges by at most ``simplify_px``.
+    OpenCV traces contours through pixel centres and cuts every concave corner diagonally; on the
+    mask scaled up two times, each traced vertex lies a quarter pixel inside the pixel edges, so
+    rounding it to the nearest pixel corner gives the exact outline (both ends of a cut corner
+    round to the same corner). Staircases of one-pixel steps (diagonal walls) are then simplified
+    to straight edges by at most ``simplify_px``.
     """
-    m = np.asarray(mask, dtype=np.int8)
+    m = np.ascontiguousarray(mask, dtype=np.uint8)
     if not m.any():
         return MultiPolygon()
-    h, w = m.shape
-    d = np.diff(np.pad(m, ((0, 0), (1, 1))), axis=1)
-    rs, c0 = np.nonzero(d == 1)
-    _, c1 = np.nonzero(d == -1)  # same row-major order: the i-th end closes the i-th start
-    order = np.lexsort((rs, c1, c0))
-    rs, c0, c1 = rs[order], c0[order], c1[order]
-    new_box = np.ones(len(rs), bool)
-    new_box[1:] = (c0[1:] != c0[:-1]) | (c1[1:] != c1[:-1]) | (rs[1:] != rs[:-1] + 1)
-    first = np.nonzero(new_box)[0]
-    last = np.append(first[1:], len(rs)) - 1
+    h = m.shape[0]
+    up = np.repeat(np.repeat(m, 2, axis=0), 2, axis=1)
+    contours, hierarchy = cv2.findContours(up, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    if hierarchy is None:
+        return MultiPolygon()
+    hier = hierarchy[0]
     res = grid.resolution_m_per_px
     x0, y0 = grid.origin_m
-    boxes = shapely.box(
-        x0 + c0[first] * res,
-        y0 + (h - rs[last] - 1) * res,
-        x0 + c1[first] * res,
-        y0 + (h - rs[first]) * res,
-    )
-    geom = shapely.union_all(boxes)
+
+    def ring(i: int) -> npt.NDArray[np.float64] | None:
+        c = np.floor((contours[i].reshape(-1, 2) + 0.5) / 2.0 + 0.5)
+        keep = np.ones(len(c), bool)
+        keep[1:] = np.any(c[1:] != c[:-1], axis=1)
+        c = c[keep]
+        if len(c) > 1 and np.array_equal(c[0], c[-1]):
+            c = c[:-1]
+        if len(c) < 3:
+            return None
+        return np.column_stack([x0 + c[:, 0] * res, y0 + (h - c[:, 1]) * res])
+
+    polys = []
+    for i, hh in enumerate(hier):
+        if hh[3] != -1:
+            continue
+        shell = ring(i)
+        if shell is None:
+            continue
+        holes = []
+        child = hh[2]
+        while child != -1:
+            r = ring(child)
+            if r is not None:
+                holes.append(r)
+            child = hier[child][0]
+        polys.append(Polygon(shell, holes))
+    geom = shapely.union_all([shapely.make_valid(p) for p in polys]) if len(polys) > 1 else shapely.make_valid(polys[0])
     if simplify_px > 0:
         geom = shapely.simplify(geom, simplify_px * res, preserve_topology=True)
     geom = shapely.make_valid(geom)
