@@ -48,7 +48,7 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None) -> dict[str, Any]:
         "edges": [{"kind": e.kind.value, "a": _pt(e.a), "b": _pt(e.b), "cells": list(e.cells)} for e in dec.edges],
         "visit_order": [c for c, _ in plan.order],
         "visit_order_dfs": list(plan.dfs_order),
-        "coverage": [{"cell": c, "path": [_pt(p) for p in plan.coverage[c][v].points]} for c, v in plan.order],
+        "coverage": [{"cell": c, "path": [_pt(p) for p in plan.coverage[c].path(v).points]} for c, v in plan.order],
         "stations": [_pt(p) for p in grid.stations_m],
         "start": _pt(plan.cspace.start_m),
         "cups": {"total": int(len(grid.cups_m)), "reachable": int(np.sum(plan.cups_reachable)), "unreachable": unreachable},

@@ -75,7 +75,7 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
     # The visiting order: the transit routes from each cell's exit to the next cell's entry.
     here = plan.cspace.start_m
     for c, v in plan.order:
-        path = plan.coverage[c][v]
+        path = plan.coverage[c].path(v)
         r = plan.roadmap.route(here, path.start)
         if len(r.points) > 1:
             cv2.polylines(img, [px(r.points)], False, _TRANSIT, s, cv2.LINE_AA, _SHIFT)

@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from planners.errors import ParameterError
 
-__all__ = ["CoveragePath", "boustrophedon", "boustrophedon_variants", "sweep_direction", "path_length", "clean_path"]
+__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "boustrophedon_variants", "sweep_direction", "path_length", "clean_path"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -143,20 +143,73 @@ def _boustrophedon_pair(v: Points, spacing_m: float) -> tuple[Points, Points, in
     m_cut_hi = np.searchsorted(md, offsets - 1e-9, side="left")
 
     def assemble(first_forward: bool) -> Points:
-        out: list[Points] = []
-        forward = first_forward
-        for j in range(lines):
-            if j > 0:
-                # The previous line ended on the side it ran towards.
-                if forward:  # previous ran backwards, ended on the -u side
-                    out.append(mp[m_cut[j - 1] : m_cut_hi[j]])
-                else:
-                    out.append(pp[p_cut[j - 1] : p_cut_hi[j]])
-            out.append(np.stack([lo[j], hi[j]]) if forward else np.stack([hi[j], lo[j]]))
-            forward = not forward
+        # Line j runs from lo to hi when forward; the join after it follows the side it ended on.
+        fwd = np.ones(lines, bool)
+        fwd[1::2] = False
+        if not first_forward:
+            fwd = ~fwd
+        ends = np.where(fwd[:, None, None], np.stack([lo, hi], axis=1), np.stack([hi, lo], axis=1))
+        if lines == 1:
+            return clean_path(ends[0])
+        # Joins: chain vertices strictly between consecutive lines, on the side just reached.
+        jp = [pp[p_cut[j - 1] : p_cut_hi[j]] if fwd[j - 1] else mp[m_cut[j - 1] : m_cut_hi[j]] for j in range(1, lines)]
+        if not any(len(x) for x in jp):
+            return clean_path(ends.reshape(-1, 2))
+        out: list[Points] = [ends[0]]
+        for j in range(1, lines):
+            out.append(jp[j - 1])
+            out.append(ends[j])
         return clean_path(np.concatenate(out))
 
     return assemble(True), assemble(False), lines, u
+
+
+@dataclass(frozen=True, eq=False)
+class CellCoverage:
+    """The coverage of one cell: the two distinct paths (variants 0 and 1) as arrays.
+
+    Variants 2 and 3 are 0 and 1 run backwards; :meth:`path` builds any of the four.
+    """
+
+    cell: int
+    p0: Points
+    p1: Points
+    lines: int
+    direction: XY
+
+    def _pts(self, variant: int) -> Points:
+        p = self.p1 if variant & 1 else self.p0
+        return p[::-1] if variant & 2 else p
+
+    def start(self, variant: int) -> XY:
+        p = self._pts(variant)[0]
+        return (float(p[0]), float(p[1]))
+
+    def end(self, variant: int) -> XY:
+        p = self._pts(variant)[-1]
+        return (float(p[0]), float(p[1]))
+
+    def length_m(self, variant: int) -> float:
+        return path_length(self.p1 if variant & 1 else self.p0)
+
+    def path(self, variant: int) -> CoveragePath:
+        pts = self._pts(variant)
+        return CoveragePath(self.cell, tuple(map(tuple, pts.tolist())), path_length(pts), self.lines, self.direction)
+
+    def __getitem__(self, variant: int) -> CoveragePath:
+        return self.path(variant)
+
+
+def cell_coverage(ring: Sequence[XY] | Points, spacing_m: float, *, cell: int = 0) -> CellCoverage:
+    """Boustrophedon paths of a convex cell (counter-clockwise ring, metres), all variants."""
+    if isinstance(spacing_m, bool) or not isinstance(spacing_m, (int, float)) or not math.isfinite(spacing_m) or spacing_m <= 0:
+        raise ParameterError("spacing_m", spacing_m, "a positive number of metres")
+    v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
+    if len(v) < 3:
+        pts = clean_path(v)
+        return CellCoverage(cell, pts, pts, 1, (1.0, 0.0))
+    p0, p1, lines, u = _boustrophedon_pair(v, float(spacing_m))
+    return CellCoverage(cell, p0, p1, lines, (float(u[0]), float(u[1])))
 
 
 def boustrophedon(
@@ -175,21 +228,12 @@ def boustrophedon(
     >>> p.lines, p.points[:3]
     (3, ((0.0, 0.0), (4.0, 0.0), (4.0, 0.5)))
     """
-    return boustrophedon_variants(ring, spacing_m, cell=cell)[variant]
+    if variant not in (0, 1, 2, 3):
+        raise ParameterError("variant", variant, "0, 1, 2 or 3")
+    return cell_coverage(ring, spacing_m, cell=cell).path(variant)
 
 
 def boustrophedon_variants(ring: Sequence[XY] | Points, spacing_m: float, *, cell: int = 0) -> tuple[CoveragePath, ...]:
     """All four variants of :func:`boustrophedon` from one computation of the sweep lines."""
-    if isinstance(spacing_m, bool) or not isinstance(spacing_m, (int, float)) or not math.isfinite(spacing_m) or spacing_m <= 0:
-        raise ParameterError("spacing_m", spacing_m, "a positive number of metres")
-    v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
-    if len(v) < 3:
-        pts = clean_path(v)
-        one = CoveragePath(cell, tuple(map(tuple, pts.tolist())), path_length(pts), 1, (1.0, 0.0))
-        return (one, one, one, one)
-    p0, p1, lines, u = _boustrophedon_pair(v, float(spacing_m))
-    direction = (float(u[0]), float(u[1]))
-    out = []
-    for pts in (p0, p1, p0[::-1], p1[::-1]):
-        out.append(CoveragePath(cell, tuple(map(tuple, pts.tolist())), path_length(pts), lines, direction))
-    return tuple(out)
+    cov = cell_coverage(ring, spacing_m, cell=cell)
+    return tuple(cov.path(v) for v in range(4))

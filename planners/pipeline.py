@@ -17,7 +17,7 @@ import shapely
 from shapely.geometry import Point
 
 from planners.cells import Decomposition, decompose
-from planners.coverage import CoveragePath, boustrophedon_variants
+from planners.coverage import CellCoverage, CoveragePath, cell_coverage
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError
 from planners.maps import GridMap
@@ -77,8 +77,8 @@ class Plan:
     start_cell: int
     cells_to_cover: tuple[int, ...]
     """The cells connected to the start cell (all of them, unless the outline pinches)."""
-    coverage: dict[int, tuple[CoveragePath, ...]]
-    """Per cell, its :data:`VARIANTS` equivalent coverage paths."""
+    coverage: dict[int, CellCoverage]
+    """Per cell, its coverage paths (``coverage[c].path(v)`` for variant ``v``)."""
     dfs_order: tuple[int, ...]
     order: tuple[tuple[int, int], ...]
     """The default visiting order: ``(cell, variant of its coverage path)``."""
@@ -89,11 +89,11 @@ class Plan:
 
     @property
     def coverage_length_m(self) -> float:
-        return float(sum(self.coverage[c][v].length_m for c, v in self.order))
+        return float(sum(self.coverage[c].length_m(v) for c, v in self.order))
 
     def paths(self) -> list[CoveragePath]:
         """Coverage paths in visiting order."""
-        return [self.coverage[c][v] for c, v in self.order]
+        return [self.coverage[c].path(v) for c, v in self.order]
 
     def stats(self) -> dict[str, float | int]:
         cs, d = self.cspace, self.decomposition
@@ -180,16 +180,16 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     times["roadmap"] = t3 - t2
     say("coverage")
     spacing = options.spacing
-    coverage = {c: boustrophedon_variants(dec.cells[c].polygon, spacing, cell=c) for c in todo}
+    coverage = {c: cell_coverage(dec.cells[c].polygon, spacing, cell=c) for c in todo}
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3
     say("order")
     dfs = rm.dfs_order(start_cell)
-    transit_dfs = _transit(rm, cs.start_m, [(coverage[c][0].start, coverage[c][0].end) for c in dfs])
-    entries = {c: [p.start for p in coverage[c]] for c in todo}
-    exits = {c: [p.end for p in coverage[c]] for c in todo}
+    transit_dfs = _transit(rm, cs.start_m, [(coverage[c].start(0), coverage[c].end(0)) for c in dfs])
+    entries = {c: [coverage[c].start(v) for v in range(VARIANTS)] for c in todo}
+    exits = {c: [coverage[c].end(v) for v in range(VARIANTS)] for c in todo}
     order = rm.greedy_order(cs.start_m, entries, exits)
-    transit = _transit(rm, cs.start_m, [(coverage[c][v].start, coverage[c][v].end) for c, v in order])
+    transit = _transit(rm, cs.start_m, [(coverage[c].start(v), coverage[c].end(v)) for c, v in order])
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("cups")
