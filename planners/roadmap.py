@@ -189,6 +189,11 @@ class RoadMap:
         astar = target is not None
         g: dict[int, float] = {}
         parent: dict[int, int] = {}
+        # The cell through which each point was reached. Points of one convex cell are all joined
+        # by straight lines, so a shortest path never takes two steps in a row inside one cell
+        # (the triangle inequality): a point reached through a cell need not relax that cell
+        # again. A corridor with a hundred doors is then relaxed once, not once per door.
+        via: dict[int, int] = {}
         heap: list[tuple[float, float, int]] = []
         sx, sy = start
         for c in start_cells:
@@ -197,7 +202,9 @@ class RoadMap:
                 if dk < g.get(k, math.inf):
                     g[k] = dk
                     parent[k] = -1
+                    via[k] = c
                     heap.append((dk + (math.hypot(xs[k] - tx, ys[k] - ty) if astar else 0.0), dk, k))
+        starts = set(start_cells)
         heapq.heapify(heap)
         done: set[int] = set()
         best, best_k = bound, -1
@@ -212,8 +219,10 @@ class RoadMap:
             gc = goal_cost(k)
             if gc is not None and gk + gc < best:
                 best, best_k = gk + gc, k
-            kx, ky, ke = xs[k], ys[k], node_edge[k]
+            kx, ky, ke, came = xs[k], ys[k], node_edge[k], via[k]
             for c in edge_cells[ke]:
+                if c == came or (parent[k] == -1 and c in starts):
+                    continue
                 for j in cell_nodes[c]:
                     if node_edge[j] == ke or j in done:
                         continue
@@ -221,6 +230,7 @@ class RoadMap:
                     if dj < g.get(j, math.inf):
                         g[j] = dj
                         parent[j] = k
+                        via[j] = c
                         push(heap, (dj + (hypot(xs[j] - tx, ys[j] - ty) if astar else 0.0), dj, j))
         return best, best_k, parent
 
