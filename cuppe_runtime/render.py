@@ -44,9 +44,6 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
     img = np.empty((grid.height_px, grid.width_px, 3), np.uint8)
     img[:] = _WALL
     img[grid.free] = _FLOOR
-    if grid.image is not None:
-        raw = grid.image
-        img[(raw >= 128) & (raw <= 132)] = _ELEVATOR
     img = cv2.resize(img, (grid.width_px * s, grid.height_px * s), interpolation=cv2.INTER_NEAREST)
 
     def px(xy: npt.ArrayLike) -> npt.NDArray[np.int32]:
@@ -59,7 +56,11 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
     for c in dec.cells:
         cv2.fillPoly(overlay, [px(c.polygon)], tuple(int(v) for v in colours[c.id]), cv2.LINE_AA, _SHIFT)
     img = cv2.addWeighted(overlay, 0.55, img, 0.45, 0)
-    img[~np.repeat(np.repeat(grid.free, s, 0), s, 1)] = _WALL
+    blocked = ~np.repeat(np.repeat(grid.free, s, 0), s, 1)
+    img[blocked] = _WALL
+    if grid.image is not None:
+        lift = np.repeat(np.repeat((grid.image >= 128) & (grid.image <= 132), s, 0), s, 1)
+        img[lift & blocked] = _ELEVATOR
     thin = max(1, s // 2)
     for path in plan.paths():
         cv2.polylines(img, [px(path.points)], False, _PATH, thin, cv2.LINE_AA, _SHIFT)
@@ -107,6 +108,7 @@ def _legend(img: npt.NDArray[np.uint8], plan: Plan, s: int) -> npt.NDArray[np.ui
         (_CUP_OK, "cup, reachable", "dot"),
         (_CUP_NO, "cup, unreachable", "cross"),
         (_STATION, "unload station / start", "box"),
+        (_ELEVATOR, "elevator (not drivable)", "box"),
     ]
     text = (
         f"{st['cells']} cells, {st['soft_edges']} soft edges | coverage {st['coverage_length_m']:.0f} m | "
