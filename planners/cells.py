@@ -331,21 +331,26 @@ def _face_sides(faces: list[Polygon], segs: npt.NDArray[np.float64]) -> tuple[np
     """For every noded segment ``p -> q``, the face on its left and on its right (-1: none).
 
     Face rings are made of the noded segments themselves, so a directed segment of a
-    counter-clockwise ring has that face on its left.
+    counter-clockwise ring has that face on its left. Matched by sorting integer keys (1e-7 m).
     """
-    side: dict[tuple[tuple[int, int], tuple[int, int]], int] = {}
-    for f, poly in enumerate(faces):
-        ring = orient(poly, sign=1.0).exterior.coords
-        ks = [_key(x, y) for x, y in ring]
-        for p, q in zip(ks, ks[1:]):
-            side[(p, q)] = f
-    left = np.full(len(segs), -1, np.int64)
-    right = np.full(len(segs), -1, np.int64)
-    for i, ((px, py), (qx, qy)) in enumerate(segs.tolist()):
-        kp, kq = _key(px, py), _key(qx, qy)
-        left[i] = side.get((kp, kq), -1)
-        right[i] = side.get((kq, kp), -1)
-    return left, right
+    if not faces or len(segs) == 0:
+        return np.full(len(segs), -1, np.int64), np.full(len(segs), -1, np.int64)
+    rings = shapely.get_exterior_ring(shapely.orient_polygons(np.array(faces, dtype=object)))
+    coords, idx = shapely.get_coordinates(rings, return_index=True)
+    same = idx[1:] == idx[:-1]
+    k = np.round(coords * 1e7).astype(np.int64)
+    f_rows = np.concatenate([k[:-1][same], k[1:][same]], axis=1)
+    f_face = idx[:-1][same]
+    ks = np.round(segs.reshape(-1, 4) * 1e7).astype(np.int64)
+    fwd = ks
+    rev = ks[:, [2, 3, 0, 1]]
+    rows = np.concatenate([f_rows, fwd, rev])
+    _, inv = np.unique(rows, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    nf, ns = len(f_rows), len(ks)
+    face_of = np.full(int(inv.max()) + 1, -1, np.int64)
+    face_of[inv[:nf]] = f_face
+    return face_of[inv[nf : nf + ns]], face_of[inv[nf + ns :]]
 
 
 def _merge(
@@ -473,7 +478,7 @@ def decompose(polygon: Polygon) -> Decomposition:
     rank = np.zeros(len(merged) + 1, np.int64)
     rank[np.asarray(order, dtype=np.int64)] = np.arange(len(merged))
     rank[-1] = -1  # face -1 (none) maps to cell -1
-    polys = [orient(shapely.simplify(merged[i], 0.0), sign=1.0) for i in order]
+    polys = list(shapely.orient_polygons(shapely.simplify(np.array([merged[i] for i in order], dtype=object), 0.0)))
     if exact:
         fc = np.append(np.asarray(face_cell, dtype=np.int64), len(merged))  # index -1 -> "none"
         o0, o1 = rank[fc[left]], rank[fc[right]]
@@ -489,8 +494,12 @@ def decompose(polygon: Polygon) -> Decomposition:
         edges.append(Edge(eid, a, b, kind, own))
         for c in own:
             by_cell[c].append(eid)
+    coords, idx = shapely.get_coordinates(shapely.get_exterior_ring(np.array(polys, dtype=object)), return_index=True)
+    bounds = np.searchsorted(idx, np.arange(len(polys) + 1))
+    xy = coords.tolist()
+    areas = shapely.area(np.array(polys, dtype=object)).tolist()
     cells = []
-    for i, p in enumerate(polys):
-        ring = tuple((float(x), float(y)) for x, y in list(p.exterior.coords)[:-1])
-        cells.append(Cell(i, ring, tuple(by_cell[i]), float(p.area), (float(cx[order[i]]), float(cy[order[i]]))))
+    for i in range(len(polys)):
+        ring = tuple((x, y) for x, y in xy[bounds[i] : bounds[i + 1] - 1])
+        cells.append(Cell(i, ring, tuple(by_cell[i]), areas[i], (float(cx[order[i]]), float(cy[order[i]]))))
     return Decomposition(tuple(cells), tuple(edges), n_reflex, len(cuts), len(faces))

@@ -8,7 +8,7 @@ from cuppe_runtime.cli._args import check_output, nonneg_int
 from planners.buildings import MIN_HEIGHT_PX, MIN_WIDTH_PX, generate_building
 from planners.maps import write_pgm
 
-SUMMARY = "generate a synthetic building map (seeded, deterministic) as a PGM"
+SUMMARY = "draw a synthetic building map (PGM, seeded)"
 DESCRIPTION = """\
 Draw a synthetic institute building in the assignment's pixel format (0 wall, 255 free, 150 cup,
 100 unload station, 128-132 elevator, 10 px per metre): a canteen with two stations, a large

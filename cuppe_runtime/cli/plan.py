@@ -11,7 +11,7 @@ from cuppe_runtime.plan_io import plan_to_dict, write_json
 from planners.maps import load_map
 from planners.pipeline import TASKS, PlanOptions, plan
 
-SUMMARY = "plan a map offline: cells, road map, coverage paths, visiting order; statistics, JSON, PNG"
+SUMMARY = "plan a map offline: cells, routes, coverage, order"
 DESCRIPTION = """\
 Plan the whole coverage of a building map offline: the configuration space of the robot, its
 convex cells with hard and soft edges, the road map, a boustrophedon path per cell and the order
