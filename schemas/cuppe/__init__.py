@@ -1,0 +1,1 @@
+"""The ``cuppe`` protobuf package."""
