@@ -1,0 +1,187 @@
+"""planners.cells: convex cells with hard and soft edges that tile the configuration space."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from planners.cells import Decomposition, EdgeKind, decompose, is_convex
+from planners.cspace import ConfigSpace, build_cspace
+from planners.maps import GridMap
+from tests.planners.random_maps import random_cspace, rectilinear_maps
+
+ON = 1e-7  # metres: how far an edge may be from the border it lies on
+
+
+def cells_of(grid: GridMap) -> tuple[ConfigSpace, Decomposition]:
+    cs = build_cspace(grid)
+    return cs, decompose(cs.polygon)
+
+
+def on(geom: BaseGeometry, line: LineString) -> bool:
+    return bool(geom.buffer(ON).covers(line))
+
+
+# --------------------------------------------------------------------------- the shared maps
+
+
+def test_square_room_is_one_cell(square: GridMap) -> None:
+    cs, d = cells_of(square)
+    assert len(d.cells) == 1
+    assert len(d.soft_edges) == 0
+    assert len(d.edges) == 4
+    assert d.reflex_vertices == 0
+    cell = d.cells[0]
+    assert cell.id == 0
+    assert cell.area_m2 == pytest.approx(10.24)
+    assert cell.centroid == pytest.approx((3.0, 3.0))
+    assert sorted(cell.edges) == [0, 1, 2, 3]
+    assert all(e.kind is EdgeKind.HARD and e.cells == (0,) for e in d.edges)
+    assert sum(e.length_m for e in d.edges) == pytest.approx(4 * 3.2)
+
+
+def test_l_shape_is_two_cells(l_shape: GridMap) -> None:
+    cs, d = cells_of(l_shape)
+    assert len(d.cells) == 2
+    assert len(d.soft_edges) == 1
+    assert d.reflex_vertices == 1
+    (soft,) = d.soft_edges
+    assert soft.cells == (0, 1)
+    assert soft.length_m == pytest.approx(1.2)  # the cut across the 1.2 m wide arm
+    assert sorted(c.area_m2 for c in d.cells) == pytest.approx([4.8, 6.24])
+    # one end of the soft edge is the reflex corner of the L
+    assert any(np.allclose(p, (2.6, 2.6)) for p in (soft.a, soft.b))
+
+
+def test_room_with_a_pillar_is_four_cells(pillar: GridMap) -> None:
+    # The fewest convex pieces of a square ring is four: a convex piece that avoids the (convex)
+    # pillar lies on one side of a line past the pillar, so it can border at most one of the
+    # pillar's four sides along their middles. The four pieces form a cycle of four soft edges.
+    cs, d = cells_of(pillar)
+    assert len(d.cells) == 4
+    assert len(d.soft_edges) == 4
+    assert d.reflex_vertices == 4
+    assert sum(c.area_m2 for c in d.cells) == pytest.approx(23.8)
+    degree = {c.id: len(d.neighbours(c.id)) for c in d.cells}
+    assert degree == {0: 2, 1: 2, 2: 2, 3: 2}
+
+
+def test_two_rooms_and_a_door_are_three_cells(two_rooms: GridMap) -> None:
+    cs, d = cells_of(two_rooms)
+    assert len(d.cells) == 3
+    assert len(d.soft_edges) == 2
+    # ids in reading order of the centroids: left room, door passage, right room
+    assert [c.centroid for c in d.cells] == [pytest.approx((3.0, 3.0)), pytest.approx((5.5, 3.0)), pytest.approx((8.0, 3.0))]
+    assert [c.area_m2 for c in d.cells] == pytest.approx([10.24, 0.36, 10.24])
+    soft = sorted(d.soft_edges, key=lambda e: e.midpoint)
+    assert [e.cells for e in soft] == [(0, 1), (1, 2)]
+    assert [e.midpoint for e in soft] == [pytest.approx((4.6, 3.0)), pytest.approx((6.4, 3.0))]
+    assert [e.length_m for e in soft] == pytest.approx([0.2, 0.2])
+    assert sorted(n for n, _ in d.neighbours(1)) == [0, 2]
+    assert {e.other(1) for e in soft} == {0, 2}
+
+
+def test_cell_rings(pillar: GridMap) -> None:
+    cs, d = cells_of(pillar)
+    for c in d.cells:
+        ring = np.asarray(c.polygon)
+        assert c.polygon[0] != c.polygon[-1]  # first point not repeated
+        assert Polygon(ring).exterior.is_ccw
+        assert c.shape().area == pytest.approx(c.area_m2)
+        # no collinear vertices
+        u, w = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+        turn = (ring - u)[:, 0] * (w - ring)[:, 1] - (ring - u)[:, 1] * (w - ring)[:, 0]
+        assert (turn > 1e-12).all()
+
+
+def test_locate(two_rooms: GridMap) -> None:
+    cs, d = cells_of(two_rooms)
+    assert d.locate((2.0, 2.0)) == 0
+    assert d.locate((5.5, 3.0)) == 1
+    assert d.locate((4.6, 3.0)) == 0  # on the shared border: the lower id
+    assert d.locate((0.5, 0.5)) is None
+
+
+def test_decompose_polygon_with_hole() -> None:
+    ring = Polygon([(0, 0), (6, 0), (6, 6), (0, 6)], [[(2, 2), (2, 4), (4, 4), (4, 2)]])
+    d = decompose(ring)
+    assert len(d.cells) == 4
+    assert len(d.soft_edges) == 4
+    assert sum(c.area_m2 for c in d.cells) == pytest.approx(32.0)
+
+
+def test_decompose_rectangle_doctest() -> None:
+    d = decompose(Polygon([(0, 0), (4, 0), (4, 3), (0, 3)]))
+    assert (len(d.cells), len(d.soft_edges)) == (1, 0)
+
+
+def test_decompose_empty() -> None:
+    d = decompose(Polygon())
+    assert d.cells == () and d.edges == ()
+
+
+class TestIsConvex:
+    def test_square(self) -> None:
+        assert is_convex(Polygon([(0, 0), (1, 0), (1, 1), (0, 1)]))
+
+    def test_arrow(self) -> None:
+        assert not is_convex(Polygon([(0, 0), (2, 0), (2, 2), (1, 1), (0, 2)]))
+
+    def test_hole(self) -> None:
+        assert not is_convex(Polygon([(0, 0), (3, 0), (3, 3), (0, 3)], [[(1, 1), (1, 2), (2, 2), (2, 1)]]))
+
+    def test_empty(self) -> None:
+        assert not is_convex(Polygon())
+
+
+# --------------------------------------------------------------------------- properties
+
+
+@settings(max_examples=40)
+@given(rectilinear_maps())
+def test_property_decomposition(case: tuple[np.ndarray, float, tuple[int, int]]) -> None:
+    cs = random_cspace(case)
+    poly = cs.polygon
+    d = decompose(poly)
+    cells = [c.shape() for c in d.cells]
+    assert len(cells) >= 1
+    assert [c.id for c in d.cells] == list(range(len(d.cells)))
+
+    # every cell convex, counter-clockwise, first point not repeated
+    for c, shape in zip(d.cells, cells):
+        assert is_convex(shape), c
+        assert shape.exterior.is_ccw
+        assert c.polygon[0] != c.polygon[-1]
+
+    # the cells tile the configuration space: equal areas and an equal union means no overlaps
+    total = sum(c.area for c in cells)
+    union = shapely.union_all(cells)
+    assert total == pytest.approx(poly.area, rel=1e-6)
+    assert union.area == pytest.approx(poly.area, rel=1e-6)
+    assert union.symmetric_difference(poly).area <= 1e-6 * poly.area
+
+    for e in d.edges:
+        seg = LineString([e.a, e.b])
+        assert e.length_m > 0
+        for c in e.cells:
+            assert e.id in d.cells[c].edges
+        if e.kind is EdgeKind.SOFT:
+            # shared by exactly two cells, on both their borders, inside the space
+            assert len(e.cells) == 2 and e.cells[0] < e.cells[1], e
+            for c in e.cells:
+                assert on(cells[c].exterior, seg), (e, c)
+            assert poly.buffer(ON).covers(seg), e
+        else:
+            # on an obstacle: the border of the configuration space, and of its one cell
+            assert len(e.cells) == 1, e
+            assert on(poly.boundary, seg), e
+            assert on(cells[e.cells[0]].exterior, seg), e
+
+    # the edges of a cell make up its whole border
+    for c, shape in zip(d.cells, cells):
+        border = shapely.union_all([LineString([d.edges[i].a, d.edges[i].b]) for i in c.edges])
+        assert border.length == pytest.approx(shape.exterior.length, rel=1e-9)

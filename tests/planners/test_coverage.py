@@ -1,0 +1,170 @@
+"""planners.coverage: boustrophedon paths over convex cells."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from shapely.geometry import LineString, MultiPoint, Point, Polygon
+from shapely.geometry.polygon import orient
+
+from planners.coverage import boustrophedon, clean_path, path_length
+from planners.errors import ParameterError
+
+RECT_4x1 = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (0.0, 1.0)]
+
+
+class TestRectangle:
+    def test_three_lines_thirteen_metres(self) -> None:
+        p = boustrophedon(RECT_4x1, 0.5)
+        assert p.lines == 3
+        assert p.length_m == 13.0
+        assert p.direction == (1.0, 0.0)
+        assert p.points == ((0.0, 0.0), (4.0, 0.0), (4.0, 0.5), (0.0, 0.5), (0.0, 1.0), (4.0, 1.0))
+        assert (p.start, p.end) == ((0.0, 0.0), (4.0, 1.0))
+        assert p.cell == 0
+
+    def test_spacing_that_does_not_divide_the_width(self) -> None:
+        p = boustrophedon(RECT_4x1, 0.3)
+        # ceil(1 / 0.3) + 1 = 5 lines, evenly 0.25 m apart
+        assert p.lines == 5
+        assert p.length_m == pytest.approx(5 * 4 + 4 * 0.25)
+        assert sorted({y for _, y in p.points}) == pytest.approx([0.0, 0.25, 0.5, 0.75, 1.0])
+
+    def test_spacing_equal_to_the_width(self) -> None:
+        p = boustrophedon(RECT_4x1, 1.0)
+        assert p.lines == 2
+        assert p.length_m == pytest.approx(9.0)
+
+    def test_spacing_wider_than_the_cell(self) -> None:
+        p = boustrophedon(RECT_4x1, 2.0)
+        assert p.lines == 2  # the first and the last line are on the boundary
+        assert p.points == ((0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (0.0, 1.0))
+
+    def test_lines_run_along_the_long_side(self) -> None:
+        p = boustrophedon([(0.0, 0.0), (1.0, 0.0), (1.0, 4.0), (0.0, 4.0)], 0.5)
+        assert p.lines == 3
+        assert p.length_m == pytest.approx(13.0)
+        assert abs(p.direction[0]) == pytest.approx(0.0) and abs(p.direction[1]) == pytest.approx(1.0)
+
+    def test_variants(self) -> None:
+        v = [boustrophedon(RECT_4x1, 0.5, variant=i, cell=7) for i in range(4)]
+        assert v[1].points == ((4.0, 0.0), (0.0, 0.0), (0.0, 0.5), (4.0, 0.5), (4.0, 1.0), (0.0, 1.0))
+        assert v[2].points == v[0].points[::-1]
+        assert v[3].points == v[1].points[::-1]
+        assert all(p.length_m == 13.0 and p.lines == 3 and p.cell == 7 for p in v)
+
+
+def test_triangle() -> None:
+    # narrowest across the hypotenuse: height 2.4 m, so ceil(2.4 / 1) + 1 = 4 lines parallel to it,
+    # of lengths 5, 10/3, 5/3 and 0, joined along the two legs (1 + 4/3 + 1 m)
+    p = boustrophedon([(0.0, 0.0), (4.0, 0.0), (0.0, 3.0)], 1.0)
+    assert p.lines == 4
+    assert abs(p.direction[0]) == pytest.approx(0.8) and abs(p.direction[1]) == pytest.approx(0.6)
+    assert p.direction[0] * p.direction[1] < 0
+    assert p.length_m == pytest.approx(5 + 10 / 3 + 5 / 3 + 1 + 4 / 3 + 1)
+
+
+def test_degenerate_rings() -> None:
+    assert boustrophedon([(0.0, 0.0), (1.0, 0.0)], 0.5).points == ((0.0, 0.0), (1.0, 0.0))
+    assert boustrophedon([(0.0, 0.0), (0.0, 0.0)], 0.5).length_m == 0.0
+
+
+@pytest.mark.parametrize("spacing", [0, -0.5, float("nan"), float("inf"), "0.5", True, None])
+def test_bad_spacing(spacing: object) -> None:
+    with pytest.raises(ParameterError, match=re.escape(f"spacing_m must be a positive number of metres, got {spacing!r}")) as exc:
+        boustrophedon(RECT_4x1, spacing)  # type: ignore[arg-type]
+    assert exc.value.value is spacing or (isinstance(spacing, float) and math.isnan(spacing))
+
+
+class TestCleanPath:
+    def test_doctest(self) -> None:
+        assert clean_path(np.array([[0, 0], [0, 0], [1, 0], [2, 0], [2, 1.0]])).tolist() == [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]
+
+    def test_a_turn_back_is_kept(self) -> None:
+        pts = np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
+        assert clean_path(pts).tolist() == pts.tolist()
+
+    def test_empty_and_single(self) -> None:
+        assert clean_path(np.empty((0, 2))).shape == (0, 2)
+        assert clean_path(np.array([[1.0, 2.0], [1.0, 2.0]])).tolist() == [[1.0, 2.0]]
+
+    def test_long_straight_run(self) -> None:
+        n = 200_000
+        pts = np.repeat(np.stack([np.arange(n, dtype=float), np.zeros(n)], axis=1), 2, axis=0)
+        assert clean_path(pts).tolist() == [[0.0, 0.0], [n - 1.0, 0.0]]
+
+
+def test_path_length() -> None:
+    assert path_length([(0, 0), (3, 4), (3, 5)]) == 6.0
+    assert path_length([(1, 1)]) == 0.0
+    assert path_length(np.empty((0, 2))) == 0.0
+
+
+# --------------------------------------------------------------------------- convex cells
+
+
+def width(ring: np.ndarray) -> float:
+    """Minimum width of a convex polygon: over its edges, the depth of the far vertex."""
+    best = math.inf
+    for i in range(len(ring)):
+        e = ring[(i + 1) % len(ring)] - ring[i]
+        n = np.array([-e[1], e[0]]) / np.hypot(*e)
+        best = min(best, float(((ring - ring[i]) @ n).max()))
+    return best
+
+
+@st.composite
+def convex_cells(draw: st.DrawFn) -> list[tuple[float, float]]:
+    pts = draw(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=3, max_size=10))
+    hull = MultiPoint(pts).convex_hull
+    assume(isinstance(hull, Polygon) and hull.area > 0.05)
+    hull = orient(shapely.simplify(hull, 0.0), 1.0)
+    ring = np.asarray(hull.exterior.coords)[:-1]
+    assume(min(np.hypot(*(np.roll(ring, -1, axis=0) - ring).T)) > 1e-3)
+    return [(float(x), float(y)) for x, y in ring]
+
+
+@settings(max_examples=60)
+@given(convex_cells(), st.floats(0.1, 2.0), st.integers(0, 3))
+def test_property_convex_cell(ring: list[tuple[float, float]], spacing: float, variant: int) -> None:
+    cell = Polygon(ring)
+    p = boustrophedon(ring, spacing, variant=variant)
+    line = LineString(p.points)
+    assert cell.buffer(1e-7).covers(line)
+    assert p.length_m == pytest.approx(line.length)
+    assert p.lines == math.ceil(width(np.asarray(ring)) / spacing - 1e-9) + 1
+    # starts and ends on the cell's boundary
+    assert cell.exterior.distance(Point(p.start)) < 1e-7
+    assert cell.exterior.distance(Point(p.end)) < 1e-7
+    # no repeated points, no point in the middle of a straight run
+    pts = np.asarray(p.points)
+    assert clean_path(pts).tolist() == pts.tolist()
+    # the four variants are the two paths and their reverses
+    twin = boustrophedon(ring, spacing, variant=variant ^ 2)
+    assert twin.points == p.points[::-1]
+
+
+@pytest.mark.xfail(raises=AssertionError, reason="BUG: on a non-rectangular cell, points of the cell are farther than spacing/2 from the path: the disc does not sweep the cell", strict=True)
+def test_every_point_of_a_pentagon_is_within_half_a_spacing() -> None:
+    # A 4 x 1 m rectangle with a point on its right side. The module promises that with the
+    # spacing at most twice the robot radius "the cell and the strip between it and its walls are
+    # swept"; (4.3, 0.9) is 0.32 m from the path for a 0.5 m spacing.
+    ring = [(0.0, 0.0), (4.0, 0.0), (5.0, 0.25), (4.0, 1.0), (0.0, 1.0)]
+    p = boustrophedon(ring, 0.5)
+    assert LineString(p.points).distance(Point(4.3, 0.9)) <= 0.25 + 1e-9
+
+
+@pytest.mark.xfail(raises=AssertionError, reason="BUG: the joins alternate sides, so the path does not follow every side of the cell (the strip along the walls is not swept)", strict=True)
+def test_path_follows_every_side_of_a_rectangle() -> None:
+    # The module docstring: "the robot's centre follows every side of the cell". (4, 0.75) on the
+    # right side lies between lines 2 and 3, which are joined on the left side.
+    p = boustrophedon(RECT_4x1, 0.5)
+    line = LineString(p.points)
+    assert line.distance(Point(4.0, 0.75)) < 1e-9
+    assert line.distance(Point(0.0, 0.25)) < 1e-9

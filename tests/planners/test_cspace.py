@@ -1,0 +1,187 @@
+"""planners.cspace: the robot's configuration space, its reachable part and the start."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+from planners.cspace import build_cspace
+from planners.errors import MapContentError, ParameterError, PlannerError, StationError
+from planners.maps import GridMap, grid_from_image, load_map, write_pgm
+
+
+def grid(img: np.ndarray, name: str = "test.pgm") -> GridMap:
+    return grid_from_image(img, source=name)
+
+
+class TestSquareRoom:
+    def test_default_radius(self, square: GridMap) -> None:
+        cs = build_cspace(square)
+        assert cs.robot_radius_m == 0.4
+        assert cs.clearance_px == 4
+        # the 40 x 40 px room shrunk by 4 px on every side
+        assert cs.mask.sum() == 32 * 32
+        assert cs.mask[14:46, 14:46].all()
+        np.testing.assert_array_equal(cs.reachable_mask, cs.mask)
+        assert cs.polygon.bounds == pytest.approx((1.4, 1.4, 4.6, 4.6))
+        assert cs.area_m2 == pytest.approx(3.2 * 3.2)
+        assert cs.polygon.exterior.is_ccw
+        assert len(cs.polygon.interiors) == 0
+        assert cs.start_m == pytest.approx((3.05, 2.95))
+        assert cs.start_station == 0
+        assert cs.unreachable == ()
+        assert cs.stations_reachable == (True,)
+
+    @pytest.mark.parametrize(
+        ("radius", "k"),
+        [(0.05, 1), (0.1, 1), (0.25, 3), (0.3, 3), (0.4, 4), (0.41, 5), (0.5, 5)],
+    )
+    def test_clearance_is_ceil_of_radius_over_resolution(self, square: GridMap, radius: float, k: int) -> None:
+        cs = build_cspace(square, robot_radius_m=radius)
+        assert cs.clearance_px == k
+        side = 40 - 2 * k
+        assert cs.mask.sum() == side * side
+        lo, hi = 1.0 + k * 0.1, 5.0 - k * 0.1
+        assert cs.polygon.bounds == pytest.approx((lo, lo, hi, hi))
+
+    def test_explicit_start(self, square: GridMap) -> None:
+        cs = build_cspace(square, start_m=(2.0, 4.0))
+        assert cs.start_m == (2.0, 4.0)
+        assert cs.start_station is None
+
+    def test_map_start_is_used(self, square_img: np.ndarray) -> None:
+        g = grid_from_image(square_img, start_m=(2.0, 2.5))
+        cs = build_cspace(g)
+        assert cs.start_m == (2.0, 2.5)
+        assert cs.start_station is None
+
+
+def test_pillar_is_a_hole(pillar: GridMap) -> None:
+    cs = build_cspace(pillar)
+    assert len(cs.polygon.interiors) == 1
+    hole = shapely.Polygon(cs.polygon.interiors[0])
+    assert hole.bounds == pytest.approx((3.1, 3.1, 4.9, 4.9))
+    assert not cs.polygon.interiors[0].is_ccw
+    assert cs.polygon.exterior.is_ccw
+    assert cs.area_m2 == pytest.approx(5.2 * 5.2 - 1.8 * 1.8)
+
+
+def test_l_shape(l_shape: GridMap) -> None:
+    cs = build_cspace(l_shape)
+    assert cs.area_m2 == pytest.approx(1.2 * 5.2 + 4.0 * 1.2)
+    assert cs.polygon.bounds == pytest.approx((1.4, 1.4, 6.6, 6.6))
+    assert len(cs.polygon.exterior.coords) == 7  # six corners, closed
+
+
+class TestDoors:
+    def test_one_metre_door_joins_the_rooms(self, two_rooms: GridMap) -> None:
+        cs = build_cspace(two_rooms)
+        # two 3.2 x 3.2 m rooms and a 1.8 x 0.2 m passage through the door
+        assert cs.area_m2 == pytest.approx(2 * 3.2 * 3.2 + 1.8 * 0.2)
+        assert cs.unreachable == ()
+
+    def test_door_one_pixel_too_narrow(self, two_rooms_img: np.ndarray) -> None:
+        img = two_rooms_img
+        img[34, 50:60] = 0  # the door is now 9 px: a one-pixel strip of cspace, which is removed
+        cs = build_cspace(grid(img))
+        assert cs.area_m2 == pytest.approx(3.2 * 3.2)
+        assert len(cs.unreachable) == 1
+        assert cs.unreachable[0].area_m2 == pytest.approx(3.2 * 3.2)
+        assert cs.unreachable[0].centroid_m == pytest.approx((8.0, 3.0))
+
+    def test_door_narrower_than_robot(self, two_rooms: GridMap) -> None:
+        cs = build_cspace(two_rooms, robot_radius_m=0.5)
+        assert len(cs.unreachable) == 1
+        assert cs.mask.sum() == 2 * 30 * 30
+        assert cs.reachable_mask.sum() == 30 * 30
+
+    def test_station_behind_closed_door_is_not_reachable(self, two_rooms_img: np.ndarray) -> None:
+        img = two_rooms_img
+        img[25:35, 50:60] = 0
+        img[30, 80] = 100
+        cs = build_cspace(grid(img))
+        assert cs.stations_reachable == (True, False)
+        assert cs.unreachable[0].centroid_m == pytest.approx((8.0, 3.0))
+
+
+def test_one_pixel_wall_stays_a_wall(square_img: np.ndarray) -> None:
+    img = square_img
+    img[10:50, 35] = 0
+    cs = build_cspace(grid(img))
+    # left: cols 10..34 -> cspace cols 14..30; right: cols 36..49 -> cspace cols 40..45
+    assert cs.reachable_mask.sum() == 17 * 32
+    assert cs.mask.sum() == 17 * 32 + 6 * 32
+    assert len(cs.unreachable) == 1
+    assert cs.unreachable[0].area_m2 == pytest.approx(0.6 * 3.2)
+    assert cs.unreachable[0].centroid_m == pytest.approx((4.3, 3.0))
+
+
+class TestStart:
+    def test_station_close_to_a_wall_moves_to_the_nearest_cspace_pixel(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[30, 30] = 255
+        img[30, 11] = 100  # 0.1 m from the wall; the cspace starts at col 14
+        cs = build_cspace(grid(img))
+        assert cs.start_m == pytest.approx((1.45, 2.95))
+        assert cs.polygon.covers(shapely.Point(cs.start_m))
+        assert cs.start_station == 0
+
+    def test_station_exactly_one_metre_away(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[30, 30] = 255
+        img[30, 4] = 100  # inside the wall, 10 px from cspace col 14
+        assert build_cspace(grid(img)).start_m == pytest.approx((1.45, 2.95))
+
+    def test_station_walled_in(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[30, 30] = 255
+        img[30, 3] = 100  # 11 px = 1.1 m from the nearest cspace pixel
+        with pytest.raises(StationError, match=re.escape("walled.pgm: station 0 at (0.35, 2.95) m is walled in: no point within 1 m")) as exc:
+            build_cspace(grid(img, "walled.pgm"))
+        assert exc.value.value == pytest.approx((0.35, 2.95))
+        assert isinstance(exc.value, MapContentError)
+
+    def test_station_in_a_closet(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[30, 30] = 255
+        img[3:6, 53:56] = 255
+        img[4, 54] = 100  # a 3 x 3 px closet in the outer wall: the robot does not fit
+        with pytest.raises(StationError, match=r"closet.pgm: station 0 at \(5\.45, 5\.55\) m is walled in"):
+            build_cspace(grid(img, "closet.pgm"))
+
+    def test_start_outside_the_map(self, square: GridMap) -> None:
+        with pytest.raises(StationError, match=re.escape("square.pgm: start (100.00, 100.00) m is outside the map")):
+            build_cspace(square, start_m=(100.0, 100.0))
+
+    def test_start_in_a_wall(self, square: GridMap) -> None:
+        with pytest.raises(StationError, match=re.escape("square.pgm: start (0.20, 0.20) m is walled in")):
+            build_cspace(square, start_m=(0.2, 0.2))
+
+    @pytest.mark.xfail(raises=AssertionError, reason="BUG: a YAML start given as a station index (cuppe.start: 1) reports start_station None, as if it were an explicit point", strict=True)
+    def test_yaml_start_station_index(self, tmp_path: Path, two_rooms_img: np.ndarray) -> None:
+        img = two_rooms_img
+        img[30, 80] = 100
+        write_pgm(tmp_path / "im.pgm", img)
+        (tmp_path / "map.yaml").write_text("image: im.pgm\nresolution: 0.1\ncuppe:\n  start: 1\n")
+        cs = build_cspace(load_map(tmp_path / "map.yaml"))
+        assert cs.start_m == pytest.approx((8.05, 2.95))
+        assert cs.start_station == 1
+
+    @pytest.mark.xfail(raises=IndexError, reason="BUG: build_cspace on a grid without stations raises IndexError, not StationError/MapContentError", strict=True)
+    def test_no_station(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[30, 30] = 255
+        with pytest.raises(MapContentError, match="no-station.pgm: .*station"):
+            build_cspace(grid(img, "no-station.pgm"))
+
+
+@pytest.mark.parametrize("radius", [0, -0.4, float("nan"), float("inf"), "0.4", True, None])
+def test_bad_robot_radius(square: GridMap, radius: object) -> None:
+    with pytest.raises(ParameterError, match=re.escape(f"robot_radius_m must be a positive number of metres, got {radius!r}")) as exc:
+        build_cspace(square, robot_radius_m=radius)  # type: ignore[arg-type]
+    assert exc.value.name == "robot_radius_m"
+    assert isinstance(exc.value, PlannerError)

@@ -1,0 +1,258 @@
+"""planners.pipeline: the whole offline plan, on the shared maps and once on the bundled map."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString
+
+from hypothesis import given, settings
+
+from planners.cells import is_convex
+from planners.errors import ParameterError, StationError
+from planners.maps import GridMap, grid_from_image
+from planners.pipeline import Plan, PlanOptions, plan
+from tests.planners.random_maps import Case, rectilinear_maps
+
+XY = tuple[float, float]
+
+STATS_KEYS = {
+    "cells", "soft_edges", "hard_edges", "reflex_vertices", "cells_unconnected", "cspace_area_m2",
+    "unreachable_regions", "unreachable_area_m2", "spacing_m", "coverage_length_m", "transit_dfs_m",
+    "transit_m", "transit_ratio", "cups_total", "cups_reachable", "cups_unreachable",
+}
+
+
+def route_length(p: Plan, legs: list[tuple[XY, XY]]) -> float:
+    """Transit as the issue defines it: start -> entry of the first cell, exit -> next entry, ..."""
+    here, total = p.cspace.start_m, 0.0
+    for entry, exit_ in legs:
+        total += p.roadmap.route(here, entry).length_m
+        here = exit_
+    return total
+
+
+def check_consistent(p: Plan) -> None:
+    d = p.decomposition
+    cells = [c for c, _ in p.order]
+    assert sorted(cells) == sorted(p.cells_to_cover) == list(range(len(d.cells)))
+    assert sorted(p.dfs_order) == list(range(len(d.cells)))
+    assert p.dfs_order[0] == p.start_cell
+    assert d.cells[p.start_cell].shape().buffer(1e-6).covers(shapely.Point(p.cspace.start_m))
+    assert all(0 <= v < 4 for _, v in p.order)
+    assert p.coverage_length_m == pytest.approx(sum(path.length_m for path in p.paths()))
+    assert [path.cell for path in p.paths()] == cells
+    for path in p.paths():
+        assert d.cells[path.cell].shape().buffer(1e-7).covers(LineString(path.points))
+    assert p.transit_m == pytest.approx(route_length(p, [(path.start, path.end) for path in p.paths()]))
+    st = p.stats()
+    assert st["transit_m"] == round(p.transit_m, 3) and st["transit_dfs_m"] == round(p.transit_dfs_m, 3)
+    if p.transit_dfs_m > 0:
+        assert st["transit_ratio"] == round(p.transit_m / p.transit_dfs_m, 4)
+    assert set(st) == STATS_KEYS
+    assert st["cups_reachable"] + st["cups_unreachable"] == st["cups_total"] == len(p.grid.cups_m)
+    assert st["cells"] == len(d.cells) and st["soft_edges"] == len(d.soft_edges)
+    assert st["hard_edges"] == len(d.edges) - len(d.soft_edges)
+    assert set(p.stage_s) == {"cspace", "cells", "roadmap", "coverage", "order", "cups"}
+
+
+class TestSharedMaps:
+    def test_square_room(self, square: GridMap) -> None:
+        p = plan(square)
+        check_consistent(p)
+        st = p.stats()
+        assert (st["cells"], st["soft_edges"], st["hard_edges"]) == (1, 0, 4)
+        assert st["cspace_area_m2"] == 10.24
+        # 3.2 m wide at 0.8 m: 5 lines of 3.2 m and 4 joins of 0.8 m
+        assert st["coverage_length_m"] == pytest.approx(19.2)
+        assert st["spacing_m"] == 0.8
+        # the nearest corner of the cell from the station (3.05, 2.95) is (4.6, 1.4)
+        assert p.transit_m == pytest.approx(1.55 * math.sqrt(2))
+        assert p.paths()[0].start == pytest.approx((4.6, 1.4))
+        assert (st["cups_total"], st["unreachable_regions"], st["cells_unconnected"]) == (0, 0, 0)
+
+    def test_l_shape(self, l_shape: GridMap) -> None:
+        p = plan(l_shape)
+        check_consistent(p)
+        assert (p.stats()["cells"], p.stats()["soft_edges"]) == (2, 1)
+        # a 1.2 x 5.2 and a 1.2 x 4 m cell, each three lines 0.6 m apart
+        assert p.coverage_length_m == pytest.approx(3 * 5.2 + 2 * 0.6 + 3 * 4.0 + 2 * 0.6)
+
+    def test_pillar(self, pillar: GridMap) -> None:
+        p = plan(pillar)
+        check_consistent(p)
+        assert (p.stats()["cells"], p.stats()["soft_edges"]) == (4, 4)
+        # the ring is 1.7 m wide all round, so is every piece: 4 lines of total length
+        # 4 * area / 1.7 and 3 joins of 1.7 / 3 m each; summed, 4 * 23.8 / 1.7 + 4 * 1.7, whatever
+        # the cuts
+        assert p.coverage_length_m == pytest.approx(62.8)
+
+    def test_two_rooms(self, two_rooms: GridMap) -> None:
+        p = plan(two_rooms)
+        check_consistent(p)
+        assert (p.stats()["cells"], p.stats()["soft_edges"]) == (3, 2)
+        # two rooms of 19.2 m each and the 1.8 x 0.2 m passage: two lines and one join
+        assert p.coverage_length_m == pytest.approx(2 * 19.2 + 2 * 1.8 + 0.2)
+        assert p.dfs_order == (0, 1, 2)
+
+    @pytest.mark.xfail(raises=AssertionError, reason="BUG: the default (greedy) order has more transit than the seed's DFS on two rooms and a door (about 1.09-1.11 x)", strict=True)
+    def test_default_order_is_no_worse_than_dfs(self, two_rooms: GridMap) -> None:
+        p = plan(two_rooms)
+        assert p.transit_m <= p.transit_dfs_m + 1e-9
+
+    @pytest.mark.xfail(raises=AssertionError, reason="BUG: the coverage paths leave strips of reachable floor along the walls unswept (0.27 m2 in a 4 x 4 m room)", strict=True)
+    def test_square_room_floor_is_swept(self, square: GridMap) -> None:
+        # spacing = 2 r "so that the floor is swept completely ... the strip along every wall too":
+        # the floor the disc can reach is the configuration space grown by r
+        p = plan(square)
+        r = p.options.robot_radius_m
+        swept = shapely.union_all([LineString(path.points).buffer(r, quad_segs=32) for path in p.paths()])
+        reachable_floor = p.cspace.polygon.buffer(r, quad_segs=32)
+        assert reachable_floor.difference(swept).area < 1e-3
+
+    def test_cspace_is_swept(self, two_rooms: GridMap) -> None:
+        p = plan(two_rooms)
+        r = p.options.robot_radius_m
+        swept = shapely.union_all([LineString(path.points).buffer(r, quad_segs=32) for path in p.paths()])
+        assert p.cspace.polygon.difference(swept).area < 1e-6
+
+
+class TestOptions:
+    def test_defaults(self) -> None:
+        o = PlanOptions()
+        assert (o.robot_radius_m, o.task, o.spacing_m, o.sight_m, o.pickup_m) == (0.4, "sweep", None, 2.0, 1.0)
+        assert o.spacing == 0.8
+
+    def test_spacing_from_the_task(self) -> None:
+        assert PlanOptions(task="cups").spacing == 4.0
+        assert PlanOptions(task="cups", sight_m=1.5).spacing == 3.0
+        assert PlanOptions(robot_radius_m=0.3).spacing == pytest.approx(0.6)
+        assert PlanOptions(task="cups", spacing_m=1.0).spacing == 1.0
+
+    def test_cups_task(self, square: GridMap) -> None:
+        p = plan(square, PlanOptions(task="cups"))
+        # 3.2 m wide at 4 m: the two boundary lines and one join
+        assert p.paths()[0].lines == 2
+        assert p.coverage_length_m == pytest.approx(3 * 3.2)
+        assert p.stats()["spacing_m"] == 4.0
+
+    def test_explicit_start(self, two_rooms: GridMap) -> None:
+        p = plan(two_rooms, PlanOptions(start_m=(8.0, 3.0)))
+        assert p.cspace.start_m == (8.0, 3.0)
+        assert p.start_cell == 2
+        assert p.dfs_order == (2, 1, 0)
+
+    @pytest.mark.parametrize("field", ["robot_radius_m", "spacing_m", "sight_m", "pickup_m"])
+    @pytest.mark.parametrize("value", [0, -1.0, float("nan"), float("inf"), "1"])
+    def test_bad_numbers(self, field: str, value: object) -> None:
+        with pytest.raises(ParameterError, match=re.escape(f"{field} must be a positive number of metres, got {value!r}")) as exc:
+            PlanOptions(**{field: value})  # type: ignore[arg-type]
+        assert exc.value.name == field
+
+    def test_bad_task(self) -> None:
+        with pytest.raises(ParameterError, match=re.escape("task must be one of sweep, cups, got 'mop'")):
+            PlanOptions(task="mop")  # type: ignore[arg-type]
+
+    def test_on_stage(self, square: GridMap) -> None:
+        seen: list[str] = []
+        plan(square, on_stage=seen.append)
+        assert seen == ["cspace", "cells", "roadmap", "coverage", "order", "cups"]
+
+
+class TestCups:
+    def reachable(self, img: np.ndarray, **options: float) -> list[bool]:
+        return plan(grid_from_image(img), PlanOptions(**options)).cups_reachable.tolist()  # type: ignore[arg-type]
+
+    def test_cup_near_the_wall_is_reachable(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[13, 30] = 150  # 0.05 m beyond the configuration space
+        img[10, 10] = 150  # in the corner, 0.49 m from it
+        assert self.reachable(img) == [True, True]
+
+    def test_cup_behind_a_one_pixel_wall(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[16, 10:50] = 0  # seals off rows 10..15: a 0.6 m strip the robot cannot enter
+        img[13, 30] = 150  # 0.75 m from the configuration space, within reach but out of sight
+        assert self.reachable(img) == [False]
+
+    def test_cup_in_a_closed_room(self, two_rooms_img: np.ndarray) -> None:
+        img = two_rooms_img
+        img[25:35, 50:60] = 0
+        img[20, 20] = 150
+        img[20, 80] = 150
+        p = plan(grid_from_image(img))
+        assert p.cups_reachable.tolist() == [True, False]
+        st = p.stats()
+        assert (st["cups_total"], st["cups_reachable"], st["cups_unreachable"]) == (2, 1, 1)
+        assert (st["unreachable_regions"], st["unreachable_area_m2"]) == (1, 10.24)
+
+    def test_pickup_radius(self, square_img: np.ndarray) -> None:
+        img = square_img
+        img[10, 30] = 150  # at y = 4.95, 0.35 m above the configuration space (y <= 4.6)
+        assert self.reachable(img, pickup_m=0.36) == [True]
+        assert self.reachable(img, pickup_m=0.3) == [False]
+
+    @pytest.mark.xfail(raises=AssertionError, reason="BUG: a cup sealed off by a diagonal one-pixel wall counts as reachable (line of sight slips through the corner gaps)", strict=True)
+    def test_cup_behind_a_diagonal_wall(self, square_img: np.ndarray) -> None:
+        img = square_img
+        for i in range(16):
+            img[25 - i, 10 + i] = 0  # from (10, 25) to (25, 10): seals the top-left corner
+        img[12, 20] = 150
+        assert self.reachable(img) == [False]
+
+
+@settings(max_examples=25)
+@given(rectilinear_maps())
+def test_property_plan(case: Case) -> None:
+    img, radius, (col, row) = case
+    img = img.copy()
+    img[row, col] = 100
+    free_rows, free_cols = np.nonzero(img == 255)
+    img[free_rows[::97], free_cols[::97]] = 150  # a few cups, some of them perhaps out of reach
+    try:
+        p = plan(grid_from_image(img), PlanOptions(robot_radius_m=radius))
+    except StationError:
+        return  # a pillar or a one-pixel wall landed on the station
+    check_consistent(p)
+    inside = p.cspace.polygon.buffer(1e-6)
+    here = p.cspace.start_m
+    for path in p.paths():
+        route = p.roadmap.route(here, path.start)
+        assert inside.covers(LineString(route.points) if len(route.points) > 1 else shapely.Point(route.points[0]))
+        here = path.end
+
+
+# --------------------------------------------------------------------------- the bundled map
+
+
+class TestInstitute:
+    def test_consistent(self, institute_plan: Plan) -> None:
+        check_consistent(institute_plan)
+
+    def test_cells(self, institute_plan: Plan) -> None:
+        p = institute_plan
+        shapes = [c.shape() for c in p.decomposition.cells]
+        assert all(is_convex(s) for s in shapes)
+        assert sum(s.area for s in shapes) == pytest.approx(p.cspace.area_m2, rel=1e-6)
+        # few cells: fewer than the reflex vertices (a cut per reflex vertex, then merging)
+        assert len(shapes) < p.decomposition.reflex_vertices
+        assert p.stats()["cells_unconnected"] == 0
+
+    def test_cups(self, institute_plan: Plan) -> None:
+        st = institute_plan.stats()
+        assert st["cups_total"] == 150
+        assert 1 <= st["cups_unreachable"] <= 15  # "a few": a closed room, a door narrower than the robot
+        assert st["unreachable_regions"] >= 1
+
+    def test_start_at_the_first_station(self, institute_plan: Plan) -> None:
+        p = institute_plan
+        assert math.dist(p.cspace.start_m, p.grid.stations_m[0]) <= 1.0
+        assert p.cspace.stations_reachable == (True, True)
+
+    def test_default_order_cuts_the_transit(self, institute_plan: Plan) -> None:
+        st = institute_plan.stats()
+        assert st["transit_m"] <= 0.75 * st["transit_dfs_m"]  # the issue's goal

@@ -1,0 +1,181 @@
+"""planners.roadmap: routes through the cells, the exact geodesic, and cell visiting orders."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from shapely.geometry import LineString, Point, Polygon
+
+from planners.cells import Decomposition, decompose
+from planners.cspace import build_cspace
+from planners.errors import PlannerError, RouteError
+from planners.maps import GridMap
+from planners.roadmap import RoadMap, geodesic_length
+from tests.planners.random_maps import Case, random_cspace, rectilinear_maps
+
+
+def roadmap(grid: GridMap) -> RoadMap:
+    return RoadMap(decompose(build_cspace(grid).polygon))
+
+
+class TestRoute:
+    def test_same_cell_is_a_straight_line(self, square: GridMap) -> None:
+        r = roadmap(square).route((2.0, 2.0), (3.0, 4.0))
+        assert r.points == ((2.0, 2.0), (3.0, 4.0))
+        assert r.length_m == pytest.approx(math.sqrt(5))
+        assert r.cells == (0,)
+
+    def test_to_itself(self, square: GridMap) -> None:
+        r = roadmap(square).route((2.0, 2.0), (2.0, 2.0))
+        assert r.points == ((2.0, 2.0),)
+        assert r.length_m == 0.0
+
+    def test_straight_through_the_door(self, two_rooms: GridMap) -> None:
+        r = roadmap(two_rooms).route((2.0, 3.0), (8.0, 3.0))
+        assert r.points == ((2.0, 3.0), (8.0, 3.0))
+        assert r.length_m == pytest.approx(6.0)
+        assert r.cells == (0, 1, 2)
+
+    def test_bends_at_the_door_jambs(self, two_rooms: GridMap) -> None:
+        r = roadmap(two_rooms).route((2.0, 2.0), (8.0, 4.0))
+        # the passage is y in [2.9, 3.1] from x = 4.6 to 6.4
+        np.testing.assert_allclose(r.points, [(2.0, 2.0), (4.6, 2.9), (6.4, 3.1), (8.0, 4.0)], atol=1e-9)
+        assert r.length_m == pytest.approx(math.hypot(2.6, 0.9) + math.hypot(1.8, 0.2) + math.hypot(1.6, 0.9))
+        assert r.cells == (0, 1, 2)
+
+    def test_backwards_is_the_same_length(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        assert rm.route((8.0, 4.0), (2.0, 2.0)).length_m == pytest.approx(rm.route((2.0, 2.0), (8.0, 4.0)).length_m)
+
+    def test_around_the_corner_of_the_l(self, l_shape: GridMap) -> None:
+        r = roadmap(l_shape).route((2.0, 6.0), (6.0, 2.0))
+        np.testing.assert_allclose(r.points, [(2.0, 6.0), (2.6, 2.6), (6.0, 2.0)], atol=1e-9)
+        assert r.length_m == pytest.approx(2 * math.hypot(0.6, 3.4))
+
+    def test_around_the_pillar(self, pillar: GridMap) -> None:
+        r = roadmap(pillar).route((2.0, 4.0), (6.0, 4.0))
+        # the pillar's cspace hole is [3.1, 4.9]^2: over or under it, both the same length
+        assert r.length_m == pytest.approx(2 * math.hypot(1.1, 0.9) + 1.8)
+        assert len(r.points) == 4
+        assert r.points[1][1] == pytest.approx(r.points[2][1])
+        assert r.points[1][1] in (pytest.approx(3.1), pytest.approx(4.9))
+
+    def test_start_outside(self, two_rooms: GridMap) -> None:
+        with pytest.raises(RouteError, match=re.escape("route start (0.500, 0.500) m is outside the reachable configuration space")) as exc:
+            roadmap(two_rooms).route((0.5, 0.5), (2.0, 2.0))
+        assert exc.value.value == (0.5, 0.5)
+        assert isinstance(exc.value, PlannerError)
+
+    def test_goal_outside(self, two_rooms: GridMap) -> None:
+        # (5.5, 4.0) is in the wall between the rooms
+        with pytest.raises(RouteError, match=re.escape("route goal (5.500, 4.000) m is outside the reachable configuration space")):
+            roadmap(two_rooms).route((2.0, 2.0), (5.5, 4.0))
+
+
+class TestLocate:
+    def test_cells(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        assert [rm.locate(p) for p in [(2.0, 2.0), (5.5, 3.0), (8.0, 4.0)]] == [0, 1, 2]
+
+    def test_outside(self, two_rooms: GridMap) -> None:
+        with pytest.raises(RouteError, match=re.escape("point (5.500, 4.000) m is outside the reachable configuration space")):
+            roadmap(two_rooms).locate((5.5, 4.0))
+
+
+class TestGeodesic:
+    def test_straight(self) -> None:
+        square = Polygon([(0, 0), (4, 0), (4, 4), (0, 4)])
+        assert geodesic_length(square, (1, 1), (3, 4)) == pytest.approx(math.sqrt(13))
+
+    def test_around_a_hole(self) -> None:
+        ring = Polygon([(0, 0), (6, 0), (6, 6), (0, 6)], [[(2, 2), (2, 4), (4, 4), (4, 2)]])
+        assert geodesic_length(ring, (1, 3), (5, 3)) == pytest.approx(2 * math.hypot(1, 1) + 2)
+
+    def test_l_corner(self, l_shape: GridMap) -> None:
+        poly = build_cspace(l_shape).polygon
+        assert geodesic_length(poly, (2.0, 6.0), (6.0, 2.0)) == pytest.approx(2 * math.hypot(0.6, 3.4))
+
+
+class TestDfsOrder:
+    def test_two_rooms(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        assert rm.dfs_order(0) == [0, 1, 2]
+        assert rm.dfs_order(1) == [1, 0, 2]  # children in cell-id order
+        assert rm.dfs_order(2) == [2, 1, 0]
+
+    def test_pillar_children_in_id_order(self, pillar: GridMap) -> None:
+        rm = roadmap(pillar)
+        d = rm.decomposition
+        for start in range(len(d.cells)):
+            assert rm.dfs_order(start) == reference_dfs(d, start)
+
+    def test_single_cell(self, square: GridMap) -> None:
+        assert roadmap(square).dfs_order(0) == [0]
+
+
+def reference_dfs(d: Decomposition, start: int) -> list[int]:
+    order, seen = [], set()
+
+    def visit(c: int) -> None:
+        seen.add(c)
+        order.append(c)
+        for n in sorted({n for n, _ in d.neighbours(c)}):
+            if n not in seen:
+                visit(n)
+
+    visit(start)
+    return order
+
+
+class TestGreedyOrder:
+    def test_nearest_entry_first(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        entries = {0: np.array([[1.5, 1.5]]), 1: np.array([[5.0, 3.0]]), 2: np.array([[9.5, 4.5]])}
+        exits = {0: np.array([[4.5, 4.5]]), 1: np.array([[6.0, 3.0]]), 2: np.array([[7.0, 2.0]])}
+        assert rm.greedy_order((2.0, 2.0), entries, exits) == [(0, 0), (1, 0), (2, 0)]
+
+    def test_picks_the_nearer_variant_and_goes_by_road_distance(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        # The start (2.1, 2.0) is 0.1 m from variant 1 of cell 0. From that variant's end
+        # (4.5, 4.5) the right room's entry (6.5, 4.5) is 2.0 m away as the crow flies but 4.6 m by
+        # road (down to the door), the passage's entry (6.3, 2.95) 2.4 m and 3.1 m.
+        entries = {
+            0: np.array([[4.0, 1.5], [2.0, 2.0]]),
+            1: np.array([[6.3, 2.95]]),
+            2: np.array([[6.5, 4.5]]),
+        }
+        exits = {0: np.array([[1.5, 1.5], [4.5, 4.5]]), 1: np.array([[6.3, 2.95]]), 2: np.array([[6.5, 4.5]])}
+        assert rm.greedy_order((2.1, 2.0), entries, exits) == [(0, 1), (1, 0), (2, 0)]
+
+    def test_start_outside(self, two_rooms: GridMap) -> None:
+        with pytest.raises(RouteError, match="start .* is outside"):
+            roadmap(two_rooms).greedy_order((0.5, 0.5), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])})
+
+
+# --------------------------------------------------------------------------- properties
+
+
+@settings(max_examples=40)
+@given(rectilinear_maps(), st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=2, max_size=6))
+def test_property_routes_stay_inside_and_are_short(case: Case, fractions: list[tuple[float, float]]) -> None:
+    cs = random_cspace(case)
+    poly = cs.polygon
+    rm = RoadMap(decompose(poly))
+    x0, y0, x1, y1 = poly.bounds
+    points = [(x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)) for fx, fy in fractions]
+    points = [p for p in points if poly.contains(Point(p))]
+    assume(len(points) >= 2)
+    inside = poly.buffer(1e-6)
+    for a, b in zip(points, points[1:]):
+        r = rm.route(a, b)
+        assert r.points[0] == pytest.approx(a) and r.points[-1] == pytest.approx(b)
+        line = LineString(r.points) if len(r.points) > 1 else Point(r.points[0])
+        assert inside.covers(line), (a, b, r.points)
+        assert r.length_m == pytest.approx(line.length)
+        best = geodesic_length(poly, a, b)
+        assert best - 1e-6 <= r.length_m <= best + max(0.05 * best, 0.5), (a, b, r.length_m, best)

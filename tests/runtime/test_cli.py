@@ -1,0 +1,464 @@
+"""The ``cuppe`` command line: plan, make-map, help, version, and every kind of bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Polygon
+
+from cuppe_runtime.cli import build_parser, main
+from planners.maps import write_pgm
+
+VERSION = metadata.version("cuppe")
+
+
+def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    """``main(argv)`` as the shell sees it: exit status, stdout, stderr."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's errors, --help and --version
+        code = exc.code if isinstance(exc.code, int) else 1
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def error_line(err: str) -> str:
+    """The one line of an error on stderr; argparse's usage block may come before it."""
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    if lines and lines[0].startswith("usage:"):
+        i = 1
+        while i < len(lines) and lines[i].startswith(" "):
+            i += 1
+        lines = lines[i:]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def plan_map_image() -> np.ndarray:
+    """Two rooms and a door; a cup in the left room, one sealed off by a one-pixel wall on the right."""
+    img = np.zeros((60, 110), np.uint8)
+    img[10:50, 10:50] = 255
+    img[10:50, 60:100] = 255
+    img[25:35, 50:60] = 255
+    img[30, 30] = 100
+    img[20, 20] = 150
+    img[16, 60:100] = 0
+    img[13, 80] = 150
+    return img
+
+
+@pytest.fixture
+def map_pgm(tmp_path: Path) -> Path:
+    path = tmp_path / "rooms.pgm"
+    write_pgm(path, plan_map_image())
+    return path
+
+
+@pytest.fixture
+def square_pgm(tmp_path: Path, square_img: np.ndarray) -> Path:
+    path = tmp_path / "square.pgm"
+    write_pgm(path, square_img)
+    return path
+
+
+# --------------------------------------------------------------------------- help and version
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(["--version"], capsys)
+    assert code == 0
+    assert out == f"cuppe {VERSION}\n"
+
+
+def test_version_of_the_installed_script() -> None:
+    script = Path(sys.executable).with_name("cuppe")
+    assert script.exists(), script
+    done = subprocess.run([str(script), "--version"], capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == f"cuppe {VERSION}"
+
+
+def test_help_lists_each_command(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["--help"], capsys)
+    assert code == 0
+    lines = out.splitlines()
+    for command in ("plan", "make-map"):
+        (line,) = [ln for ln in lines if ln.split()[:1] == [command]]
+        assert len(line.split()) > 1, f"{command} has no summary: {line!r}"
+
+
+def test_help_one_line_per_command(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("COLUMNS", "80")
+    _, out, _ = run(["--help"], capsys)
+    lines = out.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.split()[:1] == ["plan"])
+    block = lines[start : start + 2]
+    assert block[1].split()[:1] == ["make-map"], block
+
+
+def test_no_command_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run([], capsys)
+    assert code == 2
+    assert out.startswith("usage: cuppe")
+
+
+def test_plan_help_states_units_and_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["plan", "--help"], capsys)
+    assert code == 0
+    flat = " ".join(out.split())
+    assert "robot radius, metres (> 0) (default: 0.4)" in flat
+    for flag in ("--robot-radius", "--spacing", "--task", "--start", "--json", "--png", "--force"):
+        assert flag in out
+    assert "examples:" in out
+
+
+def test_make_map_help(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["make-map", "--help"], capsys)
+    assert code == 0
+    for flag in ("--width-px", "--height-px", "--cups", "--seed", "--output", "--force"):
+        assert flag in out
+
+
+def test_default_map_is_the_bundled_institute() -> None:
+    for argv in (["plan"], ["plan", "institute"]):
+        path = Path(build_parser().parse_args(argv).map)
+        assert path.name == "institute.yaml"
+        assert path.is_file()
+
+
+# --------------------------------------------------------------------------- plan
+
+
+def test_plan_json_and_png(map_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out_json, out_png = tmp_path / "plan.json", tmp_path / "plan.png"
+    code, out, err = run(["plan", str(map_pgm), "--json", str(out_json), "--png", str(out_png), "-q"], capsys)
+    assert code == 0, err
+    assert err == ""
+    assert f"wrote {out_json}" in out and f"wrote {out_png}" in out
+    assert "3 convex cells" in out
+    assert "2 on the map: 1 reachable, 1 unreachable" in out
+
+    doc = json.loads(out_json.read_text())
+    assert {"map", "robot", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "stats"} <= set(doc)
+    assert doc["map"]["width_px"] == 110 and doc["map"]["height_px"] == 60
+    assert doc["map"]["resolution_m_per_px"] == 0.1
+    assert doc["map"]["source"] == str(map_pgm)
+    assert doc["robot"]["radius_m"] == 0.4 and doc["robot"]["spacing_m"] == 0.8 and doc["robot"]["task"] == "sweep"
+
+    cells = doc["cells"]
+    assert [c["id"] for c in cells] == [0, 1, 2]
+    shapes = {}
+    for c in cells:
+        ring = c["polygon"]
+        assert len(ring) >= 3 and all(len(p) == 2 for p in ring)
+        assert ring[0] != ring[-1]  # first point not repeated
+        shape = Polygon(ring)
+        assert shape.is_valid and shape.exterior.is_ccw
+        shapes[c["id"]] = shape
+
+    edges = doc["edges"]
+    assert {e["kind"] for e in edges} == {"soft", "hard"}
+    for e in edges:
+        assert len(e["a"]) == 2 and len(e["b"]) == 2
+        assert len(e["cells"]) == (2 if e["kind"] == "soft" else 1)
+        assert all(c in shapes for c in e["cells"])
+    assert sorted(e["cells"] for e in edges if e["kind"] == "soft") == [[0, 1], [1, 2]]
+
+    assert sorted(doc["visit_order"]) == [0, 1, 2]
+    assert [c["cell"] for c in doc["coverage"]] == doc["visit_order"]
+    for entry in doc["coverage"]:
+        assert len(entry["path"]) >= 2
+        assert shapes[entry["cell"]].buffer(1e-5).covers(LineString(entry["path"]))
+
+    assert doc["stations"] == [[3.05, 2.95]]
+    assert doc["start"] == [3.05, 2.95]
+    assert doc["cups"] == {"total": 2, "reachable": 1, "unreachable": [[8.05, 4.65]]}
+    stats = doc["stats"]
+    assert (stats["cells"], stats["soft_edges"], stats["cups_total"], stats["cups_unreachable"]) == (3, 2, 2, 1)
+    assert {"cspace", "cells", "roadmap", "coverage", "order", "cups"} <= set(stats["stage_s"])
+
+    import cv2
+
+    assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    picture = cv2.imread(str(out_png), cv2.IMREAD_UNCHANGED)
+    assert picture is not None and picture.ndim == 3 and picture.shape[1] >= 110
+
+
+def test_plan_prints_the_statistics(square_pgm: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(["plan", str(square_pgm)], capsys)
+    assert code == 0
+    assert "1 convex cells" in out
+    assert "19.2 m of sweep paths" in out
+    assert "seed's DFS order" in out
+    assert "time per stage" in out
+
+
+def test_plan_options_reach_the_plan(square_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out_json = tmp_path / "p.json"
+    argv = ["plan", str(square_pgm), "-q", "--json", str(out_json), "--task", "cups", "--robot-radius", "0.3", "--start", "2,2.5"]
+    code, _, err = run(argv, capsys)
+    assert code == 0, err
+    doc = json.loads(out_json.read_text())
+    assert doc["robot"]["task"] == "cups" and doc["robot"]["radius_m"] == 0.3 and doc["robot"]["spacing_m"] == 4.0
+    assert doc["start"] == [2.0, 2.5]
+    code, _, err = run(["plan", str(square_pgm), "-q", "--json", str(out_json), "--spacing", "0.5", "--force"], capsys)
+    assert code == 0, err
+    assert json.loads(out_json.read_text())["robot"]["spacing_m"] == 0.5
+
+
+def test_plan_a_yaml_map(tmp_path: Path, capsys: pytest.CaptureFixture[str], square_img: np.ndarray) -> None:
+    write_pgm(tmp_path / "square.pgm", square_img)
+    (tmp_path / "square.yaml").write_text("image: square.pgm\nresolution: 0.1\norigin: [-1.0, 2.0, 0.0]\n")
+    out_json = tmp_path / "p.json"
+    code, _, err = run(["plan", str(tmp_path / "square.yaml"), "-q", "--json", str(out_json)], capsys)
+    assert code == 0, err
+    doc = json.loads(out_json.read_text())
+    assert doc["stations"] == [[2.05, 4.95]]
+    assert doc["map"]["origin_m"] == [-1.0, 2.0]
+
+
+class TestNoClobber:
+    def test_existing_json_is_kept(self, map_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        out_json, out_png = tmp_path / "plan.json", tmp_path / "plan.png"
+        out_json.write_text("keep")
+        code, _, err = run(["plan", str(map_pgm), "-q", "--json", str(out_json), "--png", str(out_png)], capsys)
+        assert code == 2
+        assert error_line(err) == f"cuppe plan: error: {out_json}: exists; pass --force to overwrite it"
+        assert out_json.read_text() == "keep"
+        assert not out_png.exists()  # checked before any work is done
+
+    def test_existing_png_is_kept(self, map_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        out_png = tmp_path / "plan.png"
+        out_png.write_bytes(b"keep")
+        code, _, err = run(["plan", str(map_pgm), "-q", "--png", str(out_png)], capsys)
+        assert code == 2
+        assert str(out_png) in error_line(err)
+        assert out_png.read_bytes() == b"keep"
+
+    def test_force_overwrites(self, map_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        out_json = tmp_path / "plan.json"
+        out_json.write_text("old")
+        code, _, err = run(["plan", str(map_pgm), "-q", "--json", str(out_json), "--force"], capsys)
+        assert code == 0, err
+        assert json.loads(out_json.read_text())["stats"]["cells"] == 3
+
+    def test_make_map_keeps_an_existing_file(self, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        out = tmp_path / "m.pgm"
+        out.write_bytes(b"keep")
+        code, _, err = run(["make-map", "-o", str(out), "--width-px", "400", "--height-px", "200"], capsys)
+        assert code == 2
+        assert error_line(err) == f"cuppe make-map: error: {out}: exists; pass --force to overwrite it"
+        assert out.read_bytes() == b"keep"
+        code, _, err = run(["make-map", "-o", str(out), "--width-px", "400", "--height-px", "200", "--force"], capsys)
+        assert code == 0, err
+        assert out.read_bytes().startswith(b"P5\n")
+
+
+# --------------------------------------------------------------------------- make-map
+
+
+def test_make_map_is_deterministic_and_plans(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["--width-px", "400", "--height-px", "200", "--cups", "12", "--seed", "5"]
+    a, b, c = tmp_path / "a.pgm", tmp_path / "b.pgm", tmp_path / "c.pgm"
+    for path, seed in ((a, "5"), (b, "5"), (c, "6")):
+        code, out, err = run(["make-map", "-o", str(path), *args[:-1], seed], capsys)
+        assert code == 0, err
+        assert out == f"wrote {path} (400 x 200 px, 12 cups)\n"
+    assert a.read_bytes() == b.read_bytes()
+    assert a.read_bytes() != c.read_bytes()
+    assert b"# cuppe make-map --width-px 400 --height-px 200 --cups 12 --seed 5\n" in a.read_bytes()[:200]
+
+    out_json = tmp_path / "a.json"
+    code, _, err = run(["plan", str(a), "-q", "--json", str(out_json)], capsys)
+    assert code == 0, err
+    doc = json.loads(out_json.read_text())
+    assert doc["map"]["width_px"] == 400 and doc["map"]["height_px"] == 200
+    assert doc["cups"]["total"] == 12
+    assert len(doc["stations"]) == 2
+    assert sorted(doc["visit_order"]) == [c["id"] for c in doc["cells"]]
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def yaml_map(tmp_path: Path, text: str, square_img: np.ndarray) -> Path:
+    write_pgm(tmp_path / "im.pgm", square_img)
+    path = tmp_path / "map.yaml"
+    path.write_text(text)
+    return path
+
+
+BAD_MAPS = {
+    # name: (what to write into the file, or None for a path that is not a file; text on the line)
+    "missing": (None, "no such file"),
+    "empty": (b"", "empty file"),
+    "not a pgm": (b"P6\n2 2\n255\n" + bytes(12), "not a PGM image"),
+    "truncated P5": (b"P5\n4 4\n255\n" + bytes(10), "truncated PGM raster: 10 of 16 bytes"),
+    "truncated P2": (b"P2\n4 4\n255\n" + b"0 " * 10, "truncated PGM raster: 10 of 16 values"),
+    "16 bit": (b"P5\n2 2\n65535\n" + bytes(8), "16-bit PGM (maxval 65535) is not supported"),
+    "no free floor": (b"P5\n2 2\n255\n" + bytes(4), "no free floor"),
+    "no station": (b"P5\n2 2\n255\n" + b"\xff" * 4, "no unload station"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_MAPS))
+def test_bad_map_file(case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data, text = BAD_MAPS[case]
+    path = tmp_path / "bad.pgm"
+    if data is not None:
+        path.write_bytes(data)
+    code, out, err = run(["plan", str(path), "-q"], capsys)
+    assert code == 2
+    line = error_line(err)
+    assert line.startswith(f"cuppe plan: error: {path}: ")
+    assert text in line
+
+
+def test_map_is_a_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["plan", str(tmp_path), "-q"], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe plan: error: {tmp_path}: is a directory, expected a map file (.pgm or .yaml)"
+
+
+def test_station_walled_in(tmp_path: Path, square_img: np.ndarray, capsys: pytest.CaptureFixture[str]) -> None:
+    img = square_img
+    img[30, 30] = 255
+    img[3:6, 53:56] = 255
+    img[4, 54] = 100  # a closet in the outer wall
+    path = tmp_path / "closet.pgm"
+    write_pgm(path, img)
+    code, _, err = run(["plan", str(path), "-q"], capsys)
+    assert code == 2
+    assert error_line(err).startswith(f"cuppe plan: error: {path}: station 0 at (5.45, 5.55) m is walled in")
+
+
+BAD_YAML = {
+    "no image": ("resolution: 0.1\n", "missing key 'image'"),
+    "resolution 0": ("image: im.pgm\nresolution: 0\n", "resolution must be > 0, got 0"),
+    "negative resolution": ("image: im.pgm\nresolution: -0.05\n", "resolution must be > 0, got -0.05"),
+    "string resolution": ("image: im.pgm\nresolution: fine\n", "resolution must be a number, got 'fine'"),
+    "yaw": ("image: im.pgm\nresolution: 0.1\norigin: [0, 0, 1.57]\n", "origin yaw 1.57 is not supported"),
+    "unknown key": ("image: im.pgm\nresolution: 0.1\nscale: 2\n", "unknown key 'scale'"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_YAML))
+def test_bad_yaml(case: str, tmp_path: Path, square_img: np.ndarray, capsys: pytest.CaptureFixture[str]) -> None:
+    text, message = BAD_YAML[case]
+    path = yaml_map(tmp_path, text, square_img)
+    code, _, err = run(["plan", str(path), "-q"], capsys)
+    assert code == 2
+    line = error_line(err)
+    assert line.startswith(f"cuppe plan: error: {path}: ")
+    assert message in line
+
+
+def test_yaml_image_missing(tmp_path: Path, square_img: np.ndarray, capsys: pytest.CaptureFixture[str]) -> None:
+    path = yaml_map(tmp_path, "image: gone.pgm\nresolution: 0.1\n", square_img)
+    code, _, err = run(["plan", str(path), "-q"], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe plan: error: {tmp_path / 'gone.pgm'}: no such file"
+
+
+@pytest.mark.xfail(raises=OverflowError, reason="BUG: a huge integer resolution in the YAML ends in a traceback (OverflowError), not one line", strict=True)
+def test_yaml_huge_resolution(tmp_path: Path, square_img: np.ndarray, capsys: pytest.CaptureFixture[str]) -> None:
+    path = yaml_map(tmp_path, "image: im.pgm\nresolution: 1" + "0" * 400 + "\n", square_img)
+    code, _, err = run(["plan", str(path), "-q"], capsys)
+    assert code == 2
+    assert str(path) in error_line(err)
+
+
+BAD_FLAGS = [
+    (["--robot-radius", "0"], "argument --robot-radius: '0' must be > 0"),
+    (["--robot-radius", "-0.4"], "argument --robot-radius: '-0.4' must be > 0"),
+    (["--robot-radius", "nan"], "argument --robot-radius: 'nan' must be > 0"),
+    (["--robot-radius", "big"], "argument --robot-radius: 'big' is not a number"),
+    (["--spacing", "0"], "argument --spacing: '0' must be > 0"),
+    (["--spacing", "-1"], "argument --spacing: '-1' must be > 0"),
+    (["--spacing", "nan"], "argument --spacing: 'nan' must be > 0"),
+    (["--sight", "0"], "argument --sight: '0' must be > 0"),
+    (["--pickup", "inf"], "argument --pickup: 'inf' must be > 0"),
+    (["--start", "1,2,3"], "argument --start: '1,2,3' is not X,Y"),
+    (["--start", "here"], "argument --start: 'here' is not X,Y"),
+    (["--start", "nan,1"], "argument --start: 'nan,1' is not a finite point"),
+    (["--task", "mop"], "argument --task: invalid choice: 'mop'"),
+]
+
+
+@pytest.mark.parametrize(("flags", "message"), BAD_FLAGS, ids=[" ".join(f) for f, _ in BAD_FLAGS])
+def test_bad_plan_flag(flags: list[str], message: str, square_pgm: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(["plan", str(square_pgm), "-q", *flags], capsys)
+    assert code == 2
+    assert error_line(err).startswith(f"cuppe plan: error: {message}")
+
+
+def test_start_outside_the_map(square_pgm: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["plan", str(square_pgm), "-q", "--start", "100,100"], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe plan: error: {square_pgm}: start (100.00, 100.00) m is outside the map"
+
+
+def test_start_in_a_wall(square_pgm: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["plan", str(square_pgm), "-q", "--start", "0.2,0.2"], capsys)
+    assert code == 2
+    assert error_line(err).startswith(f"cuppe plan: error: {square_pgm}: start (0.20, 0.20) m is walled in")
+
+
+def test_output_folder_missing(square_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "nowhere" / "p.json"
+    code, _, err = run(["plan", str(square_pgm), "-q", "--json", str(target)], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe plan: error: {target}: the folder {target.parent} does not exist"
+
+
+def test_output_is_a_directory(square_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["plan", str(square_pgm), "-q", "--png", str(tmp_path)], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe plan: error: {tmp_path}: is a directory, expected a file name"
+
+
+@pytest.mark.xfail(raises=AssertionError, reason="BUG: without -q the progress lines ('  load ...') go to stderr too, so a bad map gives two lines there, not one", strict=True)
+def test_bad_map_is_one_line_without_quiet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "nope.pgm"
+    code, _, err = run(["plan", str(path)], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe plan: error: {path}: no such file"
+
+
+BAD_MAKE_MAP = [
+    (["--width-px", "300"], "argument --width-px: '300' must be >= 400"),
+    (["--height-px", "199"], "argument --height-px: '199' must be >= 200"),
+    (["--height-px", "tall"], "argument --height-px: 'tall' is not a whole number"),
+    (["--cups", "-1"], "argument --cups: '-1' must be >= 0"),
+    (["--seed", "-1"], "argument --seed: '-1' must be >= 0"),
+    (["--seed", "1.5"], "argument --seed: '1.5' is not a whole number"),
+]
+
+
+@pytest.mark.parametrize(("flags", "message"), BAD_MAKE_MAP, ids=[" ".join(f) for f, _ in BAD_MAKE_MAP])
+def test_bad_make_map_flag(flags: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "m.pgm"
+    code, _, err = run(["make-map", "-o", str(out), *flags], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe make-map: error: {message}"
+    assert not out.exists()
+
+
+def test_make_map_needs_an_output(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["make-map"], capsys)
+    assert code == 2
+    assert error_line(err) == "cuppe make-map: error: the following arguments are required: -o/--output"
+
+
+def test_make_map_output_folder_missing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "nowhere" / "m.pgm"
+    code, _, err = run(["make-map", "-o", str(target)], capsys)
+    assert code == 2
+    assert str(target) in error_line(err)
