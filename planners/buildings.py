@@ -192,9 +192,14 @@ def generate_building(
     for i, k in kind.items():
         if k in ("closed", "narrow"):
             rx0, ry0, rx1, ry1, _ = rooms[i]
-            for _ in range(2):
-                cup_pixels.append((int(rng.integers(ry0 + 5, ry1 - 5)), int(rng.integers(rx0 + 5, rx1 - 5))))
-    fy, fx = np.nonzero(floor)
+            inside = np.argwhere(floor[ry0 + 5 : ry1 - 5, rx0 + 5 : rx1 - 5]) + (ry0 + 5, rx0 + 5)
+            if len(inside):
+                for j in rng.choice(len(inside), size=min(2, len(inside)), replace=False):
+                    cup_pixels.append((int(inside[j][0]), int(inside[j][1])))
+    taken = np.zeros_like(floor)
+    for cy, cx in cup_pixels:
+        taken[cy, cx] = True
+    fy, fx = np.nonzero(floor & ~taken)  # one cup per pixel
     rest = max(0, n_cups - len(cup_pixels))
     if rest:
         pick = rng.choice(len(fy), size=min(rest, len(fy)), replace=False)

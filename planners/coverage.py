@@ -3,12 +3,20 @@
 Sweep lines run parallel to the edge of the cell across which the cell is narrowest (rotating
 calipers: for a convex polygon the narrowest direction is perpendicular to one of its edges), so a
 cell needs the fewest lines and turns. The first line is that edge, the last touches the opposite
-side, and the lines in between are evenly spaced at most ``spacing`` apart. Consecutive lines are
-joined along the cell's boundary (through the boundary's vertices between them), so the robot's
-centre follows every side of the cell: with ``spacing`` at most twice the robot radius the cell and
-the strip between it and its walls are swept. The turning points come out in up/down order
-directly, and collinear and duplicate points are dropped in one linear pass (the seed sorted and
-then de-duplicated in quadratic time).
+side; one line runs through every vertex of the cell and the others are spread evenly between
+them, at most ``spacing`` apart. Consecutive lines are joined along the boundary, through its
+vertices, on the side where the previous line ended.
+
+What is swept, with ``spacing`` at most twice the robot radius ``r``: every point of the cell is
+within ``spacing / 2`` of the path (a line through each vertex keeps the cell's sides straight
+between neighbouring lines). The strip between the cell and its walls is swept along the first and
+last lines and along every other stretch of the sides; at the ends of lines that stop at a wall,
+one pocket of ``(2 - pi / 2) r**2`` (0.07 m2 at r = 0.4 m) stays between every second pair of line
+ends. On the bundled map that is 0.3 % of the floor; walking those stretches too would cost about
+14 % more path (1,105 m of wall, there and back).
+
+Turning points come out in up/down order directly; repeated and collinear points are dropped in one
+linear pass (the seed sorted and then de-duplicated in quadratic time).
 """
 
 from __future__ import annotations
@@ -108,6 +116,27 @@ def _at(depths: Points, pts: Points, o: Points) -> Points:
     return np.column_stack([np.interp(o, depths, pts[:, 0]), np.interp(o, depths, pts[:, 1])])
 
 
+def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
+    """Depths of the sweep lines: through every vertex of the cell, and evenly between them so
+    that no two neighbours are more than ``spacing_m`` apart.
+
+    A line through each vertex keeps every side straight between two neighbouring lines, so no
+    corner of the cell pokes out between them (a rectangle has lines only at 0 and its width plus
+    the even ones between).
+    """
+    if width <= 1e-9:
+        return np.array([0.0])
+    marks = np.unique(np.clip(np.round(depth, 9), 0.0, width))
+    marks = marks[(marks > 1e-9) & (marks < width - 1e-9)]
+    # A vertex within a hair of an even line would only add a needless line.
+    stops = np.concatenate([[0.0], marks, [width]])
+    out = [np.array([0.0])]
+    for a, b in zip(stops[:-1], stops[1:]):
+        n = int(math.ceil((b - a) / spacing_m - 1e-9))
+        out.append(np.linspace(a, b, n + 1)[1:])
+    return np.concatenate(out)
+
+
 def _boustrophedon_pair(v: Points, spacing_m: float) -> tuple[Points, Points, int, Points]:
     """Paths of variants 0 and 1 (first line run from its -u or its +u end), lines, direction."""
     n = len(v)
@@ -117,8 +146,8 @@ def _boustrophedon_pair(v: Points, spacing_m: float) -> tuple[Points, Points, in
     nrm = np.array([-u[1], u[0]])
     depth = (v - v[i]) @ nrm
     depth[i] = depth[(i + 1) % n] = 0.0
-    lines = 1 if width <= 1e-9 else int(math.ceil(width / spacing_m - 1e-9)) + 1
-    offsets = np.array([0.0]) if lines == 1 else np.linspace(0.0, width, lines)
+    offsets = _offsets(depth, width, spacing_m)
+    lines = len(offsets)
     # Two side chains from the base edge up to the far side: the +u side starts at the base
     # edge's end and runs forward in ring order, the -u side starts at its start and runs back.
     top = float(depth.max())

@@ -28,7 +28,7 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 from shapely.ops import nearest_points
 
-from planners.errors import ParameterError, StationError
+from planners.errors import MapContentError, ParameterError, StationError
 from planners.maps import GridMap
 
 __all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "SIMPLIFY_PX", "START_SEARCH_M"]
@@ -153,13 +153,17 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
 
 def _resolve_start(grid: GridMap, mask: npt.NDArray[np.bool_], start_m: tuple[float, float] | None) -> tuple[tuple[int, int], tuple[float, float], int | None]:
     """The start pixel ``(col, row)``, its world point, and the station index it comes from."""
+    station: int | None
     if start_m is not None:
-        candidates = [(None, np.asarray(start_m, dtype=np.float64))]
+        station, point = None, np.asarray(start_m, dtype=np.float64)
     elif grid.start_m is not None:
-        candidates = [(None, np.asarray(grid.start_m, dtype=np.float64))]
+        station, point = grid.start_station, np.asarray(grid.start_m, dtype=np.float64)
+    elif len(grid.stations_m):
+        station, point = 0, grid.stations_m[0]
     else:
-        candidates = [(0, grid.stations_m[0])]
-    station, point = candidates[0]
+        raise MapContentError(grid.source, "no unload station to start at (pixel value 100, or cuppe.stations), and no start given", 0)
+    if point.shape != (2,) or not np.isfinite(point).all():
+        raise StationError(grid.source, f"start {tuple(point.tolist())} is not a finite point", tuple(point.tolist()))
     col, row = (int(v) for v in grid.world_to_index(point)[0])
     reach = int(math.ceil(START_SEARCH_M / grid.resolution_m_per_px))
     what = f"station {station} at ({point[0]:.2f}, {point[1]:.2f}) m" if station is not None else f"start ({point[0]:.2f}, {point[1]:.2f}) m"

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,8 @@ class GridMap:
     source: str = "<memory>"
     start_m: tuple[float, float] | None = None
     """An explicit start from the YAML; ``None``: the first station in row-major order."""
+    start_station: int | None = None
+    """The station index the YAML's ``cuppe.start`` names, when it names one."""
     image: npt.NDArray[np.uint8] | None = field(default=None, repr=False)
     """The raw grey image, kept for drawing."""
 
@@ -126,8 +129,10 @@ class GridMap:
     def line_of_sight(self, a: npt.ArrayLike, b: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """Whether each segment ``a[i] -> b[i]`` crosses no wall pixel.
 
-        Samples every segment at a quarter pixel, so a one-pixel wall always blocks the view.
-        ``a`` and ``b`` are (N, 2) or (2,) world points.
+        Every pixel the segment touches counts, a pixel it only grazes at a corner included, so
+        that a diagonal one-pixel wall (pixels touching at their corners) blocks the view too.
+        ``a`` and ``b`` are (N, 2) or (2,) world points. A quick pass samples every segment at a
+        quarter pixel; segments it finds clear are walked exactly, pixel by pixel.
         """
         pa = self.world_to_pixel(a)
         pb = self.world_to_pixel(b)
@@ -148,7 +153,44 @@ class GridMap:
             free = np.zeros(cols.shape, dtype=bool)
             free[ok] = self.free[rows[ok], cols[ok]]
             out[idx] = free.all(axis=1)
+        for i in np.nonzero(out)[0]:
+            out[i] = self._clear(pa[i], pb[i])
         return out
+
+    def _clear(self, p: npt.NDArray[np.float64], q: npt.NDArray[np.float64]) -> bool:
+        """Exact walk of the pixels a segment (pixel coordinates) touches, corners included."""
+        d = q - p
+        ts = [np.array([0.0, 1.0])]
+        corners: list[float] = []
+        tx = ty = np.empty(0)
+        for axis in (0, 1):
+            if abs(d[axis]) > 1e-12:
+                lo, hi = sorted((p[axis], q[axis]))
+                ks = np.arange(math.ceil(lo - 0.5), math.floor(hi - 0.5) + 1) + 0.5
+                t = (ks - p[axis]) / d[axis]
+                t = t[(t >= 0.0) & (t <= 1.0)]
+                ts.append(t)
+                if axis == 0:
+                    tx = t
+                else:
+                    ty = t
+        if len(tx) and len(ty):
+            # Grid corners on the segment: an x crossing and a y crossing at the same t.
+            sy = np.sort(ty)
+            j = np.clip(np.searchsorted(sy, tx), 1, len(sy) - 1) if len(sy) > 1 else np.zeros(len(tx), np.int64)
+            near = np.minimum(np.abs(sy[j] - tx), np.abs(sy[np.maximum(j - 1, 0)] - tx))
+            corners = tx[near < 1e-9].tolist()
+        t = np.unique(np.concatenate(ts))
+        mids = (t[:-1] + t[1:]) / 2 if len(t) > 1 else t
+        pts = p + np.outer(np.concatenate([mids, [0.0, 1.0]]), d)
+        cells = [np.floor(pts + 0.5)]
+        for tc in corners:
+            c = p + tc * d
+            cells.append(np.floor(c + np.array([[0.5, 0.5], [-0.5, 0.5], [0.5, -0.5], [-0.5, -0.5]]) + 0.5))
+        ij = np.concatenate(cells).astype(np.int64)
+        cols, rows = ij[:, 0], ij[:, 1]
+        ok = self.inside(cols, rows)
+        return bool(ok.all() and self.free[rows, cols].all())
 
 
 # --------------------------------------------------------------------------- PGM
@@ -201,15 +243,23 @@ def read_pgm(path: str | os.PathLike[str]) -> npt.NDArray[np.uint8]:
         if len(raster) < npx:
             raise MapFormatError(p, f"truncated PGM raster: {len(raster)} of {npx} bytes ({width} x {height})", len(raster))
         img = np.frombuffer(raster, dtype=np.uint8).reshape(height, width)
+        if maxval < 255 and int(img.max()) > maxval:
+            raise MapFormatError(p, f"PGM value {int(img.max())} exceeds maxval {maxval}", int(img.max()))
     else:
-        try:
-            nums = np.array(data[end:].split(), dtype=np.int64)
-        except ValueError as exc:
-            raise MapFormatError(p, f"plain PGM raster holds a non-number: {exc}") from None
-        if len(nums) < npx:
-            raise MapFormatError(p, f"truncated PGM raster: {len(nums)} of {npx} values ({width} x {height})", len(nums))
-        nums = nums[:npx]
-        if nums.min() < 0 or nums.max() > maxval:
+        tokens = data[end:].split()
+        if len(tokens) < npx:
+            raise MapFormatError(p, f"truncated PGM raster: {len(tokens)} of {npx} values ({width} x {height})", len(tokens))
+        tokens = tokens[:npx]
+        bad = next((t for t in tokens if not t.isdigit() or len(t) > 5), None)
+        if bad is not None:
+            shown = bad[:20].decode("ascii", "replace")
+            if re.fullmatch(rb"[+-]?\d+", bad):
+                v = int(bad)
+                what = "is below 0" if v < 0 else f"exceeds maxval {maxval}"
+                raise MapFormatError(p, f"plain PGM value {shown}{'...' if len(bad) > 20 else ''} {what}", v)
+            raise MapFormatError(p, f"plain PGM raster holds a non-number: {shown!r}", shown)
+        nums = np.array(tokens, dtype=np.int64)
+        if nums.max() > maxval:
             raise MapFormatError(p, f"plain PGM value {int(nums.max())} exceeds maxval {maxval}", int(nums.max()))
         img = nums.astype(np.uint8).reshape(height, width)
     if maxval != 255:
@@ -326,8 +376,13 @@ _CUPPE_KEYS = {"cup_value", "station_value", "elevator_values", "stations", "cup
 
 
 def _number(path: str, name: str, value: Any, *, positive: bool = False, lo: float | None = None, hi: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise MapFormatError(path, f"{name} must be a number, got {value!r}", value)
+    try:
+        ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(float(value))
+    except OverflowError:
+        ok = False
+    if not ok:
+        shown = _short(value)
+        raise MapFormatError(path, f"{name} must be a number, got {shown}", shown)
     v = float(value)
     if positive and v <= 0:
         raise MapFormatError(path, f"{name} must be > 0, got {value!r}", value)
@@ -344,13 +399,19 @@ def _pixel_value(path: str, name: str, value: Any) -> int | None:
     return int(value)
 
 
+def _short(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _points(path: str, name: str, value: Any) -> Points:
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         arr = np.empty((0,))
     if arr.ndim != 2 or arr.shape[1] != 2 or not np.isfinite(arr).all():
-        raise MapFormatError(path, f"cuppe.{name} must be a list of [x, y] pairs in metres, got {value!r}", value)
+        shown = _short(value)
+        raise MapFormatError(path, f"cuppe.{name} must be a list of [x, y] pairs in metres, got {shown}", shown)
     return arr
 
 
@@ -362,6 +423,10 @@ def _load_yaml(path: str) -> GridMap:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise MapFormatError(path, f"not valid YAML: {str(exc).splitlines()[0]}") from None
+    except RecursionError:
+        raise MapFormatError(path, "not a map_server YAML: nested too deeply") from None
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise MapFormatError(path, f"not valid YAML: {exc}") from None
     if not isinstance(doc, dict):
         raise MapFormatError(path, f"expected a mapping of map_server keys, got {type(doc).__name__}", doc)
     unknown = sorted(set(map(str, doc)) - _YAML_KEYS)
@@ -451,6 +516,7 @@ def _load_yaml(path: str) -> GridMap:
             )
         st = grid.stations_m[start_index]
         object.__setattr__(grid, "start_m", (float(st[0]), float(st[1])))
+        object.__setattr__(grid, "start_station", start_index)
     return grid
 
 
@@ -476,11 +542,18 @@ def load_map(path: str | os.PathLike[str], *, resolution_m_per_px: float | None 
     :class:`MapContentError` for a map without free floor or without a station.
     """
     p = str(path)
+    if resolution_m_per_px is not None and (
+        isinstance(resolution_m_per_px, bool)
+        or not isinstance(resolution_m_per_px, (int, float))
+        or not math.isfinite(resolution_m_per_px)
+        or resolution_m_per_px <= 0
+    ):
+        raise ParameterError("resolution_m_per_px", resolution_m_per_px, "a positive number of metres per pixel")
     if Path(p).suffix.lower() in (".yaml", ".yml"):
         grid = _load_yaml(p)
     else:
         img = read_pgm(p)
-        grid = grid_from_image(img, resolution_m_per_px=resolution_m_per_px or DEFAULT_RESOLUTION_M_PER_PX, source=p)
+        grid = grid_from_image(img, resolution_m_per_px=resolution_m_per_px if resolution_m_per_px is not None else DEFAULT_RESOLUTION_M_PER_PX, source=p)
     check_plannable(grid)
     return grid
 

@@ -84,6 +84,8 @@ class Plan:
     """The default visiting order: ``(cell, variant of its coverage path)``."""
     transit_dfs_m: float
     transit_m: float
+    order_name: str
+    """Which order is the default: ``nearest entry`` or, where it is shorter, ``seed DFS``."""
     cups_reachable: npt.NDArray[np.bool_]
     stage_s: dict[str, float] = field(default_factory=dict)
 
@@ -111,6 +113,7 @@ class Plan:
             "transit_dfs_m": round(self.transit_dfs_m, 3),
             "transit_m": round(self.transit_m, 3),
             "transit_ratio": round(self.transit_m / self.transit_dfs_m, 4) if self.transit_dfs_m > 0 else 1.0,
+            "order": self.order_name,
             "cups_total": int(len(self.grid.cups_m)),
             "cups_reachable": int(self.cups_reachable.sum()),
             "cups_unreachable": int((~self.cups_reachable).sum()),
@@ -190,6 +193,9 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     exits = {c: [coverage[c].end(v) for v in range(VARIANTS)] for c in todo}
     order = rm.greedy_order(cs.start_m, entries, exits)
     transit = _transit(rm, cs.start_m, [(coverage[c].start(v), coverage[c].end(v)) for c, v in order])
+    order_name = "nearest entry"
+    if transit_dfs < transit:  # on a few cells nearest-first can lose: keep the better order
+        order, transit, order_name = [(c, 0) for c in dfs], transit_dfs, "seed DFS"
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("cups")
@@ -208,6 +214,7 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         order=tuple(order),
         transit_dfs_m=transit_dfs,
         transit_m=transit,
+        order_name=order_name,
         cups_reachable=cups,
         stage_s=times,
     )

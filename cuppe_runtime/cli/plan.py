@@ -43,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", default=None, metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--png", default=None, metavar="PLAN.png", help="draw the plan as a PNG")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr (shown only on a terminal anyway)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -57,7 +57,10 @@ def main(args: argparse.Namespace) -> int:
         sight_m=args.sight,
         pickup_m=args.pickup,
     )
-    progress = (lambda stage: None) if args.quiet else (lambda stage: print(f"  {stage} ...", file=sys.stderr, flush=True))
+    # Progress only where a person watches: on a terminal, so that scripts and logs see only the
+    # result on stdout and, on failure, the one error line on stderr.
+    show = not args.quiet and sys.stderr.isatty()
+    progress = (lambda stage: print(f"  {stage} ...", file=sys.stderr, flush=True)) if show else (lambda stage: None)
     progress("load")
     t0 = time.perf_counter()
     grid = load_map(args.map)
@@ -86,7 +89,7 @@ def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
         f"cells          {st['cells']} convex cells ({st['reflex_vertices']} reflex vertices), {st['soft_edges']} soft and {st['hard_edges']} hard edges",
         f"reachable      {st['cspace_area_m2']:.1f} m2 of configuration space; {st['unreachable_regions']} unreachable regions ({st['unreachable_area_m2']:.1f} m2)",
         f"coverage       {st['coverage_length_m']:.1f} m of sweep paths",
-        f"transit        {st['transit_m']:.1f} m in the default order, {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)",
+        f"transit        {st['transit_m']:.1f} m in the default order ({st['order']}), {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)",
         f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable",
         "time per stage " + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items()) + f"  (total {sum(st['stage_s'].values()):.3f} s)",
     ]

@@ -41,9 +41,6 @@ def test_two_stations_in_the_canteen() -> None:
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 def test_cup_count(seed: int) -> None:
     assert int((generate_building(400, 200, cups=30, seed=seed) == 150).sum()) == 30
-
-
-@pytest.mark.xfail(raises=AssertionError, reason="BUG: two cups can land on the same pixel: generate_building(400, 200, cups=30, seed=52) has 29 cups", strict=True)
 def test_cup_count_seed_52() -> None:
     assert int((generate_building(400, 200, cups=30, seed=52) == 150).sum()) == 30
 

@@ -160,8 +160,6 @@ class TestStart:
     def test_start_in_a_wall(self, square: GridMap) -> None:
         with pytest.raises(StationError, match=re.escape("square.pgm: start (0.20, 0.20) m is walled in")):
             build_cspace(square, start_m=(0.2, 0.2))
-
-    @pytest.mark.xfail(raises=AssertionError, reason="BUG: a YAML start given as a station index (cuppe.start: 1) reports start_station None, as if it were an explicit point", strict=True)
     def test_yaml_start_station_index(self, tmp_path: Path, two_rooms_img: np.ndarray) -> None:
         img = two_rooms_img
         img[30, 80] = 100
@@ -170,8 +168,6 @@ class TestStart:
         cs = build_cspace(load_map(tmp_path / "map.yaml"))
         assert cs.start_m == pytest.approx((8.05, 2.95))
         assert cs.start_station == 1
-
-    @pytest.mark.xfail(raises=IndexError, reason="BUG: build_cspace on a grid without stations raises IndexError, not StationError/MapContentError", strict=True)
     def test_no_station(self, square_img: np.ndarray) -> None:
         img = square_img
         img[30, 30] = 255

@@ -133,20 +133,14 @@ class TestReadPgm:
         p = write_bytes(tmp_path / "v.pgm", b"P2\n2 1\n255\n1 300\n")
         with pytest.raises(MapFormatError, match="plain PGM value 300 exceeds maxval 255"):
             read_pgm(p)
-
-    @pytest.mark.xfail(raises=AssertionError, reason="BUG: a negative P2 value is reported as 'value 1 exceeds maxval 255' (the max, not the bad value)", strict=True)
     def test_p2_negative_value_is_named(self, tmp_path: Path) -> None:
         p = write_bytes(tmp_path / "n.pgm", b"P2\n2 1\n255\n1 -5\n")
         with pytest.raises(MapFormatError, match="plain PGM value -5 "):
             read_pgm(p)
-
-    @pytest.mark.xfail(raises=OverflowError, reason="BUG: a P2 sample too big for int64 escapes as OverflowError, not MapFormatError", strict=True)
     def test_p2_huge_number_is_a_format_error(self, tmp_path: Path) -> None:
         p = write_bytes(tmp_path / "h.pgm", b"P2\n2 1\n255\n1 99999999999999999999999\n")
         with pytest.raises(MapFormatError, match=re.escape(str(p))):
             read_pgm(p)
-
-    @pytest.mark.xfail(raises=pytest.fail.Exception, reason="BUG: P5 values above a maxval < 255 are not checked and wrap around (200 at maxval 100 reads as 254, free floor)", strict=True)
     def test_p5_value_above_maxval(self, tmp_path: Path) -> None:
         p = write_bytes(tmp_path / "w.pgm", b"P5\n1 1\n100\n\xc8")
         with pytest.raises(MapFormatError, match="exceeds maxval 100"):
@@ -260,8 +254,6 @@ class TestLineOfSight:
     def test_outside_the_image_is_wall(self) -> None:
         g = grid_from_image(np.full((10, 10), 255, np.uint8))
         assert g.line_of_sight([0.5, 0.5], [1.5, 0.5]).tolist() == [False]
-
-    @pytest.mark.xfail(raises=AssertionError, reason="BUG: sight lines slip through the corner gaps of a diagonal (8-connected) one-pixel wall", strict=True)
     def test_diagonal_one_pixel_wall_blocks(self) -> None:
         img = np.full((20, 20), 255, np.uint8)
         for i in range(20):
@@ -291,8 +283,6 @@ class TestLoadPgm:
     def test_resolution_override(self, write_map: Callable[..., Path], square_img: np.ndarray) -> None:
         g = load_map(write_map(square_img), resolution_m_per_px=0.05)
         np.testing.assert_allclose(g.stations_m, [[1.525, 1.475]])
-
-    @pytest.mark.xfail(raises=pytest.fail.Exception, reason="BUG: load_map(resolution_m_per_px=0) silently uses 10 px/m instead of refusing 0", strict=True)
     def test_resolution_override_zero(self, write_map: Callable[..., Path], square_img: np.ndarray) -> None:
         with pytest.raises(ParameterError, match="resolution"):
             load_map(write_map(square_img), resolution_m_per_px=0)
@@ -420,20 +410,14 @@ class TestLoadYaml:
         path = write_yaml(tmp_path, f"image: im.pgm\nresolution: {value}\n")
         with pytest.raises(MapFormatError, match=re.escape(f"{path}: {message}")):
             load_map(path)
-
-    @pytest.mark.xfail(raises=OverflowError, reason="BUG: an integer too big for a float (resolution: 1e400 written as digits) escapes as OverflowError", strict=True)
     def test_huge_integer_resolution(self, tmp_path: Path) -> None:
         path = write_yaml(tmp_path, "image: im.pgm\nresolution: 1" + "0" * 400 + "\n")
         with pytest.raises(MapFormatError, match=re.escape(f"{path}: resolution")):
             load_map(path)
-
-    @pytest.mark.xfail(raises=OverflowError, reason="BUG: a huge integer in cuppe.cups escapes as OverflowError", strict=True)
     def test_huge_integer_cup(self, tmp_path: Path) -> None:
         path = write_yaml(tmp_path, "image: im.pgm\nresolution: 0.1\ncuppe:\n  cups: [[1" + "0" * 400 + ", 1]]\n")
         with pytest.raises(MapFormatError, match=re.escape(f"{path}: cuppe.cups")):
             load_map(path)
-
-    @pytest.mark.xfail(raises=RecursionError, reason="BUG: deeply nested YAML escapes as RecursionError", strict=True)
     def test_deeply_nested_yaml(self, tmp_path: Path) -> None:
         path = tmp_path / "deep.yaml"
         path.write_text("[" * 1000 + "]" * 1000)

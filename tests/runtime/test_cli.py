@@ -365,9 +365,6 @@ def test_yaml_image_missing(tmp_path: Path, square_img: np.ndarray, capsys: pyte
     code, _, err = run(["plan", str(path), "-q"], capsys)
     assert code == 2
     assert error_line(err) == f"cuppe plan: error: {tmp_path / 'gone.pgm'}: no such file"
-
-
-@pytest.mark.xfail(raises=OverflowError, reason="BUG: a huge integer resolution in the YAML ends in a traceback (OverflowError), not one line", strict=True)
 def test_yaml_huge_resolution(tmp_path: Path, square_img: np.ndarray, capsys: pytest.CaptureFixture[str]) -> None:
     path = yaml_map(tmp_path, "image: im.pgm\nresolution: 1" + "0" * 400 + "\n", square_img)
     code, _, err = run(["plan", str(path), "-q"], capsys)
@@ -422,9 +419,6 @@ def test_output_is_a_directory(square_pgm: Path, tmp_path: Path, capsys: pytest.
     code, _, err = run(["plan", str(square_pgm), "-q", "--png", str(tmp_path)], capsys)
     assert code == 2
     assert error_line(err) == f"cuppe plan: error: {tmp_path}: is a directory, expected a file name"
-
-
-@pytest.mark.xfail(raises=AssertionError, reason="BUG: without -q the progress lines ('  load ...') go to stderr too, so a bad map gives two lines there, not one", strict=True)
 def test_bad_map_is_one_line_without_quiet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "nope.pgm"
     code, _, err = run(["plan", str(path)], capsys)
