@@ -23,7 +23,7 @@ from planners.errors import ParameterError
 from planners.maps import GridMap
 from planners.roadmap import RoadMap
 
-__all__ = ["PlanOptions", "Plan", "plan", "cups_reachable", "TASKS"]
+__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "cups_reachable", "TASKS"]
 
 XY = tuple[float, float]
 Task = Literal["sweep", "cups"]
@@ -87,6 +87,8 @@ class Plan:
     order_name: str
     """Which order is the default: ``nearest entry`` or, where it is shorter, ``seed DFS``."""
     cups_reachable: npt.NDArray[np.bool_]
+    cup_approach_m: npt.NDArray[np.float64]
+    """Per cup, a point of the reachable space within the pickup radius that sees it (nan: none)."""
     stage_s: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -120,24 +122,30 @@ class Plan:
         }
 
 
-def cups_reachable(cspace: ConfigSpace, pickup_m: float) -> npt.NDArray[np.bool_]:
-    """Cups the robot can pick up: within ``pickup_m`` of a point of the reachable space that
-    sees the cup (no wall pixel on the line between them)."""
+def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
+    """Which cups the robot can pick up, and from where.
+
+    A cup is pickable when a point of the reachable space within ``pickup_m`` sees it (no wall
+    pixel on the line between them); that point is its approach point ((nan, nan) for the others).
+    """
     grid = cspace.grid
     cups = grid.cups_m
+    ok = np.zeros(len(cups), bool)
+    approach = np.full((len(cups), 2), np.nan)
     if len(cups) == 0:
-        return np.zeros(0, bool)
+        return ok, approach
     poly = cspace.polygon
     shapely.prepare(poly)
     pts = shapely.points(cups)
     dist = shapely.distance(poly, pts)
     near = dist <= pickup_m + 1e-9
-    ok = np.zeros(len(cups), bool)
     idx = np.nonzero(near)[0]
     if len(idx) == 0:
-        return ok
+        return ok, approach
     nearest = shapely.get_coordinates(shapely.shortest_line(poly, pts[idx])).reshape(-1, 2, 2)[:, 0, :]
-    ok[idx] = grid.line_of_sight(nearest, cups[idx])
+    seen = grid.line_of_sight(nearest, cups[idx])
+    ok[idx] = seen
+    approach[idx[seen]] = nearest[seen]
     for i in np.nonzero(near & ~ok)[0]:
         # The nearest point may be behind a corner: try the corners of the reachable disc.
         region = poly.intersection(Point(cups[i]).buffer(pickup_m, 32))
@@ -145,9 +153,18 @@ def cups_reachable(cspace: ConfigSpace, pickup_m: float) -> npt.NDArray[np.bool_
         if len(cand) == 0:
             continue
         cand = np.concatenate([cand, shapely.get_coordinates(region.representative_point())])
-        if grid.line_of_sight(cand, cups[i][None, :]).any():
+        d = np.hypot(*(cand - cups[i]).T)
+        cand = cand[d <= pickup_m + 1e-9]
+        vis = grid.line_of_sight(cand, cups[i][None, :]) if len(cand) else np.zeros(0, bool)
+        if vis.any():
             ok[i] = True
-    return ok
+            approach[i] = cand[int(np.argmax(vis))]
+    return ok, approach
+
+
+def cups_reachable(cspace: ConfigSpace, pickup_m: float) -> npt.NDArray[np.bool_]:
+    """Cups the robot can pick up (see :func:`cup_access`)."""
+    return cup_access(cspace, pickup_m)[0]
 
 
 def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> float:
@@ -199,7 +216,7 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("cups")
-    cups = cups_reachable(cs, options.pickup_m)
+    cups, approach = cup_access(cs, options.pickup_m)
     times["cups"] = time.perf_counter() - t5
     return Plan(
         grid=grid,
@@ -216,5 +233,6 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         transit_m=transit,
         order_name=order_name,
         cups_reachable=cups,
+        cup_approach_m=approach,
         stage_s=times,
     )
