@@ -1,0 +1,531 @@
+"""The online mission: the seed's decision maker and stepper, as a pure generator of events.
+
+The decision maker has the seed's three behaviours: select a destination (the next cell of the
+visiting order), go to the destination (a route from the road map), cover the cell (its
+boustrophedon path). The stepper walks the current list of points in simulated time, adds up the
+distance by kind, scans every segment for cups within the sight radius (in line of sight), picks
+up every cup within the pickup radius, and unloads when the tray is full: the shortest route to
+the nearest station, unloading, and the same way back to where it left off (both legs are unload
+distance, each such trip one unload trip). A cup it has seen but
+not passed within the pickup radius gets a detour when the cell it lies in has been covered (leave
+the path, come within the pickup radius, return). At the end the robot drives to the nearest
+station and unloads (unload distance, not counted as an unload trip).
+
+Routes and cup detections come only through two small protocols, :class:`RouteService` and
+:class:`CupSensor`: in a test they are the planners themselves (:class:`LocalRoutes`,
+:class:`GridCupSensor`), in the running system zenoh queries to the planner and scanner workers.
+The same plan and options give the same events either way.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterator, Protocol, Sequence
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import shapely
+
+from planners.cspace import ConfigSpace
+from planners.errors import ParameterError, RouteError
+from planners.maps import GridMap
+from planners.pipeline import Plan
+from planners.roadmap import RoadMap, Route
+from planners.scanner import CupIndex
+
+__all__ = [
+    "MissionOptions",
+    "MissionPlan",
+    "SeenCup",
+    "RouteService",
+    "CupSensor",
+    "LocalRoutes",
+    "GridCupSensor",
+    "Pose",
+    "CupEvent",
+    "StateChange",
+    "Summary",
+    "Event",
+    "run_mission",
+    "coverage_ratio",
+    "CoverageJudge",
+    "BEHAVIOURS",
+    "CUP_KINDS",
+    "DISTANCE_KINDS",
+]
+
+XY = tuple[float, float]
+BEHAVIOURS = ("select_destination", "go_to_destination", "cover_cell", "unload", "done")
+CUP_KINDS = ("detected", "collected", "unloaded", "unreachable")
+DISTANCE_KINDS = ("coverage", "transit", "detour", "unload")
+
+
+def _positive(name: str, value: object, *, integer: bool = False, zero_ok: bool = False) -> None:
+    bad = isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+    if integer:
+        bad = bad or not isinstance(value, int)
+    if bad or (value < 0 if zero_ok else value <= 0):  # type: ignore[operator]
+        what = "a whole number" if integer else "a number"
+        raise ParameterError(name, value, f"{what} {'>= 0' if zero_ok else '> 0'}")
+
+
+@dataclass(frozen=True)
+class MissionOptions:
+    """Options of the online mission (metres, seconds, km/h)."""
+
+    sight_m: float = 2.0
+    pickup_m: float = 1.0
+    tray: int = 20
+    speed_kmh: float = 5.0
+    unload_s: float = 0.0
+    pose_step_m: float = 0.5
+    """Poses at every turning point and at least this often."""
+
+    def __post_init__(self) -> None:
+        _positive("sight_m", self.sight_m)
+        _positive("pickup_m", self.pickup_m)
+        _positive("tray", self.tray, integer=True)
+        _positive("speed_kmh", self.speed_kmh)
+        _positive("unload_s", self.unload_s, zero_ok=True)
+        _positive("pose_step_m", self.pose_step_m)
+
+    @property
+    def speed_m_s(self) -> float:
+        return self.speed_kmh / 3.6
+
+
+@dataclass(frozen=True)
+class MissionPlan:
+    """What the stepper needs of the offline plan (world metres)."""
+
+    order: tuple[tuple[int, tuple[XY, ...]], ...]
+    """The visiting order: (cell id, its coverage path)."""
+    stations: tuple[XY, ...]
+    start: XY
+    cups: tuple[XY, ...]
+    """Every cup on the map; its index is its id."""
+    cups_reachable: tuple[bool, ...]
+    cup_approach: tuple[XY | None, ...]
+    """Per cup, a point of the reachable space within the pickup radius that sees it."""
+    cup_cell: tuple[int, ...]
+    """Per cup, the cell of its approach point (-1: none)."""
+
+    @classmethod
+    def from_plan(cls, plan: Plan) -> "MissionPlan":
+        rm = plan.roadmap
+        approach: list[XY | None] = []
+        cells: list[int] = []
+        for ok, a in zip(plan.cups_reachable, plan.cup_approach_m):
+            if ok:
+                pt = (float(a[0]), float(a[1]))
+                approach.append(pt)
+                c = rm.decomposition.locate(pt, 1e-5)
+                cells.append(-1 if c is None else c)
+            else:
+                approach.append(None)
+                cells.append(-1)
+        return cls(
+            order=tuple((c, plan.coverage[c].path(v).points) for c, v in plan.order),
+            stations=tuple((float(x), float(y)) for x, y in plan.grid.stations_m),
+            start=plan.cspace.start_m,
+            cups=tuple((float(x), float(y)) for x, y in plan.grid.cups_m),
+            cups_reachable=tuple(bool(v) for v in plan.cups_reachable),
+            cup_approach=tuple(approach),
+            cup_cell=tuple(cells),
+        )
+
+
+@dataclass(frozen=True)
+class SeenCup:
+    """A cup found by a scan of the segment ``a -> b``."""
+
+    id: int
+    position: XY
+    distance_m: float
+    """From the segment."""
+    along: float
+    """Where on the segment it is nearest: 0 at ``a``, 1 at ``b``."""
+    visible: bool
+    """No wall between the cup and that nearest point."""
+
+
+class RouteService(Protocol):
+    def route(self, a: XY, b: XY) -> Route: ...
+
+
+class CupSensor(Protocol):
+    def scan(self, a: XY, b: XY, radius_m: float) -> Sequence[SeenCup]: ...
+
+
+class LocalRoutes:
+    """Routes from a road map in this process."""
+
+    def __init__(self, roadmap: RoadMap) -> None:
+        self.roadmap = roadmap
+
+    def route(self, a: XY, b: XY) -> Route:
+        return self.roadmap.route(a, b)
+
+
+class GridCupSensor:
+    """Cups of a map in this process: the exact capsule, then line of sight on the pixel grid."""
+
+    def __init__(self, grid: GridMap) -> None:
+        self.grid = grid
+        self.index = CupIndex(grid.cups_m)
+
+    def scan(self, a: XY, b: XY, radius_m: float) -> list[SeenCup]:
+        ids = self.index.in_swath(a, b, radius_m)
+        if len(ids) == 0:
+            return []
+        cups = self.grid.cups_m[ids]
+        pa, pb = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        ab = pb - pa
+        den = float(ab @ ab)
+        t = np.clip(((cups - pa) @ ab) / den, 0.0, 1.0) if den > 0 else np.zeros(len(ids))
+        near = pa + t[:, None] * ab
+        dist = np.hypot(*(cups - near).T)
+        vis = self.grid.line_of_sight(near, cups)
+        return [
+            SeenCup(int(i), (float(c[0]), float(c[1])), float(d), float(tt), bool(v))
+            for i, c, d, tt, v in zip(ids.tolist(), cups, dist, t, vis)
+        ]
+
+
+# --------------------------------------------------------------------------- events
+
+
+@dataclass(frozen=True)
+class Pose:
+    t_s: float
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass(frozen=True)
+class CupEvent:
+    t_s: float
+    kind: str
+    """One of :data:`CUP_KINDS`."""
+    cup: int
+    x: float
+    y: float
+    tray: int
+
+
+@dataclass(frozen=True)
+class StateChange:
+    t_s: float
+    behaviour: str
+    """One of :data:`BEHAVIOURS`."""
+    cell: int
+    cells_done: int
+    cells_total: int
+    tray: int
+    cups_collected: int
+    cups_unloaded: int
+    distance_m: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Summary:
+    t_s: float
+    distance_m: float
+    coverage_distance_m: float
+    transit_distance_m: float
+    detour_distance_m: float
+    unload_distance_m: float
+    cups_total: int
+    cups_reachable: int
+    cups_unreachable: int
+    cups_collected: int
+    cups_unloaded: int
+    unload_trips: int
+    sim_duration_s: float
+    coverage_ratio: float
+    cells_covered: int
+    cells_total: int
+
+
+Event = Pose | CupEvent | StateChange | Summary
+
+
+# --------------------------------------------------------------------------- the stepper
+
+
+class _Stepper:
+    def __init__(self, plan: MissionPlan, routes: RouteService, sensor: CupSensor, options: MissionOptions) -> None:
+        self.plan = plan
+        self.routes = routes
+        self.sensor = sensor
+        self.o = options
+        self.pos: XY = plan.start
+        self.yaw = 0.0
+        self.t = 0.0
+        self.tray: list[int] = []
+        self.collected: set[int] = set()
+        self.unloaded = 0
+        self.trips = 0
+        self.seen: set[int] = set()
+        self.pending: set[int] = set()
+        self.dist = {k: 0.0 for k in DISTANCE_KINDS}
+        self.behaviour = "select_destination"
+        self.cell = -1
+        self.cells_done = 0
+        self.covered: set[int] = set()
+        self.path: list[XY] = [plan.start]
+
+    # -- events
+
+    def state(self, behaviour: str) -> StateChange:
+        self.behaviour = behaviour
+        return StateChange(
+            self.t, behaviour, self.cell, self.cells_done, len(self.plan.order), len(self.tray),
+            len(self.collected), self.unloaded, dict(self.dist),
+        )
+
+    def _cup(self, kind: str, cup: int) -> CupEvent:
+        x, y = self.plan.cups[cup]
+        return CupEvent(self.t, kind, cup, x, y, len(self.tray))
+
+    # -- motion
+
+    def move(self, b: XY, kind: str) -> Iterator[Event]:
+        """Drive straight to ``b`` in steps of at most the pose step, a pose after each."""
+        a = self.pos
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        if length <= 1e-12:
+            return
+        self.yaw = math.atan2(b[1] - a[1], b[0] - a[0])
+        n = max(1, math.ceil(length / self.o.pose_step_m - 1e-9))
+        for i in range(1, n + 1):
+            f = i / n
+            p = (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f) if i < n else b
+            self.t += (length / n) / self.o.speed_m_s
+            self.dist[kind] += length / n
+            self.pos = p
+            yield Pose(self.t, p[0], p[1], self.yaw)
+        self.path.append(b)
+
+    def walk(self, points: Sequence[XY], kind: str, *, collect: bool = True) -> Iterator[Event]:
+        """Drive along a polyline, scanning every segment and picking up cups on the way."""
+        pts = list(points)
+        if pts and pts[0] != self.pos:
+            pts.insert(0, self.pos)
+        for a, b in zip(pts, pts[1:]):
+            yield from self.segment(a, b, kind, collect=collect)
+
+    def segment(self, a: XY, b: XY, kind: str, *, collect: bool) -> Iterator[Event]:
+        if math.hypot(b[0] - a[0], b[1] - a[1]) <= 1e-12:
+            return
+        found = self.sensor.scan(a, b, self.o.sight_m)
+        picks: list[SeenCup] = []
+        for c in sorted(found, key=lambda c: (c.along, c.id)):
+            if not c.visible or c.id in self.collected:
+                continue
+            if c.id not in self.seen:
+                self.seen.add(c.id)
+                yield self._cup("detected", c.id)
+            if collect and c.distance_m <= self.o.pickup_m + 1e-9:
+                picks.append(c)
+            else:
+                self.pending.add(c.id)
+        for c in picks:
+            if c.id in self.collected:
+                continue
+            stop = (a[0] + (b[0] - a[0]) * c.along, a[1] + (b[1] - a[1]) * c.along)
+            yield from self.move(stop, kind)
+            yield from self.pick(c.id)
+        yield from self.move(b, kind)
+
+    def pick(self, cup: int) -> Iterator[Event]:
+        self.collected.add(cup)
+        self.pending.discard(cup)
+        self.tray.append(cup)
+        yield self._cup("collected", cup)
+        if len(self.tray) >= self.o.tray:
+            yield from self.unload_trip(come_back=True)
+
+    # -- unloading
+
+    def nearest_station(self) -> Route:
+        best: Route | None = None
+        for st in self.plan.stations:
+            try:
+                r = self.routes.route(self.pos, st)
+            except RouteError:
+                continue
+            if best is None or r.length_m < best.length_m:
+                best = r
+        if best is None:
+            raise RouteError(f"no station is reachable from ({self.pos[0]:.2f}, {self.pos[1]:.2f}) m", self.pos)
+        return best
+
+    def unload_trip(self, *, come_back: bool) -> Iterator[Event]:
+        previous = self.behaviour
+        back_to = self.pos
+        yield self.state("unload")
+        there = self.nearest_station()
+        # A full tray picks up nothing on the way to the station.
+        yield from self.walk(there.points, "unload", collect=False)
+        self.t += self.o.unload_s
+        if come_back:  # a trip because the tray was full; the final return is not counted as one
+            self.trips += 1
+        for cup in self.tray:
+            self.unloaded += 1
+            x, y = self.plan.cups[cup]
+            yield CupEvent(self.t, "unloaded", cup, x, y, 0)
+        self.tray.clear()
+        if come_back:
+            back = self.routes.route(self.pos, back_to)
+            yield from self.walk(back.points, "unload")
+            yield self.state(previous)
+
+    # -- detours
+
+    def detours(self, final: bool) -> Iterator[Event]:
+        """Cups seen but not picked up: those whose approach point is in a covered cell (all of
+        them at the end), nearest first, and back to where the robot left its path."""
+        todo = {
+            c for c in self.pending
+            if c not in self.collected and self.plan.cups_reachable[c]
+            and (final or self.plan.cup_cell[c] in self.covered or self.plan.cup_cell[c] < 0)
+        }
+        if not todo:
+            return
+        back_to = self.pos
+        while todo:
+            here = self.pos
+            cup = min(todo, key=lambda c: (math.dist(here, self.plan.cup_approach[c]), c))  # type: ignore[arg-type]
+            todo.discard(cup)
+            if cup in self.collected:
+                continue
+            target = self.plan.cup_approach[cup]
+            assert target is not None
+            r = self.routes.route(self.pos, target)
+            yield from self.walk(r.points, "detour")
+            if cup not in self.collected:
+                yield from self.pick(cup)
+        if not final and self.pos != back_to:
+            r = self.routes.route(self.pos, back_to)
+            yield from self.walk(r.points, "detour")
+
+    # -- the decision maker
+
+    def run(self) -> Iterator[Event]:
+        plan = self.plan
+        yield Pose(self.t, self.pos[0], self.pos[1], self.yaw)
+        for cup, ok in enumerate(plan.cups_reachable):
+            if not ok:
+                yield self._cup("unreachable", cup)
+        for cell, path in plan.order:
+            self.cell = cell
+            yield self.state("select_destination")
+            yield self.state("go_to_destination")
+            r = self.routes.route(self.pos, path[0])
+            yield from self.walk(r.points, "transit")
+            yield self.state("cover_cell")
+            yield from self.walk(path, "coverage")
+            self.covered.add(cell)
+            self.cells_done += 1
+            yield from self.detours(final=False)
+        self.cell = -1
+        yield from self.detours(final=True)
+        yield from self.unload_trip(come_back=False)
+        yield self.state("done")
+
+
+def run_mission(
+    plan: MissionPlan,
+    routes: RouteService,
+    sensor: CupSensor,
+    options: MissionOptions = MissionOptions(),
+    *,
+    coverage: "CoverageJudge | None" = None,
+) -> Iterator[Event]:
+    """Run the mission; yields poses, cup events and state changes, and last a :class:`Summary`.
+
+    ``coverage`` measures the swept floor for the summary's ``coverage_ratio`` (nan without).
+    """
+    s = _Stepper(plan, routes, sensor, options)
+    yield from s.run()
+    ratio = coverage.ratio(s.path) if coverage is not None else math.nan
+    reachable = sum(plan.cups_reachable)
+    yield Summary(
+        t_s=s.t,
+        distance_m=sum(s.dist.values()),
+        coverage_distance_m=s.dist["coverage"],
+        transit_distance_m=s.dist["transit"],
+        detour_distance_m=s.dist["detour"],
+        unload_distance_m=s.dist["unload"],
+        cups_total=len(plan.cups),
+        cups_reachable=reachable,
+        cups_unreachable=len(plan.cups) - reachable,
+        cups_collected=len(s.collected),
+        cups_unloaded=s.unloaded,
+        unload_trips=s.trips,
+        sim_duration_s=s.t,
+        coverage_ratio=ratio,
+        cells_covered=s.cells_done,
+        cells_total=len(plan.order),
+    )
+
+
+# --------------------------------------------------------------------------- coverage on the pixel grid
+
+
+class CoverageJudge:
+    """Swept floor over coverable floor, on the map's pixel grid.
+
+    Coverable: every free pixel whose centre is within the robot radius of the reachable
+    configuration space (the union of its pixel squares). Swept: every coverable pixel whose
+    centre is within the robot radius of the driven path. Pixels surely inside are found by
+    drawing the path thinner than the disc; the rest near the path are decided exactly.
+    """
+
+    def __init__(self, cspace: ConfigSpace) -> None:
+        self.grid = g = cspace.grid
+        self.r_m = cspace.robot_radius_m
+        r_px = self.r_m / g.resolution_m_per_px
+        k = int(math.ceil(r_px + 0.5))
+        dy, dx = np.mgrid[-k : k + 1, -k : k + 1]
+        gap = np.hypot(np.maximum(np.abs(dx) - 0.5, 0), np.maximum(np.abs(dy) - 0.5, 0))
+        kernel = (gap <= r_px + 1e-9).astype(np.uint8)
+        grown = cv2.dilate(cspace.reachable_mask.astype(np.uint8), kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        self.coverable = grown.astype(bool) & g.free
+        self.total = int(self.coverable.sum())
+
+    def swept(self, path: Sequence[XY]) -> npt.NDArray[np.bool_]:
+        g = self.grid
+        pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        r_px = self.r_m / g.resolution_m_per_px
+        sure = np.zeros(g.free.shape, np.uint8)
+        near = np.zeros(g.free.shape, np.uint8)
+        px = np.round(g.world_to_pixel(pts) * 8).astype(np.int32)
+        inner = max(1, int(2 * math.floor(r_px - 1.0)) + 1)  # a radius at least 1 px short of r
+        outer = int(2 * math.ceil(r_px + 1.0)) + 1
+        cv2.polylines(sure, [px], False, 1, inner, cv2.LINE_8, 3)
+        cv2.polylines(near, [px], False, 1, outer, cv2.LINE_8, 3)
+        out = sure.astype(bool) & self.coverable
+        rows, cols = np.nonzero(near.astype(bool) & self.coverable & ~out)
+        if len(rows) and len(pts) >= 2:
+            centres = g.pixel_to_world(cols, rows)
+            tree = shapely.STRtree(shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1)))
+            hit = tree.query(shapely.points(centres), predicate="dwithin", distance=self.r_m + 1e-9)
+            ok = np.zeros(len(rows), bool)
+            ok[np.unique(hit[0])] = True
+            out[rows[ok], cols[ok]] = True
+        return out
+
+    def ratio(self, path: Sequence[XY]) -> float:
+        if self.total == 0:
+            return 1.0
+        return float(self.swept(path).sum()) / self.total
+
+
+def coverage_ratio(cspace: ConfigSpace, path: Sequence[XY]) -> float:
+    """Swept floor over coverable floor for a driven path (see :class:`CoverageJudge`)."""
+    return CoverageJudge(cspace).ratio(path)
