@@ -12,15 +12,21 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli import make_map, plan
+from cuppe_runtime.cli import make_map, mission, plan, planner, record, router, scanner, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 COMMANDS: dict[str, ModuleType] = {
+    "mission": mission,
     "plan": plan,
     "make-map": make_map,
+    "router": router,
+    "planner": planner,
+    "scanner": scanner,
+    "stepper": stepper,
+    "record": record,
 }
 
 

@@ -68,3 +68,81 @@ def map_path(text: str) -> str:
     if text in cuppe_maps.names():
         return str(cuppe_maps.bundled(text))
     return text
+
+
+def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False) -> None:
+    """The zenoh flags of zenoh-python's examples, with the project's safe defaults."""
+    from cuppe_runtime.bus import DEFAULT_CONNECT, DEFAULT_LISTEN
+
+    g = p.add_argument_group("zenoh")
+    g.add_argument("--mode", choices=("client", "peer", "router"), default="router" if router else "client",
+                   help="zenoh session mode")
+    g.add_argument("--connect", action="append", metavar="ENDPOINT", default=None,
+                   help=f"endpoint to connect to, repeatable (default: {'none' if router else DEFAULT_CONNECT})")
+    g.add_argument("--listen", action="append", metavar="ENDPOINT", default=None,
+                   help=f"endpoint to listen on, repeatable (default: {DEFAULT_LISTEN if router else 'none'}; loopback only unless asked)")
+    g.add_argument("--zenoh-config", metavar="FILE", default=None, help="a zenoh JSON5 config file (TLS, access control, ...)")
+    g.add_argument("--connect-timeout", type=positive_float, default=10.0, metavar="S",
+                   help="give up when no router answers within this many seconds")
+
+
+def zenoh_options(args: argparse.Namespace, *, router: bool = False):  # type: ignore[no-untyped-def]
+    from cuppe_runtime.bus import DEFAULT_CONNECT, DEFAULT_LISTEN, ZenohOptions
+
+    connect = tuple(args.connect) if args.connect else (() if router else (DEFAULT_CONNECT,))
+    listen = tuple(args.listen) if args.listen else ((DEFAULT_LISTEN,) if router else ())
+    return ZenohOptions(mode=args.mode, connect=connect, listen=listen, config_file=args.zenoh_config,
+                        connect_timeout_s=args.connect_timeout)
+
+
+def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> None:
+    from planners.pipeline import TASKS
+
+    if with_map:
+        p.add_argument("--map", default="institute", type=map_path, metavar="MAP",
+                       help="a .yaml or .pgm map, or a bundled map's name")
+    p.add_argument("--task", choices=TASKS, default="sweep", help="sweep the floor, or only hunt cups (lines 2 x sight apart)")
+    p.add_argument("--robot-radius", type=positive_float, default=0.4, metavar="M", help="robot radius, metres (> 0)")
+    p.add_argument("--spacing", type=positive_float, default=None, metavar="M", help="sweep line spacing, metres (> 0); default: from --task")
+    p.add_argument("--start", type=point, default=None, metavar="X,Y", help="start point, world metres; default: the first station")
+
+
+def add_mission_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", default="r1", metavar="NAME", help="robot name, the <robot> in cuppe/<robot>/...")
+    p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
+    p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius, metres (> 0)")
+    p.add_argument("--tray", type=positive_int, default=20, metavar="N", help="cups the tray holds (> 0)")
+    p.add_argument("--speed-kmh", type=positive_float, default=5.0, metavar="V", help="driving speed, km/h (> 0)")
+    p.add_argument("--unload-s", type=nonneg_float, default=0.0, metavar="S", help="time to unload at a station, seconds (>= 0)")
+    p.add_argument("--realtime", type=nonneg_float, default=0.0, metavar="X",
+                   help="simulated seconds per wall-clock second; 0: as fast as possible")
+
+
+def plan_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from planners.pipeline import PlanOptions
+
+    return PlanOptions(robot_radius_m=args.robot_radius, task=args.task, spacing_m=args.spacing, start_m=args.start,
+                       sight_m=getattr(args, "sight", 2.0), pickup_m=getattr(args, "pickup", 1.0))
+
+
+def mission_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from planners.mission import MissionOptions
+
+    return MissionOptions(sight_m=args.sight, pickup_m=args.pickup, tray=args.tray, speed_kmh=args.speed_kmh, unload_s=args.unload_s)
+
+
+def positive_int(text: str) -> int:
+    v = nonneg_int(text)
+    if v == 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return v
+
+
+def nonneg_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return v

@@ -41,19 +41,25 @@ class ScanRequest(_message.Message):
     line_of_sight: bool
     def __init__(self, start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., end: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., radius_m: _Optional[float] = ..., line_of_sight: _Optional[bool] = ...) -> None: ...
 
-class Cup(_message.Message):
-    __slots__ = ("id", "position")
+class SeenCup(_message.Message):
+    __slots__ = ("id", "position", "distance_m", "along", "visible")
     ID_FIELD_NUMBER: _ClassVar[int]
     POSITION_FIELD_NUMBER: _ClassVar[int]
+    DISTANCE_M_FIELD_NUMBER: _ClassVar[int]
+    ALONG_FIELD_NUMBER: _ClassVar[int]
+    VISIBLE_FIELD_NUMBER: _ClassVar[int]
     id: int
     position: _geometry_pb2.Point2
-    def __init__(self, id: _Optional[int] = ..., position: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ...) -> None: ...
+    distance_m: float
+    along: float
+    visible: bool
+    def __init__(self, id: _Optional[int] = ..., position: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., distance_m: _Optional[float] = ..., along: _Optional[float] = ..., visible: _Optional[bool] = ...) -> None: ...
 
 class ScanReply(_message.Message):
     __slots__ = ("cups",)
     CUPS_FIELD_NUMBER: _ClassVar[int]
-    cups: _containers.RepeatedCompositeFieldContainer[Cup]
-    def __init__(self, cups: _Optional[_Iterable[_Union[Cup, _Mapping]]] = ...) -> None: ...
+    cups: _containers.RepeatedCompositeFieldContainer[SeenCup]
+    def __init__(self, cups: _Optional[_Iterable[_Union[SeenCup, _Mapping]]] = ...) -> None: ...
 
 class PlanRequest(_message.Message):
     __slots__ = ()
@@ -88,7 +94,7 @@ class CoveragePath(_message.Message):
     def __init__(self, cell: _Optional[int] = ..., points: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ...) -> None: ...
 
 class Plan(_message.Message):
-    __slots__ = ("map", "robot_radius_m", "spacing_m", "task", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "cups_reachable", "transit_m", "transit_dfs_m")
+    __slots__ = ("map", "robot_radius_m", "spacing_m", "task", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "cups_reachable", "transit_m", "transit_dfs_m", "cup_approach", "cup_cell", "map_path")
     MAP_FIELD_NUMBER: _ClassVar[int]
     ROBOT_RADIUS_M_FIELD_NUMBER: _ClassVar[int]
     SPACING_M_FIELD_NUMBER: _ClassVar[int]
@@ -103,6 +109,9 @@ class Plan(_message.Message):
     CUPS_REACHABLE_FIELD_NUMBER: _ClassVar[int]
     TRANSIT_M_FIELD_NUMBER: _ClassVar[int]
     TRANSIT_DFS_M_FIELD_NUMBER: _ClassVar[int]
+    CUP_APPROACH_FIELD_NUMBER: _ClassVar[int]
+    CUP_CELL_FIELD_NUMBER: _ClassVar[int]
+    MAP_PATH_FIELD_NUMBER: _ClassVar[int]
     map: str
     robot_radius_m: float
     spacing_m: float
@@ -117,4 +126,7 @@ class Plan(_message.Message):
     cups_reachable: _containers.RepeatedScalarFieldContainer[bool]
     transit_m: float
     transit_dfs_m: float
-    def __init__(self, map: _Optional[str] = ..., robot_radius_m: _Optional[float] = ..., spacing_m: _Optional[float] = ..., task: _Optional[str] = ..., cells: _Optional[_Iterable[_Union[Cell, _Mapping]]] = ..., edges: _Optional[_Iterable[_Union[Edge, _Mapping]]] = ..., visit_order: _Optional[_Iterable[int]] = ..., coverage: _Optional[_Iterable[_Union[CoveragePath, _Mapping]]] = ..., stations: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., cups: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cups_reachable: _Optional[_Iterable[bool]] = ..., transit_m: _Optional[float] = ..., transit_dfs_m: _Optional[float] = ...) -> None: ...
+    cup_approach: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Point2]
+    cup_cell: _containers.RepeatedScalarFieldContainer[int]
+    map_path: str
+    def __init__(self, map: _Optional[str] = ..., robot_radius_m: _Optional[float] = ..., spacing_m: _Optional[float] = ..., task: _Optional[str] = ..., cells: _Optional[_Iterable[_Union[Cell, _Mapping]]] = ..., edges: _Optional[_Iterable[_Union[Edge, _Mapping]]] = ..., visit_order: _Optional[_Iterable[int]] = ..., coverage: _Optional[_Iterable[_Union[CoveragePath, _Mapping]]] = ..., stations: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., cups: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cups_reachable: _Optional[_Iterable[bool]] = ..., transit_m: _Optional[float] = ..., transit_dfs_m: _Optional[float] = ..., cup_approach: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cup_cell: _Optional[_Iterable[int]] = ..., map_path: _Optional[str] = ...) -> None: ...

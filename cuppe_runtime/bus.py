@@ -1,0 +1,281 @@
+"""The only module that imports zenoh: sessions, publishers, subscribers, queries, liveliness.
+
+Every sample the project publishes has the encoding ``application/protobuf;<full message name>``
+and a 32-byte attachment (little-endian), so that a recorder can keep order and log time:
+
+======  =======  ===========================================================
+bytes   type     meaning
+======  =======  ===========================================================
+0-15    bytes    publisher id (any 16 bytes unique to the publisher, e.g. a UUID)
+16-23   uint64   sequence number, per publisher, starting at 1
+24-31   int64    log time, nanoseconds since the Unix epoch (mission start + simulated time)
+======  =======  ===========================================================
+
+Safe defaults: client mode to ``tcp/127.0.0.1:7447``, multicast scouting off, listening only
+where asked (a router listens on loopback unless told otherwise). Sessions are context managers:
+an unclosed zenoh session keeps the interpreter alive.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import threading
+import time
+import uuid
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterator, Sequence
+
+import zenoh
+
+from cuppe_runtime.errors import CuppeError
+
+__all__ = [
+    "ZenohOptions",
+    "Bus",
+    "Received",
+    "Attachment",
+    "BusError",
+    "NoReply",
+    "open_bus",
+    "ATTACHMENT",
+    "DEFAULT_CONNECT",
+    "DEFAULT_LISTEN",
+    "encoding_of",
+]
+
+DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
+DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
+ATTACHMENT = struct.Struct("<16sQq")
+PROTOBUF = "application/protobuf"
+
+
+class BusError(CuppeError):
+    """The bus cannot be used: no router, a bad config, a bad endpoint."""
+
+
+class NoReply(CuppeError):
+    """Nobody answered a query (within its timeout and retries)."""
+
+    def __init__(self, key: str, attempts: int, timeout_s: float) -> None:
+        self.key = key
+        super().__init__(f"{key}: nobody answered ({attempts} attempts of {timeout_s:g} s)")
+
+
+@dataclass(frozen=True)
+class ZenohOptions:
+    mode: str = "client"
+    connect: tuple[str, ...] = (DEFAULT_CONNECT,)
+    listen: tuple[str, ...] = ()
+    config_file: str | None = None
+    connect_timeout_s: float = 10.0
+
+    def config(self) -> zenoh.Config:
+        if self.config_file is not None:
+            if not os.path.isfile(self.config_file):
+                raise BusError(f"{self.config_file}: no such zenoh config file")
+            try:
+                conf = zenoh.Config.from_file(self.config_file)
+            except Exception as exc:  # zenoh raises its own ZError for any bad config
+                raise BusError(f"{self.config_file}: not a valid zenoh config: {str(exc).splitlines()[0]}") from None
+        else:
+            conf = zenoh.Config()
+        try:
+            conf.insert_json5("mode", json.dumps(self.mode))
+            if self.config_file is None or self.connect != (DEFAULT_CONNECT,):
+                conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+            if self.listen:
+                conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+            elif self.config_file is None and self.mode != "router":
+                conf.insert_json5("listen/endpoints", "[]")
+            conf.insert_json5("scouting/multicast/enabled", "false")
+            conf.insert_json5("connect/timeout_ms", json.dumps(int(self.connect_timeout_s * 1000)))
+        except Exception as exc:
+            raise BusError(f"bad zenoh option: {str(exc).splitlines()[0]}") from None
+        return conf
+
+
+@dataclass(frozen=True)
+class Attachment:
+    publisher: bytes
+    sequence: int
+    log_time_ns: int
+
+    def pack(self) -> bytes:
+        return ATTACHMENT.pack(self.publisher, self.sequence, self.log_time_ns)
+
+    @classmethod
+    def unpack(cls, data: bytes | None) -> "Attachment | None":
+        if data is None or len(data) != ATTACHMENT.size:
+            return None
+        pub, seq, t = ATTACHMENT.unpack(data)
+        return cls(pub, seq, t)
+
+
+@dataclass(frozen=True)
+class Received:
+    key: str
+    payload: bytes
+    encoding: str
+    attachment: Attachment | None
+    raw_attachment: bytes | None
+    receive_time_ns: int
+
+    @property
+    def schema(self) -> str | None:
+        """The protobuf full name from the encoding, if it is ``application/protobuf;<name>``."""
+        if self.encoding.startswith(PROTOBUF + ";"):
+            return self.encoding.split(";", 1)[1]
+        return None
+
+    @property
+    def log_time_ns(self) -> int:
+        return self.attachment.log_time_ns if self.attachment is not None else self.receive_time_ns
+
+
+def encoding_of(full_name: str) -> str:
+    return f"{PROTOBUF};{full_name}"
+
+
+@dataclass
+class Publisher:
+    """Puts serialised messages with the project's attachment and a growing sequence number."""
+
+    _pub: Any
+    publisher_id: bytes
+    encoding: str
+    sequence: int = 0
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def put(self, payload: bytes, log_time_ns: int | None = None) -> None:
+        with self._lock:
+            self.sequence += 1
+            att = Attachment(self.publisher_id, self.sequence, time.time_ns() if log_time_ns is None else int(log_time_ns))
+            self._pub.put(payload, attachment=att.pack())
+
+
+class Bus:
+    """A zenoh session with the project's conventions."""
+
+    def __init__(self, session: Any, name: str) -> None:
+        self.session = session
+        self.name = name
+        self._declared: list[Any] = []
+
+    def publisher(self, key: str, full_name: str, *, block: bool = True) -> Publisher:
+        cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        enc = encoding_of(full_name)
+        pub = self.session.declare_publisher(key, encoding=zenoh.Encoding(enc), congestion_control=cc)
+        self._declared.append(pub)
+        return Publisher(pub, uuid.uuid4().bytes, enc)
+
+    def subscribe(self, keyexpr: str, callback: Callable[[Received], None]) -> Any:
+        def on_sample(sample: Any) -> None:
+            att = sample.attachment
+            raw = att.to_bytes() if att is not None else None
+            callback(
+                Received(
+                    str(sample.key_expr),
+                    sample.payload.to_bytes(),
+                    str(sample.encoding),
+                    Attachment.unpack(raw),
+                    raw,
+                    time.time_ns(),
+                )
+            )
+
+        sub = self.session.declare_subscriber(keyexpr, on_sample)
+        self._declared.append(sub)
+        return sub
+
+    def queryable(self, key: str, handler: Callable[[bytes], tuple[bytes, str]]) -> Any:
+        """Answer queries on ``key``: ``handler(request bytes) -> (reply bytes, full name)``.
+
+        Replies go out on the concrete key, not the query's wildcard. A handler that raises
+        replies with an error carrying the message.
+        """
+
+        def on_query(query: Any) -> None:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            try:
+                data, full_name = handler(payload)
+            except Exception as exc:  # the asker gets the reason, the worker stays up
+                query.reply_err(f"{type(exc).__name__}: {exc}".encode())
+                return
+            query.reply(key, data, encoding=zenoh.Encoding(encoding_of(full_name)))
+
+        q = self.session.declare_queryable(key, on_query)
+        self._declared.append(q)
+        return q
+
+    def query(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3, wait_s: float = 0.5) -> bytes:
+        """One reply's payload; retries when nobody answers, :class:`NoReply` after the last try.
+
+        A get with no queryable returns no reply at once (not an error), so "no reply" is
+        retried after ``wait_s``: a restarted worker gets the time to come back.
+        """
+        attempts = max(1, retries)
+        for i in range(attempts):
+            replies = self.session.get(key, payload=payload, timeout=timeout_s)
+            for reply in replies:
+                if reply.ok is not None:
+                    return bytes(reply.ok.payload.to_bytes())
+                err = reply.err.payload.to_bytes().decode("utf-8", "replace") if reply.err is not None else "error"
+                raise CuppeError(f"{key}: {err}")
+            if i + 1 < attempts:
+                time.sleep(wait_s)
+        raise NoReply(key, attempts, timeout_s)
+
+    def token(self, key: str) -> Any:
+        tok = self.session.liveliness().declare_token(key)
+        self._declared.append(tok)
+        return tok
+
+    def alive(self, keyexpr: str = "cuppe/alive/**", timeout_s: float = 1.0) -> list[str]:
+        """Keys of the liveliness tokens present now."""
+        out = []
+        for reply in self.session.liveliness().get(keyexpr, timeout=timeout_s):
+            if reply.ok is not None:
+                out.append(str(reply.ok.key_expr))
+        return sorted(out)
+
+    def wait_alive(self, keys: Sequence[str], timeout_s: float) -> list[str]:
+        """Wait until every key has a liveliness token; returns the keys still missing."""
+        deadline = time.monotonic() + timeout_s
+        missing = list(keys)
+        while True:
+            present = set(self.alive("cuppe/alive/**", timeout_s=0.5))
+            missing = [k for k in keys if k not in present]
+            if not missing or time.monotonic() >= deadline:
+                return missing
+            time.sleep(0.05)
+
+    def close(self) -> None:
+        for d in reversed(self._declared):
+            try:
+                d.undeclare()
+            except Exception:
+                pass
+        self._declared.clear()
+
+
+@contextmanager
+def open_bus(options: ZenohOptions, name: str = "cuppe") -> Iterator[Bus]:
+    """Open a session (closed on exit, always) with the project's conventions."""
+    conf = options.config()
+    try:
+        session = zenoh.open(conf)
+    except Exception as exc:
+        where = ", ".join(options.listen if options.mode == "router" else options.connect)
+        first = str(exc).splitlines()[0]
+        if "Timeout" in first or "Unable to connect" in first:
+            raise BusError(f"{where}: no zenoh router answered within {options.connect_timeout_s:g} s") from None
+        raise BusError(f"{where}: cannot open a zenoh session: {first}") from None
+    bus = Bus(session, name)
+    try:
+        yield bus
+    finally:
+        bus.close()
+        session.close()

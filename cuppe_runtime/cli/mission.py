@@ -1,0 +1,251 @@
+"""``cuppe mission``: the whole mission in one command, every worker its own process.
+
+The launcher opens a zenoh router on a free loopback port, starts the recorder, the planner, the
+scanner and the stepper as separate processes (each the standalone command, so ``ps`` shows
+``cuppe scanner ...``), connected to it as clients, waits for their liveliness tokens, shows the
+progress, and prints the summary and the log's path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from cuppe_runtime.bus import ZenohOptions, open_bus
+from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options
+from cuppe_runtime.errors import CuppeError
+from planners.maps import load_map
+
+SUMMARY = "run the whole mission: workers over zenoh, recorded to MCAP"
+DESCRIPTION = """\
+Run a whole mission on a map: a zenoh router on a free loopback port; the recorder, planner,
+scanner and stepper as separate processes connected to it; the progress while it runs; then the
+summary and, on the last line, the path of the MCAP log (one new file per run under --out, named
+after the map and the start time in UTC, never overwriting one). Ctrl-C stops every worker and
+still leaves a finished log (exit 130)."""
+EPILOG = """\
+examples:
+  cuppe mission                                  the bundled institute map
+  cuppe mission --map building.pgm --task cups --tray 10 --json summary.json
+  cuppe mission --realtime 120                   two minutes of mission per second
+"""
+
+WORKERS = ("planner", "scanner", "stepper")
+SUMMARY_FIELDS = (
+    "distance_m", "coverage_distance_m", "transit_distance_m", "detour_distance_m", "unload_distance_m",
+    "cups_total", "cups_reachable", "cups_unreachable", "cups_collected", "cups_unloaded", "unload_trips",
+    "sim_duration_s", "coverage_ratio", "cells_covered", "cells_total",
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_plan_arguments(p)
+    add_mission_arguments(p)
+    p.add_argument("--out", default="runs", metavar="DIR", help="folder for the MCAP log (made if missing)")
+    p.add_argument("--json", default=None, metavar="SUMMARY.json", help="also write the summary as JSON")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    p.add_argument("--startup-timeout", type=float, default=60.0, metavar="S", help="wait this long for the workers to come up")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _cuppe() -> list[str]:
+    exe = Path(sys.executable).with_name("cuppe")
+    if exe.exists():
+        return [str(exe)]
+    found = shutil.which("cuppe")
+    return [found] if found else [sys.executable, "-m", "cuppe_runtime.cli"]
+
+
+def _log_path(out: str, map_path: str) -> str:
+    os.makedirs(out, exist_ok=True)
+    stem = Path(map_path).stem
+    base = f"{stem}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+    path = os.path.join(out, f"{base}.mcap")
+    n = 1
+    while os.path.exists(path):
+        n += 1
+        path = os.path.join(out, f"{base}-{n}.mcap")
+    return path
+
+
+def _flags(args: argparse.Namespace) -> list[str]:
+    out = ["--map", args.map, "--task", args.task, "--robot-radius", repr(args.robot_radius)]
+    if args.spacing is not None:
+        out += ["--spacing", repr(args.spacing)]
+    if args.start is not None:
+        out += ["--start", f"{args.start[0]!r},{args.start[1]!r}"]
+    return out
+
+
+def main(args: argparse.Namespace) -> int:
+    check_output(args.json, args.force)
+    load_map(args.map)  # a bad map is the user's error: say so before any process starts
+    plan_options(args)
+    mission_options(args)
+    port = _free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    log = _log_path(args.out, args.map)
+    cuppe = _cuppe()
+    connect = ["--connect", endpoint, "--connect-timeout", "10"]
+    commands = {
+        "recorder": [*cuppe, "record", "-o", log, "--until-summary", "-k", "cuppe/**", *connect],
+        "planner": [*cuppe, "planner", *_flags(args), *connect],
+        "scanner": [*cuppe, "scanner", "--map", args.map, *connect],
+        "stepper": [*cuppe, "stepper", *_flags(args), "--robot", args.robot, "--sight", repr(args.sight), "--pickup", repr(args.pickup),
+                    "--tray", str(args.tray), "--speed-kmh", repr(args.speed_kmh), "--unload-s", repr(args.unload_s),
+                    "--realtime", repr(args.realtime), *connect],
+    }
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    interrupted = threading.Event()
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def on_signal(signum: int, frame: object) -> None:
+        interrupted.set()
+
+    for s in previous:
+        signal.signal(s, on_signal)
+    summary: dict[str, float] = {}
+    last_state: dict[str, float] = {}
+    router = ZenohOptions(mode="router", listen=(endpoint,), connect=())
+    try:
+        with open_bus(router, "launcher") as bus:
+
+            def on_summary(sample) -> None:  # type: ignore[no-untyped-def]
+                from schemas.cuppe.v1 import mission_pb2
+
+                m = mission_pb2.MissionSummary()
+                m.ParseFromString(sample.payload)
+                summary.update({f: getattr(m, f) for f in SUMMARY_FIELDS})
+
+            def on_state(sample) -> None:  # type: ignore[no-untyped-def]
+                from schemas.cuppe.v1 import mission_pb2
+
+                m = mission_pb2.MissionState()
+                m.ParseFromString(sample.payload)
+                last_state.update(cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s)
+
+            bus.subscribe(f"cuppe/{args.robot}/summary", on_summary)
+            bus.subscribe(f"cuppe/{args.robot}/state", on_state)
+
+            def start(name: str) -> None:
+                # Each worker in its own process group: Ctrl-C reaches the launcher only, which
+                # then stops the workers in order so the recorder can finish the log.
+                procs[name] = subprocess.Popen(commands[name], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                               stderr=subprocess.PIPE, start_new_session=True)
+
+            def wait_up(names: list[str]) -> None:
+                deadline = time.monotonic() + args.startup_timeout
+                while True:
+                    alive = {k.split("/")[2] for k in bus.alive()}
+                    missing = [n for n in names if n not in alive]
+                    if not missing:
+                        return
+                    for n in missing:
+                        if procs[n].poll() is not None:
+                            raise CuppeError(f"the {n} exited with status {procs[n].returncode} before it came up: {_stderr(procs[n])}")
+                    if interrupted.is_set():
+                        raise KeyboardInterrupt
+                    if time.monotonic() > deadline:
+                        raise CuppeError(f"{', '.join(missing)} did not come up within {args.startup_timeout:g} s")
+                    time.sleep(0.05)
+
+            start("recorder")
+            wait_up(["recorder"])
+            start("planner")
+            start("scanner")
+            wait_up(["planner", "scanner"])
+            start("stepper")
+            wall0 = time.monotonic()
+            next_report = wall0
+            while procs["stepper"].poll() is None:
+                if interrupted.is_set():
+                    raise KeyboardInterrupt
+                for n in ("planner", "scanner", "recorder"):
+                    if procs[n].poll() is not None:
+                        raise CuppeError(f"the {n} exited with status {procs[n].returncode} during the mission: {_stderr(procs[n])}")
+                now = time.monotonic()
+                if not args.quiet and last_state and now >= next_report:
+                    s = last_state
+                    print(f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
+                          f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s", file=sys.stderr, flush=True)
+                    next_report = now + 1.0
+                time.sleep(0.05)
+            if procs["stepper"].returncode != 0:
+                raise CuppeError(f"the stepper exited with status {procs['stepper'].returncode}: {_stderr(procs['stepper'])}")
+            try:
+                procs["recorder"].wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                procs["recorder"].send_signal(signal.SIGINT)
+                procs["recorder"].wait(timeout=30)
+    except KeyboardInterrupt:
+        _stop_all(procs)
+        print(f"cuppe mission: interrupted; the log is {log}", file=sys.stderr)
+        print(log)
+        return 130
+    finally:
+        _stop_all(procs)
+        for s, h in previous.items():
+            signal.signal(s, h)
+    if not summary:
+        raise CuppeError("the mission ended without a summary")
+    _print_summary(summary)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({**summary, "log": log}, f, indent=1)
+    print(log)
+    return 0
+
+
+def _stderr(p: "subprocess.Popen[bytes]") -> str:
+    try:
+        err = p.stderr.read().decode("utf-8", "replace") if p.stderr else ""
+    except Exception:
+        err = ""
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else "(no message)"
+
+
+def _stop_all(procs: "dict[str, subprocess.Popen[bytes]]") -> None:
+    """Stepper first, then planner and scanner, the recorder last (it finishes the file)."""
+    for name in ("stepper", "planner", "scanner", "recorder"):
+        p = procs.get(name)
+        if p is None or p.poll() is not None:
+            continue
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def _print_summary(s: dict[str, float]) -> None:
+    rows = [
+        ("distance", f"{s['distance_m']:.1f} m"),
+        ("  coverage", f"{s['coverage_distance_m']:.1f} m"),
+        ("  transit", f"{s['transit_distance_m']:.1f} m"),
+        ("  cup detours", f"{s['detour_distance_m']:.1f} m"),
+        ("  unload trips", f"{s['unload_distance_m']:.1f} m ({s['unload_trips']:.0f} trips)"),
+        ("cells", f"{s['cells_covered']:.0f} of {s['cells_total']:.0f} covered"),
+        ("coverage", f"{100 * s['coverage_ratio']:.2f} % of the coverable floor"),
+        ("cups", f"{s['cups_total']:.0f} on the map, {s['cups_reachable']:.0f} reachable, {s['cups_collected']:.0f} collected, {s['cups_unloaded']:.0f} unloaded"),
+        ("simulated time", f"{s['sim_duration_s'] / 3600:.2f} h"),
+    ]
+    w = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k:<{w}}  {v}")

@@ -1,0 +1,28 @@
+"""``cuppe planner``: the planner worker (routes and the plan, as zenoh queryables)."""
+
+from __future__ import annotations
+
+import argparse
+
+from cuppe_runtime.bus import open_bus
+from cuppe_runtime.cli._args import add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
+from cuppe_runtime.workers import PlannerConfig, planner_main, stop_on_signals
+
+SUMMARY = "worker: plans the map, answers cuppe/planner/route and /plan"
+DESCRIPTION = "Load and plan a map, then answer route queries (cuppe/planner/route) and plan queries (cuppe/planner/plan) until SIGINT or SIGTERM."
+EPILOG = """\
+examples:
+  cuppe planner --map institute
+  cuppe planner --map building.yaml --connect tcp/10.0.0.5:7447
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_plan_arguments(p)
+    add_zenoh_arguments(p)
+
+
+def main(args: argparse.Namespace) -> int:
+    stop = stop_on_signals()
+    with open_bus(zenoh_options(args), "planner") as bus:
+        return planner_main(PlannerConfig(args.map, plan_options(args)), bus, stop)

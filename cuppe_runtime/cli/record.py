@@ -1,0 +1,61 @@
+"""``cuppe record``: record what is on the bus to an MCAP file."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import threading
+import time
+
+from cuppe_runtime.bus import open_bus
+from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, zenoh_options
+from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.recorder import McapSink
+from cuppe_runtime.workers import stop_on_signals
+
+SUMMARY = "record key expressions to an MCAP file"
+DESCRIPTION = """\
+Record every sample matching the key expressions (default cuppe/**) to an MCAP file: payloads as
+received, zstd chunks ended at least every second, log time from the sample's attachment. Runs
+until SIGINT or SIGTERM (exit 0, the file finished), or with --until-summary until a mission
+summary has been written."""
+EPILOG = """\
+examples:
+  cuppe record -o run.mcap
+  cuppe record -o poses.mcap -k 'cuppe/*/pose' -k 'cuppe/*/summary'
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-o", "--output", required=True, metavar="FILE.mcap", help="the MCAP file to write")
+    p.add_argument("-k", "--key", action="append", metavar="KEYEXPR", help="key expression to record, repeatable (default: cuppe/**)")
+    p.add_argument("--until-summary", action="store_true", help="stop after a cuppe/<robot>/summary sample is written")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    add_zenoh_arguments(p)
+
+
+def main(args: argparse.Namespace) -> int:
+    check_output(args.output, args.force)
+    stop = stop_on_signals()
+    keys = args.key or ["cuppe/**"]
+    done = threading.Event()
+
+    def written(sample) -> None:  # type: ignore[no-untyped-def]
+        if args.until_summary and sample.key.endswith("/summary"):
+            done.set()
+            stop.set()
+
+    tmp = args.output
+    try:
+        f = open(tmp, "wb")
+    except OSError as exc:
+        raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
+    with f, open_bus(zenoh_options(args), "recorder") as bus:
+        sink = McapSink(f, metadata={"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, on_written=written)
+        for k in keys:
+            bus.subscribe(k, sink.put)
+        bus.token(f"cuppe/alive/recorder/{os.getpid()}")
+        stop.wait()
+        stats = sink.close({"stopped_by": "summary" if done.is_set() else "signal"})
+    print(f"recorded {stats.messages} messages to {args.output} ({sum(stats.gaps.values())} lost in gaps)", flush=True)
+    return 0

@@ -1,0 +1,27 @@
+"""``cuppe scanner``: the cup scanner worker (a zenoh queryable)."""
+
+from __future__ import annotations
+
+import argparse
+
+from cuppe_runtime.bus import open_bus
+from cuppe_runtime.cli._args import add_zenoh_arguments, map_path, zenoh_options
+from cuppe_runtime.workers import ScannerConfig, scanner_main, stop_on_signals
+
+SUMMARY = "worker: answers cuppe/scanner/scan (cups in a swath)"
+DESCRIPTION = "Load a map and answer cup scans (cuppe/scanner/scan: the cups within a radius of a segment, with line of sight) until SIGINT or SIGTERM."
+EPILOG = """\
+examples:
+  cuppe scanner --map institute
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--map", default="institute", type=map_path, metavar="MAP", help="a .yaml or .pgm map, or a bundled map's name")
+    add_zenoh_arguments(p)
+
+
+def main(args: argparse.Namespace) -> int:
+    stop = stop_on_signals()
+    with open_bus(zenoh_options(args), "scanner") as bus:
+        return scanner_main(ScannerConfig(args.map), bus, stop)

@@ -1,0 +1,149 @@
+"""The recorder: whatever matches its key expressions, written to MCAP as received.
+
+Generic by design: samples from any publisher, with or without the project's attachment (without
+it the log time is the receive time), in any encoding (a protobuf schema the registry knows is
+registered as its FileDescriptorSet; anything else is recorded with its encoding as the channel's
+message encoding and no schema). Payload bytes are written as received: no decode, no re-encode.
+The zenoh callback only enqueues; a writer thread writes zstd chunks and ends a chunk at least
+every second, so a recorder that is killed loses at most the last second. The per-publisher
+sequence numbers go into the MCAP message's ``sequence`` field (modulo 2**32, the field's size);
+the gaps seen per publisher are written into the log's metadata (``cuppe.recorder``) at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import BinaryIO, Callable
+
+from mcap.writer import CompressionType, Writer
+
+from cuppe_runtime import __version__, codec
+from cuppe_runtime.bus import Received
+
+__all__ = ["McapSink", "RecorderStats"]
+
+_STOP = object()
+
+
+@dataclass
+class RecorderStats:
+    messages: int = 0
+    by_key: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+    gaps: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+    last_seq: dict[bytes, int] = field(default_factory=dict)
+    without_attachment: int = 0
+
+
+class McapSink:
+    """Writes :class:`Received` samples to an MCAP stream from its own thread."""
+
+    def __init__(
+        self,
+        stream: BinaryIO,
+        *,
+        metadata: dict[str, str] | None = None,
+        flush_every_s: float = 1.0,
+        on_written: Callable[[Received], None] | None = None,
+    ) -> None:
+        self.stream = stream
+        self.writer = Writer(stream, compression=CompressionType.ZSTD, chunk_size=1024 * 1024)
+        self.writer.start(profile="", library=f"cuppe {__version__}")
+        if metadata:
+            self.writer.add_metadata("cuppe.mission", metadata)
+        self.flush_every_s = flush_every_s
+        self.on_written = on_written
+        self.stats = RecorderStats()
+        self.queue: "queue.Queue[object]" = queue.Queue()
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[tuple[str, str], int] = {}
+        self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
+        self._thread.start()
+        self.error: BaseException | None = None
+
+    def put(self, sample: Received) -> None:
+        """The zenoh callback: only enqueue."""
+        self.queue.put(sample)
+
+    def _channel(self, s: Received) -> int:
+        key = (s.key, s.encoding)
+        cid = self._channels.get(key)
+        if cid is not None:
+            return cid
+        name = s.schema
+        schema_id = 0
+        encoding = s.encoding or "application/octet-stream"
+        if name is not None and codec.message_class(name) is not None:
+            schema_id = self._schemas.get(name, 0)
+            if not schema_id:
+                schema_id = self.writer.register_schema(name, "protobuf", codec.file_descriptor_set(name))
+                self._schemas[name] = schema_id
+            encoding = "protobuf"
+        cid = self.writer.register_channel(s.key, encoding, schema_id)
+        self._channels[key] = cid
+        return cid
+
+    def _write(self, s: Received) -> None:
+        st = self.stats
+        seq = 0
+        if s.attachment is not None:
+            pub = s.attachment.publisher
+            seq = s.attachment.sequence
+            last = st.last_seq.get(pub)
+            if last is not None and seq > last + 1:
+                st.gaps[pub.hex()] += seq - last - 1
+            elif last is None and seq > 1:
+                st.gaps[pub.hex()] += 0  # joined late: earlier samples were not ours to miss
+            st.last_seq[pub] = max(seq, last or 0)
+        else:
+            st.without_attachment += 1
+        self.writer.add_message(
+            self._channel(s), log_time=s.log_time_ns, data=s.payload, publish_time=s.receive_time_ns, sequence=seq % (1 << 32)
+        )
+        st.messages += 1
+        st.by_key[s.key] += 1
+        if self.on_written is not None:
+            self.on_written(s)
+
+    def _run(self) -> None:
+        last_flush = time.monotonic()
+        try:
+            while True:
+                try:
+                    item = self.queue.get(timeout=0.1)
+                except queue.Empty:
+                    item = None
+                if item is _STOP:
+                    break
+                if item is not None:
+                    self._write(item)  # type: ignore[arg-type]
+                now = time.monotonic()
+                if now - last_flush >= self.flush_every_s:
+                    self.writer.flush()
+                    last_flush = now
+        except BaseException as exc:  # keep the reason for the main thread
+            self.error = exc
+
+    def close(self, extra: dict[str, str] | None = None) -> RecorderStats:
+        """Write what is queued, the recorder's metadata, and finish the file."""
+        self.queue.put(_STOP)
+        self._thread.join()
+        st = self.stats
+        meta = {
+            "messages": str(st.messages),
+            "publishers": str(len(st.last_seq)),
+            "gaps": json.dumps(dict(st.gaps), sort_keys=True),
+            "gaps_total": str(sum(st.gaps.values())),
+            "without_attachment": str(st.without_attachment),
+            "version": __version__,
+        }
+        if extra:
+            meta.update(extra)
+        self.writer.add_metadata("cuppe.recorder", meta)
+        self.writer.finish()
+        self.stream.flush()
+        return st

@@ -1,0 +1,250 @@
+"""The workers: planner, scanner and stepper, each a thin ``main(config, bus)`` around pure code.
+
+- planner: loads the map, plans it, answers ``cuppe/planner/route`` (RouteRequest -> Route) and
+  ``cuppe/planner/plan`` (PlanRequest -> Plan).
+- scanner: loads the map, answers ``cuppe/scanner/scan`` (ScanRequest -> ScanReply).
+- stepper: asks the planner for the plan, runs :func:`planners.mission.run_mission` with routes and
+  cup scans as queries, and publishes poses, states, cup events, log lines and the summary, each
+  with the log time mission start + simulated time.
+
+Every worker declares a liveliness token ``cuppe/alive/<kind>/<id>`` while it is up.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field
+from typing import Callable
+
+from cuppe_runtime.bus import Bus
+from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.messages import (
+    cup_msg,
+    log_msg,
+    mission_plan_from_msg,
+    plan_msg,
+    pose_msg,
+    route_from_msg,
+    route_msg,
+    scan_reply,
+    seen_from_reply,
+    state_msg,
+    summary_msg,
+)
+from planners.cspace import build_cspace
+from planners.errors import RouteError
+from planners.maps import load_map
+from planners.mission import (
+    CoverageJudge,
+    CupEvent,
+    GridCupSensor,
+    MissionOptions,
+    MissionPlan,
+    Pose,
+    SeenCup,
+    StateChange,
+    Summary,
+    run_mission,
+)
+from planners.pipeline import PlanOptions, plan
+from planners.roadmap import Route
+from schemas.cuppe.v1 import geometry_pb2, services_pb2
+
+__all__ = [
+    "PlannerConfig", "ScannerConfig", "StepperConfig", "planner_main", "scanner_main", "stepper_main",
+    "stop_on_signals", "RemoteRoutes", "RemoteSensor", "Publishers",
+]
+
+XY = tuple[float, float]
+
+
+def stop_on_signals() -> threading.Event:
+    """An event set by SIGINT or SIGTERM (the worker then stops cleanly, closing its session)."""
+    stop = threading.Event()
+
+    def handler(signum: int, frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def _worker_id() -> str:
+    return f"{os.getpid()}-{uuid.uuid4().hex[:6]}"
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    map_path: str
+    plan: PlanOptions = PlanOptions()
+
+
+@dataclass(frozen=True)
+class ScannerConfig:
+    map_path: str
+
+
+@dataclass(frozen=True)
+class StepperConfig:
+    map_path: str
+    robot: str = "r1"
+    plan: PlanOptions = PlanOptions()
+    mission: MissionOptions = MissionOptions()
+    realtime: float = 0.0
+    """Simulated seconds per wall second (0: as fast as possible)."""
+    start_ns: int | None = None
+    """Log time of the mission start; default: now."""
+    query_timeout_s: float = 5.0
+    query_retries: int = 20
+    plan_wait_s: float = 60.0
+
+
+def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[], None] | None = None) -> int:
+    grid = load_map(config.map_path)
+    result = plan(grid, config.plan)
+    mission = MissionPlan.from_plan(result)
+    plan_bytes = plan_msg(result, mission, os.path.abspath(config.map_path)).SerializeToString()
+    rm = result.roadmap
+
+    def on_route(payload: bytes) -> tuple[bytes, str]:
+        req = services_pb2.RouteRequest()
+        req.ParseFromString(payload)
+        try:
+            r = rm.route((req.start.x, req.start.y), (req.goal.x, req.goal.y))
+            reply = route_msg(r)
+        except RouteError as exc:
+            reply = services_pb2.Route(ok=False, error=str(exc))
+        return reply.SerializeToString(), "cuppe.v1.Route"
+
+    bus.queryable("cuppe/planner/route", on_route)
+    bus.queryable("cuppe/planner/plan", lambda _: (plan_bytes, "cuppe.v1.Plan"))
+    bus.token(f"cuppe/alive/planner/{_worker_id()}")
+    if ready:
+        ready()
+    stop.wait()
+    return 0
+
+
+def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[], None] | None = None) -> int:
+    sensor = GridCupSensor(load_map(config.map_path))
+
+    def on_scan(payload: bytes) -> tuple[bytes, str]:
+        req = services_pb2.ScanRequest()
+        req.ParseFromString(payload)
+        cups = sensor.scan((req.start.x, req.start.y), (req.end.x, req.end.y), req.radius_m)
+        if req.line_of_sight:
+            cups = [c for c in cups if c.visible]
+        return scan_reply(cups).SerializeToString(), "cuppe.v1.ScanReply"
+
+    bus.queryable("cuppe/scanner/scan", on_scan)
+    bus.token(f"cuppe/alive/scanner/{_worker_id()}")
+    if ready:
+        ready()
+    stop.wait()
+    return 0
+
+
+class RemoteRoutes:
+    """:class:`planners.mission.RouteService` over ``cuppe/planner/route``."""
+
+    def __init__(self, bus: Bus, timeout_s: float, retries: int) -> None:
+        self.bus, self.timeout_s, self.retries = bus, timeout_s, retries
+
+    def route(self, a: XY, b: XY) -> Route:
+        req = services_pb2.RouteRequest(start=geometry_pb2.Point2(x=a[0], y=a[1]), goal=geometry_pb2.Point2(x=b[0], y=b[1]))
+        data = self.bus.query("cuppe/planner/route", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        reply = services_pb2.Route()
+        reply.ParseFromString(data)
+        if not reply.ok:
+            raise RouteError(reply.error or "the planner found no route", (a, b))
+        return route_from_msg(reply)
+
+
+class RemoteSensor:
+    """:class:`planners.mission.CupSensor` over ``cuppe/scanner/scan``."""
+
+    def __init__(self, bus: Bus, timeout_s: float, retries: int) -> None:
+        self.bus, self.timeout_s, self.retries = bus, timeout_s, retries
+
+    def scan(self, a: XY, b: XY, radius_m: float) -> list[SeenCup]:
+        req = services_pb2.ScanRequest(
+            start=geometry_pb2.Point2(x=a[0], y=a[1]), end=geometry_pb2.Point2(x=b[0], y=b[1]), radius_m=radius_m, line_of_sight=False
+        )
+        data = self.bus.query("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        reply = services_pb2.ScanReply()
+        reply.ParseFromString(data)
+        return seen_from_reply(reply)
+
+
+@dataclass
+class Publishers:
+    """The stepper's publishers, one per key."""
+
+    bus: Bus
+    robot: str
+    pubs: dict[str, object] = field(default_factory=dict)
+
+    def put(self, topic: str, full_name: str, payload: bytes, t_ns: int) -> None:
+        key = f"cuppe/{self.robot}/{topic}"
+        pub = self.pubs.get(key)
+        if pub is None:
+            pub = self.pubs[key] = self.bus.publisher(key, full_name)
+        pub.put(payload, t_ns)  # type: ignore[attr-defined]
+
+
+def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_event: Callable[[object], None] | None = None) -> int:
+    """Run one mission; 0 when it completed, 1 when it was stopped."""
+    bus.token(f"cuppe/alive/stepper/{_worker_id()}")
+    deadline = time.monotonic() + config.plan_wait_s
+    plan_bytes = None
+    while plan_bytes is None:
+        try:
+            plan_bytes = bus.query("cuppe/planner/plan", b"", timeout_s=config.query_timeout_s, retries=1)
+        except CuppeError:
+            if time.monotonic() > deadline or stop.is_set():
+                raise CuppeError(f"cuppe/planner/plan: no planner answered within {config.plan_wait_s:g} s") from None
+            time.sleep(0.2)
+    pm = services_pb2.Plan()
+    pm.ParseFromString(plan_bytes)
+    mission = mission_plan_from_msg(pm)
+    grid = load_map(config.map_path)
+    cspace = build_cspace(grid, robot_radius_m=config.plan.robot_radius_m, start_m=config.plan.start_m)
+    judge = CoverageJudge(cspace)
+    routes = RemoteRoutes(bus, config.query_timeout_s, config.query_retries)
+    sensor = RemoteSensor(bus, config.query_timeout_s, config.query_retries)
+    out = Publishers(bus, config.robot)
+    start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
+    wall0 = time.monotonic()
+    robot = config.robot
+    cap = config.mission.tray
+    map_name = os.path.basename(config.map_path)
+    out.put("log", "foxglove.Log", log_msg(f"mission on {map_name}: {len(mission.order)} cells, {len(mission.cups)} cups", start_ns).SerializeToString(), start_ns)
+    for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):
+        if stop.is_set():
+            t_ns = start_ns + int(round(getattr(ev, "t_s", 0.0) * 1e9))
+            out.put("log", "foxglove.Log", log_msg("stopped before the end", t_ns, level=3).SerializeToString(), t_ns)
+            return 1
+        t_ns = start_ns + int(round(ev.t_s * 1e9))  # type: ignore[attr-defined]
+        if config.realtime > 0:
+            delay = wall0 + ev.t_s / config.realtime - time.monotonic()  # type: ignore[attr-defined]
+            if delay > 0:
+                stop.wait(delay)
+        if isinstance(ev, Pose):
+            out.put("pose", "foxglove.PoseInFrame", pose_msg(ev, t_ns).SerializeToString(), t_ns)
+        elif isinstance(ev, CupEvent):
+            out.put("cups", "cuppe.v1.CupEvent", cup_msg(ev, t_ns, robot).SerializeToString(), t_ns)
+        elif isinstance(ev, StateChange):
+            out.put("state", "cuppe.v1.MissionState", state_msg(ev, t_ns, robot, cap).SerializeToString(), t_ns)
+            out.put("log", "foxglove.Log", log_msg(f"{ev.behaviour} cell {ev.cell}", t_ns).SerializeToString(), t_ns)
+        elif isinstance(ev, Summary):
+            out.put("summary", "cuppe.v1.MissionSummary", summary_msg(ev, t_ns, robot, map_name, config.plan.task).SerializeToString(), t_ns)
+        if on_event is not None:
+            on_event(ev)
+    return 0
+
+
