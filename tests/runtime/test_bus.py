@@ -1,0 +1,97 @@
+"""The bus: attachment layout, publish/subscribe, queries, liveliness, and its errors."""
+
+from __future__ import annotations
+
+import struct
+import threading
+
+import pytest
+
+from cuppe_runtime.bus import ATTACHMENT, Attachment, BusError, NoReply, ZenohOptions, encoding_of, open_bus
+from cuppe_runtime.errors import CuppeError
+
+from .netutil import free_endpoint, wait_for
+
+
+def test_attachment_layout_is_32_little_endian_bytes() -> None:
+    a = Attachment(bytes(range(16)), 7, 1_700_000_000_123_456_789)
+    raw = a.pack()
+    assert ATTACHMENT.size == len(raw) == 32
+    assert raw[:16] == bytes(range(16))
+    assert struct.unpack("<Q", raw[16:24]) == (7,)
+    assert struct.unpack("<q", raw[24:32]) == (1_700_000_000_123_456_789,)
+    assert Attachment.unpack(raw) == a
+    assert Attachment.unpack(b"short") is None
+    assert Attachment.unpack(None) is None
+
+
+def test_encoding_names_the_schema() -> None:
+    assert encoding_of("cuppe.v1.CupEvent") == "application/protobuf;cuppe.v1.CupEvent"
+
+
+@pytest.fixture
+def router_endpoint():  # type: ignore[no-untyped-def]
+    ep = free_endpoint()
+    with open_bus(ZenohOptions(mode="router", listen=(ep,), connect=())):
+        yield ep
+
+
+def client(ep: str) -> ZenohOptions:
+    return ZenohOptions(connect=(ep,), connect_timeout_s=5)
+
+
+def test_publish_subscribe_keeps_sequence_and_log_time(router_endpoint: str) -> None:
+    got = []
+    lock = threading.Lock()
+
+    def on(sample):  # type: ignore[no-untyped-def]
+        with lock:
+            got.append(sample)
+
+    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+        b.subscribe("cuppe/**", on)
+        b.token("cuppe/alive/test/b")
+        wait_for(lambda: a.alive() == ["cuppe/alive/test/b"], what="b's token")
+        pub = a.publisher("cuppe/r1/cups", "cuppe.v1.CupEvent")
+        for i in range(3):
+            pub.put(bytes([i]), log_time_ns=1000 + i)
+        wait_for(lambda: len(got) == 3, what="three samples")
+    assert [s.payload for s in got] == [b"\x00", b"\x01", b"\x02"]
+    assert [s.attachment.sequence for s in got] == [1, 2, 3]
+    assert [s.log_time_ns for s in got] == [1000, 1001, 1002]
+    assert {s.attachment.publisher for s in got} == {pub.publisher_id}
+    assert {s.schema for s in got} == {"cuppe.v1.CupEvent"}
+    assert {s.key for s in got} == {"cuppe/r1/cups"}
+
+
+def test_query_reply_error_and_nobody(router_endpoint: str) -> None:
+    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+        b.queryable("cuppe/test/echo", lambda p: (p[::-1], "x.Y"))
+
+        def boom(p: bytes) -> tuple[bytes, str]:
+            raise ValueError("bad request 42")
+
+        b.queryable("cuppe/test/boom", boom)
+        b.token("cuppe/alive/test/q")
+        wait_for(lambda: bool(a.alive()), what="the queryable's token")
+        assert a.query("cuppe/test/echo", b"abc", retries=20, wait_s=0.05) == b"cba"
+        with pytest.raises(CuppeError, match="cuppe/test/boom: ValueError: bad request 42"):
+            a.query("cuppe/test/boom", b"")
+        with pytest.raises(NoReply, match=r"cuppe/test/none: nobody answered \(2 attempts of 0.2 s\)"):
+            a.query("cuppe/test/none", b"", timeout_s=0.2, retries=2, wait_s=0.01)
+
+
+def test_no_router_is_a_clear_error_naming_the_endpoint() -> None:
+    ep = free_endpoint()
+    with pytest.raises(BusError, match=f"{ep}: no zenoh router answered within 0.5 s"):
+        with open_bus(ZenohOptions(connect=(ep,), connect_timeout_s=0.5)):
+            pass
+
+
+def test_bad_config_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    bad = tmp_path / "z.json5"
+    bad.write_text("{ mode: 12, }")
+    with pytest.raises(BusError, match="z.json5: not a valid zenoh config"):
+        ZenohOptions(config_file=str(bad)).config()
+    with pytest.raises(BusError, match="missing.json5: no such zenoh config file"):
+        ZenohOptions(config_file=str(tmp_path / "missing.json5")).config()

@@ -1,0 +1,81 @@
+"""End to end: `cuppe mission` as separate processes over a real router on loopback, recorded;
+the recorded events equal the pure in-process run's."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from cuppe_runtime import codec
+from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
+from planners.buildings import generate_building
+from planners.maps import load_map, write_pgm
+from planners.mission import CoverageJudge, CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
+from planners.pipeline import plan
+
+CUPPE = str(Path(sys.executable).with_name("cuppe"))
+
+
+def strip(msg):  # type: ignore[no-untyped-def]
+    msg.ClearField("timestamp")
+    return msg.SerializeToString()
+
+
+@pytest.mark.timeout(240)
+def test_distributed_mission_records_what_the_pure_mission_produces(tmp_path: Path) -> None:
+    m = tmp_path / "small.pgm"
+    write_pgm(m, generate_building(400, 200, cups=12, seed=3))
+    out = tmp_path / "runs"
+    proc = subprocess.run(
+        [CUPPE, "mission", "--map", str(m), "--out", str(out), "--tray", "3", "-q", "--json", str(tmp_path / "s.json")],
+        capture_output=True, text=True, timeout=200,
+    )
+    assert proc.returncode == 0, proc.stderr
+    log = Path(proc.stdout.strip().splitlines()[-1])
+    assert log.parent == out and log.name.startswith("small-") and log.suffix == ".mcap"
+
+    recorded: dict[str, list[tuple[int, bytes]]] = {}
+    with open(log, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            recorded.setdefault(channel.topic, []).append((message.log_time, strip(codec.decode(schema.name, message.data))))
+
+    grid = load_map(str(m))
+    p = plan(grid)
+    opts = MissionOptions(tray=3)
+    events = list(run_mission(MissionPlan.from_plan(p), LocalRoutes(p.roadmap), GridCupSensor(grid), opts, coverage=CoverageJudge(p.cspace)))
+    expected: dict[str, list[tuple[float, bytes]]] = {}
+    for e in events:
+        if isinstance(e, Pose):
+            expected.setdefault("cuppe/r1/pose", []).append((e.t_s, strip(pose_msg(e, 0))))
+        elif isinstance(e, CupEvent):
+            expected.setdefault("cuppe/r1/cups", []).append((e.t_s, strip(cup_msg(e, 0, "r1"))))
+        elif isinstance(e, StateChange):
+            expected.setdefault("cuppe/r1/state", []).append((e.t_s, strip(state_msg(e, 0, "r1", 3))))
+        elif isinstance(e, Summary):
+            expected.setdefault("cuppe/r1/summary", []).append((e.t_s, strip(summary_msg(e, 0, "r1", "small.pgm", "sweep"))))
+    start = recorded["cuppe/r1/pose"][0][0]
+    for topic, exp in expected.items():
+        got = recorded[topic]
+        assert [d for _, d in got] == [d for _, d in exp], topic
+        # log time = mission start + simulated time
+        assert [t - start for t, _ in got] == [round(t_s * 1e9) for t_s, _ in exp], topic
+    summary = events[-1]
+    assert summary.cups_collected == summary.cups_unloaded == summary.cups_reachable
+    assert summary.unload_trips == summary.cups_collected // 3
+
+
+def test_mission_bad_map_is_one_line(tmp_path: Path) -> None:
+    proc = subprocess.run([CUPPE, "mission", "--map", str(tmp_path / "nope.pgm"), "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"cuppe mission: error: {tmp_path / 'nope.pgm'}: no such file"]
+
+
+@pytest.mark.timeout(60)
+def test_worker_without_router_names_the_endpoint(tmp_path: Path) -> None:
+    proc = subprocess.run([CUPPE, "scanner", "--connect", "tcp/127.0.0.1:9", "--connect-timeout", "1"], capture_output=True, text=True, timeout=50)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == ["cuppe scanner: error: tcp/127.0.0.1:9: no zenoh router answered within 1 s"]

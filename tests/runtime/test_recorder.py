@@ -1,0 +1,42 @@
+"""The recorder writes what it receives, as received, and counts the gaps."""
+
+from __future__ import annotations
+
+import io
+import json
+
+from mcap.reader import make_reader
+
+from cuppe_runtime.bus import Attachment, Received
+from cuppe_runtime.recorder import McapSink
+from schemas.cuppe.v1 import mission_pb2
+
+
+def sample(key: str, payload: bytes, encoding: str, att: Attachment | None, t: int) -> Received:
+    return Received(key, payload, encoding, att, att.pack() if att else None, t)
+
+
+def test_recorded_file_has_schemas_sequences_log_times_and_gap_counts() -> None:
+    buf = io.BytesIO()
+    sink = McapSink(buf, metadata={"map": "x"})
+    pub = b"p" * 16
+    summary = mission_pb2.MissionSummary(distance_m=12.5).SerializeToString()
+    for seq in (1, 2, 5):  # 3 and 4 are lost
+        sink.put(sample("cuppe/r1/summary", summary, "application/protobuf;cuppe.v1.MissionSummary", Attachment(pub, seq, 100 * seq), 999))
+    sink.put(sample("foreign/topic", b"raw", "text/plain", None, 777))  # no attachment, unknown encoding
+    stats = sink.close()
+    assert stats.messages == 4 and stats.gaps == {pub.hex(): 2} and stats.without_attachment == 1
+    buf.seek(0)
+    r = make_reader(buf)
+    msgs = [(ch.topic, ch.message_encoding, sc.name if sc else None, m.sequence, m.log_time, m.data) for sc, ch, m in r.iter_messages(log_time_order=False)]
+    assert msgs == [
+        ("cuppe/r1/summary", "protobuf", "cuppe.v1.MissionSummary", 1, 100, summary),
+        ("cuppe/r1/summary", "protobuf", "cuppe.v1.MissionSummary", 2, 200, summary),
+        ("cuppe/r1/summary", "protobuf", "cuppe.v1.MissionSummary", 5, 500, summary),
+        ("foreign/topic", "text/plain", None, 0, 777, b"raw"),
+    ]
+    meta = {m.name: m.metadata for m in r.iter_metadata()}
+    assert meta["cuppe.mission"] == {"map": "x"}
+    assert json.loads(meta["cuppe.recorder"]["gaps"]) == {pub.hex(): 2}
+    assert meta["cuppe.recorder"]["gaps_total"] == "2"
+    assert meta["cuppe.recorder"]["messages"] == "4"
