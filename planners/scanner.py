@@ -64,12 +64,8 @@ class CupIndex:
 
     def in_swath(self, a: XY | Sequence[float], b: XY | Sequence[float], radius_m: float) -> npt.NDArray[np.int64]:
         """Indices (ascending) of the cups within ``radius_m`` of the segment ``a -> b``."""
-        r = _radius(radius_m)
-        if self._tree is None:
-            return np.empty(0, np.int64)
-        seg = shapely.linestrings([a, b]) if tuple(a) != tuple(b) else shapely.points(a)
-        hits = self._tree.query(seg, predicate="dwithin", distance=r)
-        return np.sort(hits.astype(np.int64))
+        _, ci = self.in_swaths(np.array([[a, b]], dtype=np.float64), radius_m)
+        return ci
 
     def in_swaths(self, segments: npt.ArrayLike, radius_m: float) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
         """All ``(segment index, cup index)`` pairs of a batch of segments (M, 2, 2), sorted.
@@ -80,7 +76,7 @@ class CupIndex:
         segs = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
         if self._tree is None or len(segs) == 0:
             return np.empty(0, np.int64), np.empty(0, np.int64)
-        degenerate = np.all(np.abs(segs[:, 0] - segs[:, 1]) < 1e-15, axis=1)
+        degenerate = np.all(np.abs(segs[:, 0] - segs[:, 1]) < 1e-12, axis=1)  # a point: GEOS misjudges tiny lines
         geoms = np.empty(len(segs), dtype=object)
         if (~degenerate).any():
             geoms[~degenerate] = shapely.linestrings(segs[~degenerate])
