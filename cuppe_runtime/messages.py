@@ -156,5 +156,5 @@ def scan_reply(cups: Sequence[SeenCup]) -> services_pb2.ScanReply:
     return m
 
 
-def seen_from_reply(m: services_pb2.ScanReply) -> list[SeenCup]:
+def seen_from_reply(m: services_pb2.ScanReply | services_pb2.SegmentCups) -> list[SeenCup]:
     return [SeenCup(c.id, _xy(c.position), c.distance_m, c.along, c.visible) for c in m.cups]

@@ -18,7 +18,7 @@ import threading
 import time
 import uuid
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Sequence
 
 from cuppe_runtime.bus import Bus
 from cuppe_runtime.errors import CuppeError
@@ -136,10 +136,18 @@ def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, read
     def on_scan(payload: bytes) -> tuple[bytes, str]:
         req = services_pb2.ScanRequest()
         req.ParseFromString(payload)
+
+        def keep(cups: list[SeenCup]) -> list[SeenCup]:
+            return [c for c in cups if c.visible] if req.line_of_sight else cups
+
+        if len(req.path) >= 2:
+            per = sensor.scan_path([(p.x, p.y) for p in req.path], req.radius_m)
+            reply = services_pb2.ScanReply()
+            for cups in per:
+                reply.segments.add().cups.extend(scan_reply(keep(cups)).cups)
+            return reply.SerializeToString(), "cuppe.v1.ScanReply"
         cups = sensor.scan((req.start.x, req.start.y), (req.end.x, req.end.y), req.radius_m)
-        if req.line_of_sight:
-            cups = [c for c in cups if c.visible]
-        return scan_reply(cups).SerializeToString(), "cuppe.v1.ScanReply"
+        return scan_reply(keep(cups)).SerializeToString(), "cuppe.v1.ScanReply"
 
     bus.queryable("cuppe/scanner/scan", on_scan)
     bus.token(f"cuppe/alive/scanner/{_worker_id()}")
@@ -179,6 +187,15 @@ class RemoteSensor:
         reply = services_pb2.ScanReply()
         reply.ParseFromString(data)
         return seen_from_reply(reply)
+
+    def scan_path(self, points: Sequence[XY], radius_m: float) -> list[list[SeenCup]]:
+        req = services_pb2.ScanRequest(radius_m=radius_m, line_of_sight=False, path=[geometry_pb2.Point2(x=p[0], y=p[1]) for p in points])
+        data = self.bus.query("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        reply = services_pb2.ScanReply()
+        reply.ParseFromString(data)
+        if len(reply.segments) != len(points) - 1:
+            raise CuppeError(f"cuppe/scanner/scan: {len(reply.segments)} results for {len(points) - 1} segments")
+        return [seen_from_reply(s) for s in reply.segments]
 
 
 @dataclass

@@ -158,6 +158,10 @@ class RouteService(Protocol):
 class CupSensor(Protocol):
     def scan(self, a: XY, b: XY, radius_m: float) -> Sequence[SeenCup]: ...
 
+    def scan_path(self, points: Sequence[XY], radius_m: float) -> Sequence[Sequence[SeenCup]]:
+        """:meth:`scan` of every segment of a polyline, in one call."""
+        ...
+
 
 class LocalRoutes:
     """Routes from a road map in this process."""
@@ -192,6 +196,9 @@ class GridCupSensor:
             SeenCup(int(i), (float(c[0]), float(c[1])), float(d), float(tt), bool(v))
             for i, c, d, tt, v in zip(ids.tolist(), cups, dist, t, vis)
         ]
+
+    def scan_path(self, points: Sequence[XY], radius_m: float) -> list[list[SeenCup]]:
+        return [self.scan(a, b, radius_m) for a, b in zip(points, points[1:])]
 
 
 # --------------------------------------------------------------------------- events
@@ -315,13 +322,14 @@ class _Stepper:
         pts = list(points)
         if pts and pts[0] != self.pos:
             pts.insert(0, self.pos)
-        for a, b in zip(pts, pts[1:]):
-            yield from self.segment(a, b, kind, collect=collect)
+        # One scan for the whole polyline: the sensor does not depend on where the robot is.
+        scans = self.sensor.scan_path(pts, self.o.sight_m) if len(pts) > 1 else []
+        for (a, b), found in zip(zip(pts, pts[1:]), scans):
+            yield from self.segment(a, b, kind, found, collect=collect)
 
-    def segment(self, a: XY, b: XY, kind: str, *, collect: bool) -> Iterator[Event]:
+    def segment(self, a: XY, b: XY, kind: str, found: Sequence[SeenCup], *, collect: bool) -> Iterator[Event]:
         if math.hypot(b[0] - a[0], b[1] - a[1]) <= 1e-12:
             return
-        found = self.sensor.scan(a, b, self.o.sight_m)
         picks: list[SeenCup] = []
         for c in sorted(found, key=lambda c: (c.along, c.id)):
             if not c.visible or c.id in self.collected:

@@ -30,16 +30,18 @@ class Route(_message.Message):
     def __init__(self, ok: _Optional[bool] = ..., error: _Optional[str] = ..., points: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., length_m: _Optional[float] = ..., cells: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class ScanRequest(_message.Message):
-    __slots__ = ("start", "end", "radius_m", "line_of_sight")
+    __slots__ = ("start", "end", "radius_m", "line_of_sight", "path")
     START_FIELD_NUMBER: _ClassVar[int]
     END_FIELD_NUMBER: _ClassVar[int]
     RADIUS_M_FIELD_NUMBER: _ClassVar[int]
     LINE_OF_SIGHT_FIELD_NUMBER: _ClassVar[int]
+    PATH_FIELD_NUMBER: _ClassVar[int]
     start: _geometry_pb2.Point2
     end: _geometry_pb2.Point2
     radius_m: float
     line_of_sight: bool
-    def __init__(self, start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., end: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., radius_m: _Optional[float] = ..., line_of_sight: _Optional[bool] = ...) -> None: ...
+    path: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Point2]
+    def __init__(self, start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., end: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., radius_m: _Optional[float] = ..., line_of_sight: _Optional[bool] = ..., path: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ...) -> None: ...
 
 class SeenCup(_message.Message):
     __slots__ = ("id", "position", "distance_m", "along", "visible")
@@ -55,11 +57,19 @@ class SeenCup(_message.Message):
     visible: bool
     def __init__(self, id: _Optional[int] = ..., position: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., distance_m: _Optional[float] = ..., along: _Optional[float] = ..., visible: _Optional[bool] = ...) -> None: ...
 
-class ScanReply(_message.Message):
+class SegmentCups(_message.Message):
     __slots__ = ("cups",)
     CUPS_FIELD_NUMBER: _ClassVar[int]
     cups: _containers.RepeatedCompositeFieldContainer[SeenCup]
     def __init__(self, cups: _Optional[_Iterable[_Union[SeenCup, _Mapping]]] = ...) -> None: ...
+
+class ScanReply(_message.Message):
+    __slots__ = ("cups", "segments")
+    CUPS_FIELD_NUMBER: _ClassVar[int]
+    SEGMENTS_FIELD_NUMBER: _ClassVar[int]
+    cups: _containers.RepeatedCompositeFieldContainer[SeenCup]
+    segments: _containers.RepeatedCompositeFieldContainer[SegmentCups]
+    def __init__(self, cups: _Optional[_Iterable[_Union[SeenCup, _Mapping]]] = ..., segments: _Optional[_Iterable[_Union[SegmentCups, _Mapping]]] = ...) -> None: ...
 
 class PlanRequest(_message.Message):
     __slots__ = ()

@@ -1,0 +1,93 @@
+"""Benchmark of the mission: `cuppe mission` (separate worker processes over zenoh, recorded)
+against the in-process mission (the same pure mission, the same messages serialised and written to
+MCAP by one process, no zenoh). Whole processes, wall time; median of --runs runs.
+
+    .venv/bin/python bench/bench_mission.py [--runs 3] [--full-size-runs 1] [--out bench/results/mission.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cuppe_maps
+from planners.buildings import generate_building
+from planners.maps import write_pgm
+
+INPROC = r'''
+import sys, time
+from mcap.writer import Writer, CompressionType
+from cuppe_runtime import codec
+from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
+from planners.maps import load_map
+from planners.pipeline import plan
+from planners.mission import *
+path, out = sys.argv[1], sys.argv[2]
+grid = load_map(path)
+p = plan(grid)
+mp = MissionPlan.from_plan(p)
+start = time.time_ns()
+with open(out, "wb") as f:
+    w = Writer(f, compression=CompressionType.ZSTD); w.start()
+    chans = {}
+    def put(topic, name, msg, t):
+        if topic not in chans:
+            sid = w.register_schema(name, "protobuf", codec.file_descriptor_set(name))
+            chans[topic] = w.register_channel(topic, "protobuf", sid)
+        w.add_message(chans[topic], log_time=t, data=msg.SerializeToString(), publish_time=t)
+    for e in run_mission(mp, LocalRoutes(p.roadmap), GridCupSensor(grid), coverage=CoverageJudge(p.cspace)):
+        t = start + round(e.t_s * 1e9)
+        if isinstance(e, Pose): put("cuppe/r1/pose", "foxglove.PoseInFrame", pose_msg(e, t), t)
+        elif isinstance(e, CupEvent): put("cuppe/r1/cups", "cuppe.v1.CupEvent", cup_msg(e, t, "r1"), t)
+        elif isinstance(e, StateChange): put("cuppe/r1/state", "cuppe.v1.MissionState", state_msg(e, t, "r1", 20), t)
+        elif isinstance(e, Summary): put("cuppe/r1/summary", "cuppe.v1.MissionSummary", summary_msg(e, t, "r1", path, "sweep"), t)
+    w.finish()
+'''
+
+
+def timed(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd[:3])} ... failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--full-size-runs", type=int, default=1)
+    ap.add_argument("--out", default="bench/results/mission.json")
+    args = ap.parse_args()
+    cuppe = str(Path(sys.executable).with_name("cuppe"))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        full = os.path.join(tmp, "building-5200x1500.pgm")
+        write_pgm(full, generate_building(5200, 1500, cups=400, seed=7))
+        for name, path, runs in (("institute", str(cuppe_maps.bundled()), args.runs), ("building-5200x1500", full, args.full_size_runs)):
+            inproc, dist = [], []
+            for _ in range(runs):
+                print(f"  {name}: in-process ...", file=sys.stderr, flush=True)
+                inproc.append(timed([sys.executable, "-c", INPROC, path, os.path.join(tmp, "in.mcap")]))
+                print(f"  {name}: cuppe mission ...", file=sys.stderr, flush=True)
+                dist.append(timed([cuppe, "mission", "--map", path, "--out", os.path.join(tmp, "runs"), "-q"]))
+            rows.append({"map": name, "runs": runs, "in_process_s": statistics.median(inproc), "distributed_s": statistics.median(dist),
+                         "ratio": statistics.median(dist) / statistics.median(inproc)})
+    print(f"{'map':22s} {'runs':>4s} {'in-process s':>13s} {'cuppe mission s':>16s} {'ratio':>6s}")
+    for r in rows:
+        print(f"{r['map']:22s} {r['runs']:>4d} {r['in_process_s']:>13.2f} {r['distributed_s']:>16.2f} {r['ratio']:>6.2f}")
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump({"cores": os.cpu_count(), "results": rows}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
