@@ -176,8 +176,8 @@ def main(args: argparse.Namespace) -> int:
                 if interrupted.is_set():
                     raise KeyboardInterrupt
                 for n in ("planner", "scanner", "recorder"):
-                    if n == "recorder" and summary and procs[n].poll() == 0:
-                        continue  # it stops by itself once the summary is written
+                    if n == "recorder" and procs[n].poll() == 0:
+                        continue  # --until-summary: it stops by itself once the summary is written
                     if procs[n].poll() is not None:
                         raise CuppeError(f"the {n} exited with status {procs[n].returncode} during the mission: {_stderr(procs[n])}")
                 now = time.monotonic()
