@@ -112,9 +112,11 @@ def main(args: argparse.Namespace) -> int:
     }
     procs: dict[str, subprocess.Popen[bytes]] = {}
     interrupted = threading.Event()
+    got_signal = [signal.SIGINT]
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def on_signal(signum: int, frame: object) -> None:
+        got_signal[0] = signal.Signals(signum)
         interrupted.set()
 
     for s in previous:
@@ -196,9 +198,9 @@ def main(args: argparse.Namespace) -> int:
                 procs["recorder"].wait(timeout=30)
     except KeyboardInterrupt:
         _stop_all(procs)
-        print(f"cuppe mission: interrupted; the log is {log}", file=sys.stderr)
+        print(f"cuppe mission: stopped by {got_signal[0].name}; the log is {log}", file=sys.stderr)
         print(log)
-        return 130
+        return 128 + int(got_signal[0])
     finally:
         _stop_all(procs)
         for s, h in previous.items():

@@ -3,6 +3,7 @@ the recorded events equal the pure in-process run's."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +17,8 @@ from planners.buildings import generate_building
 from planners.maps import load_map, write_pgm
 from planners.mission import CoverageJudge, CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
 from planners.pipeline import plan
+
+from .netutil import wait_for
 
 CUPPE = str(Path(sys.executable).with_name("cuppe"))
 
@@ -79,3 +82,24 @@ def test_worker_without_router_names_the_endpoint(tmp_path: Path) -> None:
     proc = subprocess.run([CUPPE, "scanner", "--connect", "tcp/127.0.0.1:9", "--connect-timeout", "1"], capture_output=True, text=True, timeout=50)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == ["cuppe scanner: error: tcp/127.0.0.1:9: no zenoh router answered within 1 s"]
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_stopped_mission_leaves_a_finished_log_and_no_worker(tmp_path: Path, sig: signal.Signals, status: int) -> None:
+    out = tmp_path / "runs"
+    proc = subprocess.Popen([CUPPE, "mission", "--realtime", "300", "-q", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > 20_000, timeout_s=60, what="the log to grow")
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == status, stderr
+    log = Path(stdout.strip().splitlines()[-1])
+    assert stderr.strip() == f"cuppe mission: stopped by {sig.name}; the log is {log}"
+    with open(log, "rb") as f:
+        reader = make_reader(f)
+        stats = reader.get_summary().statistics  # an indexed, finished file
+        assert stats.message_count > 0
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert meta["cuppe.recorder"]["stopped_by"] == "signal"
+    ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert str(log) not in ps and str(out) not in ps  # the recorder (and every worker) is gone
