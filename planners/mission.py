@@ -181,24 +181,32 @@ class GridCupSensor:
         self.index = CupIndex(grid.cups_m)
 
     def scan(self, a: XY, b: XY, radius_m: float) -> list[SeenCup]:
-        ids = self.index.in_swath(a, b, radius_m)
-        if len(ids) == 0:
-            return []
-        cups = self.grid.cups_m[ids]
-        pa, pb = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        return self.scan_path([a, b], radius_m)[0]
+
+    def scan_path(self, points: Sequence[XY], radius_m: float) -> list[list[SeenCup]]:
+        """Every segment of a polyline at once: one batch query of the index, one batch of
+        line-of-sight checks."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        out: list[list[SeenCup]] = [[] for _ in range(max(len(pts) - 1, 0))]
+        if len(pts) < 2:
+            return out
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        si, ci = self.index.in_swaths(segs, radius_m)
+        if len(si) == 0:
+            return out
+        cups = self.grid.cups_m[ci]
+        pa, pb = segs[si, 0], segs[si, 1]
         ab = pb - pa
-        den = float(ab @ ab)
-        t = np.clip(((cups - pa) @ ab) / den, 0.0, 1.0) if den > 0 else np.zeros(len(ids))
+        den = (ab * ab).sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.where(den > 0, ((cups - pa) * ab).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0)
+        t = np.clip(t, 0.0, 1.0)
         near = pa + t[:, None] * ab
         dist = np.hypot(*(cups - near).T)
         vis = self.grid.line_of_sight(near, cups)
-        return [
-            SeenCup(int(i), (float(c[0]), float(c[1])), float(d), float(tt), bool(v))
-            for i, c, d, tt, v in zip(ids.tolist(), cups, dist, t, vis)
-        ]
-
-    def scan_path(self, points: Sequence[XY], radius_m: float) -> list[list[SeenCup]]:
-        return [self.scan(a, b, radius_m) for a, b in zip(points, points[1:])]
+        for s_, i, c, d, tt, v in zip(si.tolist(), ci.tolist(), cups.tolist(), dist.tolist(), t.tolist(), vis.tolist()):
+            out[s_].append(SeenCup(i, (c[0], c[1]), d, tt, bool(v)))
+        return out
 
 
 # --------------------------------------------------------------------------- events

@@ -166,12 +166,13 @@ def main(args: argparse.Namespace) -> int:
                         raise CuppeError(f"{', '.join(missing)} did not come up within {args.startup_timeout:g} s")
                     time.sleep(0.05)
 
-            start("recorder")
+            # The recorder, planner and scanner start together; the stepper as soon as the
+            # recorder listens (it waits for the planner's plan itself, retrying its queries).
+            for name in ("recorder", "planner", "scanner"):
+                start(name)
             wait_up(["recorder"])
-            start("planner")
-            start("scanner")
-            wait_up(["planner", "scanner"])
             start("stepper")
+            wait_up(["planner", "scanner"])
             wall0 = time.monotonic()
             next_report = wall0
             while procs["stepper"].poll() is None:
