@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from cuppe_runtime.bus import ZenohOptions, open_bus
-from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options
+from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options, positive_float
 from cuppe_runtime.errors import CuppeError
 from planners.maps import load_map
 
@@ -30,8 +30,8 @@ DESCRIPTION = """\
 Run a whole mission on a map: a zenoh router on a free loopback port; the recorder, planner,
 scanner and stepper as separate processes connected to it; the progress while it runs; then the
 summary and, on the last line, the path of the MCAP log (one new file per run under --out, named
-after the map and the start time in UTC, never overwriting one). Ctrl-C stops every worker and
-still leaves a finished log (exit 130)."""
+after the map and the start time in UTC, never overwriting one). Ctrl-C (SIGINT) or SIGTERM
+stops every worker and still leaves a finished log (exit 130 or 143)."""
 EPILOG = """\
 examples:
   cuppe mission                                  the bundled institute map
@@ -53,7 +53,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the MCAP log (made if missing)")
     p.add_argument("--json", default=None, metavar="SUMMARY.json", help="also write the summary as JSON")
     p.add_argument("--force", action="store_true", help="overwrite an existing --json file")
-    p.add_argument("--startup-timeout", type=float, default=60.0, metavar="S", help="wait this long for the workers to come up")
+    p.add_argument("--startup-timeout", type=positive_float, default=60.0, metavar="S", help="seconds to wait for the workers to come up (> 0)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
