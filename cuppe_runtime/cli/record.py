@@ -45,9 +45,8 @@ def main(args: argparse.Namespace) -> int:
             done.set()
             stop.set()
 
-    tmp = args.output
     try:
-        f = open(tmp, "wb")
+        f = open(args.output, "wb")
     except OSError as exc:
         raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
     with f, open_bus(zenoh_options(args), "recorder") as bus:
