@@ -44,6 +44,7 @@ __all__ = [
     "DEFAULT_CONNECT",
     "DEFAULT_LISTEN",
     "encoding_of",
+    "check_keyexpr",
 ]
 
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
@@ -135,6 +136,15 @@ class Received:
         return self.attachment.log_time_ns if self.attachment is not None else self.receive_time_ns
 
 
+def check_keyexpr(keyexpr: str) -> str:
+    """``keyexpr`` if zenoh accepts it as a key expression, else :class:`BusError` naming it."""
+    try:
+        zenoh.KeyExpr(keyexpr)
+    except Exception as exc:
+        raise BusError(f"{keyexpr!r} is not a valid key expression: {str(exc).splitlines()[0]}") from None
+    return keyexpr
+
+
 def encoding_of(full_name: str) -> str:
     return f"{PROTOBUF};{full_name}"
 
@@ -186,7 +196,10 @@ class Bus:
                 )
             )
 
-        sub = self.session.declare_subscriber(keyexpr, on_sample)
+        try:
+            sub = self.session.declare_subscriber(check_keyexpr(keyexpr), on_sample)
+        except zenoh.ZError as exc:
+            raise BusError(f"{keyexpr}: cannot subscribe: {str(exc).splitlines()[0]}") from None
         self._declared.append(sub)
         return sub
 
@@ -223,6 +236,8 @@ class Bus:
                 if reply.ok is not None:
                     return bytes(reply.ok.payload.to_bytes())
                 err = reply.err.payload.to_bytes().decode("utf-8", "replace") if reply.err is not None else "error"
+                if err.strip() == "Timeout":  # zenoh's own: the answer was late, like no answer
+                    break
                 raise CuppeError(f"{key}: {err}")
             if i + 1 < attempts:
                 time.sleep(wait_s)

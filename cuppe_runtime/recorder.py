@@ -24,6 +24,7 @@ from mcap.writer import CompressionType, Writer
 
 from cuppe_runtime import __version__, codec
 from cuppe_runtime.bus import Received
+from cuppe_runtime.errors import CuppeError
 
 __all__ = ["McapSink", "RecorderStats"]
 
@@ -37,6 +38,9 @@ class RecorderStats:
     gaps: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     last_seq: dict[bytes, int] = field(default_factory=dict)
     without_attachment: int = 0
+    bad_log_time: int = 0
+    """Samples whose attachment had an impossible log time (recorded at their receive time)."""
+    unwritten: int = 0
 
 
 class McapSink:
@@ -61,9 +65,9 @@ class McapSink:
         self.queue: "queue.Queue[object]" = queue.Queue()
         self._schemas: dict[str, int] = {}
         self._channels: dict[tuple[str, str], int] = {}
+        self.error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
         self._thread.start()
-        self.error: BaseException | None = None
 
     def put(self, sample: Received) -> None:
         """The zenoh callback: only enqueue."""
@@ -101,8 +105,12 @@ class McapSink:
             st.last_seq[pub] = max(seq, last or 0)
         else:
             st.without_attachment += 1
+        log_time = s.log_time_ns
+        if not 0 <= log_time < 1 << 63:  # a foreign attachment that only looks like ours
+            log_time = s.receive_time_ns
+            st.bad_log_time += 1
         self.writer.add_message(
-            self._channel(s), log_time=s.log_time_ns, data=s.payload, publish_time=s.receive_time_ns, sequence=seq % (1 << 32)
+            self._channel(s), log_time=log_time, data=s.payload, publish_time=s.receive_time_ns, sequence=seq % (1 << 32)
         )
         st.messages += 1
         st.by_key[s.key] += 1
@@ -129,10 +137,15 @@ class McapSink:
             self.error = exc
 
     def close(self, extra: dict[str, str] | None = None) -> RecorderStats:
-        """Write what is queued, the recorder's metadata, and finish the file."""
+        """Write what is queued, the recorder's metadata, and finish the file.
+
+        Raises :class:`~cuppe_runtime.errors.CuppeError` when the writer thread failed (after
+        finishing the file as far as it can).
+        """
         self.queue.put(_STOP)
         self._thread.join()
         st = self.stats
+        st.unwritten = self.queue.qsize()
         meta = {
             "messages": str(st.messages),
             "publishers": str(len(st.last_seq)),
@@ -141,9 +154,17 @@ class McapSink:
             "without_attachment": str(st.without_attachment),
             "version": __version__,
         }
+        meta["bad_log_time"] = str(st.bad_log_time)
         if extra:
             meta.update(extra)
-        self.writer.add_metadata("cuppe.recorder", meta)
-        self.writer.finish()
-        self.stream.flush()
+        if self.error is not None:
+            meta["error"] = f"{type(self.error).__name__}: {self.error}"
+        try:
+            self.writer.add_metadata("cuppe.recorder", meta)
+            self.writer.finish()
+            self.stream.flush()
+        except Exception as exc:
+            raise CuppeError(f"cannot finish the MCAP file: {exc}") from None
+        if self.error is not None:
+            raise CuppeError(f"the MCAP writer failed: {meta['error']}")
         return st

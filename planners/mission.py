@@ -279,7 +279,8 @@ class _Stepper:
         self.o = options
         self.pos: XY = plan.start
         self.yaw = 0.0
-        self.t = 0.0
+        self.t_ns = 0
+        """Simulated time, whole nanoseconds: each step is rounded up, so no step is faster than the limit."""
         self.tray: list[int] = []
         self.collected: set[int] = set()
         self.unloaded = 0
@@ -294,6 +295,10 @@ class _Stepper:
         self.path: list[XY] = [plan.start]
 
     # -- events
+
+    @property
+    def t(self) -> float:
+        return self.t_ns / 1e9
 
     def state(self, behaviour: str) -> StateChange:
         self.behaviour = behaviour
@@ -319,7 +324,7 @@ class _Stepper:
         for i in range(1, n + 1):
             f = i / n
             p = (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f) if i < n else b
-            self.t += (length / n) / self.o.speed_m_s
+            self.t_ns += math.ceil((length / n) / self.o.speed_m_s * 1e9)
             self.dist[kind] += length / n
             self.pos = p
             yield Pose(self.t, p[0], p[1], self.yaw)
@@ -336,25 +341,39 @@ class _Stepper:
             yield from self.segment(a, b, kind, found, collect=collect)
 
     def segment(self, a: XY, b: XY, kind: str, found: Sequence[SeenCup], *, collect: bool) -> Iterator[Event]:
-        if math.hypot(b[0] - a[0], b[1] - a[1]) <= 1e-12:
+        """Drive ``a -> b``: a cup is detected where it first comes within sight of the robot,
+        picked up where the robot passes nearest to it (if that is within the pickup radius)."""
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        if length <= 1e-12:
             return
-        picks: list[SeenCup] = []
-        for c in sorted(found, key=lambda c: (c.along, c.id)):
+        stops: list[tuple[float, int, int]] = []  # (where on the segment, 0 detect / 1 pick, cup)
+        sight = self.o.sight_m
+        for c in found:
             if not c.visible or c.id in self.collected:
                 continue
             if c.id not in self.seen:
-                self.seen.add(c.id)
-                yield self._cup("detected", c.id)
+                # First point of the segment within sight: from the unclamped foot of the
+                # perpendicular (u) back by what the sight radius leaves beside the line (h).
+                dx, dy = b[0] - a[0], b[1] - a[1]
+                qx, qy = c.position[0] - a[0], c.position[1] - a[1]
+                u = (qx * dx + qy * dy) / (length * length)
+                h = abs(qx * dy - qy * dx) / length
+                reach = math.sqrt(max(sight * sight - h * h, 0.0)) / length
+                stops.append((min(max(0.0, u - reach), c.along), 0, c.id))
             if collect and c.distance_m <= self.o.pickup_m + 1e-9:
-                picks.append(c)
+                stops.append((c.along, 1, c.id))
             else:
                 self.pending.add(c.id)
-        for c in picks:
-            if c.id in self.collected:
+        for where, what, cup in sorted(stops):
+            if cup in self.collected:
                 continue
-            stop = (a[0] + (b[0] - a[0]) * c.along, a[1] + (b[1] - a[1]) * c.along)
-            yield from self.move(stop, kind)
-            yield from self.pick(c.id)
+            yield from self.move((a[0] + (b[0] - a[0]) * where, a[1] + (b[1] - a[1]) * where), kind)
+            if what == 0:
+                if cup not in self.seen:
+                    self.seen.add(cup)
+                    yield self._cup("detected", cup)
+            else:
+                yield from self.pick(cup)
         yield from self.move(b, kind)
 
     def pick(self, cup: int) -> Iterator[Event]:
@@ -387,7 +406,7 @@ class _Stepper:
         there = self.nearest_station()
         # A full tray picks up nothing on the way to the station.
         yield from self.walk(there.points, "unload", collect=False)
-        self.t += self.o.unload_s
+        self.t_ns += math.ceil(self.o.unload_s * 1e9)
         if come_back:  # a trip because the tray was full; the final return is not counted as one
             self.trips += 1
         for cup in self.tray:
@@ -449,7 +468,13 @@ class _Stepper:
             self.cells_done += 1
             yield from self.detours(final=False)
         self.cell = -1
-        yield from self.detours(final=True)
+        # Cups seen on the way to a detour are fetched too; at the very end, a pickable cup that
+        # no scan ever caught (hidden from every line) is fetched from its approach point.
+        while any(c not in self.collected and self.plan.cups_reachable[c] for c in self.pending):
+            yield from self.detours(final=True)
+        self.pending.update(c for c, ok in enumerate(plan.cups_reachable) if ok and c not in self.collected)
+        while any(c not in self.collected and self.plan.cups_reachable[c] for c in self.pending):
+            yield from self.detours(final=True)
         yield from self.unload_trip(come_back=False)
         yield self.state("done")
 

@@ -16,9 +16,11 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import IO
 
 from cuppe_runtime.bus import ZenohOptions, open_bus
 from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options, positive_float
@@ -72,7 +74,12 @@ def _cuppe() -> list[str]:
 
 
 def _log_path(out: str, map_path: str) -> str:
-    os.makedirs(out, exist_ok=True)
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:
+        raise CuppeError(f"{out}: cannot make the folder for the log: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise CuppeError(f"{out}: the folder for the log is not writable")
     stem = Path(map_path).stem
     base = f"{stem}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
     path = os.path.join(out, f"{base}.mcap")
@@ -111,6 +118,7 @@ def main(args: argparse.Namespace) -> int:
                     "--realtime", repr(args.realtime), *connect],
     }
     procs: dict[str, subprocess.Popen[bytes]] = {}
+    errs: dict[str, "tempfile._TemporaryFileWrapper[bytes] | IO[bytes]"] = {}
     interrupted = threading.Event()
     got_signal = [signal.SIGINT]
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -126,84 +134,96 @@ def main(args: argparse.Namespace) -> int:
     router = ZenohOptions(mode="router", listen=(endpoint,), connect=())
     try:
         with open_bus(router, "launcher") as bus:
+            try:
 
-            def on_summary(sample) -> None:  # type: ignore[no-untyped-def]
-                from schemas.cuppe.v1 import mission_pb2
+                def on_summary(sample) -> None:  # type: ignore[no-untyped-def]
+                    from schemas.cuppe.v1 import mission_pb2
 
-                m = mission_pb2.MissionSummary()
-                m.ParseFromString(sample.payload)
-                summary.update({f: getattr(m, f) for f in SUMMARY_FIELDS})
+                    m = mission_pb2.MissionSummary()
+                    m.ParseFromString(sample.payload)
+                    summary.update({f: getattr(m, f) for f in SUMMARY_FIELDS})
 
-            def on_state(sample) -> None:  # type: ignore[no-untyped-def]
-                from schemas.cuppe.v1 import mission_pb2
+                def on_state(sample) -> None:  # type: ignore[no-untyped-def]
+                    from schemas.cuppe.v1 import mission_pb2
 
-                m = mission_pb2.MissionState()
-                m.ParseFromString(sample.payload)
-                last_state.update(cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s)
+                    m = mission_pb2.MissionState()
+                    m.ParseFromString(sample.payload)
+                    last_state.update(cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s)
 
-            bus.subscribe(f"cuppe/{args.robot}/summary", on_summary)
-            bus.subscribe(f"cuppe/{args.robot}/state", on_state)
+                bus.subscribe(f"cuppe/{args.robot}/summary", on_summary)
+                bus.subscribe(f"cuppe/{args.robot}/state", on_state)
 
-            def start(name: str) -> None:
-                # Each worker in its own process group: Ctrl-C reaches the launcher only, which
-                # then stops the workers in order so the recorder can finish the log.
-                procs[name] = subprocess.Popen(commands[name], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                               stderr=subprocess.PIPE, start_new_session=True)
+                def start(name: str) -> None:
+                    # Each worker in its own process group: Ctrl-C reaches the launcher only, which
+                    # then stops the workers in order so the recorder can finish the log. Their stderr
+                    # goes to a file, never a pipe that could fill up while nobody reads it.
+                    err = tempfile.TemporaryFile()
+                    errs[name] = err
+                    procs[name] = subprocess.Popen(commands[name], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                                   stderr=err, start_new_session=True)
 
-            def wait_up(names: list[str]) -> None:
-                deadline = time.monotonic() + args.startup_timeout
-                while True:
-                    alive = {k.split("/")[2] for k in bus.alive()}
-                    missing = [n for n in names if n not in alive]
-                    if not missing:
-                        return
-                    for n in missing:
-                        if procs[n].poll() is not None:
-                            raise CuppeError(f"the {n} exited with status {procs[n].returncode} before it came up: {_stderr(procs[n])}")
+                def wait_up(names: list[str]) -> None:
+                    deadline = time.monotonic() + args.startup_timeout
+                    while True:
+                        alive = {k.split("/")[2] for k in bus.alive()}
+                        missing = [n for n in names if n not in alive]
+                        if not missing:
+                            return
+                        for n in missing:
+                            if procs[n].poll() is not None:
+                                raise CuppeError(f"the {n} exited with status {procs[n].returncode} before it came up: {_last_line(errs.get(n))}")
+                        if interrupted.is_set():
+                            raise KeyboardInterrupt
+                        if time.monotonic() > deadline:
+                            raise CuppeError(f"{', '.join(missing)} did not come up within {args.startup_timeout:g} s")
+                        time.sleep(0.05)
+
+                # The recorder, planner and scanner start together; the stepper as soon as the
+                # recorder listens (it waits for the planner's plan itself, retrying its queries).
+                for name in ("recorder", "planner", "scanner"):
+                    start(name)
+                wait_up(["recorder"])
+                start("stepper")
+                wait_up(["planner", "scanner"])
+                wall0 = time.monotonic()
+                next_report = wall0
+                while procs["stepper"].poll() is None:
                     if interrupted.is_set():
                         raise KeyboardInterrupt
-                    if time.monotonic() > deadline:
-                        raise CuppeError(f"{', '.join(missing)} did not come up within {args.startup_timeout:g} s")
+                    for n in ("planner", "scanner", "recorder"):
+                        if n == "recorder" and procs[n].poll() == 0:
+                            continue  # --until-summary: it stops by itself once the summary is written
+                        if procs[n].poll() is not None:
+                            raise CuppeError(f"the {n} exited with status {procs[n].returncode} during the mission: {_last_line(errs.get(n))}")
+                    now = time.monotonic()
+                    if not args.quiet and last_state and now >= next_report:
+                        s = last_state
+                        print(f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
+                              f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s", file=sys.stderr, flush=True)
+                        next_report = now + 1.0
                     time.sleep(0.05)
-
-            # The recorder, planner and scanner start together; the stepper as soon as the
-            # recorder listens (it waits for the planner's plan itself, retrying its queries).
-            for name in ("recorder", "planner", "scanner"):
-                start(name)
-            wait_up(["recorder"])
-            start("stepper")
-            wait_up(["planner", "scanner"])
-            wall0 = time.monotonic()
-            next_report = wall0
-            while procs["stepper"].poll() is None:
-                if interrupted.is_set():
-                    raise KeyboardInterrupt
-                for n in ("planner", "scanner", "recorder"):
-                    if n == "recorder" and procs[n].poll() == 0:
-                        continue  # --until-summary: it stops by itself once the summary is written
-                    if procs[n].poll() is not None:
-                        raise CuppeError(f"the {n} exited with status {procs[n].returncode} during the mission: {_stderr(procs[n])}")
-                now = time.monotonic()
-                if not args.quiet and last_state and now >= next_report:
-                    s = last_state
-                    print(f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
-                          f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s", file=sys.stderr, flush=True)
-                    next_report = now + 1.0
-                time.sleep(0.05)
-            if procs["stepper"].returncode != 0:
-                raise CuppeError(f"the stepper exited with status {procs['stepper'].returncode}: {_stderr(procs['stepper'])}")
-            try:
-                procs["recorder"].wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                procs["recorder"].send_signal(signal.SIGINT)
-                procs["recorder"].wait(timeout=30)
+                if procs["stepper"].returncode != 0:
+                    raise CuppeError(f"the stepper exited with status {procs['stepper'].returncode}: {_last_line(errs.get('stepper'))}")
+                deadline = time.monotonic() + 30
+                while procs["recorder"].poll() is None and time.monotonic() < deadline and not interrupted.is_set():
+                    time.sleep(0.05)
+                if procs["recorder"].poll() is None:
+                    procs["recorder"].send_signal(signal.SIGINT)
+                    procs["recorder"].wait(timeout=30)
+                if procs["recorder"].returncode != 0:
+                    raise CuppeError(f"the recorder exited with status {procs['recorder'].returncode}: {_last_line(errs.get('recorder'))}")
+            finally:
+                # Workers stop while the router still runs, so their last queries and samples get
+                # through; the recorder goes last and finishes the file.
+                _stop_all(procs)
     except KeyboardInterrupt:
-        _stop_all(procs)
         print(f"cuppe mission: stopped by {got_signal[0].name}; the log is {log}", file=sys.stderr)
         print(log)
         return 128 + int(got_signal[0])
     finally:
         _stop_all(procs)
+        for f in errs.values():
+            f.close()
         for s, h in previous.items():
             signal.signal(s, h)
     if not summary:
@@ -216,12 +236,15 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _stderr(p: "subprocess.Popen[bytes]") -> str:
+def _last_line(err: "IO[bytes] | None") -> str:
+    if err is None:
+        return "(no message)"
     try:
-        err = p.stderr.read().decode("utf-8", "replace") if p.stderr else ""
-    except Exception:
-        err = ""
-    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+        err.seek(0)
+        text = err.read().decode("utf-8", "replace")
+    except (OSError, ValueError):
+        text = ""
+    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
     return lines[-1] if lines else "(no message)"
 
 

@@ -7,9 +7,9 @@ import os
 import threading
 import time
 
-from cuppe_runtime.bus import open_bus
+from cuppe_runtime.bus import check_keyexpr, open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, zenoh_options
-from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.errors import CuppeError, OutputExistsError
 from cuppe_runtime.recorder import McapSink
 from cuppe_runtime.workers import stop_on_signals
 
@@ -45,16 +45,25 @@ def main(args: argparse.Namespace) -> int:
             done.set()
             stop.set()
 
-    try:
-        f = open(args.output, "wb")
-    except OSError as exc:
-        raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
-    with f, open_bus(zenoh_options(args), "recorder") as bus:
-        sink = McapSink(f, metadata={"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, on_written=written)
-        for k in keys:
-            bus.subscribe(k, sink.put)
-        bus.token(f"cuppe/alive/recorder/{os.getpid()}")
-        stop.wait()
-        stats = sink.close({"stopped_by": "summary" if done.is_set() else "signal"})
+    for k in keys:
+        check_keyexpr(k)
+    with open_bus(zenoh_options(args), "recorder") as bus:
+        # The file is made only once the bus is up: a failed connect leaves nothing behind.
+        try:
+            f = open(args.output, "wb" if args.force else "xb")
+        except FileExistsError:
+            raise OutputExistsError(args.output) from None
+        except OSError as exc:
+            raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
+        with f:
+            sink = McapSink(f, metadata={"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, on_written=written)
+            for k in keys:
+                bus.subscribe(k, sink.put)
+            bus.token(f"cuppe/alive/recorder/{os.getpid()}")
+            while not stop.wait(0.2):
+                if sink.error is not None:
+                    break
+            bus.close()  # no sample arrives while the file is finished
+            stats = sink.close({"stopped_by": "summary" if done.is_set() else ("error" if sink.error else "signal")})
     print(f"recorded {stats.messages} messages to {args.output} ({sum(stats.gaps.values())} lost in gaps)", flush=True)
     return 0

@@ -163,3 +163,14 @@ def test_the_bundled_map_mission(institute_plan) -> None:  # type: ignore[no-unt
     assert s.unload_trips == s.cups_collected // 20
     tray = [e.tray for e in events if isinstance(e, CupEvent)]
     assert max(tray) == 20
+
+
+def test_cups_are_detected_within_sight_and_collected_within_reach(institute_plan) -> None:  # type: ignore[no-untyped-def]
+    p = institute_plan
+    here = None
+    for e in run_mission(MissionPlan.from_plan(p), LocalRoutes(p.roadmap), GridCupSensor(p.grid)):
+        if isinstance(e, Pose):
+            here = (e.x, e.y)
+        elif isinstance(e, CupEvent) and e.kind in ("detected", "collected"):
+            limit = 2.0 if e.kind == "detected" else 1.0
+            assert math.dist(here, (e.x, e.y)) <= limit + 1e-6, e

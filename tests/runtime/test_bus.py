@@ -95,3 +95,20 @@ def test_bad_config_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
         ZenohOptions(config_file=str(bad)).config()
     with pytest.raises(BusError, match="missing.json5: no such zenoh config file"):
         ZenohOptions(config_file=str(tmp_path / "missing.json5")).config()
+
+
+def test_a_late_reply_is_retried_then_nobody_answered(router_endpoint: str) -> None:
+    import time as _time
+
+    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+        b.queryable("cuppe/test/slow", lambda p: (_time.sleep(0.6), (p, "x.Y"))[1])
+        b.token("cuppe/alive/test/slow")
+        wait_for(lambda: bool(a.alive()), what="the slow queryable's token")
+        with pytest.raises(NoReply, match=r"cuppe/test/slow: nobody answered \(2 attempts of 0.2 s\)"):
+            a.query("cuppe/test/slow", b"x", timeout_s=0.2, retries=2, wait_s=0.01)
+
+
+def test_a_bad_key_expression_is_a_bus_error(router_endpoint: str) -> None:
+    with open_bus(client(router_endpoint)) as a:
+        with pytest.raises(BusError, match=r"'a//b' is not a valid key expression"):
+            a.subscribe("a//b", lambda s: None)

@@ -103,3 +103,21 @@ def test_a_stopped_mission_leaves_a_finished_log_and_no_worker(tmp_path: Path, s
     assert meta["cuppe.recorder"]["stopped_by"] == "signal"
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert str(log) not in ps and str(out) not in ps  # the recorder (and every worker) is gone
+
+
+def test_record_bad_key_and_no_router_leave_no_file(tmp_path: Path) -> None:
+    out = tmp_path / "r.mcap"
+    proc = subprocess.run([CUPPE, "record", "-o", str(out), "-k", "a//b", "--connect-timeout", "1"], capture_output=True, text=True, timeout=50)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == ["cuppe record: error: 'a//b' is not a valid key expression: " + proc.stderr.split(": ", 3)[-1].strip()]
+    proc = subprocess.run([CUPPE, "record", "-o", str(out), "--connect", "tcp/127.0.0.1:9", "--connect-timeout", "1"], capture_output=True, text=True, timeout=50)
+    assert proc.returncode == 2 and "tcp/127.0.0.1:9: no zenoh router answered within 1 s" in proc.stderr
+    assert not out.exists()
+
+
+def test_mission_out_that_is_a_file(tmp_path: Path) -> None:
+    f = tmp_path / "file"
+    f.write_text("x")
+    proc = subprocess.run([CUPPE, "mission", "--out", str(f)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"cuppe mission: error: {f}: cannot make the folder for the log: File exists"]

@@ -40,3 +40,33 @@ def test_recorded_file_has_schemas_sequences_log_times_and_gap_counts() -> None:
     assert json.loads(meta["cuppe.recorder"]["gaps"]) == {pub.hex(): 2}
     assert meta["cuppe.recorder"]["gaps_total"] == "2"
     assert meta["cuppe.recorder"]["messages"] == "4"
+
+
+def test_an_impossible_log_time_falls_back_to_the_receive_time() -> None:
+    buf = io.BytesIO()
+    sink = McapSink(buf)
+    sink.put(sample("foreign/x", b"1", "text/plain", Attachment(b"f" * 16, 1, -5), 4242))
+    stats = sink.close()
+    assert stats.bad_log_time == 1
+    buf.seek(0)
+    r = make_reader(buf)
+    assert [m.log_time for _, _, m in r.iter_messages()] == [4242]
+    assert {m.name: m.metadata for m in r.iter_metadata()}["cuppe.recorder"]["bad_log_time"] == "1"
+
+
+def test_a_failing_writer_is_reported_on_close() -> None:
+    import pytest
+
+    from cuppe_runtime.errors import CuppeError
+
+    class Broken(io.BytesIO):
+        def write(self, data):  # type: ignore[no-untyped-def]
+            if len(self.getvalue()) > 2000:
+                raise OSError(28, "No space left on device")
+            return super().write(data)
+
+    sink = McapSink(Broken(), flush_every_s=0.0)
+    for i in range(200):
+        sink.put(sample("cuppe/r1/log", bytes(100), "application/protobuf;foxglove.Log", Attachment(b"p" * 16, i + 1, i), i))
+    with pytest.raises(CuppeError, match="No space left on device"):
+        sink.close()
