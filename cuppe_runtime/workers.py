@@ -223,9 +223,11 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
         try:
             plan_bytes = bus.query("cuppe/planner/plan", b"", timeout_s=config.query_timeout_s, retries=1)
         except CuppeError:
-            if time.monotonic() > deadline or stop.is_set():
+            if stop.is_set():
+                return 1
+            if time.monotonic() > deadline:
                 raise CuppeError(f"cuppe/planner/plan: no planner answered within {config.plan_wait_s:g} s") from None
-            time.sleep(0.2)
+            stop.wait(0.2)
     pm = services_pb2.Plan()
     pm.ParseFromString(plan_bytes)
     mission = mission_plan_from_msg(pm)
