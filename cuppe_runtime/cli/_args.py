@@ -11,15 +11,24 @@ from cuppe_runtime.errors import CuppeError, OutputExistsError
 __all__ = ["positive_float", "nonneg_int", "point", "check_output", "map_path"]
 
 
-def positive_float(text: str) -> float:
-    """An argparse type: a finite number > 0."""
+def _float(text: str, *, zero_ok: bool) -> float:
     try:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    if not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
+        raise argparse.ArgumentTypeError(f"{text!r} must be {'>= 0' if zero_ok else '> 0'}")
     return v
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    return _float(text, zero_ok=False)
+
+
+def nonneg_float(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    return _float(text, zero_ok=True)
 
 
 def nonneg_int(text: str) -> int:
@@ -135,14 +144,4 @@ def positive_int(text: str) -> int:
     v = nonneg_int(text)
     if v == 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return v
-
-
-def nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
     return v
