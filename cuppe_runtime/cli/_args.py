@@ -141,7 +141,11 @@ def mission_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def positive_int(text: str) -> int:
-    v = nonneg_int(text)
-    if v == 0:
+    """An argparse type: a whole number > 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v <= 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
     return v
