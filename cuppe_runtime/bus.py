@@ -26,7 +26,7 @@ import time
 import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable, Iterator
 
 import zenoh
 
@@ -255,17 +255,6 @@ class Bus:
             if reply.ok is not None:
                 out.append(str(reply.ok.key_expr))
         return sorted(out)
-
-    def wait_alive(self, keys: Sequence[str], timeout_s: float) -> list[str]:
-        """Wait until every key has a liveliness token; returns the keys still missing."""
-        deadline = time.monotonic() + timeout_s
-        missing = list(keys)
-        while True:
-            present = set(self.alive("cuppe/alive/**", timeout_s=0.5))
-            missing = [k for k in keys if k not in present]
-            if not missing or time.monotonic() >= deadline:
-                return missing
-            time.sleep(0.05)
 
     def close(self) -> None:
         for d in reversed(self._declared):

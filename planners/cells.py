@@ -110,12 +110,6 @@ class Decomposition:
         hits = tree.query(Point(point), predicate="dwithin", distance=tolerance_m)
         return int(min(hits)) if len(hits) else None
 
-    def nearest_cell(self, point: XY) -> tuple[int, float]:
-        """The cell nearest to ``point`` and the distance to it, metres."""
-        tree: STRtree = self._tree  # type: ignore[attr-defined]
-        idx = int(tree.nearest(Point(point)))
-        return idx, float(self.cells[idx].shape().distance(Point(point)))
-
 
 def is_convex(poly: Polygon, tol: float = 1e-9) -> bool:
     """Whether a polygon equals its convex hull (up to ``tol`` of area, relative).

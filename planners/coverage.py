@@ -28,9 +28,9 @@ from typing import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from planners.errors import ParameterError
+from planners.errors import ParameterError, positive_number
 
-__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "boustrophedon_variants", "sweep_direction", "path_length", "clean_path"]
+__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sweep_direction", "path_length", "clean_path"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -231,8 +231,7 @@ class CellCoverage:
 
 def cell_coverage(ring: Sequence[XY] | Points, spacing_m: float, *, cell: int = 0) -> CellCoverage:
     """Boustrophedon paths of a convex cell (counter-clockwise ring, metres), all variants."""
-    if isinstance(spacing_m, bool) or not isinstance(spacing_m, (int, float)) or not math.isfinite(spacing_m) or spacing_m <= 0:
-        raise ParameterError("spacing_m", spacing_m, "a positive number of metres")
+    positive_number("spacing_m", spacing_m)
     v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
     if len(v) < 3:
         pts = clean_path(v)
@@ -260,9 +259,3 @@ def boustrophedon(
     if variant not in (0, 1, 2, 3):
         raise ParameterError("variant", variant, "0, 1, 2 or 3")
     return cell_coverage(ring, spacing_m, cell=cell).path(variant)
-
-
-def boustrophedon_variants(ring: Sequence[XY] | Points, spacing_m: float, *, cell: int = 0) -> tuple[CoveragePath, ...]:
-    """All four variants of :func:`boustrophedon` from one computation of the sweep lines."""
-    cov = cell_coverage(ring, spacing_m, cell=cell)
-    return tuple(cov.path(v) for v in range(4))

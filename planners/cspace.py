@@ -28,7 +28,7 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 from shapely.ops import nearest_points
 
-from planners.errors import MapContentError, ParameterError, StationError
+from planners.errors import MapContentError, StationError, positive_number
 from planners.maps import GridMap
 
 __all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "SIMPLIFY_PX", "START_SEARCH_M"]
@@ -71,12 +71,6 @@ class ConfigSpace:
     @property
     def area_m2(self) -> float:
         return float(self.polygon.area)
-
-
-def _positive(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ParameterError(name, value, "a positive number of metres")
-    return float(value)
 
 
 def erode_free(free: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
@@ -204,7 +198,7 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
     that is closer to a wall than the robot radius moves to the nearest pixel of the
     configuration space within :data:`START_SEARCH_M`; with none there, :class:`StationError`.
     """
-    r = _positive("robot_radius_m", robot_radius_m)
+    r = positive_number("robot_radius_m", robot_radius_m)
     k = max(0, int(math.ceil(r / grid.resolution_m_per_px - 1e-9)))
     mask = erode_free(grid.free, k)
     (pc, pr), start, station = _resolve_start(grid, mask, start_m)

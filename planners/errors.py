@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "positive_number",
     "PlannerError",
     "MapError",
     "MapFormatError",
@@ -64,6 +65,19 @@ class ParameterError(PlannerError):
         self.value = value
         self.expected = expected
         super().__init__(f"{name} must be {expected}, got {value!r}")
+
+
+def positive_number(name: str, value: Any, expected: str = "a positive number of metres") -> float:
+    """``value`` as a float if it is a finite real number > 0, else :class:`ParameterError`.
+
+    >>> positive_number("spacing_m", 0.8)
+    0.8
+    """
+    import math
+
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ParameterError(name, value, expected)
+    return float(value)
 
 
 class RouteError(PlannerError):

@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from planners.errors import MapContentError, MapFormatError, ParameterError
+from planners.errors import MapContentError, MapFormatError, positive_number
 
 __all__ = [
     "GridMap",
@@ -317,8 +317,7 @@ def grid_from_image(
     by default a pixel is free when it is at least ``values.free_min``. Cup and station pixels
     are always floor, elevator pixels never.
     """
-    if not (isinstance(resolution_m_per_px, (int, float)) and math.isfinite(resolution_m_per_px) and resolution_m_per_px > 0):
-        raise ParameterError("resolution", resolution_m_per_px, "a positive number of metres per pixel")
+    positive_number("resolution", resolution_m_per_px, "a positive number of metres per pixel")
     img = np.asarray(image, dtype=np.uint8)
     if img.ndim != 2 or img.size == 0:
         raise MapFormatError(source, f"expected a 2-D grey image, got shape {img.shape}", img.shape)
@@ -542,13 +541,8 @@ def load_map(path: str | os.PathLike[str], *, resolution_m_per_px: float | None 
     :class:`MapContentError` for a map without free floor or without a station.
     """
     p = str(path)
-    if resolution_m_per_px is not None and (
-        isinstance(resolution_m_per_px, bool)
-        or not isinstance(resolution_m_per_px, (int, float))
-        or not math.isfinite(resolution_m_per_px)
-        or resolution_m_per_px <= 0
-    ):
-        raise ParameterError("resolution_m_per_px", resolution_m_per_px, "a positive number of metres per pixel")
+    if resolution_m_per_px is not None:
+        positive_number("resolution_m_per_px", resolution_m_per_px, "a positive number of metres per pixel")
     if Path(p).suffix.lower() in (".yaml", ".yml"):
         grid = _load_yaml(p)
     else:

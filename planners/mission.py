@@ -49,7 +49,6 @@ __all__ = [
     "Summary",
     "Event",
     "run_mission",
-    "coverage_ratio",
     "CoverageJudge",
     "BEHAVIOURS",
     "CUP_KINDS",
@@ -565,8 +564,3 @@ class CoverageJudge:
         if self.total == 0:
             return 1.0
         return float(self.swept(path).sum()) / self.total
-
-
-def coverage_ratio(cspace: ConfigSpace, path: Sequence[XY]) -> float:
-    """Swept floor over coverable floor for a driven path (see :class:`CoverageJudge`)."""
-    return CoverageJudge(cspace).ratio(path)

@@ -6,7 +6,6 @@ visiting order -> cup reachability and keeps the time each stage took.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Literal
@@ -19,21 +18,16 @@ from shapely.geometry import Point
 from planners.cells import Decomposition, decompose
 from planners.coverage import CellCoverage, CoveragePath, cell_coverage
 from planners.cspace import ConfigSpace, build_cspace
-from planners.errors import ParameterError
+from planners.errors import ParameterError, positive_number
 from planners.maps import GridMap
 from planners.roadmap import RoadMap
 
-__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "cups_reachable", "TASKS"]
+__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "TASKS"]
 
 XY = tuple[float, float]
 Task = Literal["sweep", "cups"]
 TASKS: tuple[str, ...] = ("sweep", "cups")
 VARIANTS = 4
-
-
-def _check_positive(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ParameterError(name, value, "a positive number of metres")
 
 
 @dataclass(frozen=True)
@@ -52,11 +46,11 @@ class PlanOptions:
     pickup_m: float = 1.0
 
     def __post_init__(self) -> None:
-        _check_positive("robot_radius_m", self.robot_radius_m)
-        _check_positive("sight_m", self.sight_m)
-        _check_positive("pickup_m", self.pickup_m)
+        positive_number("robot_radius_m", self.robot_radius_m)
+        positive_number("sight_m", self.sight_m)
+        positive_number("pickup_m", self.pickup_m)
         if self.spacing_m is not None:
-            _check_positive("spacing_m", self.spacing_m)
+            positive_number("spacing_m", self.spacing_m)
         if self.task not in TASKS:
             raise ParameterError("task", self.task, f"one of {', '.join(TASKS)}")
 
@@ -160,11 +154,6 @@ def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.boo
             ok[i] = True
             approach[i] = cand[int(np.argmax(vis))]
     return ok, approach
-
-
-def cups_reachable(cspace: ConfigSpace, pickup_m: float) -> npt.NDArray[np.bool_]:
-    """Cups the robot can pick up (see :func:`cup_access`)."""
-    return cup_access(cspace, pickup_m)[0]
 
 
 def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> float:

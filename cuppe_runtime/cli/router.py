@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from cuppe_runtime.bus import open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, zenoh_options
