@@ -126,6 +126,8 @@ def plan_msg(plan: Plan, mission: MissionPlan, map_path: str) -> services_pb2.Pl
     m.cups_reachable.extend(mission.cups_reachable)
     m.cup_approach.extend(_pt(p if p is not None else (math.nan, math.nan)) for p in mission.cup_approach)
     m.cup_cell.extend(mission.cup_cell)
+    for points in mission.transits:
+        m.transits.add(points=[_pt(p) for p in points])
     return m
 
 
@@ -138,6 +140,7 @@ def mission_plan_from_msg(m: services_pb2.Plan) -> MissionPlan:
         cups_reachable=tuple(m.cups_reachable),
         cup_approach=tuple(None if math.isnan(p.x) else _xy(p) for p in m.cup_approach),
         cup_cell=tuple(m.cup_cell),
+        transits=tuple(tuple(_xy(p) for p in t.points) for t in m.transits),
     )
 
 

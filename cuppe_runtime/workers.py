@@ -140,11 +140,12 @@ def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, read
         def keep(cups: list[SeenCup]) -> list[SeenCup]:
             return [c for c in cups if c.visible] if req.line_of_sight else cups
 
-        if len(req.path) >= 2:
-            per = sensor.scan_path([(p.x, p.y) for p in req.path], req.radius_m)
+        if len(req.paths) or len(req.path) >= 2:
+            lines = [[(p.x, p.y) for p in line.points] for line in req.paths] if len(req.paths) else [[(p.x, p.y) for p in req.path]]
             reply = services_pb2.ScanReply()
-            for cups in per:
-                reply.segments.add().cups.extend(scan_reply(keep(cups)).cups)
+            for per in sensor.scan_paths(lines, req.radius_m):
+                for cups in per:
+                    reply.segments.add().cups.extend(scan_reply(keep(cups)).cups)
             return reply.SerializeToString(), "cuppe.v1.ScanReply"
         cups = sensor.scan((req.start.x, req.start.y), (req.end.x, req.end.y), req.radius_m)
         return scan_reply(keep(cups)).SerializeToString(), "cuppe.v1.ScanReply"
@@ -197,6 +198,22 @@ class RemoteSensor:
             raise CuppeError(f"cuppe/scanner/scan: {len(reply.segments)} results for {len(points) - 1} segments")
         return [seen_from_reply(s) for s in reply.segments]
 
+    def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> list[list[list[SeenCup]]]:
+        req = services_pb2.ScanRequest(radius_m=radius_m, line_of_sight=False)
+        for line in paths:
+            req.paths.add(points=[geometry_pb2.Point2(x=p[0], y=p[1]) for p in line])
+        data = self.bus.query("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        reply = services_pb2.ScanReply()
+        reply.ParseFromString(data)
+        counts = [max(len(line) - 1, 0) for line in paths]
+        if len(reply.segments) != sum(counts):
+            raise CuppeError(f"cuppe/scanner/scan: {len(reply.segments)} results for {sum(counts)} segments")
+        out, k = [], 0
+        for n in counts:
+            out.append([seen_from_reply(s) for s in reply.segments[k : k + n]])
+            k += n
+        return out
+
 
 @dataclass
 class Publishers:
@@ -217,6 +234,19 @@ class Publishers:
 def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_event: Callable[[object], None] | None = None) -> int:
     """Run one mission; 0 when it completed, 1 when it was stopped."""
     bus.token(f"cuppe/alive/stepper/{_worker_id()}")
+    # The coverage judge's configuration space is built while the planner plans (OpenCV and
+    # shapely release the GIL for most of it).
+    judged: dict[str, object] = {}
+
+    def build_judge() -> None:
+        try:
+            grid = load_map(config.map_path)
+            judged["judge"] = CoverageJudge(build_cspace(grid, robot_radius_m=config.plan.robot_radius_m, start_m=config.plan.start_m))
+        except BaseException as exc:  # re-raised in the stepper's thread below
+            judged["error"] = exc
+
+    judge_thread = threading.Thread(target=build_judge, name="coverage-judge", daemon=True)
+    judge_thread.start()
     deadline = time.monotonic() + config.plan_wait_s
     plan_bytes = None
     while plan_bytes is None:
@@ -231,9 +261,11 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     pm = services_pb2.Plan()
     pm.ParseFromString(plan_bytes)
     mission = mission_plan_from_msg(pm)
-    grid = load_map(config.map_path)
-    cspace = build_cspace(grid, robot_radius_m=config.plan.robot_radius_m, start_m=config.plan.start_m)
-    judge = CoverageJudge(cspace)
+    judge_thread.join()
+    if "error" in judged:
+        raise judged["error"]  # type: ignore[misc]
+    judge = judged["judge"]
+    assert isinstance(judge, CoverageJudge)
     routes = RemoteRoutes(bus, config.query_timeout_s, config.query_retries)
     sensor = RemoteSensor(bus, config.query_timeout_s, config.query_retries)
     out = Publishers(bus, config.robot)

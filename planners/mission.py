@@ -56,9 +56,12 @@ __all__ = [
 ]
 
 XY = tuple[float, float]
+Points = npt.NDArray[np.float64]
 BEHAVIOURS = ("select_destination", "go_to_destination", "cover_cell", "unload", "done")
 CUP_KINDS = ("detected", "collected", "unloaded", "unreachable")
 DISTANCE_KINDS = ("coverage", "transit", "detour", "unload")
+LOOK_AHEAD = 64
+"""Cells whose planned transit and coverage path the stepper scans in one batch."""
 
 
 def _positive(name: str, value: object, *, integer: bool = False, zero_ok: bool = False) -> None:
@@ -110,6 +113,9 @@ class MissionPlan:
     """Per cup, a point of the reachable space within the pickup radius that sees it."""
     cup_cell: tuple[int, ...]
     """Per cup, the cell of its approach point (-1: none)."""
+    transits: tuple[tuple[XY, ...], ...] = ()
+    """Per entry of :attr:`order`, the planned route to its path from the previous path's end (the
+    first from :attr:`start`); empty: the stepper asks its :class:`RouteService` for every one."""
 
     @classmethod
     def from_plan(cls, plan: Plan) -> "MissionPlan":
@@ -133,6 +139,7 @@ class MissionPlan:
             cups_reachable=tuple(bool(v) for v in plan.cups_reachable),
             cup_approach=tuple(approach),
             cup_cell=tuple(cells),
+            transits=tuple(r.points for r in plan.transit_routes),
         )
 
 
@@ -161,6 +168,10 @@ class CupSensor(Protocol):
         """:meth:`scan` of every segment of a polyline, in one call."""
         ...
 
+    def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Sequence[Sequence[Sequence[SeenCup]]]:
+        """:meth:`scan_path` of several polylines, in one call (the stepper's look-ahead)."""
+        ...
+
 
 class LocalRoutes:
     """Routes from a road map in this process."""
@@ -185,11 +196,25 @@ class GridCupSensor:
     def scan_path(self, points: Sequence[XY], radius_m: float) -> list[list[SeenCup]]:
         """Every segment of a polyline at once: one batch query of the index, one batch of
         line-of-sight checks."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        out: list[list[SeenCup]] = [[] for _ in range(max(len(pts) - 1, 0))]
-        if len(pts) < 2:
+        return self.scan_paths([points], radius_m)[0]
+
+    def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> list[list[list[SeenCup]]]:
+        """Every segment of several polylines in one batch (segments never join two polylines)."""
+        arrays = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
+        segs = [np.stack([a[:-1], a[1:]], axis=1) for a in arrays if len(a) >= 2]
+        flat = self._scan_segments(np.concatenate(segs) if segs else np.zeros((0, 2, 2)), radius_m)
+        out: list[list[list[SeenCup]]] = []
+        k = 0
+        for a in arrays:
+            n = max(len(a) - 1, 0)
+            out.append(flat[k : k + n])
+            k += n
+        return out
+
+    def _scan_segments(self, segs: Points, radius_m: float) -> list[list[SeenCup]]:
+        out: list[list[SeenCup]] = [[] for _ in range(len(segs))]
+        if len(segs) == 0:
             return out
-        segs = np.stack([pts[:-1], pts[1:]], axis=1)
         si, ci = self.index.in_swaths(segs, radius_m)
         if len(si) == 0:
             return out
@@ -292,6 +317,8 @@ class _Stepper:
         self.cells_done = 0
         self.covered: set[int] = set()
         self.path: list[XY] = [plan.start]
+        self._scans: dict[tuple[XY, ...], Sequence[Sequence[SeenCup]]] = {}
+        """Look-ahead: scans of polylines the stepper is about to drive, asked for in batches."""
 
     # -- events
 
@@ -331,13 +358,45 @@ class _Stepper:
 
     def walk(self, points: Sequence[XY], kind: str, *, collect: bool = True) -> Iterator[Event]:
         """Drive along a polyline, scanning every segment and picking up cups on the way."""
-        pts = list(points)
-        if pts and pts[0] != self.pos:
-            pts.insert(0, self.pos)
-        # One scan for the whole polyline: the sensor does not depend on where the robot is.
-        scans = self.sensor.scan_path(pts, self.o.sight_m) if len(pts) > 1 else []
+        pts = self._from_here(self.pos, points)
+        # One scan for the whole polyline (the sensor does not depend on where the robot is),
+        # unless the look-ahead already has it.
+        scans = self._scans.pop(tuple(pts), None)
+        if scans is None:
+            scans = self.sensor.scan_path(pts, self.o.sight_m) if len(pts) > 1 else []
         for (a, b), found in zip(zip(pts, pts[1:]), scans):
             yield from self.segment(a, b, kind, found, collect=collect)
+
+    @staticmethod
+    def _from_here(here: XY, points: Sequence[XY]) -> list[XY]:
+        pts = list(points)
+        if pts and pts[0] != here:
+            pts.insert(0, here)
+        return pts
+
+    def look_ahead(self, first: int) -> None:
+        """Scan the planned transits and paths of the next :data:`LOOK_AHEAD` cells in one call.
+
+        Only what the plan fixes in advance: where the robot will be at each transit's start is
+        known because detours and unload trips come back to where they left. A polyline that
+        turns out different is simply scanned when it is driven (the result is the same).
+        """
+        plan = self.plan
+        if not plan.transits:
+            return
+        polylines: list[list[XY]] = []
+        here = self.pos
+        for i in range(first, min(first + LOOK_AHEAD, len(plan.order))):
+            path = plan.order[i][1]
+            for line in (plan.transits[i], path):
+                pts = self._from_here(here, line)
+                if len(pts) > 1:
+                    polylines.append(pts)
+                here = pts[-1] if pts else here
+        if not polylines:
+            return
+        for pts, scans in zip(polylines, self.sensor.scan_paths(polylines, self.o.sight_m)):
+            self._scans[tuple(pts)] = scans
 
     def segment(self, a: XY, b: XY, kind: str, found: Sequence[SeenCup], *, collect: bool) -> Iterator[Event]:
         """Drive ``a -> b``: a cup is detected where it first comes within sight of the robot,
@@ -455,12 +514,19 @@ class _Stepper:
         for cup, ok in enumerate(plan.cups_reachable):
             if not ok:
                 yield self._cup("unreachable", cup)
-        for cell, path in plan.order:
+        planned = len(plan.transits) == len(plan.order)
+        for i, (cell, path) in enumerate(plan.order):
             self.cell = cell
+            if planned and i % LOOK_AHEAD == 0:
+                self._scans.clear()
+                self.look_ahead(i)
             yield self.state("select_destination")
             yield self.state("go_to_destination")
-            r = self.routes.route(self.pos, path[0])
-            yield from self.walk(r.points, "transit")
+            if planned and plan.transits[i] and plan.transits[i][0] == self.pos and plan.transits[i][-1] == path[0]:
+                transit: Sequence[XY] = plan.transits[i]
+            else:
+                transit = self.routes.route(self.pos, path[0]).points
+            yield from self.walk(transit, "transit")
             yield self.state("cover_cell")
             yield from self.walk(path, "coverage")
             self.covered.add(cell)

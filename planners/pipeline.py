@@ -20,7 +20,7 @@ from planners.coverage import CellCoverage, CoveragePath, cell_coverage
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError, positive_number
 from planners.maps import GridMap
-from planners.roadmap import RoadMap
+from planners.roadmap import RoadMap, Route
 
 __all__ = ["PlanOptions", "Plan", "plan", "cup_access", "TASKS"]
 
@@ -78,6 +78,8 @@ class Plan:
     """The default visiting order: ``(cell, variant of its coverage path)``."""
     transit_dfs_m: float
     transit_m: float
+    transit_routes: tuple[Route, ...]
+    """Per entry of :attr:`order`, the route to its entry from the previous exit (the first from the start)."""
     order_name: str
     """Which order is the default: ``nearest entry`` or, where it is shorter, ``seed DFS``."""
     cups_reachable: npt.NDArray[np.bool_]
@@ -156,13 +158,14 @@ def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.boo
     return ok, approach
 
 
-def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> float:
-    total = 0.0
+def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> tuple[float, tuple[Route, ...]]:
+    """Total length and the routes from ``start`` to the first entry and from each exit to the next entry."""
+    routes = []
     here = start
     for entry, exit_ in legs:
-        total += roadmap.route(here, entry).length_m
+        routes.append(roadmap.route(here, entry))
         here = exit_
-    return total
+    return sum(r.length_m for r in routes), tuple(routes)
 
 
 def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Callable[[str], None] | None = None) -> Plan:
@@ -194,14 +197,14 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     times["coverage"] = t4 - t3
     say("order")
     dfs = rm.dfs_order(start_cell)
-    transit_dfs = _transit(rm, cs.start_m, [(coverage[c].start(0), coverage[c].end(0)) for c in dfs])
+    transit_dfs, routes_dfs = _transit(rm, cs.start_m, [(coverage[c].start(0), coverage[c].end(0)) for c in dfs])
     entries = {c: [coverage[c].start(v) for v in range(VARIANTS)] for c in todo}
     exits = {c: [coverage[c].end(v) for v in range(VARIANTS)] for c in todo}
     order = rm.greedy_order(cs.start_m, entries, exits)
-    transit = _transit(rm, cs.start_m, [(coverage[c].start(v), coverage[c].end(v)) for c, v in order])
+    transit, routes = _transit(rm, cs.start_m, [(coverage[c].start(v), coverage[c].end(v)) for c, v in order])
     order_name = "nearest entry"
     if transit_dfs < transit:  # on a few cells nearest-first can lose: keep the better order
-        order, transit, order_name = [(c, 0) for c in dfs], transit_dfs, "seed DFS"
+        order, transit, routes, order_name = [(c, 0) for c in dfs], transit_dfs, routes_dfs, "seed DFS"
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("cups")
@@ -220,6 +223,7 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         order=tuple(order),
         transit_dfs_m=transit_dfs,
         transit_m=transit,
+        transit_routes=routes,
         order_name=order_name,
         cups_reachable=cups,
         cup_approach_m=approach,

@@ -30,18 +30,20 @@ class Route(_message.Message):
     def __init__(self, ok: _Optional[bool] = ..., error: _Optional[str] = ..., points: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., length_m: _Optional[float] = ..., cells: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class ScanRequest(_message.Message):
-    __slots__ = ("start", "end", "radius_m", "line_of_sight", "path")
+    __slots__ = ("start", "end", "radius_m", "line_of_sight", "path", "paths")
     START_FIELD_NUMBER: _ClassVar[int]
     END_FIELD_NUMBER: _ClassVar[int]
     RADIUS_M_FIELD_NUMBER: _ClassVar[int]
     LINE_OF_SIGHT_FIELD_NUMBER: _ClassVar[int]
     PATH_FIELD_NUMBER: _ClassVar[int]
+    PATHS_FIELD_NUMBER: _ClassVar[int]
     start: _geometry_pb2.Point2
     end: _geometry_pb2.Point2
     radius_m: float
     line_of_sight: bool
     path: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Point2]
-    def __init__(self, start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., end: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., radius_m: _Optional[float] = ..., line_of_sight: _Optional[bool] = ..., path: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ...) -> None: ...
+    paths: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Polyline]
+    def __init__(self, start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., end: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., radius_m: _Optional[float] = ..., line_of_sight: _Optional[bool] = ..., path: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., paths: _Optional[_Iterable[_Union[_geometry_pb2.Polyline, _Mapping]]] = ...) -> None: ...
 
 class SeenCup(_message.Message):
     __slots__ = ("id", "position", "distance_m", "along", "visible")
@@ -104,7 +106,7 @@ class CoveragePath(_message.Message):
     def __init__(self, cell: _Optional[int] = ..., points: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ...) -> None: ...
 
 class Plan(_message.Message):
-    __slots__ = ("map", "robot_radius_m", "spacing_m", "task", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "cups_reachable", "transit_m", "transit_dfs_m", "cup_approach", "cup_cell", "map_path")
+    __slots__ = ("map", "robot_radius_m", "spacing_m", "task", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "cups_reachable", "transit_m", "transit_dfs_m", "cup_approach", "cup_cell", "map_path", "transits")
     MAP_FIELD_NUMBER: _ClassVar[int]
     ROBOT_RADIUS_M_FIELD_NUMBER: _ClassVar[int]
     SPACING_M_FIELD_NUMBER: _ClassVar[int]
@@ -122,6 +124,7 @@ class Plan(_message.Message):
     CUP_APPROACH_FIELD_NUMBER: _ClassVar[int]
     CUP_CELL_FIELD_NUMBER: _ClassVar[int]
     MAP_PATH_FIELD_NUMBER: _ClassVar[int]
+    TRANSITS_FIELD_NUMBER: _ClassVar[int]
     map: str
     robot_radius_m: float
     spacing_m: float
@@ -139,4 +142,5 @@ class Plan(_message.Message):
     cup_approach: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Point2]
     cup_cell: _containers.RepeatedScalarFieldContainer[int]
     map_path: str
-    def __init__(self, map: _Optional[str] = ..., robot_radius_m: _Optional[float] = ..., spacing_m: _Optional[float] = ..., task: _Optional[str] = ..., cells: _Optional[_Iterable[_Union[Cell, _Mapping]]] = ..., edges: _Optional[_Iterable[_Union[Edge, _Mapping]]] = ..., visit_order: _Optional[_Iterable[int]] = ..., coverage: _Optional[_Iterable[_Union[CoveragePath, _Mapping]]] = ..., stations: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., cups: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cups_reachable: _Optional[_Iterable[bool]] = ..., transit_m: _Optional[float] = ..., transit_dfs_m: _Optional[float] = ..., cup_approach: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cup_cell: _Optional[_Iterable[int]] = ..., map_path: _Optional[str] = ...) -> None: ...
+    transits: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Polyline]
+    def __init__(self, map: _Optional[str] = ..., robot_radius_m: _Optional[float] = ..., spacing_m: _Optional[float] = ..., task: _Optional[str] = ..., cells: _Optional[_Iterable[_Union[Cell, _Mapping]]] = ..., edges: _Optional[_Iterable[_Union[Edge, _Mapping]]] = ..., visit_order: _Optional[_Iterable[int]] = ..., coverage: _Optional[_Iterable[_Union[CoveragePath, _Mapping]]] = ..., stations: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., cups: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cups_reachable: _Optional[_Iterable[bool]] = ..., transit_m: _Optional[float] = ..., transit_dfs_m: _Optional[float] = ..., cup_approach: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cup_cell: _Optional[_Iterable[int]] = ..., map_path: _Optional[str] = ..., transits: _Optional[_Iterable[_Union[_geometry_pb2.Polyline, _Mapping]]] = ...) -> None: ...
