@@ -36,6 +36,7 @@ __all__ = [
     "ZenohOptions",
     "Bus",
     "Received",
+    "SampleChannel",
     "Attachment",
     "BusError",
     "NoReply",
@@ -115,14 +116,27 @@ class Attachment:
         return cls(pub, seq, t)
 
 
-@dataclass(frozen=True)
 class Received:
-    key: str
-    payload: bytes
-    encoding: str
-    attachment: Attachment | None
-    raw_attachment: bytes | None
-    receive_time_ns: int
+    """A sample as received: key, payload bytes, encoding, the raw attachment, receive time."""
+
+    __slots__ = ("key", "payload", "encoding", "raw_attachment", "receive_time_ns")
+
+    def __init__(self, key: str, payload: bytes, encoding: str, raw_attachment: bytes | None, receive_time_ns: int) -> None:
+        self.key = key
+        self.payload = payload
+        self.encoding = encoding
+        self.raw_attachment = raw_attachment
+        self.receive_time_ns = receive_time_ns
+
+    @classmethod
+    def of(cls, sample: Any) -> "Received":
+        att = sample.attachment
+        return cls(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), att.to_bytes() if att is not None else None, time.time_ns())
+
+    @property
+    def attachment(self) -> Attachment | None:
+        """The project's attachment, if the sample has one of its size."""
+        return Attachment.unpack(self.raw_attachment)
 
     @property
     def schema(self) -> str | None:
@@ -133,7 +147,25 @@ class Received:
 
     @property
     def log_time_ns(self) -> int:
-        return self.attachment.log_time_ns if self.attachment is not None else self.receive_time_ns
+        raw = self.raw_attachment
+        return ATTACHMENT.unpack(raw)[2] if raw is not None and len(raw) == ATTACHMENT.size else self.receive_time_ns
+
+
+class SampleChannel:
+    """A subscription whose samples zenoh queues itself (a FIFO channel, no Python callback per
+    sample): the fastest way for Python to take samples in. A full channel holds zenoh back, so a
+    publisher with CongestionControl.BLOCK waits instead of losing samples."""
+
+    def __init__(self, sub: Any) -> None:
+        self._sub = sub
+
+    def try_recv(self) -> Received | None:
+        """The next sample, or None when none is waiting (or the subscription is gone)."""
+        try:
+            s = self._sub.try_recv()
+        except Exception:  # undeclared: nothing more will come
+            return None
+        return None if s is None else Received.of(s)
 
 
 def check_keyexpr(keyexpr: str) -> str:
@@ -183,21 +215,17 @@ class Bus:
 
     def subscribe(self, keyexpr: str, callback: Callable[[Received], None]) -> Any:
         def on_sample(sample: Any) -> None:
-            att = sample.attachment
-            raw = att.to_bytes() if att is not None else None
-            callback(
-                Received(
-                    str(sample.key_expr),
-                    sample.payload.to_bytes(),
-                    str(sample.encoding),
-                    Attachment.unpack(raw),
-                    raw,
-                    time.time_ns(),
-                )
-            )
+            callback(Received.of(sample))
 
+        return self._declare_subscriber(keyexpr, on_sample)
+
+    def channel(self, keyexpr: str, capacity: int = 1 << 16) -> SampleChannel:
+        """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`)."""
+        return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.FifoChannel(capacity)))
+
+    def _declare_subscriber(self, keyexpr: str, handler: Any) -> Any:
         try:
-            sub = self.session.declare_subscriber(check_keyexpr(keyexpr), on_sample)
+            sub = self.session.declare_subscriber(check_keyexpr(keyexpr), handler)
         except zenoh.ZError as exc:
             raise BusError(f"{keyexpr}: cannot subscribe: {str(exc).splitlines()[0]}") from None
         self._declared.append(sub)
@@ -231,17 +259,39 @@ class Bus:
         """
         attempts = max(1, retries)
         for i in range(attempts):
-            replies = self.session.get(key, payload=payload, timeout=timeout_s)
-            for reply in replies:
-                if reply.ok is not None:
-                    return bytes(reply.ok.payload.to_bytes())
-                err = reply.err.payload.to_bytes().decode("utf-8", "replace") if reply.err is not None else "error"
-                if err.strip() == "Timeout":  # zenoh's own: the answer was late, like no answer
-                    break
-                raise CuppeError(f"{key}: {err}")
+            data = self._first_reply(key, self.session.get(key, payload=payload, timeout=timeout_s))
+            if data is not None:
+                return data
             if i + 1 < attempts:
                 time.sleep(wait_s)
         raise NoReply(key, attempts, timeout_s)
+
+    def query_later(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3, wait_s: float = 0.5) -> Callable[[], bytes]:
+        """Send a query now; the returned function waits for its reply (then as :meth:`query`,
+        with the retries left). The asker works while the answer is computed."""
+        replies = self.session.get(key, payload=payload, timeout=timeout_s)
+
+        def result() -> bytes:
+            data = self._first_reply(key, replies)
+            if data is not None:
+                return data
+            if retries <= 1:
+                raise NoReply(key, 1, timeout_s)
+            time.sleep(wait_s)
+            return self.query(key, payload, timeout_s=timeout_s, retries=retries - 1, wait_s=wait_s)
+
+        return result
+
+    @staticmethod
+    def _first_reply(key: str, replies: Any) -> bytes | None:
+        for reply in replies:
+            if reply.ok is not None:
+                return bytes(reply.ok.payload.to_bytes())
+            err = reply.err.payload.to_bytes().decode("utf-8", "replace") if reply.err is not None else "error"
+            if err.strip() == "Timeout":  # zenoh's own: the answer was late, like no answer
+                return None
+            raise CuppeError(f"{key}: {err}")
+        return None
 
     def token(self, key: str) -> Any:
         tok = self.session.liveliness().declare_token(key)

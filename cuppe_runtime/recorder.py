@@ -4,7 +4,9 @@ Generic by design: samples from any publisher, with or without the project's att
 it the log time is the receive time), in any encoding (a protobuf schema the registry knows is
 registered as its FileDescriptorSet; anything else is recorded with its encoding as the channel's
 message encoding and no schema). Payload bytes are written as received: no decode, no re-encode.
-The zenoh callback only enqueues; a writer thread writes zstd chunks and ends a chunk at least
+Samples are queued by zenoh itself (each key expression is a FIFO channel, :meth:`McapSink.attach`;
+no Python runs per sample until the writer takes it), or by :meth:`McapSink.put` from a callback,
+which only appends. One writer thread drains both, writes zstd chunks and ends a chunk at least
 every second, so a recorder that is killed loses at most the last second. The per-publisher
 sequence numbers go into the MCAP message's ``sequence`` field (modulo 2**32, the field's size);
 the gaps seen per publisher are written into the log's metadata (``cuppe.recorder``) at the end.
@@ -13,22 +15,22 @@ the gaps seen per publisher are written into the log's metadata (``cuppe.recorde
 from __future__ import annotations
 
 import json
-import queue
 import threading
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from dataclasses import dataclass, field
 from typing import BinaryIO, Callable
 
 from mcap.writer import CompressionType, Writer
 
 from cuppe_runtime import __version__, codec
-from cuppe_runtime.bus import Received
+from cuppe_runtime.bus import ATTACHMENT, Received, SampleChannel
 from cuppe_runtime.errors import CuppeError
 
 __all__ = ["McapSink", "RecorderStats"]
 
-_STOP = object()
+_BATCH = 4096
+"""Samples taken from one channel before the writer looks at the next."""
 
 
 @dataclass
@@ -52,6 +54,7 @@ class McapSink:
         *,
         metadata: dict[str, str] | None = None,
         flush_every_s: float = 1.0,
+        drain_s: float = 2.0,
         on_written: Callable[[Received], None] | None = None,
     ) -> None:
         self.stream = stream
@@ -60,9 +63,13 @@ class McapSink:
         if metadata:
             self.writer.add_metadata("cuppe.mission", metadata)
         self.flush_every_s = flush_every_s
+        self.drain_s = drain_s
+        """How long :meth:`close` goes on taking samples that keep arriving."""
         self.on_written = on_written
         self.stats = RecorderStats()
-        self.queue: "queue.Queue[object]" = queue.Queue()
+        self._queue: deque[Received] = deque()
+        self._sources: list[SampleChannel] = []
+        self._stopping = threading.Event()
         self._schemas: dict[str, int] = {}
         self._channels: dict[tuple[str, str], int] = {}
         self.error: BaseException | None = None
@@ -70,8 +77,12 @@ class McapSink:
         self._thread.start()
 
     def put(self, sample: Received) -> None:
-        """The zenoh callback: only enqueue."""
-        self.queue.put(sample)
+        """For a callback: only enqueue."""
+        self._queue.append(sample)
+
+    def attach(self, channel: SampleChannel) -> None:
+        """Record what arrives in ``channel`` (drained by the writer thread)."""
+        self._sources.append(channel)
 
     def _channel(self, s: Received) -> int:
         key = (s.key, s.encoding)
@@ -94,9 +105,10 @@ class McapSink:
     def _write(self, s: Received) -> None:
         st = self.stats
         seq = 0
-        if s.attachment is not None:
-            pub = s.attachment.publisher
-            seq = s.attachment.sequence
+        log_time = s.receive_time_ns
+        raw = s.raw_attachment
+        if raw is not None and len(raw) == ATTACHMENT.size:
+            pub, seq, log_time = ATTACHMENT.unpack(raw)
             last = st.last_seq.get(pub)
             if last is not None and seq > last + 1:
                 st.gaps[pub.hex()] += seq - last - 1
@@ -105,7 +117,6 @@ class McapSink:
             st.last_seq[pub] = max(seq, last or 0)
         else:
             st.without_attachment += 1
-        log_time = s.log_time_ns
         if not 0 <= log_time < 1 << 63:  # a foreign attachment that only looks like ours
             log_time = s.receive_time_ns
             st.bad_log_time += 1
@@ -117,35 +128,52 @@ class McapSink:
         if self.on_written is not None:
             self.on_written(s)
 
+    def _drain(self) -> int:
+        n = 0
+        q, write = self._queue, self._write
+        while q:
+            write(q.popleft())
+            n += 1
+        for ch in self._sources:
+            for _ in range(_BATCH):
+                s = ch.try_recv()
+                if s is None:
+                    break
+                write(s)
+                n += 1
+        return n
+
     def _run(self) -> None:
         last_flush = time.monotonic()
         try:
+            stop_at = None
             while True:
-                try:
-                    item = self.queue.get(timeout=0.1)
-                except queue.Empty:
-                    item = None
-                if item is _STOP:
+                if stop_at is None and self._stopping.is_set():
+                    stop_at = time.monotonic()
+                n = self._drain()
+                # Once asked to stop: on until nothing is waiting, but not forever under a flood.
+                if stop_at is not None and (n == 0 or time.monotonic() - stop_at > self.drain_s):
                     break
-                if item is not None:
-                    self._write(item)  # type: ignore[arg-type]
                 now = time.monotonic()
                 if now - last_flush >= self.flush_every_s:
                     self.writer.flush()
                     last_flush = now
+                if n == 0:
+                    time.sleep(0.002)
         except BaseException as exc:  # keep the reason for the main thread
             self.error = exc
 
     def close(self, extra: dict[str, str] | None = None) -> RecorderStats:
-        """Write what is queued, the recorder's metadata, and finish the file.
+        """Write what is queued (until the channels hold nothing more), the recorder's metadata,
+        and finish the file.
 
         Raises :class:`~cuppe_runtime.errors.CuppeError` when the writer thread failed (after
         finishing the file as far as it can).
         """
-        self.queue.put(_STOP)
+        self._stopping.set()
         self._thread.join()
         st = self.stats
-        st.unwritten = self.queue.qsize()
+        st.unwritten = len(self._queue)
         meta = {
             "messages": str(st.messages),
             "publishers": str(len(st.last_seq)),

@@ -199,10 +199,17 @@ class RemoteSensor:
         return [seen_from_reply(s) for s in reply.segments]
 
     def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> list[list[list[SeenCup]]]:
+        return self.scan_paths_later(paths, radius_m)()
+
+    def scan_paths_later(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Callable[[], list[list[list[SeenCup]]]]:
         req = services_pb2.ScanRequest(radius_m=radius_m, line_of_sight=False)
         for line in paths:
             req.paths.add(points=[geometry_pb2.Point2(x=p[0], y=p[1]) for p in line])
-        data = self.bus.query("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        later = self.bus.query_later("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        return lambda: self._split(later(), paths)
+
+    @staticmethod
+    def _split(data: bytes, paths: Sequence[Sequence[XY]]) -> list[list[list[SeenCup]]]:
         reply = services_pb2.ScanReply()
         reply.ParseFromString(data)
         counts = [max(len(line) - 1, 0) for line in paths]

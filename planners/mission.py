@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Iterator, Protocol, Sequence
+from typing import Callable, Iterator, Protocol, Sequence
 
 import cv2
 import numpy as np
@@ -169,7 +169,12 @@ class CupSensor(Protocol):
         ...
 
     def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Sequence[Sequence[Sequence[SeenCup]]]:
-        """:meth:`scan_path` of several polylines, in one call (the stepper's look-ahead)."""
+        """:meth:`scan_path` of several polylines, in one call."""
+        ...
+
+    def scan_paths_later(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Callable[[], Sequence[Sequence[Sequence[SeenCup]]]]:
+        """Start :meth:`scan_paths`; the function returned waits for the result. The stepper's
+        look-ahead: a sensor behind a network scans the next stretch while the robot drives this one."""
         ...
 
 
@@ -197,6 +202,10 @@ class GridCupSensor:
         """Every segment of a polyline at once: one batch query of the index, one batch of
         line-of-sight checks."""
         return self.scan_paths([points], radius_m)[0]
+
+    def scan_paths_later(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Callable[[], list[list[list[SeenCup]]]]:
+        """In one process there is nothing to overlap: the scan runs when its result is wanted."""
+        return lambda: self.scan_paths(paths, radius_m)
 
     def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> list[list[list[SeenCup]]]:
         """Every segment of several polylines in one batch (segments never join two polylines)."""
@@ -374,18 +383,17 @@ class _Stepper:
             pts.insert(0, here)
         return pts
 
-    def look_ahead(self, first: int) -> None:
-        """Scan the planned transits and paths of the next :data:`LOOK_AHEAD` cells in one call.
+    def look_ahead(self, first: int, here: XY) -> Callable[[], None]:
+        """Ask for the scans of the planned transits and paths of cells ``first`` to
+        ``first + LOOK_AHEAD`` in one call, the robot then being at ``here``; the function returned
+        waits for them and keeps them for :meth:`walk`.
 
         Only what the plan fixes in advance: where the robot will be at each transit's start is
         known because detours and unload trips come back to where they left. A polyline that
         turns out different is simply scanned when it is driven (the result is the same).
         """
         plan = self.plan
-        if not plan.transits:
-            return
         polylines: list[list[XY]] = []
-        here = self.pos
         for i in range(first, min(first + LOOK_AHEAD, len(plan.order))):
             path = plan.order[i][1]
             for line in (plan.transits[i], path):
@@ -394,9 +402,14 @@ class _Stepper:
                     polylines.append(pts)
                 here = pts[-1] if pts else here
         if not polylines:
-            return
-        for pts, scans in zip(polylines, self.sensor.scan_paths(polylines, self.o.sight_m)):
-            self._scans[tuple(pts)] = scans
+            return lambda: None
+        later = self.sensor.scan_paths_later(polylines, self.o.sight_m)
+
+        def keep() -> None:
+            for pts, scans in zip(polylines, later()):
+                self._scans[tuple(pts)] = scans
+
+        return keep
 
     def segment(self, a: XY, b: XY, kind: str, found: Sequence[SeenCup], *, collect: bool) -> Iterator[Event]:
         """Drive ``a -> b``: a cup is detected where it first comes within sight of the robot,
@@ -515,11 +528,15 @@ class _Stepper:
             if not ok:
                 yield self._cup("unreachable", cup)
         planned = len(plan.transits) == len(plan.order)
+        pending = self.look_ahead(0, self.pos) if planned else None
         for i, (cell, path) in enumerate(plan.order):
             self.cell = cell
-            if planned and i % LOOK_AHEAD == 0:
+            if pending is not None and i % LOOK_AHEAD == 0:
+                # This stretch's scans were asked for one stretch ago; ask for the next one now.
                 self._scans.clear()
-                self.look_ahead(i)
+                pending()
+                nxt = i + LOOK_AHEAD
+                pending = self.look_ahead(nxt, plan.order[nxt - 1][1][-1]) if nxt < len(plan.order) else None
             yield self.state("select_destination")
             yield self.state("go_to_destination")
             if planned and plan.transits[i] and plan.transits[i][0] == self.pos and plan.transits[i][-1] == path[0]:

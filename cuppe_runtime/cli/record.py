@@ -58,12 +58,11 @@ def main(args: argparse.Namespace) -> int:
         with f:
             sink = McapSink(f, metadata={"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, on_written=written)
             for k in keys:
-                bus.subscribe(k, sink.put)
+                sink.attach(bus.channel(k))
             bus.token(f"cuppe/alive/recorder/{os.getpid()}")
             while not stop.wait(0.2):
                 if sink.error is not None:
                     break
-            bus.close()  # no sample arrives while the file is finished
             stats = sink.close({"stopped_by": "summary" if done.is_set() else ("error" if sink.error else "signal")})
     print(f"recorded {stats.messages} messages to {args.output} ({sum(stats.gaps.values())} lost in gaps)", flush=True)
     return 0

@@ -13,7 +13,7 @@ from schemas.cuppe.v1 import mission_pb2
 
 
 def sample(key: str, payload: bytes, encoding: str, att: Attachment | None, t: int) -> Received:
-    return Received(key, payload, encoding, att, att.pack() if att else None, t)
+    return Received(key, payload, encoding, att.pack() if att else None, t)
 
 
 def test_recorded_file_has_schemas_sequences_log_times_and_gap_counts() -> None:

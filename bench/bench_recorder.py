@@ -1,0 +1,98 @@
+"""Benchmark of the recorder: a separate publisher process floods `cuppe record` through a router
+on loopback (CongestionControl.BLOCK); messages per second held, messages lost (sequence gaps
+and missing messages, counted in the finished file).
+
+    .venv/bin/python bench/bench_recorder.py [--messages 300000] [--size 100] [--runs 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+PUBLISH = r'''
+import sys, time
+from cuppe_runtime.bus import ZenohOptions, open_bus
+endpoint, n, size = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
+    while not any("recorder" in k for k in bus.alive()):
+        time.sleep(0.05)
+    pub = bus.publisher("cuppe/bench/flood", "foxglove.Log")
+    data = b"x" * size
+    t0 = time.perf_counter()
+    for i in range(n):
+        pub.put(data, 1_000_000_000 + i)
+    dt = time.perf_counter() - t0
+    # The end marker: the recorder (--until-summary) stops once it has written it.
+    bus.publisher("cuppe/bench/summary", "cuppe.v1.MissionSummary").put(b"", 1_000_000_000 + n)
+    print(dt)
+'''
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
+    from mcap.reader import make_reader
+
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    out = os.path.join(tmp, f"flood-{time.monotonic_ns()}.mcap")
+    router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.5)
+        rec = subprocess.Popen([cuppe, "record", "-o", out, "-k", "cuppe/bench/**", "--until-summary", "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        t0 = time.perf_counter()
+        pub = subprocess.run([sys.executable, "-c", PUBLISH, ep, str(n), str(size)], capture_output=True, text=True, check=True)
+        publish_s = float(pub.stdout.strip())
+        rec.wait(timeout=300)
+        total_s = time.perf_counter() - t0
+    finally:
+        router.terminate()
+        router.wait()
+    with open(out, "rb") as f:
+        reader = make_reader(f)
+        got = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic == "cuppe/bench/flood")
+    # Held: what the recorder took in, from the first put to its finished file.
+    return {"published_msg_s": n / publish_s, "held_msg_s": got / total_s, "recorded": got, "lost": n - got, "publish_s": publish_s, "total_s": total_s}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--messages", type=int, default=300_000)
+    ap.add_argument("--size", type=int, action="append", help="payload bytes, repeatable (default 100 and 10000)")
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--out", default="bench/results/recorder.json")
+    args = ap.parse_args()
+    cuppe = str(Path(sys.executable).with_name("cuppe"))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for size in args.size or [100, 10_000]:
+            n = args.messages if size <= 1000 else max(args.messages // 10, 1000)
+            runs = [one_run(cuppe, n, size, tmp) for _ in range(args.runs)]
+            rows.append({"size_b": size, "messages": n, "runs": args.runs,
+                         "msg_s": statistics.median(r["published_msg_s"] for r in runs),
+                         "lost_max": max(r["lost"] for r in runs)})
+            print(f"  {size} B: {rows[-1]}", file=sys.stderr, flush=True)
+    print(f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s}")
+    for r in rows:
+        print(f"{r['size_b']:>7d} {r['messages']:>9d} {r['runs']:>4d} {r['msg_s']:>11.0f} {r['lost_max']:>10d}")
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump({"cores": os.cpu_count(), "results": rows}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
