@@ -278,7 +278,10 @@ class Bus:
             if retries <= 1:
                 raise NoReply(key, 1, timeout_s)
             time.sleep(wait_s)
-            return self.query(key, payload, timeout_s=timeout_s, retries=retries - 1, wait_s=wait_s)
+            try:
+                return self.query(key, payload, timeout_s=timeout_s, retries=retries - 1, wait_s=wait_s)
+            except NoReply:
+                raise NoReply(key, retries, timeout_s) from None
 
         return result
 

@@ -173,3 +173,68 @@ def test_cups_are_detected_within_sight_and_collected_within_reach(institute_pla
         elif isinstance(e, CupEvent) and e.kind in ("detected", "collected"):
             limit = 2.0 if e.kind == "detected" else 1.0
             assert math.dist(here, (e.x, e.y)) <= limit + 1e-6, e
+
+
+class CountingRoutes(LocalRoutes):
+    def __init__(self, roadmap) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(roadmap)
+        self.calls = 0
+
+    def route(self, a, b):  # type: ignore[no-untyped-def]
+        self.calls += 1
+        return super().route(a, b)
+
+
+class CountingSensor(GridCupSensor):
+    def __init__(self, grid: GridMap) -> None:
+        super().__init__(grid)
+        self.batches = 0
+        self.single = 0
+
+    def scan_paths_later(self, paths, radius_m):  # type: ignore[no-untyped-def]
+        self.batches += 1
+        return super().scan_paths_later(paths, radius_m)
+
+    def scan_path(self, points, radius_m):  # type: ignore[no-untyped-def]
+        self.single += 1
+        return super().scan_path(points, radius_m)
+
+
+def test_planned_transits_and_look_ahead_scans_give_the_same_events(institute_plan) -> None:  # type: ignore[no-untyped-def]
+    """The plan's transit routes and the batched scans ahead are only a shortcut: without them
+    (every route asked for, every polyline scanned as it is driven) the events are identical."""
+    from dataclasses import replace
+
+    from planners.mission import LOOK_AHEAD
+
+    p = institute_plan
+    mp = MissionPlan.from_plan(p)
+    assert len(mp.transits) == len(mp.order)
+    fast_routes, fast_sensor = CountingRoutes(p.roadmap), CountingSensor(p.grid)
+    slow_routes, slow_sensor = CountingRoutes(p.roadmap), CountingSensor(p.grid)
+    fast = list(run_mission(mp, fast_routes, fast_sensor))
+    slow = list(run_mission(replace(mp, transits=()), slow_routes, slow_sensor))
+    assert fast == slow
+    cells = len(mp.order)
+    assert fast_sensor.batches == -(-cells // LOOK_AHEAD)
+    assert slow_sensor.batches == 0
+    # Without the plan's routes the stepper asks for one per cell, beside the unload trips and detours.
+    assert slow_routes.calls == fast_routes.calls + cells
+    # With the look-ahead only unload trips and detours are scanned one by one.
+    assert fast_sensor.single < slow_sensor.single - cells
+
+
+def test_scan_paths_never_joins_two_polylines() -> None:
+    grid = room_with_cups([(25, 25)])
+    sensor = GridCupSensor(grid)
+    (cup,) = [tuple(c) for c in grid.cups_m.tolist()]
+    far = (cup[0] - 1.5, cup[1] - 1.5)
+    a = [far, (far[0] + 0.2, far[1])]  # both ends 1.9+ m from the cup: sees nothing
+    b = [(far[0], far[1] + 3.0), (far[0] + 0.2, far[1] + 3.0)]
+    # The join from a's end to b's start would pass within 1.5 m of the cup: it is not a segment.
+    per = sensor.scan_paths([a, b, [far]], 1.6)
+    assert [len(x) for x in per] == [1, 1, 0]
+    assert per == [sensor.scan_path(a, 1.6), sensor.scan_path(b, 1.6), []]
+    assert per[0] == [[]] and per[1] == [[]]
+    joined = sensor.scan_path([a[1], b[0]], 1.6)
+    assert [c.id for c in joined[0]] == [0]

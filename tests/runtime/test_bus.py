@@ -112,3 +112,42 @@ def test_a_bad_key_expression_is_a_bus_error(router_endpoint: str) -> None:
     with open_bus(client(router_endpoint)) as a:
         with pytest.raises(BusError, match=r"'a//b' is not a valid key expression"):
             a.subscribe("a//b", lambda s: None)
+
+
+def test_query_later_overlaps_the_wait_and_retries_when_nobody_answered(router_endpoint: str) -> None:
+    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+        b.queryable("cuppe/test/echo", lambda p: (p[::-1], "x.Y"))
+        b.token("cuppe/alive/test/q")
+        wait_for(lambda: bool(a.alive()), what="the queryable's token")
+        first = a.query_later("cuppe/test/echo", b"abc", retries=20)
+        second = a.query_later("cuppe/test/echo", b"xyz", retries=20)
+        assert (second(), first()) == (b"zyx", b"cba")  # two in flight, taken in any order
+        nobody = a.query_later("cuppe/test/none", b"", timeout_s=0.2, retries=3, wait_s=0.01)
+        with pytest.raises(NoReply, match=r"cuppe/test/none: nobody answered \(3 attempts of 0.2 s\)"):
+            nobody()  # the first try, then the two left
+        with pytest.raises(NoReply, match=r"cuppe/test/none: nobody answered \(1 attempts of 0.2 s\)"):
+            a.query_later("cuppe/test/none", b"", timeout_s=0.2, retries=1)()
+
+
+def test_a_sample_channel_keeps_every_sample_in_order(router_endpoint: str) -> None:
+    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+        ch = b.channel("cuppe/**", capacity=16)
+        b.token("cuppe/alive/test/ch")
+        wait_for(lambda: a.alive() == ["cuppe/alive/test/ch"], what="b's token")
+        pub = a.publisher("cuppe/r1/pose", "foxglove.PoseInFrame")
+        got = []
+
+        def drain() -> bool:
+            while (s := ch.try_recv()) is not None:
+                got.append(s)
+            return len(got) == 100
+
+        # More than the channel holds: a full channel holds the publisher back (BLOCK), nothing is lost.
+        t = threading.Thread(target=lambda: [pub.put(bytes([i]), log_time_ns=10 + i) for i in range(100)])
+        t.start()
+        wait_for(drain, what="100 samples")
+        t.join()
+    assert [s.payload for s in got] == [bytes([i]) for i in range(100)]
+    assert [s.attachment.sequence for s in got] == list(range(1, 101))
+    assert [s.log_time_ns for s in got] == list(range(10, 110))
+    assert {s.schema for s in got} == {"foxglove.PoseInFrame"}

@@ -70,3 +70,37 @@ def test_a_failing_writer_is_reported_on_close() -> None:
         sink.put(sample("cuppe/r1/log", bytes(100), "application/protobuf;foxglove.Log", Attachment(b"p" * 16, i + 1, i), i))
     with pytest.raises(CuppeError, match="No space left on device"):
         sink.close()
+
+
+class FakeChannel:
+    """A source like :class:`cuppe_runtime.bus.SampleChannel`: ``n`` samples, or without end."""
+
+    def __init__(self, n: int | None) -> None:
+        self.n, self.i = n, 0
+
+    def try_recv(self) -> Received | None:
+        if self.n is not None and self.i >= self.n:
+            return None
+        self.i += 1
+        return sample("cuppe/r1/pose", b"x", "application/protobuf;foxglove.PoseInFrame", Attachment(b"c" * 16, self.i, self.i), 0)
+
+
+def test_channels_are_drained_by_the_writer_until_empty() -> None:
+    buf = io.BytesIO()
+    sink = McapSink(buf)
+    sink.attach(FakeChannel(10_000))
+    stats = sink.close()
+    assert stats.messages == 10_000 and stats.gaps == {}
+    buf.seek(0)
+    assert [m.sequence for _, _, m in make_reader(buf).iter_messages()] == list(range(1, 10_001))
+
+
+def test_close_under_a_flood_stops_after_the_drain_time() -> None:
+    buf = io.BytesIO()
+    sink = McapSink(buf, drain_s=0.2)
+    flood = FakeChannel(None)
+    sink.attach(flood)
+    stats = sink.close()  # returns although the channel never runs dry
+    assert stats.messages == flood.i > 0
+    buf.seek(0)
+    assert sum(1 for _ in make_reader(buf).iter_messages()) == stats.messages
