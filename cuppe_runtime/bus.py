@@ -46,6 +46,7 @@ __all__ = [
     "DEFAULT_LISTEN",
     "encoding_of",
     "check_keyexpr",
+    "key_matcher",
 ]
 
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
@@ -175,6 +176,22 @@ def check_keyexpr(keyexpr: str) -> str:
     except Exception as exc:
         raise BusError(f"{keyexpr!r} is not a valid key expression: {str(exc).splitlines()[0]}") from None
     return keyexpr
+
+
+def key_matcher(keyexprs: list[str]) -> Callable[[str], bool]:
+    """A test of whether a key matches any of the key expressions (zenoh's own matching).
+
+    Raises :class:`BusError` naming a bad key expression."""
+    exprs = [zenoh.KeyExpr(check_keyexpr(k)) for k in keyexprs]
+
+    def match(key: str) -> bool:
+        try:
+            k = zenoh.KeyExpr(key)
+        except Exception:  # a topic that is no zenoh key (a foreign log): matches nothing
+            return False
+        return any(e.intersects(k) for e in exprs)
+
+    return match
 
 
 def encoding_of(full_name: str) -> str:

@@ -67,7 +67,7 @@ class McapSink:
         """How long :meth:`close` goes on taking samples that keep arriving."""
         self.on_written = on_written
         self.stats = RecorderStats()
-        self._queue: deque[Received] = deque()
+        self._queue: deque[Received | Callable[[], None]] = deque()
         self._sources: list[SampleChannel] = []
         self._stopping = threading.Event()
         self._schemas: dict[str, int] = {}
@@ -79,6 +79,19 @@ class McapSink:
     def put(self, sample: Received) -> None:
         """For a callback: only enqueue."""
         self._queue.append(sample)
+
+    def add_map(self, files: list[tuple[str, bytes]], meta: dict[str, str]) -> None:
+        """Attach the map's files and write its metadata record ``cuppe.map`` (from the writer
+        thread, between two samples). ``files`` empty: only the metadata (why there is no map)."""
+
+        def write() -> None:
+            now = time.time_ns()
+            for name, data in files:
+                media = "application/x-yaml" if name.endswith((".yaml", ".yml")) else "image/x-portable-graymap"
+                self.writer.add_attachment(now, now, name, media, data)
+            self.writer.add_metadata("cuppe.map", meta)
+
+        self._queue.append(write)  # type: ignore[arg-type]
 
     def attach(self, channel: SampleChannel) -> None:
         """Record what arrives in ``channel`` (drained by the writer thread)."""
@@ -132,8 +145,12 @@ class McapSink:
         n = 0
         q, write = self._queue, self._write
         while q:
-            write(q.popleft())
-            n += 1
+            item = q.popleft()
+            if callable(item):  # a job for the writer thread (the map's attachments)
+                item()
+            else:
+                write(item)
+                n += 1
         for ch in self._sources:
             for _ in range(_BATCH):
                 s = ch.try_recv()

@@ -12,6 +12,8 @@ Every worker declares a liveliness token ``cuppe/alive/<kind>/<id>`` while it is
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import os
 import signal
 import threading
@@ -37,7 +39,7 @@ from cuppe_runtime.messages import (
 )
 from planners.cspace import build_cspace
 from planners.errors import RouteError
-from planners.maps import load_map
+from planners.maps import GridMap, load_map, map_files
 from planners.mission import (
     CoverageJudge,
     CupEvent,
@@ -56,7 +58,7 @@ from schemas.cuppe.v1 import geometry_pb2, services_pb2
 
 __all__ = [
     "PlannerConfig", "ScannerConfig", "StepperConfig", "planner_main", "scanner_main", "stepper_main",
-    "stop_on_signals", "RemoteRoutes", "RemoteSensor", "Publishers",
+    "stop_on_signals", "RemoteRoutes", "RemoteSensor", "Publishers", "map_files_msg",
 ]
 
 XY = tuple[float, float]
@@ -104,8 +106,27 @@ class StepperConfig:
     plan_wait_s: float = 60.0
 
 
+def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> services_pb2.MapFiles:
+    """The map's files, its description and the plan options: what a log carries of its map."""
+    m = services_pb2.MapFiles(
+        map=os.path.basename(map_path),
+        description=(
+            f"{os.path.basename(map_path)}: {grid.width_px} x {grid.height_px} px at {grid.resolution_m_per_px:g} m/px, "
+            f"{len(grid.cups_m)} cups, {len(grid.stations_m)} stations"
+        ),
+        plan_options_json=json.dumps(dataclasses.asdict(options), sort_keys=True),
+    )
+    for f in map_files(map_path):
+        with open(f, "rb") as fh:
+            m.files.add(name=os.path.basename(f), data=fh.read())
+    return m
+
+
 def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[], None] | None = None) -> int:
     grid = load_map(config.map_path)
+    # Before planning: a recorder that starts with the planner gets the map at once.
+    map_bytes = map_files_msg(config.map_path, grid, config.plan).SerializeToString()
+    bus.queryable("cuppe/planner/map", lambda _: (map_bytes, "cuppe.v1.MapFiles"))
     result = plan(grid, config.plan)
     mission = MissionPlan.from_plan(result)
     plan_bytes = plan_msg(result, mission, os.path.abspath(config.map_path)).SerializeToString()

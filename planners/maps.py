@@ -552,6 +552,26 @@ def load_map(path: str | os.PathLike[str], *, resolution_m_per_px: float | None 
     return grid
 
 
+def map_files(path: str | os.PathLike[str]) -> list[str]:
+    """The files a map is made of: the ``.yaml`` and its image, or the bare image.
+
+    For logs that carry their map (the paths as given; a missing file raises :class:`MapFormatError`)."""
+    import yaml
+
+    p = os.fspath(path)
+    if Path(p).suffix.lower() not in (".yaml", ".yml"):
+        return [p]
+    try:
+        with open(p, encoding="utf-8") as f:
+            doc = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as exc:
+        raise MapFormatError(p, f"cannot read: {exc}", None) from None
+    image = doc.get("image") if isinstance(doc, dict) else None
+    if not isinstance(image, str):
+        raise MapFormatError(p, "no image: key", image)
+    return [p, image if os.path.isabs(image) else os.path.join(os.path.dirname(p), image)]
+
+
 def check_plannable(grid: GridMap) -> None:
     """Raise :class:`MapContentError` when a map has no free floor or no station."""
     if not grid.free.any():

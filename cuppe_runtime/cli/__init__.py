@@ -12,7 +12,7 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli import make_map, mission, plan, planner, record, router, scanner, stepper
+from cuppe_runtime.cli import info, make_map, mission, plan, planner, record, router, scanner, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 
@@ -27,6 +27,7 @@ COMMANDS: dict[str, ModuleType] = {
     "scanner": scanner,
     "stepper": stepper,
     "record": record,
+    "info": info,
 }
 
 

@@ -9,6 +9,7 @@ progress, and prints the summary and the log's path.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import shutil
@@ -22,6 +23,7 @@ import time
 from pathlib import Path
 from typing import IO
 
+from cuppe_runtime import __version__
 from cuppe_runtime.bus import ZenohOptions, open_bus
 from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options, positive_float
 from cuppe_runtime.errors import CuppeError
@@ -102,15 +104,19 @@ def _flags(args: argparse.Namespace) -> list[str]:
 def main(args: argparse.Namespace) -> int:
     check_output(args.json, args.force)
     load_map(args.map)  # a bad map is the user's error: say so before any process starts
-    plan_options(args)
-    mission_options(args)
+    plan_opts = plan_options(args)
+    mission_opts = mission_options(args)
     port = _free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     log = _log_path(args.out, args.map)
     cuppe = _cuppe()
     connect = ["--connect", endpoint, "--connect-timeout", "10"]
     commands = {
-        "recorder": [*cuppe, "record", "-o", log, "--until-summary", "-k", "cuppe/**", *connect],
+        "recorder": [*cuppe, "record", "-o", log, "--until-summary", "-k", "cuppe/**", *connect,
+                     "--meta", f"robot={args.robot}", "--meta", f"map={os.path.abspath(args.map)}",
+                     "--meta", f"mission_options={json.dumps(dataclasses.asdict(mission_opts), sort_keys=True)}",
+                     "--meta", f"plan_options={json.dumps(dataclasses.asdict(plan_opts), sort_keys=True)}",
+                     "--meta", f"software=cuppe {__version__}"],
         "planner": [*cuppe, "planner", *_flags(args), *connect],
         "scanner": [*cuppe, "scanner", "--map", args.map, *connect],
         "stepper": [*cuppe, "stepper", *_flags(args), "--robot", args.robot, "--sight", repr(args.sight), "--pickup", repr(args.pickup),

@@ -7,11 +7,12 @@ import os
 import threading
 import time
 
-from cuppe_runtime.bus import check_keyexpr, open_bus
-from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, zenoh_options
+from cuppe_runtime.bus import Bus, check_keyexpr, open_bus
+from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, nonneg_float, zenoh_options
 from cuppe_runtime.errors import CuppeError, OutputExistsError
 from cuppe_runtime.recorder import McapSink
 from cuppe_runtime.workers import stop_on_signals
+from schemas.cuppe.v1 import services_pb2
 
 SUMMARY = "record key expressions to an MCAP file"
 DESCRIPTION = """\
@@ -31,7 +32,40 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-k", "--key", action="append", metavar="KEYEXPR", help="key expression to record, repeatable (default: cuppe/**)")
     p.add_argument("--until-summary", action="store_true", help="stop after a cuppe/<robot>/summary sample is written")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument("--map-wait", type=nonneg_float, default=30.0, metavar="S",
+                   help="how long to ask the planner for the map to attach (cuppe/planner/map; default 30 s)")
+    p.add_argument("--no-map", action="store_true", help="do not ask for the map")
+    p.add_argument("--meta", action="append", default=[], type=_meta, metavar="KEY=VALUE",
+                   help="an entry of the log's metadata record cuppe.mission, repeatable")
     add_zenoh_arguments(p)
+
+
+def _meta(text: str) -> tuple[str, str]:
+    key, eq, value = text.partition("=")
+    if not eq or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    return key, value
+
+
+def _fetch_map(bus: Bus, sink: McapSink, wait_s: float, stop: threading.Event) -> None:
+    """Ask the planner for the map; attach it, or say in the metadata why there is none."""
+    deadline = time.monotonic() + wait_s
+    while not stop.is_set():
+        try:
+            data = bus.query("cuppe/planner/map", b"", timeout_s=2.0, retries=1)
+        except CuppeError as exc:
+            if time.monotonic() >= deadline:
+                sink.add_map([], {"attached": "false", "reason": f"no planner answered within {wait_s:g} s ({exc})"})
+                return
+            stop.wait(0.2)
+            continue
+        m = services_pb2.MapFiles()
+        m.ParseFromString(data)
+        sink.add_map([(f.name, f.data) for f in m.files], {
+            "attached": "true", "map": m.map, "description": m.description, "plan_options": m.plan_options_json,
+            "files": ",".join(f.name for f in m.files),
+        })
+        return
 
 
 def main(args: argparse.Namespace) -> int:
@@ -56,10 +90,13 @@ def main(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
         with f:
-            sink = McapSink(f, metadata={"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, on_written=written)
+            meta = {"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **dict(args.meta)}
+            sink = McapSink(f, metadata=meta, on_written=written)
             for k in keys:
                 sink.attach(bus.channel(k))
             bus.token(f"cuppe/alive/recorder/{os.getpid()}")
+            if not args.no_map:
+                threading.Thread(target=_fetch_map, args=(bus, sink, args.map_wait, stop), name="map", daemon=True).start()
             while not stop.wait(0.2):
                 if sink.error is not None:
                     break

@@ -3,6 +3,7 @@ the recorded events equal the pure in-process run's."""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -11,6 +12,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
+import cuppe_maps
 from cuppe_runtime import codec
 from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
 from planners.buildings import generate_building
@@ -18,6 +20,7 @@ from planners.maps import load_map, write_pgm
 from planners.mission import CoverageJudge, CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
 from planners.pipeline import plan
 
+from .conftest import SmallMission
 from .netutil import wait_for
 
 CUPPE = str(Path(sys.executable).with_name("cuppe"))
@@ -29,17 +32,9 @@ def strip(msg):  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.timeout(240)
-def test_distributed_mission_records_what_the_pure_mission_produces(tmp_path: Path) -> None:
-    m = tmp_path / "small.pgm"
-    write_pgm(m, generate_building(400, 200, cups=12, seed=3))
-    out = tmp_path / "runs"
-    proc = subprocess.run(
-        [CUPPE, "mission", "--map", str(m), "--out", str(out), "--tray", "3", "-q", "--json", str(tmp_path / "s.json")],
-        capture_output=True, text=True, timeout=200,
-    )
-    assert proc.returncode == 0, proc.stderr
-    log = Path(proc.stdout.strip().splitlines()[-1])
-    assert log.parent == out and log.name.startswith("small-") and log.suffix == ".mcap"
+def test_distributed_mission_records_what_the_pure_mission_produces(small_mission: SmallMission) -> None:
+    m, log, out = small_mission.map, small_mission.log, small_mission.log.parent
+    assert out.name == "runs" and log.name.startswith("small-") and log.suffix == ".mcap"
 
     recorded: dict[str, list[tuple[int, bytes]]] = {}
     with open(log, "rb") as f:
@@ -89,7 +84,9 @@ def test_worker_without_router_names_the_endpoint(tmp_path: Path) -> None:
 def test_a_stopped_mission_leaves_a_finished_log_and_no_worker(tmp_path: Path, sig: signal.Signals, status: int) -> None:
     out = tmp_path / "runs"
     proc = subprocess.Popen([CUPPE, "mission", "--realtime", "300", "-q", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > 20_000, timeout_s=60, what="the log to grow")
+    # Past the attached map (the bundled image, 1.2 MB): poses are being written.
+    grown = os.path.getsize(cuppe_maps.bundled().with_suffix(".pgm")) + 20_000
+    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == status, stderr

@@ -144,3 +144,23 @@ class Plan(_message.Message):
     map_path: str
     transits: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Polyline]
     def __init__(self, map: _Optional[str] = ..., robot_radius_m: _Optional[float] = ..., spacing_m: _Optional[float] = ..., task: _Optional[str] = ..., cells: _Optional[_Iterable[_Union[Cell, _Mapping]]] = ..., edges: _Optional[_Iterable[_Union[Edge, _Mapping]]] = ..., visit_order: _Optional[_Iterable[int]] = ..., coverage: _Optional[_Iterable[_Union[CoveragePath, _Mapping]]] = ..., stations: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., cups: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cups_reachable: _Optional[_Iterable[bool]] = ..., transit_m: _Optional[float] = ..., transit_dfs_m: _Optional[float] = ..., cup_approach: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cup_cell: _Optional[_Iterable[int]] = ..., map_path: _Optional[str] = ..., transits: _Optional[_Iterable[_Union[_geometry_pb2.Polyline, _Mapping]]] = ...) -> None: ...
+
+class MapFile(_message.Message):
+    __slots__ = ("name", "data")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    DATA_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    data: bytes
+    def __init__(self, name: _Optional[str] = ..., data: _Optional[bytes] = ...) -> None: ...
+
+class MapFiles(_message.Message):
+    __slots__ = ("map", "files", "description", "plan_options_json")
+    MAP_FIELD_NUMBER: _ClassVar[int]
+    FILES_FIELD_NUMBER: _ClassVar[int]
+    DESCRIPTION_FIELD_NUMBER: _ClassVar[int]
+    PLAN_OPTIONS_JSON_FIELD_NUMBER: _ClassVar[int]
+    map: str
+    files: _containers.RepeatedCompositeFieldContainer[MapFile]
+    description: str
+    plan_options_json: str
+    def __init__(self, map: _Optional[str] = ..., files: _Optional[_Iterable[_Union[MapFile, _Mapping]]] = ..., description: _Optional[str] = ..., plan_options_json: _Optional[str] = ...) -> None: ...

@@ -1,0 +1,92 @@
+"""``cuppe info``: what a log holds."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from typing import Any
+
+from google.protobuf import json_format
+
+SUMMARY = "what a log holds: channels, schemas, counts, time span, the mission summary"
+DESCRIPTION = """\
+Read an MCAP log and print its channels (key, schema, message count), its time span in log time
+(simulated: mission start + simulated time), its metadata, its attachments and the mission
+summary. --json prints the same as one JSON object for scripts."""
+EPILOG = """\
+examples:
+  cuppe info runs/institute-20261214T101500Z.mcap
+  cuppe info run.mcap --json | jq .summary.coverage_ratio
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", metavar="LOG", help="an MCAP log")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def describe(path: str) -> dict[str, Any]:
+    from mcap.reader import make_reader
+
+    from cuppe_runtime.replay import READ_ERRORS, LogError, _open, messages
+
+    with _open(path) as f:
+        try:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                raise LogError(f"{path}: the log has no summary section (cut short? try cuppe recover)")
+            stats = summary.statistics
+            counts = stats.channel_message_counts
+            channels = [
+                {"key": ch.topic, "encoding": ch.message_encoding,
+                 "schema": summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else None,
+                 "messages": int(counts.get(cid, 0))}
+                for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic)
+            ]
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            atts = [{"name": a.name, "media_type": a.media_type, "bytes": len(a.data)} for a in reader.iter_attachments()]
+        except READ_ERRORS as exc:
+            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+    out: dict[str, Any] = {
+        "log": path,
+        "bytes": os.path.getsize(path),
+        "messages": int(stats.message_count),
+        "start_ns": int(stats.message_start_time),
+        "end_ns": int(stats.message_end_time),
+        "span_s": (stats.message_end_time - stats.message_start_time) / 1e9 if stats.message_count else 0.0,
+        "channels": channels,
+        "metadata": meta,
+        "attachments": atts,
+        "summary": None,
+    }
+    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary"]
+    if summaries:
+        for _, _, m in messages(path, summaries):
+            out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True)
+    return out
+
+
+def main(args: argparse.Namespace) -> int:
+    d = describe(args.log)
+    if args.json:
+        json.dump(d, sys.stdout, indent=1)
+        print()
+        return 0
+    print(f"log        {d['log']} ({d['bytes'] / 1e6:.1f} MB)")
+    print(f"messages   {d['messages']} over {d['span_s']:.1f} s of log time ({d['span_s'] / 3600:.2f} h)")
+    print("channels")
+    for ch in d["channels"]:
+        print(f"  {ch['key']:32s} {ch['messages']:>8d}  {ch['schema'] or ch['encoding']}")
+    for a in d["attachments"]:
+        print(f"attachment {a['name']} ({a['bytes']} bytes, {a['media_type']})")
+    for name, m in d["metadata"].items():
+        print(f"metadata   {name}: " + ", ".join(f"{k}={v}" for k, v in m.items() if len(v) < 120))
+    s = d["summary"]
+    if s is None:
+        print("summary    none (the mission did not end, or this is not a mission log)")
+    else:
+        print("summary    " + ", ".join(f"{k}={v}" for k, v in s.items() if k != "timestamp"))
+    return 0

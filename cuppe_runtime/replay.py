@@ -1,0 +1,230 @@
+"""Reading logs back: the messages of an MCAP file, decoded, in log-time order.
+
+``messages(path, keys="cuppe/**")`` yields ``(key, log_time_ns, message)``: an instance of the
+project's generated class where the schema is one the registry knows (every own ``cuppe.v1``
+message and every Foxglove schema), otherwise a message class built from the FileDescriptorSet
+stored in the file; a channel without a protobuf schema yields the raw bytes. ``keys`` is a zenoh
+key expression or a list of them, matched against the channel topics (which are the zenoh keys the
+recorder saw).
+
+:class:`MissionLog` gathers one robot's mission from a log: poses, cup events, states, summary,
+and the recorder's metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import struct
+import tempfile
+from dataclasses import dataclass, field
+from typing import Any, BinaryIO, Iterator, Sequence
+
+import numpy as np
+import shapely
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.message import DecodeError, Message
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+
+from cuppe_runtime import codec
+from cuppe_runtime.bus import key_matcher
+from cuppe_runtime.errors import CuppeError
+from planners.maps import GridMap, load_map
+
+__all__ = ["LogError", "messages", "metadata", "attachments", "MissionLog", "Pose", "assert_valid_mission"]
+
+
+class LogError(CuppeError):
+    """A log that cannot be read: missing, not an MCAP file, cut short, or with a bad message."""
+
+
+READ_ERRORS = (McapError, DecodeError, EOFError, ValueError, KeyError, IndexError, struct.error)
+"""What the mcap and protobuf readers raise on a file that is not what it should be."""
+
+
+def _classes_from_file(schema_name: str, data: bytes) -> type[Message]:
+    fds = descriptor_pb2.FileDescriptorSet()
+    fds.ParseFromString(data)
+    pool = descriptor_pool.DescriptorPool()
+    for fd in fds.file:
+        pool.Add(fd)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
+
+
+def _open(path: str) -> BinaryIO:
+    if os.path.isdir(path):
+        raise LogError(f"{path}: is a directory, not an MCAP log")
+    try:
+        return open(path, "rb")
+    except FileNotFoundError:
+        raise LogError(f"{path}: no such log") from None
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read: {exc.strerror}") from None
+
+
+def messages(path: str, keys: str | Sequence[str] = "cuppe/**") -> Iterator[tuple[str, int, Any]]:
+    """``(key, log_time_ns, message)`` of every message whose key matches ``keys``, by log time."""
+    match = key_matcher([keys] if isinstance(keys, str) else list(keys))
+    decoders: dict[int, Any] = {}
+    wanted: dict[int, bool] = {}
+    with _open(path) as f:
+        try:
+            reader = make_reader(f)
+            for schema, channel, msg in reader.iter_messages(log_time_order=True):
+                ok = wanted.get(channel.id)
+                if ok is None:
+                    ok = wanted[channel.id] = match(channel.topic)
+                if not ok:
+                    continue
+                cls = decoders.get(channel.id)
+                if cls is None and channel.id not in decoders:
+                    cls = None
+                    if schema is not None and schema.encoding == "protobuf":
+                        cls = codec.message_class(schema.name) or _classes_from_file(schema.name, schema.data)
+                    decoders[channel.id] = cls
+                if cls is None:
+                    yield channel.topic, msg.log_time, msg.data
+                    continue
+                m = cls()
+                m.ParseFromString(msg.data)
+                yield channel.topic, msg.log_time, m
+        except READ_ERRORS as exc:
+            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+
+
+def metadata(path: str) -> dict[str, dict[str, str]]:
+    """The log's metadata records, by name."""
+    with _open(path) as f:
+        try:
+            return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+        except READ_ERRORS as exc:
+            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+
+
+def attachments(path: str) -> dict[str, bytes]:
+    """The log's attachments (the map's files), by name."""
+    with _open(path) as f:
+        try:
+            return {a.name: bytes(a.data) for a in make_reader(f).iter_attachments()}
+        except READ_ERRORS as exc:
+            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class Pose:
+    t_ns: int
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass
+class MissionLog:
+    """One robot's mission as recorded: what :func:`assert_valid_mission` checks."""
+
+    path: str
+    robot: str
+    poses: list[Pose] = field(default_factory=list)
+    cups: list[Any] = field(default_factory=list)
+    """``cuppe.v1.CupEvent`` messages, in log-time order."""
+    states: list[Any] = field(default_factory=list)
+    """``cuppe.v1.MissionState`` messages."""
+    summary: Any = None
+    """The ``cuppe.v1.MissionSummary``, or None when the log has none (the mission did not end)."""
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+
+    @classmethod
+    def read(cls, path: str, robot: str = "r1") -> "MissionLog":
+        log = cls(path, robot, metadata=metadata(path))
+        base = f"cuppe/{robot}"
+        for key, t, m in messages(path, [f"{base}/pose", f"{base}/cups", f"{base}/state", f"{base}/summary"]):
+            kind = key.rsplit("/", 1)[1]
+            if kind == "pose":
+                q = m.pose.orientation
+                log.poses.append(Pose(t, m.pose.position.x, m.pose.position.y, 2.0 * math.atan2(q.z, q.w)))
+            elif kind == "cups":
+                log.cups.append(m)
+            elif kind == "state":
+                log.states.append(m)
+            else:
+                log.summary = m
+        return log
+
+    @property
+    def path_length_m(self) -> float:
+        return sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(self.poses, self.poses[1:]))
+
+    def options(self, name: str) -> dict[str, Any]:
+        """The recorded ``mission_options`` or ``plan_options`` (empty when the log has none)."""
+        raw = self.metadata.get("cuppe.mission", {}).get(name)
+        return dict(json.loads(raw)) if raw else {}
+
+    def map(self) -> GridMap | None:
+        """The map the log carries (its attachments, ``cuppe.map``), loaded; None without one."""
+        meta = self.metadata.get("cuppe.map", {})
+        if meta.get("attached") != "true":
+            return None
+        files = attachments(self.path)
+        with tempfile.TemporaryDirectory() as tmp:
+            for name in meta.get("files", "").split(","):
+                if name not in files or os.path.basename(name) != name:
+                    raise LogError(f"{self.path}: the map file {name!r} is not attached")
+                with open(os.path.join(tmp, name), "wb") as f:
+                    f.write(files[name])
+            return load_map(os.path.join(tmp, meta["map"]))
+
+
+def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolerance_m: float = 1e-6) -> None:
+    """Assert the invariants of a finished mission; an AssertionError says which one broke.
+
+    Always: a summary; log times that never go back; never faster than the recorded speed limit;
+    the tray never above its capacity; every collected cup unloaded, each once, and the summary's
+    counts agreeing; the summary's distance within 1 % of the poses' polyline. With the map (the
+    log's own, or ``grid``): every straight segment between consecutive poses inside the
+    configuration space, and the mission starting and ending at a station.
+    """
+    s = log.summary
+    assert s is not None, f"{log.path}: no mission summary for robot {log.robot} (the mission did not end)"
+    assert len(log.poses) >= 1, f"{log.path}: no poses"
+    times = [p.t_ns for p in log.poses]
+    assert all(b >= a for a, b in zip(times, times[1:])), "pose log times go back"
+    speed = float(log.options("mission_options").get("speed_kmh", 5.0)) / 3.6
+    for a, b in zip(log.poses, log.poses[1:]):
+        d = math.hypot(b.x - a.x, b.y - a.y)
+        dt = (b.t_ns - a.t_ns) / 1e9
+        assert d <= speed * dt * (1 + 1e-9) + 1e-9, f"faster than {speed * 3.6:g} km/h at t = {b.t_ns} ns: {d:.3f} m in {dt:.6f} s"
+    caps = {st.tray_capacity for st in log.states}
+    cap = max(caps) if caps else int(log.options("mission_options").get("tray", 20))
+    assert all(c.tray <= cap for c in log.cups), f"the tray held more than {cap}"
+    assert all(st.tray <= cap for st in log.states), f"the tray held more than {cap}"
+    collected = [c.cup_id for c in log.cups if c.kind == c.COLLECTED]
+    unloaded = [c.cup_id for c in log.cups if c.kind == c.UNLOADED]
+    assert len(set(collected)) == len(collected), "a cup was collected twice"
+    assert sorted(collected) == sorted(unloaded), "the cups collected are not the cups unloaded"
+    assert s.cups_collected == s.cups_unloaded == len(collected), (
+        f"summary: {s.cups_collected} collected, {s.cups_unloaded} unloaded; events: {len(collected)}"
+    )
+    length = log.path_length_m
+    assert abs(s.distance_m - length) <= 0.01 * max(length, 1e-9) + 1e-6, f"summary distance {s.distance_m:.2f} m, poses {length:.2f} m"
+    g = grid if grid is not None else log.map()
+    if g is None:
+        return
+    from planners.cspace import build_cspace
+
+    plan_opts = log.options("plan_options")
+    cs = build_cspace(g, robot_radius_m=float(plan_opts.get("robot_radius_m", 0.4)), start_m=plan_opts.get("start_m"))
+    inside = cs.polygon.buffer(tolerance_m)
+    shapely.prepare(inside)
+    pts = np.array([(p.x, p.y) for p in log.poses])
+    if len(pts) >= 2:
+        segs = shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
+        ok = shapely.covers(inside, segs)
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            raise AssertionError(f"segment {i} from {tuple(pts[i])} to {tuple(pts[i + 1])} leaves the configuration space")
+    st = np.asarray(g.stations_m, dtype=np.float64).reshape(-1, 2)
+    for what, p in (("starts", pts[0]), ("ends", pts[-1])):
+        near = float(np.hypot(*(st - p).T).min()) if len(st) else math.inf
+        assert near <= g.resolution_m_per_px + 1e-6, f"the mission {what} {near:.2f} m from the nearest station"
