@@ -12,7 +12,7 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli import info, make_map, mission, plan, planner, record, router, scanner, stepper
+from cuppe_runtime.cli import echo, info, make_map, mission, plan, planner, record, router, scanner, status, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 
@@ -28,6 +28,8 @@ COMMANDS: dict[str, ModuleType] = {
     "stepper": stepper,
     "record": record,
     "info": info,
+    "echo": echo,
+    "status": status,
 }
 
 

@@ -162,3 +162,53 @@ def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path
     assert meta["cuppe.map"]["attached"] == "false"
     assert meta["cuppe.map"]["reason"].startswith("no planner answered within 0.5 s")
     assert MissionLog.read(str(out)).map() is None
+
+
+@pytest.mark.timeout(90)
+def test_status_lists_the_workers_and_echo_prints_json_lines(small_mission: SmallMission) -> None:
+    import time
+
+    from cuppe_runtime.bus import ZenohOptions, open_bus
+
+    from .netutil import free_endpoint, wait_for
+
+    ep = free_endpoint()
+    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    scanner = None
+    try:
+        time.sleep(0.5)
+        scanner = subprocess.Popen([CUPPE, "scanner", "--map", str(small_mission.map), "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+        def status() -> list[dict[str, str]]:
+            proc = subprocess.run([CUPPE, "status", "--json", "--connect", ep], capture_output=True, text=True, timeout=30)
+            assert proc.returncode == 0, proc.stderr
+            return json.loads(proc.stdout)
+
+        wait_for(lambda: [w["kind"] for w in status()] == ["scanner"], timeout_s=30, what="the scanner in cuppe status")
+        (w,) = status()
+        assert w["key"] == f"cuppe/alive/scanner/{w['id']}" and w["id"].startswith(f"{scanner.pid}-")
+        echo = subprocess.Popen([CUPPE, "echo", "cuppe/test/**", "--count", "2", "--connect", ep], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        with open_bus(ZenohOptions(connect=(ep,))) as bus:
+            known = bus.publisher("cuppe/test/summary", "cuppe.v1.MissionSummary")
+            foreign = bus.publisher("cuppe/test/raw", "x.Unknown")
+            summary = mission_pb2.MissionSummary(cups_collected=7).SerializeToString()
+            while echo.poll() is None:  # until echo has seen two
+                known.put(summary, 123)
+                foreign.put(b"12345", 456)
+                time.sleep(0.05)
+        out, err = echo.communicate(timeout=30)
+        assert echo.returncode == 0, err
+        lines = [json.loads(x) for x in out.splitlines()]
+        assert len(lines) == 2
+        by_key = {x["key"]: x for x in lines}
+        assert set(by_key) == {"cuppe/test/summary", "cuppe/test/raw"}
+        assert by_key["cuppe/test/summary"]["message"]["cups_collected"] == 7
+        assert by_key["cuppe/test/summary"]["log_time_ns"] == 123
+        assert by_key["cuppe/test/raw"] == {"key": "cuppe/test/raw", "log_time_ns": 456, "encoding": "application/protobuf;x.Unknown", "size": 5}
+    finally:
+        for p in (scanner, router):
+            if p is not None:
+                p.terminate()
+                p.wait(timeout=30)
+    bad = subprocess.run([CUPPE, "echo", "a//b", "--connect", ep], capture_output=True, text=True, timeout=30)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "'a//b' is not a valid key expression" in bad.stderr
