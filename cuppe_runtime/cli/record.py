@@ -33,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--until-summary", action="store_true", help="stop after a cuppe/<robot>/summary sample is written")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--map-wait", type=nonneg_float, default=30.0, metavar="S",
-                   help="how long to ask the planner for the map to attach (cuppe/planner/map; default 30 s)")
+                   help="how long to ask the planner for the map to attach (cuppe/planner/map)")
     p.add_argument("--no-map", action="store_true", help="do not ask for the map")
     p.add_argument("--meta", action="append", default=[], type=_meta, metavar="KEY=VALUE",
                    help="an entry of the log's metadata record cuppe.mission, repeatable")
