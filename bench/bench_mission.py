@@ -8,7 +8,6 @@ MCAP by one process, no zenoh). Whole processes, wall time; median of --runs run
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -20,6 +19,8 @@ from pathlib import Path
 import cuppe_maps
 from planners.buildings import generate_building
 from planners.maps import write_pgm
+
+from _common import write_results
 
 INPROC = r'''
 import sys, time
@@ -83,9 +84,7 @@ def main() -> int:
     print(f"{'map':22s} {'runs':>4s} {'in-process s':>13s} {'cuppe mission s':>16s} {'ratio':>6s}")
     for r in rows:
         print(f"{r['map']:22s} {r['runs']:>4d} {r['in_process_s']:>13.2f} {r['distributed_s']:>16.2f} {r['ratio']:>6.2f}")
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump({"cores": os.cpu_count(), "results": rows}, f, indent=1)
+    write_results(args.out, {"results": rows})
     return 0
 
 

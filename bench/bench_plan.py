@@ -10,9 +10,7 @@ writes JSON (default bench/results/plan.json). Not a test: it measures, it asser
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -25,19 +23,9 @@ from planners.buildings import generate_building
 from planners.maps import load_map, write_pgm
 from planners.pipeline import plan
 
+from _common import machine, write_results
+
 SIZES = [(1300, 375, 100), (2600, 750, 200), (3900, 1125, 300), (5200, 1500, 400)]
-
-
-def machine() -> dict[str, object]:
-    cpu = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()}
 
 
 def bench_map(path: str, runs: int) -> dict[str, object]:
@@ -96,11 +84,8 @@ def main() -> int:
         med = r["median_s"]
         print(f"{r['map']:28s} {size:>11s} {r['floor_m2']:>9.0f} {r['stats']['cells']:>6d} "  # type: ignore[index]
               + " ".join(f"{med[c]:>8.3f}" for c in cols) + f" {r['process_median_s']:>8.3f}")  # type: ignore[index]
-    out = {"machine": machine(), "runs": args.runs, "results": results}
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(out, f, indent=1)
-    print(f"machine: {out['machine']}")
+    write_results(args.out, {"runs": args.runs, "results": results})
+    print(f"machine: {machine()}")
     print(f"wrote {args.out}")
     return 0
 

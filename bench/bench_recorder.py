@@ -8,7 +8,6 @@ and missing messages, counted in the finished file).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import socket
 import statistics
@@ -17,6 +16,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _common import write_results
 
 PUBLISH = r'''
 import sys, time
@@ -64,8 +65,8 @@ def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
     with open(out, "rb") as f:
         reader = make_reader(f)
         got = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic == "cuppe/bench/flood")
-    # Held: what the recorder took in, from the first put to its finished file.
-    return {"published_msg_s": n / publish_s, "held_msg_s": got / total_s, "recorded": got, "lost": n - got, "publish_s": publish_s, "total_s": total_s}
+    # With CongestionControl.BLOCK the publisher goes only as fast as the recorder takes samples in.
+    return {"published_msg_s": n / publish_s, "recorded": got, "lost": n - got, "publish_s": publish_s, "total_s": total_s}
 
 
 def main() -> int:
@@ -88,9 +89,7 @@ def main() -> int:
     print(f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s}")
     for r in rows:
         print(f"{r['size_b']:>7d} {r['messages']:>9d} {r['runs']:>4d} {r['msg_s']:>11.0f} {r['lost_max']:>10d}")
-    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump({"cores": os.cpu_count(), "results": rows}, f, indent=1)
+    write_results(args.out, {"results": rows})
     return 0
 
 

@@ -33,7 +33,7 @@ from cuppe_runtime.bus import key_matcher
 from cuppe_runtime.errors import CuppeError
 from planners.maps import GridMap, load_map
 
-__all__ = ["LogError", "messages", "metadata", "attachments", "MissionLog", "Pose", "assert_valid_mission"]
+__all__ = ["LogError", "READ_ERRORS", "open_log", "messages", "metadata", "attachments", "MissionLog", "Pose", "assert_valid_mission"]
 
 
 class LogError(CuppeError):
@@ -53,7 +53,8 @@ def _classes_from_file(schema_name: str, data: bytes) -> type[Message]:
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
 
 
-def _open(path: str) -> BinaryIO:
+def open_log(path: str) -> BinaryIO:
+    """The log file opened for reading; :class:`LogError` naming it when it cannot be."""
     if os.path.isdir(path):
         raise LogError(f"{path}: is a directory, not an MCAP log")
     try:
@@ -69,7 +70,7 @@ def messages(path: str, keys: str | Sequence[str] = "cuppe/**") -> Iterator[tupl
     match = key_matcher([keys] if isinstance(keys, str) else list(keys))
     decoders: dict[int, Any] = {}
     wanted: dict[int, bool] = {}
-    with _open(path) as f:
+    with open_log(path) as f:
         try:
             reader = make_reader(f)
             for schema, channel, msg in reader.iter_messages(log_time_order=True):
@@ -78,12 +79,10 @@ def messages(path: str, keys: str | Sequence[str] = "cuppe/**") -> Iterator[tupl
                     ok = wanted[channel.id] = match(channel.topic)
                 if not ok:
                     continue
-                cls = decoders.get(channel.id)
-                if cls is None and channel.id not in decoders:
-                    cls = None
-                    if schema is not None and schema.encoding == "protobuf":
-                        cls = codec.message_class(schema.name) or _classes_from_file(schema.name, schema.data)
-                    decoders[channel.id] = cls
+                if channel.id not in decoders:
+                    protobuf = schema is not None and schema.encoding == "protobuf"
+                    decoders[channel.id] = (codec.message_class(schema.name) or _classes_from_file(schema.name, schema.data)) if protobuf else None
+                cls = decoders[channel.id]
                 if cls is None:
                     yield channel.topic, msg.log_time, msg.data
                     continue
@@ -96,7 +95,7 @@ def messages(path: str, keys: str | Sequence[str] = "cuppe/**") -> Iterator[tupl
 
 def metadata(path: str) -> dict[str, dict[str, str]]:
     """The log's metadata records, by name."""
-    with _open(path) as f:
+    with open_log(path) as f:
         try:
             return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
         except READ_ERRORS as exc:
@@ -105,7 +104,7 @@ def metadata(path: str) -> dict[str, dict[str, str]]:
 
 def attachments(path: str) -> dict[str, bytes]:
     """The log's attachments (the map's files), by name."""
-    with _open(path) as f:
+    with open_log(path) as f:
         try:
             return {a.name: bytes(a.data) for a in make_reader(f).iter_attachments()}
         except READ_ERRORS as exc:

@@ -202,22 +202,10 @@ class RemoteSensor:
         self.bus, self.timeout_s, self.retries = bus, timeout_s, retries
 
     def scan(self, a: XY, b: XY, radius_m: float) -> list[SeenCup]:
-        req = services_pb2.ScanRequest(
-            start=geometry_pb2.Point2(x=a[0], y=a[1]), end=geometry_pb2.Point2(x=b[0], y=b[1]), radius_m=radius_m, line_of_sight=False
-        )
-        data = self.bus.query("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
-        reply = services_pb2.ScanReply()
-        reply.ParseFromString(data)
-        return seen_from_reply(reply)
+        return self.scan_path([a, b], radius_m)[0]
 
     def scan_path(self, points: Sequence[XY], radius_m: float) -> list[list[SeenCup]]:
-        req = services_pb2.ScanRequest(radius_m=radius_m, line_of_sight=False, path=[geometry_pb2.Point2(x=p[0], y=p[1]) for p in points])
-        data = self.bus.query("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
-        reply = services_pb2.ScanReply()
-        reply.ParseFromString(data)
-        if len(reply.segments) != len(points) - 1:
-            raise CuppeError(f"cuppe/scanner/scan: {len(reply.segments)} results for {len(points) - 1} segments")
-        return [seen_from_reply(s) for s in reply.segments]
+        return self.scan_paths([points], radius_m)[0]
 
     def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> list[list[list[SeenCup]]]:
         return self.scan_paths_later(paths, radius_m)()

@@ -30,9 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def describe(path: str) -> dict[str, Any]:
     from mcap.reader import make_reader
 
-    from cuppe_runtime.replay import READ_ERRORS, LogError, _open, messages
+    from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log
 
-    with _open(path) as f:
+    with open_log(path) as f:
         try:
             reader = make_reader(f)
             summary = reader.get_summary()
