@@ -38,6 +38,7 @@ __all__ = [
     "Received",
     "SampleChannel",
     "Attachment",
+    "RawPublisher",
     "BusError",
     "NoReply",
     "open_bus",
@@ -215,6 +216,16 @@ class Publisher:
             self._pub.put(payload, attachment=att.pack())
 
 
+@dataclass
+class RawPublisher:
+    """Puts payloads as they are, with whatever attachment the caller brings (a replay)."""
+
+    _pub: Any
+
+    def put(self, payload: bytes, attachment: bytes | None = None) -> None:
+        self._pub.put(payload, attachment=attachment)
+
+
 class Bus:
     """A zenoh session with the project's conventions."""
 
@@ -229,6 +240,17 @@ class Bus:
         pub = self.session.declare_publisher(key, encoding=zenoh.Encoding(enc), congestion_control=cc)
         self._declared.append(pub)
         return Publisher(pub, uuid.uuid4().bytes, enc)
+
+    def raw_publisher(self, key: str, encoding: str) -> RawPublisher:
+        """A publisher (CongestionControl.BLOCK) for payloads already serialised, with their own
+        encoding and attachment: what ``cuppe replay`` puts back on the bus."""
+        try:
+            pub = self.session.declare_publisher(check_keyexpr(key), encoding=zenoh.Encoding(encoding),
+                                                 congestion_control=zenoh.CongestionControl.BLOCK)
+        except zenoh.ZError as exc:
+            raise BusError(f"{key}: cannot publish: {str(exc).splitlines()[0]}") from None
+        self._declared.append(pub)
+        return RawPublisher(pub)
 
     def subscribe(self, keyexpr: str, callback: Callable[[Received], None]) -> Any:
         def on_sample(sample: Any) -> None:

@@ -10,6 +10,10 @@ which only appends. One writer thread drains both, writes zstd chunks and ends a
 every second, so a recorder that is killed loses at most the last second. The per-publisher
 sequence numbers go into the MCAP message's ``sequence`` field (modulo 2**32, the field's size);
 the gaps seen per publisher are written into the log's metadata (``cuppe.recorder``) at the end.
+
+A channel is one (key, encoding, publisher): its metadata keeps the sample's zenoh encoding
+(``zenoh_encoding``) and the publisher's id (``publisher_id``, hex), so that ``cuppe replay`` can
+put every sample back with the attachment it came with (publisher, sequence, log time).
 """
 
 from __future__ import annotations
@@ -97,8 +101,8 @@ class McapSink:
         """Record what arrives in ``channel`` (drained by the writer thread)."""
         self._sources.append(channel)
 
-    def _channel(self, s: Received) -> int:
-        key = (s.key, s.encoding)
+    def _channel(self, s: Received, publisher: bytes | None) -> int:
+        key = (s.key, s.encoding, publisher)
         cid = self._channels.get(key)
         if cid is not None:
             return cid
@@ -111,7 +115,11 @@ class McapSink:
                 schema_id = self.writer.register_schema(name, "protobuf", codec.file_descriptor_set(name))
                 self._schemas[name] = schema_id
             encoding = "protobuf"
-        cid = self.writer.register_channel(s.key, encoding, schema_id)
+        # What a replay needs to put the sample back as it came: its zenoh encoding and its publisher.
+        meta = {"zenoh_encoding": s.encoding}
+        if publisher is not None:
+            meta["publisher_id"] = publisher.hex()
+        cid = self.writer.register_channel(s.key, encoding, schema_id, meta)
         self._channels[key] = cid
         return cid
 
@@ -120,6 +128,7 @@ class McapSink:
         seq = 0
         log_time = s.receive_time_ns
         raw = s.raw_attachment
+        pub = None
         if raw is not None and len(raw) == ATTACHMENT.size:
             pub, seq, log_time = ATTACHMENT.unpack(raw)
             last = st.last_seq.get(pub)
@@ -134,7 +143,7 @@ class McapSink:
             log_time = s.receive_time_ns
             st.bad_log_time += 1
         self.writer.add_message(
-            self._channel(s), log_time=log_time, data=s.payload, publish_time=s.receive_time_ns, sequence=seq % (1 << 32)
+            self._channel(s, pub), log_time=log_time, data=s.payload, publish_time=s.receive_time_ns, sequence=seq % (1 << 32)
         )
         st.messages += 1
         st.by_key[s.key] += 1

@@ -29,11 +29,25 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from cuppe_runtime import codec
-from cuppe_runtime.bus import key_matcher
+from cuppe_runtime.bus import ATTACHMENT, key_matcher
 from cuppe_runtime.errors import CuppeError
 from planners.maps import GridMap, load_map
 
-__all__ = ["LogError", "READ_ERRORS", "open_log", "messages", "metadata", "attachments", "MissionLog", "Pose", "assert_valid_mission"]
+__all__ = [
+    "LogError",
+    "READ_ERRORS",
+    "open_log",
+    "messages",
+    "Recorded",
+    "recorded",
+    "first_log_time",
+    "map_files",
+    "metadata",
+    "attachments",
+    "MissionLog",
+    "Pose",
+    "assert_valid_mission",
+]
 
 
 class LogError(CuppeError):
@@ -91,6 +105,63 @@ def messages(path: str, keys: str | Sequence[str] = "cuppe/**") -> Iterator[tupl
                 yield channel.topic, msg.log_time, m
         except READ_ERRORS as exc:
             raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class Recorded:
+    """A message as it was on the bus: key, zenoh encoding, attachment, log time, payload bytes."""
+
+    key: str
+    encoding: str
+    attachment: bytes | None
+    """The project's 32-byte attachment rebuilt from the channel's publisher id, the message's
+    sequence number and its log time; None when the sample came without one."""
+    log_time_ns: int
+    payload: bytes
+
+
+def _zenoh_encoding(schema: Any, channel: Any) -> str:
+    enc = channel.metadata.get("zenoh_encoding")
+    if enc:
+        return str(enc)
+    if channel.message_encoding == "protobuf" and schema is not None:  # a log from another recorder
+        return f"application/protobuf;{schema.name}"
+    return str(channel.message_encoding)
+
+
+def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
+    """Every message whose key matches ``keys``, undecoded, as it was on the bus, by log time."""
+    match = key_matcher([keys] if isinstance(keys, str) else list(keys))
+    how: dict[int, tuple[str, bytes | None] | None] = {}
+    pack = ATTACHMENT.pack
+    with open_log(path) as f:
+        try:
+            for schema, channel, msg in make_reader(f).iter_messages(log_time_order=True):
+                if channel.id not in how:
+                    pub = channel.metadata.get("publisher_id")
+                    how[channel.id] = (_zenoh_encoding(schema, channel), bytes.fromhex(pub) if pub else None) if match(channel.topic) else None
+                h = how[channel.id]
+                if h is None:
+                    continue
+                att = pack(h[1], msg.sequence, msg.log_time) if h[1] is not None else None
+                yield Recorded(channel.topic, h[0], att, msg.log_time, bytes(msg.data))
+        except READ_ERRORS as exc:
+            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+
+
+def first_log_time(path: str) -> int | None:
+    """The log time of the log's first message (from its statistics), None for an empty log."""
+    with open_log(path) as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except READ_ERRORS as exc:
+            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+    if summary is None or summary.statistics is None:
+        for r in recorded(path):
+            return r.log_time_ns
+        return None
+    st = summary.statistics
+    return int(st.message_start_time) if st.message_count else None
 
 
 def metadata(path: str) -> dict[str, dict[str, str]]:
@@ -162,17 +233,16 @@ class MissionLog:
 
     def map(self) -> GridMap | None:
         """The map the log carries (its attachments, ``cuppe.map``), loaded; None without one."""
-        meta = self.metadata.get("cuppe.map", {})
-        if meta.get("attached") != "true":
+        m = map_files(self.path)
+        if m is None:
             return None
-        files = attachments(self.path)
         with tempfile.TemporaryDirectory() as tmp:
-            for name in meta.get("files", "").split(","):
-                if name not in files or os.path.basename(name) != name:
-                    raise LogError(f"{self.path}: the map file {name!r} is not attached")
-                with open(os.path.join(tmp, name), "wb") as f:
-                    f.write(files[name])
-            return load_map(os.path.join(tmp, meta["map"]))
+            for f in m.files:
+                if os.path.basename(f.name) != f.name or not f.name:
+                    raise LogError(f"{self.path}: the map file {f.name!r} is not a plain file name")
+                with open(os.path.join(tmp, f.name), "wb") as fh:
+                    fh.write(f.data)
+            return load_map(os.path.join(tmp, m.map))
 
 
 def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolerance_m: float = 1e-6) -> None:
@@ -227,3 +297,20 @@ def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolera
     for what, p in (("starts", pts[0]), ("ends", pts[-1])):
         near = float(np.hypot(*(st - p).T).min()) if len(st) else math.inf
         assert near <= g.resolution_m_per_px + 1e-6, f"the mission {what} {near:.2f} m from the nearest station"
+
+
+def map_files(path: str) -> Any:
+    """The log's map as a ``cuppe.v1.MapFiles`` (what the planner answers on
+    ``cuppe/planner/map``), rebuilt from its attachments and ``cuppe.map``; None without one."""
+    from schemas.cuppe.v1 import services_pb2
+
+    meta = metadata(path).get("cuppe.map", {})
+    if meta.get("attached") != "true":
+        return None
+    files = attachments(path)
+    m = services_pb2.MapFiles(map=meta.get("map", ""), description=meta.get("description", ""), plan_options_json=meta.get("plan_options", ""))
+    for name in meta.get("files", "").split(","):
+        if name not in files:
+            raise LogError(f"{path}: the map file {name!r} is not attached")
+        m.files.add(name=name, data=files[name])
+    return m

@@ -13,7 +13,7 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli import echo, info, make_map, mission, plan, planner, record, router, scanner, status, stepper
+from cuppe_runtime.cli import echo, info, make_map, mission, plan, planner, record, replay, router, scanner, status, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 
@@ -28,6 +28,7 @@ COMMANDS: dict[str, ModuleType] = {
     "scanner": scanner,
     "stepper": stepper,
     "record": record,
+    "replay": replay,
     "info": info,
     "echo": echo,
     "status": status,
