@@ -1,0 +1,170 @@
+"""`cuppe recover`: a broken log becomes a valid, indexed file with every complete chunk."""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.records import Chunk, DataEnd
+from mcap.writer import CompressionType, Writer
+
+from cuppe_runtime.recover import recover
+from cuppe_runtime.replay import LogError, attachments, metadata, recorded
+
+from .conftest import CUPPE
+from .netutil import free_endpoint, wait_for
+
+
+def _synthetic_log() -> bytes:
+    """Three channels, 3,000 messages in chunks of about 4 kB, an attachment and metadata."""
+    buf = io.BytesIO()
+    w = Writer(buf, compression=CompressionType.ZSTD, chunk_size=4096)
+    w.start(profile="", library="test")
+    w.add_attachment(1, 1, "map.pgm", "image/x-portable-graymap", b"P5 2 2 255\n\x00\x01\x02\x03")
+    sid = w.register_schema("x.Raw", "", b"")
+    chans = [w.register_channel(f"cuppe/t/{i}", "application/octet-stream", sid if i else 0, {"publisher_id": f"{i:032x}"}) for i in range(3)]
+    for n in range(3000):
+        w.add_message(chans[n % 3], log_time=1_000_000 * n, data=n.to_bytes(4, "little") * 8, publish_time=n, sequence=n // 3 + 1)
+    w.add_metadata("cuppe.mission", {"robot": "r1"})
+    w.finish()
+    return buf.getvalue()
+
+
+def _messages(data: bytes) -> list[tuple[str, int, int, int, bytes]]:
+    reader = make_reader(io.BytesIO(data))
+    return [(c.topic, m.log_time, m.publish_time, m.sequence, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
+
+
+def _chunk_ends(data: bytes) -> list[int]:
+    """The end offset of every chunk of a whole file."""
+    f = io.BytesIO(data)
+    out = []
+    for rec in StreamReader(f, emit_chunks=True).records:
+        if isinstance(rec, Chunk):
+            out.append(f.tell())
+        if isinstance(rec, DataEnd):
+            break
+    return out
+
+
+def test_a_whole_log_is_copied_with_its_content(tmp_path: Path) -> None:
+    data = _synthetic_log()
+    src = tmp_path / "whole.mcap"
+    src.write_bytes(data)
+    out = io.BytesIO()
+    st = recover(str(src), out)
+    assert st.complete and st.messages == 3000 and st.channels == 3 and st.attachments == 1 and st.metadata == 1
+    assert _messages(out.getvalue()) == _messages(data)
+    fixed = tmp_path / "fixed.mcap"
+    fixed.write_bytes(out.getvalue())
+    assert attachments(str(fixed)) == attachments(str(src))
+    assert metadata(str(fixed))["cuppe.mission"] == {"robot": "r1"}
+    assert metadata(str(fixed))["cuppe.recover"]["stopped_by"] == "end of file"
+    # the channel metadata a replay needs survives
+    assert [r.attachment is None for r in recorded(str(fixed))][:3] == [False, False, False]
+
+
+def test_a_cut_log_keeps_every_complete_chunk(tmp_path: Path) -> None:
+    data = _synthetic_log()
+    whole = _messages(data)
+    ends = _chunk_ends(data)
+    assert len(ends) > 20
+    # Per complete chunk: the messages it holds, counted from the recovered prefix of the whole.
+    src = tmp_path / "cut.mcap"
+    for cut in (ends[0] - 1, ends[0], ends[5] + 17, ends[-1], ends[-1] + 40, len(data) - 8):
+        src.write_bytes(data[:cut])
+        out = io.BytesIO()
+        st = recover(str(src), out)
+        got = _messages(out.getvalue())
+        complete = sum(1 for e in ends if e <= cut)
+        assert got == whole[: len(got)], cut
+        assert st.messages == len(got)
+        # every complete chunk is kept, none that was cut
+        n_chunks = sum(1 for rec in StreamReader(io.BytesIO(out.getvalue()), emit_chunks=True).records if isinstance(rec, Chunk))
+        assert (n_chunks > 0) == (complete > 0)
+        if cut >= ends[-1]:
+            assert len(got) == 3000
+        if cut < len(data) - 8:
+            assert not st.complete
+        assert st.bytes_read <= cut
+
+
+@pytest.mark.parametrize("content", [b"", b"hello", b"\x89MCAP0\r\n"[:5], bytes(range(256)) * 4])
+def test_no_mcap_is_a_log_error(tmp_path: Path, content: bytes) -> None:
+    p = tmp_path / "x.mcap"
+    p.write_bytes(content)
+    with pytest.raises(LogError, match="not an MCAP log"):
+        recover(str(p), io.BytesIO())
+
+
+def test_cuppe_recover_bad_input_is_one_line_and_keeps_files(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not a log at all")
+    good = tmp_path / "good.mcap"
+    good.write_bytes(_synthetic_log())
+    existing = tmp_path / "existing.mcap"
+    existing.write_bytes(b"keep me")
+    cases = [
+        ([str(tmp_path / "missing.mcap"), "-o", str(tmp_path / "o1.mcap")], f"{tmp_path / 'missing.mcap'}: no such log"),
+        ([str(tmp_path), "-o", str(tmp_path / "o2.mcap")], f"{tmp_path}: is a directory, not an MCAP log"),
+        ([str(junk), "-o", str(tmp_path / "o3.mcap")], f"{junk}: not an MCAP log"),
+        ([str(good), "-o", str(existing)], f"{existing}: exists"),
+        ([str(good), "-o", str(good), "--force"], f"{good}: is the log being recovered"),
+    ]
+    for argv, message in cases:
+        proc = subprocess.run([CUPPE, "recover", *argv], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"cuppe recover: error: {message}"), proc.stderr
+    assert existing.read_bytes() == b"keep me"
+    assert not any((tmp_path / f"o{i}.mcap").exists() for i in (1, 2, 3))
+    assert len(_messages(good.read_bytes())) == 3000
+
+
+@pytest.mark.timeout(90)
+def test_the_log_of_a_killed_recorder_is_recovered(tmp_path: Path) -> None:
+    from cuppe_runtime.bus import ZenohOptions, open_bus
+
+    ep = free_endpoint()
+    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    broken = tmp_path / "killed.mcap"
+    try:
+        time.sleep(0.3)
+        rec = subprocess.Popen([CUPPE, "record", "-o", str(broken), "--connect", ep, "--no-map", "-k", "cuppe/t/**"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wait_for(broken.exists, timeout_s=30, what="the recorder's file")
+        header = broken.stat().st_size
+        with open_bus(ZenohOptions(connect=(ep,))) as bus:
+            pub = bus.publisher("cuppe/t/n", "cuppe.v1.MissionSummary")
+            n = 0
+            # publish until a chunk has reached the file (the recorder ends one every second), then a little more
+            while broken.stat().st_size == header:
+                n += 1
+                pub.put(b"x" * 100, n)
+                time.sleep(0.001)
+            for _ in range(200):
+                n += 1
+                pub.put(b"x" * 100, n)
+            os.kill(rec.pid, signal.SIGKILL)
+            rec.wait(timeout=30)
+    finally:
+        router.terminate()
+        router.wait(timeout=30)
+    before = subprocess.run([CUPPE, "info", str(broken)], capture_output=True, text=True, timeout=60)
+    assert before.returncode == 2 and "not a readable MCAP log" in before.stderr  # no summary section, no footer
+    fixed = tmp_path / "fixed.mcap"
+    proc = subprocess.run([CUPPE, "recover", str(broken), "-o", str(fixed)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    got = list(recorded(str(fixed)))
+    seqs = [r.log_time_ns for r in got]
+    assert len(got) >= 1 and seqs == list(range(1, len(got) + 1)), "a gap in the recovered messages"
+    assert proc.stdout.startswith(f"recovered {len(got)} messages on 1 channel to {fixed}; dropped the last ")
+    info = subprocess.run([CUPPE, "info", str(fixed), "--json"], capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0, info.stderr
