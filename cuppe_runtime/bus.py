@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator
 
 import zenoh
+import zenoh.ext
 
 from cuppe_runtime.errors import CuppeError
 
@@ -95,6 +96,8 @@ class ZenohOptions:
             elif self.config_file is None and self.mode != "router":
                 conf.insert_json5("listen/endpoints", "[]")
             conf.insert_json5("scouting/multicast/enabled", "false")
+            # Advanced publishers (a cache for late joiners) need timestamped samples.
+            conf.insert_json5("timestamping/enabled", "true")
             conf.insert_json5("connect/timeout_ms", json.dumps(int(self.connect_timeout_s * 1000)))
         except Exception as exc:
             raise BusError(f"bad zenoh option: {str(exc).splitlines()[0]}") from None
@@ -234,10 +237,19 @@ class Bus:
         self.name = name
         self._declared: list[Any] = []
 
-    def publisher(self, key: str, full_name: str, *, block: bool = True) -> Publisher:
+    def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0) -> Publisher:
+        """A publisher of ``full_name`` messages on ``key``; ``cache`` > 0 keeps the last
+        ``cache`` samples for subscribers that join later (zenoh.ext AdvancedPublisher, found by
+        the advanced subscribers of :meth:`channel` with ``history=True``)."""
         cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
         enc = encoding_of(full_name)
-        pub = self.session.declare_publisher(key, encoding=zenoh.Encoding(enc), congestion_control=cc)
+        if cache > 0:
+            pub = zenoh.ext.declare_advanced_publisher(
+                self.session, key, encoding=zenoh.Encoding(enc), congestion_control=cc,
+                cache=zenoh.ext.CacheConfig(cache), publisher_detection=True,
+            )
+        else:
+            pub = self.session.declare_publisher(key, encoding=zenoh.Encoding(enc), congestion_control=cc)
         self._declared.append(pub)
         return Publisher(pub, uuid.uuid4().bytes, enc)
 
@@ -258,13 +270,22 @@ class Bus:
 
         return self._declare_subscriber(keyexpr, on_sample)
 
-    def channel(self, keyexpr: str, capacity: int = 1 << 16) -> SampleChannel:
-        """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`)."""
-        return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.FifoChannel(capacity)))
+    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False) -> SampleChannel:
+        """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`).
 
-    def _declare_subscriber(self, keyexpr: str, handler: Any) -> Any:
+        ``history``: also receive what the caching publishers (``publisher(..., cache=N)``) put
+        before this subscriber came, and what caching publishers that come later hold (a zenoh.ext
+        AdvancedSubscriber that detects late publishers)."""
+        return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.FifoChannel(capacity), history=history))
+
+    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool = False) -> Any:
         try:
-            sub = self.session.declare_subscriber(check_keyexpr(keyexpr), handler)
+            if history:
+                sub = zenoh.ext.declare_advanced_subscriber(
+                    self.session, check_keyexpr(keyexpr), handler, history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
+                )
+            else:
+                sub = self.session.declare_subscriber(check_keyexpr(keyexpr), handler)
         except zenoh.ZError as exc:
             raise BusError(f"{keyexpr}: cannot subscribe: {str(exc).splitlines()[0]}") from None
         self._declared.append(sub)

@@ -37,6 +37,7 @@ from cuppe_runtime.messages import (
     state_msg,
     summary_msg,
 )
+from cuppe_runtime.scenes import cups_scene_msg, grid_msg, map_scene_msg, robot_scene_msg, tf_msg
 from planners.cspace import build_cspace
 from planners.errors import RouteError
 from planners.maps import GridMap, load_map, map_files
@@ -84,6 +85,8 @@ def _worker_id() -> str:
 class PlannerConfig:
     map_path: str
     plan: PlanOptions = PlanOptions()
+    start_ns: int | None = None
+    """Log time of the map's messages (``cuppe/map/*``): the mission start; default: now."""
 
 
 @dataclass(frozen=True)
@@ -124,10 +127,14 @@ def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> service
 
 def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[], None] | None = None) -> int:
     grid = load_map(config.map_path)
-    # Before planning: a recorder that starts with the planner gets the map at once.
+    t_ns = config.start_ns if config.start_ns is not None else time.time_ns()
+    # Before planning: a recorder that starts with the planner gets the map at once. The map's
+    # messages are cached for viewers and recorders that come later.
     map_bytes = map_files_msg(config.map_path, grid, config.plan).SerializeToString()
     bus.queryable("cuppe/planner/map", lambda _: (map_bytes, "cuppe.v1.MapFiles"))
+    bus.publisher("cuppe/map/grid", "foxglove.Grid", cache=1).put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
     result = plan(grid, config.plan)
+    bus.publisher("cuppe/map/scene", "foxglove.SceneUpdate", cache=1).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
     mission = MissionPlan.from_plan(result)
     plan_bytes = plan_msg(result, mission, os.path.abspath(config.map_path)).SerializeToString()
     rm = result.roadmap
@@ -239,11 +246,12 @@ class Publishers:
     robot: str
     pubs: dict[str, object] = field(default_factory=dict)
 
-    def put(self, topic: str, full_name: str, payload: bytes, t_ns: int) -> None:
-        key = f"cuppe/{self.robot}/{topic}"
+    def put(self, topic: str, full_name: str, payload: bytes, t_ns: int, *, cache: int = 0) -> None:
+        """Publish on ``cuppe/<robot>/<topic>`` (a ``topic`` with a slash: on ``cuppe/<topic>``)."""
+        key = f"cuppe/{topic}" if "/" in topic else f"cuppe/{self.robot}/{topic}"
         pub = self.pubs.get(key)
         if pub is None:
-            pub = self.pubs[key] = self.bus.publisher(key, full_name)
+            pub = self.pubs[key] = self.bus.publisher(key, full_name, cache=cache)
         pub.put(payload, t_ns)  # type: ignore[attr-defined]
 
 
@@ -290,7 +298,15 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     robot = config.robot
     cap = config.mission.tray
     map_name = os.path.basename(config.map_path)
+    radius = config.plan.robot_radius_m
+    on_floor = list(range(len(mission.cups)))
+
+    def cups_scene(t_ns: int, picked: int | None = None) -> None:
+        msg = cups_scene_msg(mission.cups, mission.cups_reachable, on_floor, t_ns, picked)
+        out.put("map/cups", "foxglove.SceneUpdate", msg.SerializeToString(), t_ns, cache=1)
+
     out.put("log", "foxglove.Log", log_msg(f"mission on {map_name}: {len(mission.order)} cells, {len(mission.cups)} cups", start_ns).SerializeToString(), start_ns)
+    cups_scene(start_ns)
     for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):
         if stop.is_set():
             t_ns = start_ns + int(round(getattr(ev, "t_s", 0.0) * 1e9))
@@ -302,11 +318,20 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
             if delay > 0:
                 stop.wait(delay)
         if isinstance(ev, Pose):
-            out.put("pose", "foxglove.PoseInFrame", pose_msg(ev, t_ns).SerializeToString(), t_ns)
+            pm = pose_msg(ev, t_ns)
+            out.put("pose", "foxglove.PoseInFrame", pm.SerializeToString(), t_ns)
+            q = pm.pose.orientation
+            out.put("tf", "foxglove.FrameTransforms", tf_msg(robot, ev.x, ev.y, q.z, q.w, t_ns).SerializeToString(), t_ns)
         elif isinstance(ev, CupEvent):
             out.put("cups", "cuppe.v1.CupEvent", cup_msg(ev, t_ns, robot).SerializeToString(), t_ns)
+            if ev.kind == "collected":
+                on_floor.remove(ev.cup)
+                cups_scene(t_ns, ev.cup)
         elif isinstance(ev, StateChange):
             out.put("state", "cuppe.v1.MissionState", state_msg(ev, t_ns, robot, cap).SerializeToString(), t_ns)
+            if ev.behaviour != "select_destination":  # the destination follows at the same time
+                scene = robot_scene_msg(robot, radius, ev.behaviour, ev.path, t_ns, ev.cell)
+                out.put("scene", "foxglove.SceneUpdate", scene.SerializeToString(), t_ns, cache=1)
             out.put("log", "foxglove.Log", log_msg(f"{ev.behaviour} cell {ev.cell}", t_ns).SerializeToString(), t_ns)
         elif isinstance(ev, Summary):
             out.put("summary", "cuppe.v1.MissionSummary", summary_msg(ev, t_ns, robot, map_name, config.plan.task).SerializeToString(), t_ns)

@@ -276,6 +276,9 @@ class StateChange:
     cups_collected: int
     cups_unloaded: int
     distance_m: dict[str, float] = field(default_factory=dict)
+    path: tuple[XY, ...] = ()
+    """The polyline this behaviour drives: the transit route, the coverage path, the route to the
+    station; back from a station, the path that was left. Empty for the other behaviours."""
 
 
 @dataclass(frozen=True)
@@ -326,6 +329,7 @@ class _Stepper:
         self.cells_done = 0
         self.covered: set[int] = set()
         self.path: list[XY] = [plan.start]
+        self._paths: dict[str, tuple[XY, ...]] = {}
         self._scans: dict[tuple[XY, ...], Sequence[Sequence[SeenCup]]] = {}
         """Look-ahead: scans of polylines the stepper is about to drive, asked for in batches."""
 
@@ -335,11 +339,16 @@ class _Stepper:
     def t(self) -> float:
         return self.t_ns / 1e9
 
-    def state(self, behaviour: str) -> StateChange:
+    def state(self, behaviour: str, path: Sequence[XY] | None = None) -> StateChange:
+        """The change to ``behaviour``, driving ``path`` (None: the path of the behaviour
+        resumed, as it was when it was left)."""
         self.behaviour = behaviour
+        if path is None:
+            path = self._paths.get(behaviour, ())
+        self._paths[behaviour] = tuple(path)
         return StateChange(
             self.t, behaviour, self.cell, self.cells_done, len(self.plan.order), len(self.tray),
-            len(self.collected), self.unloaded, dict(self.dist),
+            len(self.collected), self.unloaded, dict(self.dist), tuple(path),
         )
 
     def _cup(self, kind: str, cup: int) -> CupEvent:
@@ -473,8 +482,8 @@ class _Stepper:
     def unload_trip(self, *, come_back: bool) -> Iterator[Event]:
         previous = self.behaviour
         back_to = self.pos
-        yield self.state("unload")
         there = self.nearest_station()
+        yield self.state("unload", there.points)
         # A full tray picks up nothing on the way to the station.
         yield from self.walk(there.points, "unload", collect=False)
         self.t_ns += math.ceil(self.o.unload_s * 1e9)
@@ -537,14 +546,14 @@ class _Stepper:
                 pending()
                 nxt = i + LOOK_AHEAD
                 pending = self.look_ahead(nxt, plan.order[nxt - 1][1][-1]) if nxt < len(plan.order) else None
-            yield self.state("select_destination")
-            yield self.state("go_to_destination")
+            yield self.state("select_destination", ())
             if planned and plan.transits[i] and plan.transits[i][0] == self.pos and plan.transits[i][-1] == path[0]:
                 transit: Sequence[XY] = plan.transits[i]
             else:
                 transit = self.routes.route(self.pos, path[0]).points
+            yield self.state("go_to_destination", transit)
             yield from self.walk(transit, "transit")
-            yield self.state("cover_cell")
+            yield self.state("cover_cell", path)
             yield from self.walk(path, "coverage")
             self.covered.add(cell)
             self.cells_done += 1
@@ -558,7 +567,7 @@ class _Stepper:
         while any(c not in self.collected and self.plan.cups_reachable[c] for c in self.pending):
             yield from self.detours(final=True)
         yield from self.unload_trip(come_back=False)
-        yield self.state("done")
+        yield self.state("done", ())
 
 
 def run_mission(

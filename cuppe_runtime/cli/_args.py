@@ -149,3 +149,9 @@ def positive_int(text: str) -> int:
     if v <= 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
     return v
+
+
+def add_mission_start_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mission-start", type=nonneg_int, default=None, metavar="NS",
+                   help="log time of the mission start, ns since the Unix epoch (cuppe mission gives the planner and the "
+                        "stepper the same one); default: now")

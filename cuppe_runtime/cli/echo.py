@@ -56,7 +56,7 @@ def main(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     n = 0
     with open_bus(zenoh_options(args), "echo") as bus:
-        ch = bus.channel(args.key)
+        ch = bus.channel(args.key, history=True)
         while not stop.is_set():
             s = ch.try_recv()
             if s is None:

@@ -111,17 +111,18 @@ def main(args: argparse.Namespace) -> int:
     log = _log_path(args.out, args.map)
     cuppe = _cuppe()
     connect = ["--connect", endpoint, "--connect-timeout", "10"]
+    start = ["--mission-start", str(time.time_ns())]  # one start for the map's messages and the mission's
     commands = {
         "recorder": [*cuppe, "record", "-o", log, "--until-summary", "-k", "cuppe/**", *connect,
                      "--meta", f"robot={args.robot}", "--meta", f"map={os.path.abspath(args.map)}",
                      "--meta", f"mission_options={json.dumps(dataclasses.asdict(mission_opts), sort_keys=True)}",
                      "--meta", f"plan_options={json.dumps(dataclasses.asdict(plan_opts), sort_keys=True)}",
                      "--meta", f"software=cuppe {__version__}"],
-        "planner": [*cuppe, "planner", *_flags(args), *connect],
+        "planner": [*cuppe, "planner", *_flags(args), *start, *connect],
         "scanner": [*cuppe, "scanner", "--map", args.map, *connect],
         "stepper": [*cuppe, "stepper", *_flags(args), "--robot", args.robot, "--sight", repr(args.sight), "--pickup", repr(args.pickup),
                     "--tray", str(args.tray), "--speed-kmh", repr(args.speed_kmh), "--unload-s", repr(args.unload_s),
-                    "--realtime", repr(args.realtime), *connect],
+                    "--realtime", repr(args.realtime), *start, *connect],
     }
     procs: dict[str, subprocess.Popen[bytes]] = {}
     errs: dict[str, "tempfile._TemporaryFileWrapper[bytes] | IO[bytes]"] = {}

@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 
 from cuppe_runtime.bus import open_bus
-from cuppe_runtime.cli._args import add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
+from cuppe_runtime.cli._args import add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
 from cuppe_runtime.workers import PlannerConfig, planner_main, stop_on_signals
 
-SUMMARY = "worker: plans the map, answers cuppe/planner/route and /plan"
-DESCRIPTION = "Load and plan a map, then answer route queries (cuppe/planner/route) and plan queries (cuppe/planner/plan) until SIGINT or SIGTERM."
+SUMMARY = "worker: plans the map, answers cuppe/planner/route and /plan, publishes cuppe/map/*"
+DESCRIPTION = """\
+Load and plan a map, then answer route queries (cuppe/planner/route), plan queries
+(cuppe/planner/plan) and map queries (cuppe/planner/map: the map's files, for recorders) until
+SIGINT or SIGTERM. Publishes the map for Foxglove once, cached for late joiners: cuppe/map/grid
+(foxglove.Grid) and cuppe/map/scene (foxglove.SceneUpdate: cells, soft edges, road map, stations)."""
 EPILOG = """\
 examples:
   cuppe planner --map institute
@@ -19,10 +23,11 @@ examples:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_plan_arguments(p)
+    add_mission_start_argument(p)
     add_zenoh_arguments(p)
 
 
 def main(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     with open_bus(zenoh_options(args), "planner") as bus:
-        return planner_main(PlannerConfig(args.map, plan_options(args)), bus, stop)
+        return planner_main(PlannerConfig(args.map, plan_options(args), start_ns=args.mission_start), bus, stop)

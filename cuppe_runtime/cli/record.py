@@ -93,7 +93,7 @@ def main(args: argparse.Namespace) -> int:
             meta = {"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **dict(args.meta)}
             sink = McapSink(f, metadata=meta, on_written=written)
             for k in keys:
-                sink.attach(bus.channel(k))
+                sink.attach(bus.channel(k, history=True))
             bus.token(f"cuppe/alive/recorder/{os.getpid()}")
             if not args.no_map:
                 threading.Thread(target=_fetch_map, args=(bus, sink, args.map_wait, stop), name="map", daemon=True).start()

@@ -25,7 +25,10 @@ def test_messages_are_decoded_in_log_time_order_and_filtered_by_key(small_missio
     got = list(messages(str(small_mission.log)))
     times = [t for _, t, _ in got]
     assert times == sorted(times)
-    assert {k for k, _, _ in got} == {"cuppe/r1/pose", "cuppe/r1/cups", "cuppe/r1/state", "cuppe/r1/summary", "cuppe/r1/log"}
+    assert {k for k, _, _ in got} == {
+        "cuppe/r1/pose", "cuppe/r1/cups", "cuppe/r1/state", "cuppe/r1/summary", "cuppe/r1/log", "cuppe/r1/tf", "cuppe/r1/scene",
+        "cuppe/map/grid", "cuppe/map/scene", "cuppe/map/cups",
+    }
     kinds = {k: type(m).DESCRIPTOR.full_name for k, _, m in got}
     assert kinds["cuppe/r1/summary"] == "cuppe.v1.MissionSummary" and kinds["cuppe/r1/pose"] == "foxglove.PoseInFrame"
     assert isinstance(next(m for k, _, m in got if k == "cuppe/r1/summary"), mission_pb2.MissionSummary)

@@ -38,7 +38,7 @@ def test_distributed_mission_records_what_the_pure_mission_produces(small_missio
 
     recorded: dict[str, list[tuple[int, bytes]]] = {}
     with open(log, "rb") as f:
-        for schema, channel, message in make_reader(f).iter_messages():
+        for schema, channel, message in make_reader(f).iter_messages(topics=["cuppe/r1/pose", "cuppe/r1/cups", "cuppe/r1/state", "cuppe/r1/summary"]):
             recorded.setdefault(channel.topic, []).append((message.log_time, strip(codec.decode(schema.name, message.data))))
 
     grid = load_map(str(m))

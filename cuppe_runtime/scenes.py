@@ -1,0 +1,219 @@
+"""What Foxglove's 3D panel shows: the map as a ``foxglove.Grid``, the plan and the cups as
+``foxglove.SceneUpdate``, the robot as a body in its own frame moved by ``foxglove.FrameTransforms``.
+
+Foxglove keeps the entities of a topic until they are deleted, but after a seek it shows only the
+latest message of each topic. So every topic's latest message is the whole of what it shows:
+
+========================  ==============================================================  ===========
+key                       content                                                         published
+========================  ==============================================================  ===========
+``cuppe/map/grid``        occupancy: 0 floor, 50 elevator, 100 wall (field ``occupancy``)  once
+``cuppe/map/scene``       cells (filled), soft edges, road map, stations                  once
+``cuppe/map/cups``        every cup still on the floor (``cup/<id>``); a pickup deletes   at start and
+                          that entity and sends the remaining ones again                  each pickup
+``cuppe/<robot>/scene``   the body (frame ``<robot>/base_link``), the current route, the  each change of
+                          swath of the cell being covered (``swath/<cell>``)              behaviour
+``cuppe/<robot>/tf``      map -> ``<robot>/base_link``                                    each pose
+========================  ==============================================================  ===========
+
+The cups are a topic of their own, not part of ``cuppe/map/scene``: a pickup would otherwise
+have to send the whole map again to stay visible after a seek. The swath of the cells covered
+before the current one accumulates while the log plays from its start; after a seek only the
+current cell's swath is drawn until playback passes the next ones.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.Grid_pb2 import Grid
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.Point3_pb2 import Point3
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+from cuppe_runtime.messages import stamp
+from planners.cells import EdgeKind
+from planners.maps import GridMap
+from planners.pipeline import Plan
+
+__all__ = ["grid_msg", "map_scene_msg", "cups_scene_msg", "robot_scene_msg", "tf_msg", "OCCUPANCY", "base_frame"]
+
+XY = tuple[float, float]
+
+OCCUPANCY = {"floor": 0, "elevator": 50, "wall": 100}
+"""The values of the grid's ``occupancy`` field."""
+
+_SOFT = (1.0, 0.55, 0.0, 1.0)
+_ROAD = (0.24, 0.47, 0.67, 0.9)
+_STATION = (0.0, 0.35, 0.8, 1.0)
+_CUP = (0.16, 0.67, 0.16, 1.0)
+_CUP_UNREACHABLE = (0.86, 0.12, 0.12, 1.0)
+_BODY = (0.95, 0.75, 0.1, 1.0)
+_SWATH = (0.2, 0.5, 1.0, 0.25)
+_ROUTE = {"go_to_destination": (0.7, 0.0, 0.8, 1.0), "cover_cell": (0.08, 0.31, 0.59, 1.0), "unload": (0.85, 0.1, 0.1, 1.0)}
+
+
+def base_frame(robot: str) -> str:
+    return f"{robot}/base_link"
+
+
+def _color(c: Sequence[float]) -> Color:
+    return Color(r=c[0], g=c[1], b=c[2], a=c[3])
+
+
+def _p(x: float, y: float, z: float = 0.0) -> Point3:
+    return Point3(x=float(x), y=float(y), z=float(z))
+
+
+def _entity(eid: str, t_ns: int, frame: str = "map", **meta: str) -> SceneEntity:
+    e = SceneEntity(id=eid, frame_id=frame)
+    e.timestamp.CopyFrom(stamp(t_ns))
+    for k, v in meta.items():
+        e.metadata.add(key=k, value=v)
+    return e
+
+
+def _pose_at(prim: object, x: float, y: float, z: float) -> None:
+    pose = prim.pose  # type: ignore[attr-defined]
+    pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(z)
+    pose.orientation.w = 1.0
+
+
+def grid_msg(grid: GridMap, t_ns: int) -> Grid:
+    """The map as an occupancy grid in frame ``map``: one byte per pixel, rows bottom up."""
+    occ = np.full((grid.height_px, grid.width_px), OCCUPANCY["wall"], np.uint8)
+    occ[grid.free] = OCCUPANCY["floor"]
+    if grid.image is not None:
+        occ[(grid.image >= 128) & (grid.image <= 132) & ~grid.free] = OCCUPANCY["elevator"]
+    m = Grid(frame_id="map", column_count=grid.width_px, row_stride=grid.width_px, cell_stride=1)
+    m.timestamp.CopyFrom(stamp(t_ns))
+    m.pose.position.x, m.pose.position.y = grid.origin_m
+    m.pose.orientation.w = 1.0
+    m.cell_size.x = m.cell_size.y = grid.resolution_m_per_px
+    m.fields.add(name="occupancy", offset=0, type=PackedElementField.UINT8)
+    m.data = np.ascontiguousarray(occ[::-1]).tobytes()  # image rows go down, grid rows go up
+    return m
+
+
+def _palette(n: int) -> list[tuple[float, float, float, float]]:
+    hue = np.arange(n) * 0.618034 % 1.0
+    out = []
+    for h in hue:  # soft pastel colours, as in the plan's PNG
+        r, g, b = (0.5 + 0.5 * np.cos(2 * np.pi * (h + k / 3)) for k in (0, 1, 2))
+        out.append((0.65 + 0.35 * float(r), 0.65 + 0.35 * float(g), 0.65 + 0.35 * float(b), 0.45))
+    return out
+
+
+def map_scene_msg(plan: Plan, t_ns: int) -> SceneUpdate:
+    """Cells (filled, one colour each), soft edges, the road map and the stations."""
+    dec = plan.decomposition
+    up = SceneUpdate()
+    cells = _entity("cells", t_ns, cells=str(len(dec.cells)))
+    tri = cells.triangles.add()
+    _pose_at(tri, 0, 0, 0.01)
+    for c, col in zip(dec.cells, _palette(len(dec.cells))):
+        poly = np.asarray(c.polygon, dtype=np.float64)
+        if len(poly) > 1 and np.allclose(poly[0], poly[-1]):
+            poly = poly[:-1]
+        colour = _color(col)
+        for i in range(1, len(poly) - 1):  # convex: a fan from the first vertex
+            for v in (poly[0], poly[i], poly[i + 1]):
+                tri.points.append(_p(v[0], v[1]))
+                tri.colors.append(colour)
+    up.entities.append(cells)
+    soft = _entity("soft_edges", t_ns, soft_edges=str(len(dec.soft_edges)))
+    line = soft.lines.add(type=LinePrimitive.LINE_LIST, thickness=0.12, scale_invariant=False)
+    _pose_at(line, 0, 0, 0.02)
+    line.color.CopyFrom(_color(_SOFT))
+    for e in dec.soft_edges:
+        line.points.extend([_p(*e.a), _p(*e.b)])
+    up.entities.append(soft)
+    road = _entity("road_map", t_ns)
+    line = road.lines.add(type=LinePrimitive.LINE_LIST, thickness=2.0, scale_invariant=True)
+    _pose_at(line, 0, 0, 0.03)
+    line.color.CopyFrom(_color(_ROAD))
+    for c in dec.cells:
+        for e in c.edges:
+            edge = dec.edges[e]
+            if edge.kind is EdgeKind.SOFT:
+                line.points.extend([_p(*c.centroid), _p(*edge.midpoint)])
+    up.entities.append(road)
+    for i, (x, y) in enumerate(plan.grid.stations_m):
+        st = _entity(f"station/{i}", t_ns, kind="unload station")
+        cyl = st.cylinders.add()
+        _pose_at(cyl, x, y, 0.25)
+        cyl.size.x = cyl.size.y = 1.0
+        cyl.size.z = 0.5
+        cyl.bottom_scale = cyl.top_scale = 1.0
+        cyl.color.CopyFrom(_color(_STATION))
+        up.entities.append(st)
+    return up
+
+
+def cups_scene_msg(cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequence[int], t_ns: int, picked: int | None = None) -> SceneUpdate:
+    """Every cup still on the floor as entity ``cup/<id>``; ``picked``: the cup just picked up,
+    whose entity is deleted."""
+    up = SceneUpdate()
+    if picked is not None:
+        d = up.deletions.add(type=SceneEntityDeletion.MATCHING_ID, id=f"cup/{picked}")
+        d.timestamp.CopyFrom(stamp(t_ns))
+    for c in on_floor:
+        x, y = cups[c]
+        e = _entity(f"cup/{c}", t_ns, cup=str(c), reachable="yes" if reachable[c] else "no")
+        s = e.spheres.add()
+        _pose_at(s, x, y, 0.15)
+        s.size.x = s.size.y = s.size.z = 0.3
+        s.color.CopyFrom(_color(_CUP if reachable[c] else _CUP_UNREACHABLE))
+        up.entities.append(e)
+    return up
+
+
+def robot_scene_msg(robot: str, radius_m: float, behaviour: str, path: Sequence[XY], t_ns: int, cell: int = -1) -> SceneUpdate:
+    """The body (in the robot's frame), the route of the current behaviour and, while a cell is
+    covered, its swath (the coverage path as a band of the robot's width)."""
+    up = SceneUpdate()
+    body = _entity("body", t_ns, frame=base_frame(robot), robot=robot)
+    cyl = body.cylinders.add()
+    _pose_at(cyl, 0, 0, 0.2)
+    cyl.size.x = cyl.size.y = 2 * radius_m
+    cyl.size.z = 0.4
+    cyl.bottom_scale = cyl.top_scale = 1.0
+    cyl.color.CopyFrom(_color(_BODY))
+    nose = body.lines.add(type=LinePrimitive.LINE_STRIP, thickness=0.08, scale_invariant=False)
+    _pose_at(nose, 0, 0, 0.42)
+    nose.points.extend([_p(0, 0), _p(radius_m, 0)])
+    nose.color.CopyFrom(_color((0.1, 0.1, 0.1, 1.0)))
+    up.entities.append(body)
+    route = _entity("route", t_ns, behaviour=behaviour, cell=str(cell))
+    if len(path) >= 2:
+        line = route.lines.add(type=LinePrimitive.LINE_STRIP, thickness=3.0, scale_invariant=True)
+        _pose_at(line, 0, 0, 0.05)
+        line.points.extend(_p(x, y) for x, y in path)
+        line.color.CopyFrom(_color(_ROUTE.get(behaviour, _ROUTE["go_to_destination"])))
+    up.entities.append(route)
+    if behaviour == "cover_cell" and len(path) >= 2:
+        swath = _entity(f"swath/{cell}", t_ns, cell=str(cell))
+        band = swath.lines.add(type=LinePrimitive.LINE_STRIP, thickness=2 * radius_m, scale_invariant=False)
+        _pose_at(band, 0, 0, 0.04)
+        band.points.extend(_p(x, y) for x, y in path)
+        band.color.CopyFrom(_color(_SWATH))
+        up.entities.append(swath)
+    return up
+
+
+def tf_msg(robot: str, x: float, y: float, qz: float, qw: float, t_ns: int) -> FrameTransforms:
+    """map -> ``<robot>/base_link`` at the robot's pose."""
+    m = FrameTransforms()
+    t = m.transforms.add(parent_frame_id="map", child_frame_id=base_frame(robot))
+    t.timestamp.CopyFrom(stamp(t_ns))
+    t.translation.x, t.translation.y = float(x), float(y)
+    t.rotation.z, t.rotation.w = float(qz), float(qw)
+    return m
+
+

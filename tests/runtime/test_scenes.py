@@ -1,0 +1,135 @@
+"""What Foxglove shows of a recorded mission: the grid, the map scene, the cups, the robot."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cuppe_runtime.replay import MissionLog, messages
+from cuppe_runtime.scenes import OCCUPANCY
+
+from .conftest import CUPPE, SmallMission
+from .netutil import free_endpoint, wait_for
+
+
+@pytest.fixture(scope="module")
+def by_key(small_mission: SmallMission) -> dict[str, list[tuple[int, object]]]:
+    out: dict[str, list[tuple[int, object]]] = {}
+    for k, t, m in messages(str(small_mission.log)):
+        out.setdefault(k, []).append((t, m))
+    return out
+
+
+def test_the_grid_is_the_map_bottom_up_at_the_mission_start(small_mission: SmallMission, by_key) -> None:  # type: ignore[no-untyped-def]
+    ((t, grid),) = by_key["cuppe/map/grid"]
+    assert t == by_key["cuppe/r1/pose"][0][0]
+    g = MissionLog.read(str(small_mission.log)).map()
+    assert g is not None
+    assert grid.frame_id == "map" and grid.column_count == g.width_px and grid.row_stride == g.width_px and grid.cell_stride == 1
+    assert grid.cell_size.x == grid.cell_size.y == g.resolution_m_per_px
+    assert (grid.pose.position.x, grid.pose.position.y, grid.pose.orientation.w) == (g.origin_m[0], g.origin_m[1], 1.0)
+    assert [f.name for f in grid.fields] == ["occupancy"]
+    occ = np.frombuffer(grid.data, np.uint8).reshape(g.height_px, g.width_px)
+    # grid row 0 is the bottom row of the image: the cell at world (x, y) is occ[row, col]
+    x, y = g.stations_m[0]
+    col, row = int((x - g.origin_m[0]) / g.resolution_m_per_px), int((y - g.origin_m[1]) / g.resolution_m_per_px)
+    assert occ[row, col] == OCCUPANCY["floor"]
+    assert occ[0, 0] == OCCUPANCY["wall"]  # the generated building has an outer wall
+    assert set(np.unique(occ)) <= set(OCCUPANCY.values())
+    assert (occ == OCCUPANCY["floor"]).sum() == g.free.sum()
+
+
+def test_the_map_scene_has_cells_soft_edges_road_map_and_stations(small_mission: SmallMission, by_key) -> None:  # type: ignore[no-untyped-def]
+    ((t, scene),) = by_key["cuppe/map/scene"]
+    assert t == by_key["cuppe/r1/pose"][0][0]
+    ids = [e.id for e in scene.entities]
+    g = MissionLog.read(str(small_mission.log)).map()
+    assert g is not None
+    assert ids == ["cells", "soft_edges", "road_map"] + [f"station/{i}" for i in range(len(g.stations_m))]
+    cells = scene.entities[0]
+    n_cells = int(dict((m.key, m.value) for m in cells.metadata)["cells"])
+    assert n_cells > 1 and len(cells.triangles[0].points) % 3 == 0 and len(cells.triangles[0].points) >= 3 * n_cells
+    soft = scene.entities[1]
+    assert len(soft.lines[0].points) == 2 * int(dict((m.key, m.value) for m in soft.metadata)["soft_edges"]) > 0
+    for e in scene.entities:
+        assert e.frame_id == "map"
+
+
+def test_a_collected_cup_leaves_the_scene_when_it_is_picked_up(by_key) -> None:  # type: ignore[no-untyped-def]
+    cups_scene = by_key["cuppe/map/cups"]
+    events = [(t, m) for t, m in by_key["cuppe/r1/cups"]]
+    collected = [(t, m.cup_id) for t, m in events if m.kind == m.COLLECTED]
+    unreachable = {m.cup_id for _, m in events if m.kind == m.UNREACHABLE}
+    assert len(collected) > 0 and len(cups_scene) == 1 + len(collected)
+    first_t, first = cups_scene[0]
+    everything = {e.id for e in first.entities}
+    assert first_t == by_key["cuppe/r1/pose"][0][0] and not first.deletions
+    assert everything == {f"cup/{c}" for c in set(c for _, c in collected) | unreachable}
+    on_floor = set(everything)
+    for (t, cup), (ts, msg) in zip(collected, cups_scene[1:]):
+        assert ts == t
+        assert [(d.type, d.id) for d in msg.deletions] == [(0, f"cup/{cup}")]  # MATCHING_ID
+        on_floor.discard(f"cup/{cup}")
+        assert {e.id for e in msg.entities} == on_floor
+    assert on_floor == {f"cup/{c}" for c in unreachable}
+
+
+def test_the_robot_frame_follows_the_poses_and_the_scene_follows_the_behaviour(by_key) -> None:  # type: ignore[no-untyped-def]
+    poses, tfs = by_key["cuppe/r1/pose"], by_key["cuppe/r1/tf"]
+    assert [t for t, _ in tfs] == [t for t, _ in poses]
+    for (_, p), (_, tf) in zip(poses, tfs):
+        (x,) = tf.transforms
+        assert (x.parent_frame_id, x.child_frame_id) == ("map", "r1/base_link")
+        assert (x.translation.x, x.translation.y, x.rotation.z, x.rotation.w) == (
+            p.pose.position.x, p.pose.position.y, p.pose.orientation.z, p.pose.orientation.w)
+    states = [(t, m) for t, m in by_key["cuppe/r1/state"] if m.behaviour != m.SELECT_DESTINATION]
+    scenes = by_key["cuppe/r1/scene"]
+    assert [t for t, _ in scenes] == [t for t, _ in states]
+    for (_, st), (_, sc) in zip(states, scenes):
+        ids = [e.id for e in sc.entities]
+        assert ids[:2] == ["body", "route"] and sc.entities[0].frame_id == "r1/base_link"
+        if st.behaviour == st.COVER_CELL:
+            assert ids[2:] == [f"swath/{st.cell}"] and len(sc.entities[2].lines[0].points) >= 2
+            assert sc.entities[2].lines[0].thickness == pytest.approx(0.8)
+        else:
+            assert ids[2:] == []
+        if st.behaviour == st.COVER_CELL:
+            assert len(sc.entities[1].lines) == 1
+        elif st.behaviour == st.DONE:
+            assert len(sc.entities[1].lines) == 0
+        else:  # a transit from where the robot already is has no line
+            assert len(sc.entities[1].lines) <= 1
+
+
+@pytest.mark.timeout(120)
+def test_a_recorder_that_starts_after_the_planner_gets_the_map(small_mission: SmallMission, tmp_path: Path) -> None:
+    from .test_replay import _alive
+
+    ep = free_endpoint()
+    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    planner = None
+    try:
+        time.sleep(0.3)
+        planner = subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wait_for(lambda: _alive(ep, "planner"), timeout_s=60, what="the planner in cuppe status")
+        time.sleep(0.5)
+        out = tmp_path / "late.mcap"
+        rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "-k", "cuppe/map/**"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        wait_for(lambda: _alive(ep, "recorder"), timeout_s=30, what="the recorder")
+        echo = subprocess.run([CUPPE, "echo", "cuppe/map/scene", "--count", "1", "--connect", ep], capture_output=True, text=True, timeout=30)
+        time.sleep(1.0)
+        rec.send_signal(signal.SIGINT)
+        assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
+    finally:
+        for p in (planner, router):
+            if p is not None:
+                p.terminate()
+                p.wait(timeout=30)
+    assert echo.returncode == 0 and '"key": "cuppe/map/scene"' in echo.stdout
+    keys = [k for k, _, _ in messages(str(out))]
+    assert sorted(keys) == ["cuppe/map/grid", "cuppe/map/scene"]
