@@ -50,13 +50,13 @@ OCCUPANCY = {"floor": 0, "elevator": 50, "wall": 100}
 """The values of the grid's ``occupancy`` field."""
 
 _SOFT = (1.0, 0.55, 0.0, 1.0)
-_ROAD = (0.24, 0.47, 0.67, 0.9)
+_ROAD = (0.55, 0.68, 0.85, 1.0)
 _STATION = (0.0, 0.35, 0.8, 1.0)
 _CUP = (0.16, 0.67, 0.16, 1.0)
 _CUP_UNREACHABLE = (0.86, 0.12, 0.12, 1.0)
 _BODY = (0.95, 0.75, 0.1, 1.0)
 _SWATH = (0.2, 0.5, 1.0, 0.25)
-_ROUTE = {"go_to_destination": (0.7, 0.0, 0.8, 1.0), "cover_cell": (0.08, 0.31, 0.59, 1.0), "unload": (0.85, 0.1, 0.1, 1.0)}
+_ROUTE = {"go_to_destination": (0.55, 0.0, 0.85, 1.0), "cover_cell": (0.85, 0.0, 0.45, 1.0), "unload": (0.9, 0.1, 0.1, 1.0)}
 
 
 def base_frame(robot: str) -> str:
@@ -135,7 +135,7 @@ def map_scene_msg(plan: Plan, t_ns: int) -> SceneUpdate:
         line.points.extend([_p(*e.a), _p(*e.b)])
     up.entities.append(soft)
     road = _entity("road_map", t_ns)
-    line = road.lines.add(type=LinePrimitive.LINE_LIST, thickness=2.0, scale_invariant=True)
+    line = road.lines.add(type=LinePrimitive.LINE_LIST, thickness=1.0, scale_invariant=True)
     _pose_at(line, 0, 0, 0.03)
     line.color.CopyFrom(_color(_ROAD))
     for c in dec.cells:
@@ -147,9 +147,9 @@ def map_scene_msg(plan: Plan, t_ns: int) -> SceneUpdate:
     for i, (x, y) in enumerate(plan.grid.stations_m):
         st = _entity(f"station/{i}", t_ns, kind="unload station")
         cyl = st.cylinders.add()
-        _pose_at(cyl, x, y, 0.25)
+        _pose_at(cyl, x, y, 0.1)  # lower than the robot's body, which parks on it
         cyl.size.x = cyl.size.y = 1.0
-        cyl.size.z = 0.5
+        cyl.size.z = 0.2
         cyl.bottom_scale = cyl.top_scale = 1.0
         cyl.color.CopyFrom(_color(_STATION))
         up.entities.append(st)

@@ -13,7 +13,7 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli import echo, info, make_map, mission, plan, planner, record, recover, replay, router, scanner, status, stepper
+from cuppe_runtime.cli import echo, info, make_map, mission, plan, planner, record, recover, replay, router, scanner, snapshot, status, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 
@@ -30,6 +30,7 @@ COMMANDS: dict[str, ModuleType] = {
     "record": record,
     "replay": replay,
     "recover": recover,
+    "snapshot": snapshot,
     "info": info,
     "echo": echo,
     "status": status,

@@ -133,3 +133,30 @@ def test_a_recorder_that_starts_after_the_planner_gets_the_map(small_mission: Sm
     assert echo.returncode == 0 and '"key": "cuppe/map/scene"' in echo.stdout
     keys = [k for k, _, _ in messages(str(out))]
     assert sorted(keys) == ["cuppe/map/grid", "cuppe/map/scene"]
+
+
+def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: SmallMission, by_key, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from cuppe_runtime.snapshot import draw_snapshot, read_snapshot
+
+    log = str(small_mission.log)
+    end = read_snapshot(log)
+    unreachable = {m.cup_id for _, m in by_key["cuppe/r1/cups"] if m.kind == m.UNREACHABLE}
+    assert {eid for key, eid in end.entities if key == "cuppe/map/cups"} == {f"cup/{c}" for c in unreachable}
+    covered = {m.cell for _, m in by_key["cuppe/r1/state"] if m.behaviour == m.COVER_CELL}
+    assert {eid for key, eid in end.entities if eid.startswith("swath/")} == {f"swath/{c}" for c in covered}
+    last = by_key["cuppe/r1/pose"][-1][1].pose.position
+    assert end.base is not None and end.base[:2] == (last.x, last.y)
+    start = read_snapshot(log, at_s=0.0)
+    assert len([1 for key, _ in start.entities if key == "cuppe/map/cups"]) == len(by_key["cuppe/map/cups"][0][1].entities)
+    assert not any(eid.startswith("swath/") for _, eid in start.entities)
+    img = draw_snapshot(end, scale=2)
+    g = end.grid
+    h = len(g.data) // g.row_stride
+    assert img.shape[1] == 2 * g.column_count and img.shape[0] > 2 * h
+    col = int((last.x - g.pose.position.x) / g.cell_size.x * 2)
+    row = int((h - (last.y - g.pose.position.y) / g.cell_size.y) * 2)
+    assert tuple(img[row, col]) == (25, 191, 242)  # the body's yellow (BGR) where the robot ended
+    proc = subprocess.run([CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png"), "--at", "60"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.startswith(f"{tmp_path / 's.png'}: ") and (tmp_path / "s.png").stat().st_size > 1000
+    bad = subprocess.run([CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png")], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and bad.stderr.strip() == f"cuppe snapshot: error: {tmp_path / 's.png'}: exists; pass --force to overwrite it"

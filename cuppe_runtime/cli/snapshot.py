@@ -1,0 +1,47 @@
+"""``cuppe snapshot``: a PNG of what Foxglove's 3D panel shows at one moment of a log."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from cuppe_runtime.cli._args import check_output, nonneg_float
+from cuppe_runtime.errors import CuppeError
+
+SUMMARY = "a PNG of a log's scene at one moment (map, cells, cups, route, swath, robot)"
+DESCRIPTION = """\
+Draw, from the log alone, what Foxglove's 3D panel shows when the log has played up to --at
+seconds of log time (default: its end): the occupancy grid, the cells, soft edges, road map and
+stations, the cups still on the floor, the swath swept so far, the current route and the robot,
+with the mission state below."""
+EPILOG = """\
+examples:
+  cuppe snapshot run.mcap -o end.png
+  cuppe snapshot run.mcap -o first-hour.png --at 3600
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", metavar="LOG", help="an MCAP log")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
+    p.add_argument("--at", type=nonneg_float, default=None, metavar="SECONDS", help="seconds after the log's first message; default: the end")
+    p.add_argument("--robot", default="r1", metavar="NAME", help="the robot whose scene to draw")
+    p.add_argument("--scale", type=int, choices=(1, 2, 3, 4), default=None, help="pixels per map pixel (default: 2 up to 2,000 px wide, else 1)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+
+
+def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.render import write_png
+    from cuppe_runtime.snapshot import draw_snapshot, read_snapshot
+
+    if not args.output.lower().endswith(".png"):
+        raise CuppeError(f"{args.output}: the picture is a PNG; give the file a .png name")
+    check_output(args.output, args.force)
+    snap = read_snapshot(args.log, args.at, args.robot)
+    try:
+        write_png(args.output, draw_snapshot(snap, scale=args.scale))
+    except OSError as exc:
+        raise CuppeError(f"{args.output}: {exc}") from None
+    t = (snap.t_ns - snap.start_ns) / 1e9
+    print(f"{args.output}: {os.path.basename(args.log)} at {t:.1f} s of log time", flush=True)
+    return 0
