@@ -160,3 +160,30 @@ def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: Smal
     assert proc.returncode == 0 and proc.stdout.startswith(f"{tmp_path / 's.png'}: ") and (tmp_path / "s.png").stat().st_size > 1000
     bad = subprocess.run([CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png")], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and bad.stderr.strip() == f"cuppe snapshot: error: {tmp_path / 's.png'}: exists; pass --force to overwrite it"
+
+
+def test_the_foxglove_layout_shows_what_the_log_has(small_mission: SmallMission, by_key) -> None:  # type: ignore[no-untyped-def]
+    import json
+    import re
+
+    from cuppe_runtime import codec
+
+    layout = json.loads((Path(__file__).parents[2] / "foxglove" / "cuppe-layout.json").read_text())
+    panels = layout["configById"]
+
+    def leaves(node):  # type: ignore[no-untyped-def]
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+    assert {p.split("!")[0] for p in panels} == {"3D", "Plot", "StateTransitions", "Log", "RawMessages"}
+    three_d = panels["3D!cuppe"]
+    assert set(three_d["topics"]) <= set(by_key) and three_d["followTf"] == "r1/base_link"
+    assert three_d["topics"]["cuppe/map/grid"]["colorField"] == "occupancy"
+    paths = [p["value"] for cfg in panels.values() for p in cfg.get("paths", [])]
+    assert paths, "no plotted paths"
+    for value in paths:
+        topic, fieldname = re.fullmatch(r"([a-zA-Z0-9_/-]+)\.([a-z_]+)", value).groups()  # type: ignore[union-attr]
+        assert topic in by_key, value
+        desc = codec.message_class(type(by_key[topic][0][1]).DESCRIPTOR.full_name).DESCRIPTOR  # type: ignore[union-attr]
+        assert fieldname in desc.fields_by_name, value
+    assert panels["Log!log"]["topicToRender"] in by_key and panels["RawMessages!summary"]["topicPath"] in by_key
