@@ -13,7 +13,7 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli import echo, info, make_map, mission, plan, planner, record, recover, replay, router, scanner, snapshot, status, stepper
+from cuppe_runtime.cli import echo, foxglove, info, make_map, mission, plan, planner, record, recover, replay, router, scanner, snapshot, status, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 
@@ -34,6 +34,7 @@ COMMANDS: dict[str, ModuleType] = {
     "info": info,
     "echo": echo,
     "status": status,
+    "foxglove": foxglove,
 }
 
 

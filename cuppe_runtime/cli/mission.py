@@ -41,6 +41,7 @@ examples:
   cuppe mission                                  the bundled institute map
   cuppe mission --map building.pgm --task cups --tray 10 --json summary.json
   cuppe mission --realtime 120                   two minutes of mission per second
+  cuppe mission --foxglove --realtime 30         watch it in the Foxglove app (ws://127.0.0.1:8765)
 """
 
 WORKERS = ("planner", "scanner", "stepper")
@@ -59,6 +60,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     p.add_argument("--startup-timeout", type=positive_float, default=60.0, metavar="S", help="seconds to wait for the workers to come up (> 0)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    g = p.add_argument_group("live view")
+    g.add_argument("--foxglove", action="store_true",
+                   help="also serve the mission to the Foxglove app (cuppe foxglove: WebSocket on loopback); try it with --realtime")
+    from cuppe_runtime.cli.foxglove import add_bridge_arguments
+
+    add_bridge_arguments(g, prefix="")
 
 
 def _free_port() -> int:
@@ -107,6 +114,8 @@ def main(args: argparse.Namespace) -> int:
     plan_opts = plan_options(args)
     mission_opts = mission_options(args)
     port = _free_port()
+    if args.foxglove and args.port == 0:
+        args.port = _free_port()  # chosen here, so that the launcher can say where to connect
     endpoint = f"tcp/127.0.0.1:{port}"
     log = _log_path(args.out, args.map)
     cuppe = _cuppe()
@@ -120,6 +129,7 @@ def main(args: argparse.Namespace) -> int:
                      "--meta", f"software=cuppe {__version__}"],
         "planner": [*cuppe, "planner", *_flags(args), *start, *connect],
         "scanner": [*cuppe, "scanner", "--map", args.map, *connect],
+        "foxglove": [*cuppe, "foxglove", "--port", str(args.port), "--host", args.host, *connect],
         "stepper": [*cuppe, "stepper", *_flags(args), "--robot", args.robot, "--sight", repr(args.sight), "--pickup", repr(args.pickup),
                     "--tray", str(args.tray), "--speed-kmh", repr(args.speed_kmh), "--unload-s", repr(args.unload_s),
                     "--realtime", repr(args.realtime), *start, *connect],
@@ -187,9 +197,13 @@ def main(args: argparse.Namespace) -> int:
 
                 # The recorder, planner and scanner start together; the stepper as soon as the
                 # recorder listens (it waits for the planner's plan itself, retrying its queries).
-                for name in ("recorder", "planner", "scanner"):
+                first = ["recorder", "foxglove"] if args.foxglove else ["recorder"]
+                for name in (*first, "planner", "scanner"):
                     start(name)
-                wait_up(["recorder"])
+                wait_up(first)
+                if args.foxglove:
+                    print(f"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://{args.host}:{args.port}",
+                          file=sys.stderr, flush=True)
                 start("stepper")
                 wait_up(["planner", "scanner"])
                 wall0 = time.monotonic()
@@ -197,7 +211,7 @@ def main(args: argparse.Namespace) -> int:
                 while procs["stepper"].poll() is None:
                     if interrupted.is_set():
                         raise KeyboardInterrupt
-                    for n in ("planner", "scanner", "recorder"):
+                    for n in ("planner", "scanner", "recorder", *(("foxglove",) if args.foxglove else ())):
                         if n == "recorder" and procs[n].poll() == 0:
                             continue  # --until-summary: it stops by itself once the summary is written
                         if procs[n].poll() is not None:
@@ -257,7 +271,7 @@ def _last_line(err: "IO[bytes] | None") -> str:
 
 def _stop_all(procs: "dict[str, subprocess.Popen[bytes]]") -> None:
     """Stepper first, then planner and scanner, the recorder last (it finishes the file)."""
-    for name in ("stepper", "planner", "scanner", "recorder"):
+    for name in ("stepper", "planner", "scanner", "foxglove", "recorder"):
         p = procs.get(name)
         if p is None or p.poll() is not None:
             continue

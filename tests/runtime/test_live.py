@@ -1,0 +1,117 @@
+"""The live view: `cuppe foxglove` serves the bus to a Foxglove WebSocket client."""
+
+from __future__ import annotations
+
+import base64
+import json
+import signal
+import struct
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from foxglove_schemas_protobuf.Grid_pb2 import Grid
+
+from .conftest import CUPPE, SmallMission
+from .netutil import free_endpoint, wait_for
+
+websocket = pytest.importorskip("websocket", reason="websocket-client is a test dependency (pip install -e '.[test]')")
+
+
+def _free_port() -> int:
+    return int(free_endpoint().rsplit(":", 1)[1])
+
+
+class FoxgloveClient:
+    """Just enough of the Foxglove WebSocket protocol: advertise, subscribe, message data."""
+
+    def __init__(self, port: int) -> None:
+        self.ws = websocket.create_connection(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"], timeout=30)
+        self.channels: dict[str, dict[str, Any]] = {}
+        self.subs: dict[int, str] = {}
+
+    def pump_until(self, done, timeout_s: float = 30) -> list[tuple[str, int, bytes]]:  # type: ignore[no-untyped-def]
+        got: list[tuple[str, int, bytes]] = []
+        deadline = time.monotonic() + timeout_s
+        while not done(got):
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out; channels {sorted(self.channels)}, got {[g[0] for g in got]}")
+            op, data = self.ws.recv_data()
+            if op == websocket.ABNF.OPCODE_TEXT:
+                msg = json.loads(data)
+                if msg["op"] == "advertise":
+                    for ch in msg["channels"]:
+                        self.channels[ch["topic"]] = ch
+            elif op == websocket.ABNF.OPCODE_BINARY and data[0] == 1:  # message data
+                sub, t = struct.unpack_from("<IQ", data, 1)
+                got.append((self.subs[sub], t, bytes(data[13:])))
+        return got
+
+    def subscribe(self, topic: str) -> None:
+        sid = len(self.subs) + 1
+        self.subs[sid] = topic
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": sid, "channelId": self.channels[topic]["id"]}]}))
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+@pytest.mark.timeout(120)
+def test_the_live_view_serves_the_map_to_a_client_that_comes_late(small_mission: SmallMission) -> None:
+    ep = free_endpoint()
+    port = _free_port()
+    procs: list[subprocess.Popen[str]] = []
+    client = None
+    try:
+        procs.append(subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True))
+        time.sleep(0.3)
+        procs.append(subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep, "--mission-start", "1000"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True))
+        from .test_replay import _alive
+
+        wait_for(lambda: _alive(ep, "planner"), timeout_s=60, what="the planner")
+        bridge = subprocess.Popen([CUPPE, "foxglove", "--port", str(port), "--connect", ep], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        procs.append(bridge)
+        wait_for(lambda: _alive(ep, "foxglove"), timeout_s=30, what="the bridge")
+        time.sleep(1.0)  # the bridge has the map by now; the client comes after it
+        client = FoxgloveClient(port)
+        client.pump_until(lambda _: {"cuppe/map/grid", "cuppe/map/scene"} <= set(client.channels))
+        ch = client.channels["cuppe/map/grid"]
+        assert (ch["encoding"], ch["schemaName"]) == ("protobuf", "foxglove.Grid")
+        assert base64.b64decode(ch["schema"])  # the FileDescriptorSet
+        client.subscribe("cuppe/map/grid")
+        ((topic, t, payload),) = client.pump_until(lambda got: len(got) >= 1)
+        grid = Grid()
+        grid.ParseFromString(payload)
+        assert topic == "cuppe/map/grid" and t == 1000
+        assert (grid.column_count, len(grid.data)) == (400, 400 * 200)
+    finally:
+        if client is not None:
+            client.close()
+        for p in reversed(procs):
+            p.send_signal(signal.SIGINT)
+            p.wait(timeout=30)
+    out = bridge.stdout.read() if bridge.stdout else ""
+    assert bridge.returncode == 0 and out.startswith("served ") and "1 sent again to late subscribers" in out, out
+
+
+def test_the_live_view_refuses_a_port_in_use(tmp_path: Path) -> None:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        ep = free_endpoint()
+        router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            time.sleep(0.3)
+            proc = subprocess.run([CUPPE, "foxglove", "--port", str(port), "--connect", ep], capture_output=True, text=True, timeout=60)
+        finally:
+            router.terminate()
+            router.wait(timeout=30)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"cuppe foxglove: error: --port {port}: cannot serve"), proc.stderr
