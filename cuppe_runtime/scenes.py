@@ -37,12 +37,15 @@ from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
-from cuppe_runtime.messages import stamp
+from google.protobuf.message import Message
+
+from cuppe_runtime.messages import cup_msg, log_msg, pose_msg, stamp, state_msg, summary_msg
 from planners.cells import EdgeKind
 from planners.maps import GridMap
+from planners.mission import CupEvent, MissionPlan, Pose, StateChange, Summary
 from planners.pipeline import Plan
 
-__all__ = ["grid_msg", "map_scene_msg", "cups_scene_msg", "robot_scene_msg", "tf_msg", "OCCUPANCY", "base_frame"]
+__all__ = ["grid_msg", "map_scene_msg", "cups_scene_msg", "robot_scene_msg", "tf_msg", "OCCUPANCY", "base_frame", "MissionMessages"]
 
 XY = tuple[float, float]
 
@@ -217,3 +220,56 @@ def tf_msg(robot: str, x: float, y: float, qz: float, qw: float, t_ns: int) -> F
     return m
 
 
+
+
+class MissionMessages:
+    """What the stepper publishes for each event of a mission: ``(topic, message, t_ns, cache)``
+    tuples, ``topic`` relative to ``cuppe/<robot>/`` (or ``map/...`` for ``cuppe/map/...``).
+
+    Pure: the same events give the same messages, which is what the golden logs check without a
+    bus. ``cache`` > 0 marks the topics whose latest sample late joiners need.
+    """
+
+    def __init__(self, plan: MissionPlan, *, robot: str, tray: int, radius_m: float, map_name: str, task: str, start_ns: int) -> None:
+        self.plan = plan
+        self.robot, self.tray, self.radius_m = robot, tray, radius_m
+        self.map_name, self.task, self.start_ns = map_name, task, start_ns
+        self.on_floor = list(range(len(plan.cups)))
+
+    def t_ns(self, t_s: float) -> int:
+        return self.start_ns + int(round(t_s * 1e9))
+
+    def _cups(self, t_ns: int, picked: int | None = None) -> tuple[str, Message, int, int]:
+        return ("map/cups", cups_scene_msg(self.plan.cups, self.plan.cups_reachable, self.on_floor, t_ns, picked), t_ns, 1)
+
+    def start(self) -> list[tuple[str, Message, int, int]]:
+        t = self.start_ns
+        text = f"mission on {self.map_name}: {len(self.plan.order)} cells, {len(self.plan.cups)} cups"
+        return [("log", log_msg(text, t), t, 0), self._cups(t)]
+
+    def stopped(self, t_s: float) -> list[tuple[str, Message, int, int]]:
+        t = self.t_ns(t_s)
+        return [("log", log_msg("stopped before the end", t, level=3), t, 0)]
+
+    def of(self, ev: object) -> list[tuple[str, Message, int, int]]:
+        t = self.t_ns(ev.t_s)  # type: ignore[attr-defined]
+        robot = self.robot
+        if isinstance(ev, Pose):
+            pm = pose_msg(ev, t)
+            q = pm.pose.orientation
+            return [("pose", pm, t, 0), ("tf", tf_msg(robot, ev.x, ev.y, q.z, q.w, t), t, 0)]
+        if isinstance(ev, CupEvent):
+            out: list[tuple[str, Message, int, int]] = [("cups", cup_msg(ev, t, robot), t, 0)]
+            if ev.kind == "collected":
+                self.on_floor.remove(ev.cup)
+                out.append(self._cups(t, ev.cup))
+            return out
+        if isinstance(ev, StateChange):
+            out = [("state", state_msg(ev, t, robot, self.tray), t, 0)]
+            if ev.behaviour != "select_destination":  # the destination follows at the same time
+                out.append(("scene", robot_scene_msg(robot, self.radius_m, ev.behaviour, ev.path, t, ev.cell), t, 1))
+            out.append(("log", log_msg(f"{ev.behaviour} cell {ev.cell}", t), t, 0))
+            return out
+        if isinstance(ev, Summary):
+            return [("summary", summary_msg(ev, t, robot, self.map_name, self.task), t, 0)]
+        return []

@@ -20,37 +20,28 @@ import threading
 import time
 import uuid
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from cuppe_runtime.bus import Bus
 from cuppe_runtime.errors import CuppeError
 from cuppe_runtime.messages import (
-    cup_msg,
-    log_msg,
     mission_plan_from_msg,
     plan_msg,
-    pose_msg,
     route_from_msg,
     route_msg,
     scan_reply,
     seen_from_reply,
-    state_msg,
-    summary_msg,
 )
-from cuppe_runtime.scenes import cups_scene_msg, grid_msg, map_scene_msg, robot_scene_msg, tf_msg
+from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.cspace import build_cspace
 from planners.errors import RouteError
 from planners.maps import GridMap, load_map, map_files
 from planners.mission import (
     CoverageJudge,
-    CupEvent,
     GridCupSensor,
     MissionOptions,
     MissionPlan,
-    Pose,
     SeenCup,
-    StateChange,
-    Summary,
     run_mission,
 )
 from planners.pipeline import PlanOptions, plan
@@ -295,46 +286,23 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     out = Publishers(bus, config.robot)
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     wall0 = time.monotonic()
-    robot = config.robot
-    cap = config.mission.tray
-    map_name = os.path.basename(config.map_path)
-    radius = config.plan.robot_radius_m
-    on_floor = list(range(len(mission.cups)))
+    stream = MissionMessages(mission, robot=config.robot, tray=config.mission.tray, radius_m=config.plan.robot_radius_m,
+                             map_name=os.path.basename(config.map_path), task=config.plan.task, start_ns=start_ns)
 
-    def cups_scene(t_ns: int, picked: int | None = None) -> None:
-        msg = cups_scene_msg(mission.cups, mission.cups_reachable, on_floor, t_ns, picked)
-        out.put("map/cups", "foxglove.SceneUpdate", msg.SerializeToString(), t_ns, cache=1)
+    def put(msgs: list[tuple[str, Any, int, int]]) -> None:
+        for topic, msg, t_ns, cache in msgs:
+            out.put(topic, msg.DESCRIPTOR.full_name, msg.SerializeToString(), t_ns, cache=cache)
 
-    out.put("log", "foxglove.Log", log_msg(f"mission on {map_name}: {len(mission.order)} cells, {len(mission.cups)} cups", start_ns).SerializeToString(), start_ns)
-    cups_scene(start_ns)
+    put(stream.start())
     for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):
         if stop.is_set():
-            t_ns = start_ns + int(round(getattr(ev, "t_s", 0.0) * 1e9))
-            out.put("log", "foxglove.Log", log_msg("stopped before the end", t_ns, level=3).SerializeToString(), t_ns)
+            put(stream.stopped(getattr(ev, "t_s", 0.0)))
             return 1
-        t_ns = start_ns + int(round(ev.t_s * 1e9))  # type: ignore[attr-defined]
         if config.realtime > 0:
             delay = wall0 + ev.t_s / config.realtime - time.monotonic()  # type: ignore[attr-defined]
             if delay > 0:
                 stop.wait(delay)
-        if isinstance(ev, Pose):
-            pm = pose_msg(ev, t_ns)
-            out.put("pose", "foxglove.PoseInFrame", pm.SerializeToString(), t_ns)
-            q = pm.pose.orientation
-            out.put("tf", "foxglove.FrameTransforms", tf_msg(robot, ev.x, ev.y, q.z, q.w, t_ns).SerializeToString(), t_ns)
-        elif isinstance(ev, CupEvent):
-            out.put("cups", "cuppe.v1.CupEvent", cup_msg(ev, t_ns, robot).SerializeToString(), t_ns)
-            if ev.kind == "collected":
-                on_floor.remove(ev.cup)
-                cups_scene(t_ns, ev.cup)
-        elif isinstance(ev, StateChange):
-            out.put("state", "cuppe.v1.MissionState", state_msg(ev, t_ns, robot, cap).SerializeToString(), t_ns)
-            if ev.behaviour != "select_destination":  # the destination follows at the same time
-                scene = robot_scene_msg(robot, radius, ev.behaviour, ev.path, t_ns, ev.cell)
-                out.put("scene", "foxglove.SceneUpdate", scene.SerializeToString(), t_ns, cache=1)
-            out.put("log", "foxglove.Log", log_msg(f"{ev.behaviour} cell {ev.cell}", t_ns).SerializeToString(), t_ns)
-        elif isinstance(ev, Summary):
-            out.put("summary", "cuppe.v1.MissionSummary", summary_msg(ev, t_ns, robot, map_name, config.plan.task).SerializeToString(), t_ns)
+        put(stream.of(ev))
         if on_event is not None:
             on_event(ev)
     return 0

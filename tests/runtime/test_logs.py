@@ -4,7 +4,6 @@ the log carries, and the pytest plugin."""
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import subprocess
 from pathlib import Path

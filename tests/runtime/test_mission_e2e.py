@@ -15,8 +15,7 @@ from mcap.reader import make_reader
 import cuppe_maps
 from cuppe_runtime import codec
 from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
-from planners.buildings import generate_building
-from planners.maps import load_map, write_pgm
+from planners.maps import load_map
 from planners.mission import CoverageJudge, CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
 from planners.pipeline import plan
 
