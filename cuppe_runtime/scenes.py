@@ -31,6 +31,7 @@ from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.Grid_pb2 import Grid
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
@@ -249,7 +250,7 @@ class MissionMessages:
 
     def stopped(self, t_s: float) -> list[tuple[str, Message, int, int]]:
         t = self.t_ns(t_s)
-        return [("log", log_msg("stopped before the end", t, level=3), t, 0)]
+        return [("log", log_msg("stopped before the end", t, level=Log.WARNING), t, 0)]
 
     def of(self, ev: object) -> list[tuple[str, Message, int, int]]:
         t = self.t_ns(ev.t_s)  # type: ignore[attr-defined]
@@ -263,6 +264,9 @@ class MissionMessages:
             if ev.kind == "collected":
                 self.on_floor.remove(ev.cup)
                 out.append(self._cups(t, ev.cup))
+            elif ev.kind == "unreachable":
+                text = f"cup {ev.cup} at ({ev.x:.2f}, {ev.y:.2f}) m cannot be reached: reported, not collected"
+                out.append(("log", log_msg(text, t, level=Log.WARNING), t, 0))
             return out
         if isinstance(ev, StateChange):
             out = [("state", state_msg(ev, t, robot, self.tray), t, 0)]

@@ -10,7 +10,8 @@ reads every message (chunk CRCs checked), attachment and metadata record, and wh
 equal what the Python side says the file holds: messages per topic, the total, the schemas, the
 attachment and metadata names, and the first and last log time.
 
-The logs: the one ``cuppe mission`` writes (the ``small_mission`` fixture), one written by the
+The logs: the one ``cuppe mission`` writes (the ``small_mission`` fixture) and the golden logs,
+one written by the
 recorder's :class:`~cuppe_runtime.recorder.McapSink` directly (protobuf with and without the
 project's attachment, text without a schema, the map's attachments; and one with no message at
 all), and two rebuilt by :func:`~cuppe_runtime.recover.recover` from copies of the mission log cut
@@ -186,11 +187,14 @@ def sorted_names(found: dict[str, Any]) -> dict[str, Any]:
 
 
 def test_the_logs_the_tests_write_are_read_by_mcap_core(node_reader: NodeReader, small_mission: SmallMission) -> None:
-    log = small_mission.log
-    found = node_reader.read(log)[str(log)]
-    expected = python_view(log)
-    assert expected["messages"] > 0 and expected["attachments"] and "cuppe.recorder" in expected["metadata"]
-    assert sorted_names(found) == expected
+    golden = sorted((Path(__file__).parents[1] / "data" / "golden").glob("*.mcap"))
+    assert golden
+    logs = [small_mission.log, *golden]
+    found = node_reader.read(*logs)
+    for log in logs:
+        expected = python_view(log)
+        assert expected["messages"] > 0 and expected["attachments"] and "cuppe.recorder" in expected["metadata"]
+        assert sorted_names(found[str(log)]) == expected, log
 
 
 def _sink_log(path: Path, samples: list[Received], *, with_map: bool) -> None:

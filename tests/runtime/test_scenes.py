@@ -187,3 +187,13 @@ def test_the_foxglove_layout_shows_what_the_log_has(small_mission: SmallMission,
         desc = codec.message_class(type(by_key[topic][0][1]).DESCRIPTOR.full_name).DESCRIPTOR  # type: ignore[union-attr]
         assert fieldname in desc.fields_by_name, value
     assert panels["Log!log"]["topicToRender"] in by_key and panels["RawMessages!summary"]["topicPath"] in by_key
+
+
+def test_unreachable_cups_are_warnings_in_the_log(by_key) -> None:  # type: ignore[no-untyped-def]
+    unreachable = [(t, m.cup_id) for t, m in by_key["cuppe/r1/cups"] if m.kind == m.UNREACHABLE]
+    warnings = [(t, m.message) for t, m in by_key["cuppe/r1/log"] if m.level == m.WARNING]
+    assert unreachable
+    assert [(t, msg.split(" at ")[0]) for t, msg in warnings] == [(t, f"cup {c}") for t, c in unreachable]
+    assert all(msg.endswith("cannot be reached: reported, not collected") for _, msg in warnings)
+    infos = [m.message for _, m in by_key["cuppe/r1/log"] if m.level == m.INFO]
+    assert infos[0].startswith("mission on small.pgm: ") and infos[-1] == "done cell -1"
