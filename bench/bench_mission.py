@@ -23,32 +23,36 @@ from planners.maps import write_pgm
 from _common import write_results
 
 INPROC = r'''
-import sys, time
+import os, sys, time
 from mcap.writer import Writer, CompressionType
 from cuppe_runtime import codec
-from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
+from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.maps import load_map
 from planners.pipeline import plan
 from planners.mission import *
 path, out = sys.argv[1], sys.argv[2]
 grid = load_map(path)
+start = time.time_ns()
 p = plan(grid)
 mp = MissionPlan.from_plan(p)
-start = time.time_ns()
+stream = MissionMessages(mp, robot="r1", tray=20, radius_m=0.4, map_name=os.path.basename(path), task="sweep", start_ns=start)
 with open(out, "wb") as f:
     w = Writer(f, compression=CompressionType.ZSTD); w.start()
     chans = {}
-    def put(topic, name, msg, t):
+    def put(topic, msg, t):
         if topic not in chans:
+            name = msg.DESCRIPTOR.full_name
             sid = w.register_schema(name, "protobuf", codec.file_descriptor_set(name))
             chans[topic] = w.register_channel(topic, "protobuf", sid)
         w.add_message(chans[topic], log_time=t, data=msg.SerializeToString(), publish_time=t)
+    def put_all(msgs):
+        for topic, msg, t, _ in msgs:
+            put(f"cuppe/{topic}" if "/" in topic else f"cuppe/r1/{topic}", msg, t)
+    put("cuppe/map/grid", grid_msg(grid, start), start)
+    put("cuppe/map/scene", map_scene_msg(p, start), start)
+    put_all(stream.start())
     for e in run_mission(mp, LocalRoutes(p.roadmap), GridCupSensor(grid), coverage=CoverageJudge(p.cspace)):
-        t = start + round(e.t_s * 1e9)
-        if isinstance(e, Pose): put("cuppe/r1/pose", "foxglove.PoseInFrame", pose_msg(e, t), t)
-        elif isinstance(e, CupEvent): put("cuppe/r1/cups", "cuppe.v1.CupEvent", cup_msg(e, t, "r1"), t)
-        elif isinstance(e, StateChange): put("cuppe/r1/state", "cuppe.v1.MissionState", state_msg(e, t, "r1", 20), t)
-        elif isinstance(e, Summary): put("cuppe/r1/summary", "cuppe.v1.MissionSummary", summary_msg(e, t, "r1", path, "sweep"), t)
+        put_all(stream.of(e))
     w.finish()
 '''
 

@@ -24,6 +24,7 @@ current cell's swath is drawn until playback passes the next ones.
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -236,6 +237,8 @@ class MissionMessages:
         self.robot, self.tray, self.radius_m = robot, tray, radius_m
         self.map_name, self.task, self.start_ns = map_name, task, start_ns
         self.on_floor = list(range(len(plan.cups)))
+        self._last: tuple[Pose, int, float | None] | None = None
+        """The last pose, its log time, the speed of the step that reached it; its transform not sent yet."""
 
     def t_ns(self, t_s: float) -> int:
         return self.start_ns + int(round(t_s * 1e9))
@@ -257,8 +260,7 @@ class MissionMessages:
         robot = self.robot
         if isinstance(ev, Pose):
             pm = pose_msg(ev, t)
-            q = pm.pose.orientation
-            return [("pose", pm, t, 0), ("tf", tf_msg(robot, ev.x, ev.y, q.z, q.w, t), t, 0)]
+            return [("pose", pm, t, 0), *self._transform(ev, t)]
         if isinstance(ev, CupEvent):
             out: list[tuple[str, Message, int, int]] = [("cups", cup_msg(ev, t, robot), t, 0)]
             if ev.kind == "collected":
@@ -275,5 +277,36 @@ class MissionMessages:
             out.append(("log", log_msg(f"{ev.behaviour} cell {ev.cell}", t), t, 0))
             return out
         if isinstance(ev, Summary):
-            return [("summary", summary_msg(ev, t, robot, self.map_name, self.task), t, 0)]
+            return [*self._flush(), ("summary", summary_msg(ev, t, robot, self.map_name, self.task), t, 0)]
         return []
+
+    def _tf(self, p: Pose, t: int) -> tuple[str, Message, int, int]:
+        return ("tf", tf_msg(self.robot, p.x, p.y, math.sin(p.yaw / 2), math.cos(p.yaw / 2), t), t, 0)
+
+    def _transform(self, p: Pose, t: int) -> list[tuple[str, Message, int, int]]:
+        """The robot frame's transforms, only where the motion changes: the first pose, and a pose
+        where the robot turns or changes speed (stops, waits), sent when the next pose shows it.
+        Foxglove interpolates between transforms, which is exact on the straight, uniform
+        stretches between them; a transform at every pose would double the mission's messages."""
+        last, self._last = self._last, None
+        if last is None:
+            self._last = (p, t, None)
+            return [self._tf(p, t)]
+        lp, lt, lspeed = last
+        dt = (t - lt) / 1e9
+        speed = math.hypot(p.x - lp.x, p.y - lp.y) / dt if dt > 0 else math.inf
+        out = []
+        if lspeed is not None and (p.yaw != lp.yaw or not math.isclose(speed, lspeed, rel_tol=1e-6, abs_tol=1e-9)):
+            out.append(self._tf(lp, lt))
+            if lspeed > 0 and speed < lspeed:  # it waited at lp (unloading): it leaves when the step begins
+                leave = t - math.ceil(math.hypot(p.x - lp.x, p.y - lp.y) / lspeed * 1e9)
+                if leave > lt:
+                    out.append(self._tf(lp, leave))
+                    speed = lspeed
+        self._last = (p, t, speed)
+        return out
+
+    def _flush(self) -> list[tuple[str, Message, int, int]]:
+        """The last pose's transform (the mission ends there)."""
+        last, self._last = self._last, None
+        return [self._tf(last[0], last[1])] if last is not None and last[2] is not None else []

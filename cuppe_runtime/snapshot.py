@@ -1,7 +1,8 @@
 """A top-down picture of a recorded mission at one moment, drawn from the log alone.
 
 It reads what Foxglove's 3D panel reads (:mod:`cuppe_runtime.scenes`): the grid, the map scene,
-the cups scene, the robot's scenes and its transforms, applies them in log-time order up to the
+the cups scene, the robot's scenes, and places the robot's frame at its latest pose (where
+Foxglove's interpolation of the transforms puts it), applies them in log-time order up to the
 moment asked for (entity ids replace, deletions delete, as Foxglove does when a log plays from its
 start), and draws the result with OpenCV, with the mission state in a band below. Used for the
 README's picture and by ``cuppe snapshot``; a check, too, that the scene messages say what the map
@@ -35,14 +36,14 @@ class Snapshot:
     entities: dict[tuple[str, str], Any] = field(default_factory=dict)
     """(key, entity id) -> the latest ``foxglove.SceneEntity``."""
     base: tuple[float, float, float] | None = None
-    """The robot frame's x, y, yaw from the latest transform."""
+    """The robot frame's x, y, yaw: the latest pose (where Foxglove's interpolated transform puts it)."""
     state: Any = None
     """The latest ``cuppe.v1.MissionState``."""
 
 
 def read_snapshot(path: str, at_s: float | None = None, robot: str = "r1") -> Snapshot:
     """Apply the log's scene messages up to ``at_s`` seconds after its first message (None: the end)."""
-    keys = ["cuppe/map/grid", "cuppe/map/scene", "cuppe/map/cups", f"cuppe/{robot}/scene", f"cuppe/{robot}/tf", f"cuppe/{robot}/state"]
+    keys = ["cuppe/map/grid", "cuppe/map/scene", "cuppe/map/cups", f"cuppe/{robot}/scene", f"cuppe/{robot}/pose", f"cuppe/{robot}/state"]
     snap: Snapshot | None = None
     until: int | None = None
     for key, t, m in messages(path, keys):
@@ -64,11 +65,9 @@ def read_snapshot(path: str, at_s: float | None = None, robot: str = "r1") -> Sn
                     snap.entities.pop((key, d.id), None)
             for e in m.entities:
                 snap.entities[(key, e.id)] = e
-        elif kind == "tf":
-            for tr in m.transforms:
-                if tr.child_frame_id == f"{robot}/base_link":
-                    q = tr.rotation
-                    snap.base = (tr.translation.x, tr.translation.y, 2.0 * math.atan2(q.z, q.w))
+        elif kind == "pose":
+            q = m.pose.orientation
+            snap.base = (m.pose.position.x, m.pose.position.y, 2.0 * math.atan2(q.z, q.w))
         else:
             snap.state = m
     if snap is None or snap.grid is None:

@@ -115,3 +115,37 @@ def test_the_live_view_refuses_a_port_in_use(tmp_path: Path) -> None:
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"cuppe foxglove: error: --port {port}: cannot serve"), proc.stderr
+
+
+@pytest.mark.timeout(180)
+def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: SmallMission, tmp_path: Path) -> None:
+    port = _free_port()
+    mission = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--out", str(tmp_path), "--tray", "3", "-q",
+                                "--foxglove", "--port", str(port), "--realtime", "20"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    client = None
+    try:
+        def connected() -> bool:
+            nonlocal client
+            try:
+                client = FoxgloveClient(port)
+                return True
+            except OSError:
+                return mission.poll() is not None
+        wait_for(connected, timeout_s=60, what="the live view's WebSocket")
+        assert client is not None, mission.stderr.read() if mission.stderr else ""
+        client.pump_until(lambda _: "cuppe/r1/pose" in client.channels and "cuppe/map/grid" in client.channels)
+        client.subscribe("cuppe/r1/pose")
+        client.subscribe("cuppe/map/grid")
+        got = client.pump_until(lambda got: {"cuppe/r1/pose", "cuppe/map/grid"} <= {k for k, _, _ in got})
+        poses = [t for k, t, _ in got if k == "cuppe/r1/pose"]
+        assert poses == sorted(poses)
+    finally:
+        if client is not None:
+            client.close()
+        mission.send_signal(signal.SIGINT)
+        out, err = mission.communicate(timeout=60)
+    assert mission.returncode == 130, err
+    assert f"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://127.0.0.1:{port}" in err
+    log = Path(out.strip().splitlines()[-1])
+    assert log.exists()

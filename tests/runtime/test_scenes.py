@@ -79,14 +79,53 @@ def test_a_collected_cup_leaves_the_scene_when_it_is_picked_up(by_key) -> None: 
     assert on_floor == {f"cup/{c}" for c in unreachable}
 
 
+def _interpolated(tfs, t_p):  # type: ignore[no-untyped-def]
+    """Where linear interpolation of the transforms (as Foxglove does) puts the robot at times ``t_p``."""
+    t_tf = np.array([t for t, _ in tfs])
+    xy_tf = np.array([(m.transforms[0].translation.x, m.transforms[0].translation.y) for _, m in tfs])
+    i = np.clip(np.searchsorted(t_tf, t_p, side="right") - 1, 0, len(t_tf) - 2)
+    f = np.where(t_tf[i + 1] > t_tf[i], (t_p - t_tf[i]) / np.maximum(t_tf[i + 1] - t_tf[i], 1), 0.0)[:, None]
+    return xy_tf[i] + np.clip(f, 0.0, 1.0) * (xy_tf[i + 1] - xy_tf[i])
+
+
+def _assert_transforms_interpolate_to_the_poses(poses, tfs) -> None:  # type: ignore[no-untyped-def]
+    # Transforms only where the motion changes; Foxglove interpolates between them, and that puts
+    # the robot at every recorded pose.
+    assert 2 <= len(tfs) < len(poses) // 2
+    t_tf = np.array([t for t, _ in tfs])
+    assert (np.diff(t_tf) >= 0).all() and t_tf[0] == poses[0][0] and t_tf[-1] == poses[-1][0]
+    t_p = np.array([t for t, _ in poses])
+    xy_p = np.array([(m.pose.position.x, m.pose.position.y) for _, m in poses])
+    assert np.abs(_interpolated(tfs, t_p) - xy_p).max() < 1e-6
+    # at a transform, the heading is the pose's
+    yaw_of = {t: 2 * np.arctan2(m.pose.orientation.z, m.pose.orientation.w) for t, m in poses}
+    for t, m in tfs:
+        if t in yaw_of:
+            q = m.transforms[0].rotation
+            assert abs(np.angle(np.exp(1j * (2 * np.arctan2(q.z, q.w) - yaw_of[t])))) < 1e-9
+
+
+def test_transforms_interpolate_to_the_poses_across_waits_at_stations() -> None:
+    golden = Path(__file__).parents[1] / "data" / "golden" / "cups-unload30.mcap"
+    assert MissionLog.read(str(golden)).options("mission_options")["unload_s"] == 30
+    poses = [(t, m) for _, t, m in messages(str(golden), "cuppe/r1/pose")]
+    tfs = [(t, m) for _, t, m in messages(str(golden), "cuppe/r1/tf")]
+    _assert_transforms_interpolate_to_the_poses(poses, tfs)
+    # While it unloads (30 s), the robot stays at the station: the cups are unloaded at the end of
+    # the wait, and there the interpolated frame is still where the last pose before it was.
+    unloaded = np.array(sorted({t for _, t, m in messages(str(golden), "cuppe/r1/cups") if m.kind == m.UNLOADED}))
+    t_p = np.array([t for t, _ in poses])
+    xy_p = np.array([(m.pose.position.x, m.pose.position.y) for _, m in poses])
+    before = xy_p[np.searchsorted(t_p, unloaded, side="right") - 1]
+    assert len(unloaded) >= 2 and np.abs(_interpolated(tfs, unloaded) - before).max() < 1e-6
+
+
 def test_the_robot_frame_follows_the_poses_and_the_scene_follows_the_behaviour(by_key) -> None:  # type: ignore[no-untyped-def]
     poses, tfs = by_key["cuppe/r1/pose"], by_key["cuppe/r1/tf"]
-    assert [t for t, _ in tfs] == [t for t, _ in poses]
-    for (_, p), (_, tf) in zip(poses, tfs):
+    for _, tf in tfs:
         (x,) = tf.transforms
         assert (x.parent_frame_id, x.child_frame_id) == ("map", "r1/base_link")
-        assert (x.translation.x, x.translation.y, x.rotation.z, x.rotation.w) == (
-            p.pose.position.x, p.pose.position.y, p.pose.orientation.z, p.pose.orientation.w)
+    _assert_transforms_interpolate_to_the_poses(poses, tfs)
     states = [(t, m) for t, m in by_key["cuppe/r1/state"] if m.behaviour != m.SELECT_DESTINATION]
     scenes = by_key["cuppe/r1/scene"]
     assert [t for t, _ in scenes] == [t for t, _ in states]
