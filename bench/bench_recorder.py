@@ -1,6 +1,9 @@
 """Benchmark of the recorder: a separate publisher process floods `cuppe record` through a router
 on loopback (CongestionControl.BLOCK); messages per second held, messages lost (sequence gaps
-and missing messages, counted in the finished file).
+and missing messages, counted in the finished file). Beside it, in the same run, the limits of
+the parts: zenoh from one Python process to another (the same publisher, a subscriber that only
+drains a FifoChannel and counts), and the mcap writer alone (pre-serialised bytes, zstd chunks of
+1 MB, as the recorder writes them).
 
     .venv/bin/python bench/bench_recorder.py [--messages 300000] [--size 100] [--runs 5]
 """
@@ -22,9 +25,9 @@ from _common import write_results
 PUBLISH = r'''
 import sys, time
 from cuppe_runtime.bus import ZenohOptions, open_bus
-endpoint, n, size = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+endpoint, n, size, waits_for = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
-    while not any("recorder" in k for k in bus.alive()):
+    while not any(waits_for in k for k in bus.alive()):
         time.sleep(0.05)
     pub = bus.publisher("cuppe/bench/flood", "foxglove.Log")
     data = b"x" * size
@@ -55,7 +58,7 @@ def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
         time.sleep(0.5)
         rec = subprocess.Popen([cuppe, "record", "-o", out, "-k", "cuppe/bench/**", "--until-summary", "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         t0 = time.perf_counter()
-        pub = subprocess.run([sys.executable, "-c", PUBLISH, ep, str(n), str(size)], capture_output=True, text=True, check=True)
+        pub = subprocess.run([sys.executable, "-c", PUBLISH, ep, str(n), str(size), "recorder"], capture_output=True, text=True, check=True)
         publish_s = float(pub.stdout.strip())
         rec.wait(timeout=300)
         total_s = time.perf_counter() - t0
@@ -67,6 +70,60 @@ def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
         got = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic == "cuppe/bench/flood")
     # With CongestionControl.BLOCK the publisher goes only as fast as the recorder takes samples in.
     return {"published_msg_s": n / publish_s, "recorded": got, "lost": n - got, "publish_s": publish_s, "total_s": total_s}
+
+
+SINK = r'''
+import sys, time
+from cuppe_runtime.bus import ZenohOptions, open_bus
+endpoint, n = sys.argv[1], int(sys.argv[2])
+with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
+    ch = bus.channel("cuppe/bench/flood")
+    bus.token("cuppe/alive/sink/0")
+    got, t0 = 0, None
+    while got < n:
+        s = ch.try_recv()
+        if s is None:
+            time.sleep(0.0005)
+            continue
+        if t0 is None:
+            t0 = time.perf_counter()
+        got += 1
+    print((n - 1) / (time.perf_counter() - t0))
+'''
+
+
+def zenoh_limit(n: int, size: int) -> float:
+    """Messages per second from one Python process to another: a FifoChannel drained in a loop."""
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    cuppe = str(Path(sys.executable).with_name("cuppe"))
+    router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.5)
+        sink = subprocess.Popen([sys.executable, "-c", SINK, ep, str(n)], stdout=subprocess.PIPE, text=True)
+        subprocess.run([sys.executable, "-c", PUBLISH, ep, str(n), str(size), "sink"], capture_output=True, text=True, check=True)
+        out, _ = sink.communicate(timeout=300)
+        return float(out.strip())
+    finally:
+        router.terminate()
+        router.wait()
+
+
+def mcap_limit(n: int, size: int) -> float:
+    """Messages per second of the mcap writer alone, pre-serialised bytes, zstd, 1 MB chunks."""
+    import io
+
+    from mcap.writer import CompressionType, Writer
+
+    w = Writer(io.BytesIO(), compression=CompressionType.ZSTD, chunk_size=1024 * 1024)
+    w.start()
+    cid = w.register_channel("cuppe/bench/flood", "application/octet-stream", 0)
+    data = b"x" * size
+    t0 = time.perf_counter()
+    for i in range(n):
+        w.add_message(cid, log_time=i, data=data, publish_time=i, sequence=i)
+    w.finish()
+    return n / (time.perf_counter() - t0)
 
 
 def main() -> int:
@@ -82,13 +139,17 @@ def main() -> int:
         for size in args.size or [100, 10_000]:
             n = args.messages if size <= 1000 else max(args.messages // 10, 1000)
             runs = [one_run(cuppe, n, size, tmp) for _ in range(args.runs)]
+            zen = [zenoh_limit(n, size) for _ in range(args.runs)]
+            mc = [mcap_limit(n, size) for _ in range(args.runs)]
             rows.append({"size_b": size, "messages": n, "runs": args.runs,
                          "msg_s": statistics.median(r["published_msg_s"] for r in runs),
-                         "lost_max": max(r["lost"] for r in runs)})
+                         "lost_max": max(r["lost"] for r in runs),
+                         "zenoh_py_to_py_msg_s": statistics.median(zen), "mcap_writer_msg_s": statistics.median(mc)})
             print(f"  {size} B: {rows[-1]}", file=sys.stderr, flush=True)
-    print(f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s}")
+    print(f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s} {'zenoh py->py':>13s} {'mcap writer':>12s}")
     for r in rows:
-        print(f"{r['size_b']:>7d} {r['messages']:>9d} {r['runs']:>4d} {r['msg_s']:>11.0f} {r['lost_max']:>10d}")
+        print(f"{r['size_b']:>7d} {r['messages']:>9d} {r['runs']:>4d} {r['msg_s']:>11.0f} {r['lost_max']:>10d} "
+              f"{r['zenoh_py_to_py_msg_s']:>13.0f} {r['mcap_writer_msg_s']:>12.0f}")
     write_results(args.out, {"results": rows})
     return 0
 

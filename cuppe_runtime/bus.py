@@ -21,11 +21,10 @@ from __future__ import annotations
 import json
 import os
 import struct
-import threading
 import time
 import uuid
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
 import zenoh
@@ -54,6 +53,7 @@ __all__ = [
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
 DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
 ATTACHMENT = struct.Struct("<16sQq")
+_pack = ATTACHMENT.pack
 PROTOBUF = "application/protobuf"
 
 
@@ -202,21 +202,24 @@ def encoding_of(full_name: str) -> str:
     return f"{PROTOBUF};{full_name}"
 
 
-@dataclass
 class Publisher:
-    """Puts serialised messages with the project's attachment and a growing sequence number."""
+    """Puts serialised messages with the project's attachment and a growing sequence number.
 
-    _pub: Any
-    publisher_id: bytes
-    encoding: str
-    sequence: int = 0
-    _lock: threading.Lock = field(default_factory=threading.Lock)
+    One publisher belongs to one thread (the stepper's loop puts hundreds of thousands of samples:
+    no lock, no per-sample objects beyond the attachment's bytes)."""
+
+    __slots__ = ("_pub", "publisher_id", "encoding", "sequence")
+
+    def __init__(self, pub: Any, publisher_id: bytes, encoding: str) -> None:
+        self._pub = pub
+        self.publisher_id = publisher_id
+        self.encoding = encoding
+        self.sequence = 0
 
     def put(self, payload: bytes, log_time_ns: int | None = None) -> None:
-        with self._lock:
-            self.sequence += 1
-            att = Attachment(self.publisher_id, self.sequence, time.time_ns() if log_time_ns is None else int(log_time_ns))
-            self._pub.put(payload, attachment=att.pack())
+        self.sequence += 1
+        t = time.time_ns() if log_time_ns is None else int(log_time_ns)
+        self._pub.put(payload, attachment=_pack(self.publisher_id, self.sequence, t))
 
 
 @dataclass

@@ -61,11 +61,15 @@ def _xy(p: geometry_pb2.Point2) -> tuple[float, float]:
 
 
 def pose_msg(e: Pose, t_ns: int) -> PoseInFrame:
+    # The hottest message (every 0.5 m): fields set in place, no intermediate messages.
     m = PoseInFrame(frame_id="map")
-    m.timestamp.CopyFrom(stamp(t_ns))
-    m.pose.position.x, m.pose.position.y, m.pose.position.z = e.x, e.y, 0.0
-    m.pose.orientation.z = math.sin(e.yaw / 2)
-    m.pose.orientation.w = math.cos(e.yaw / 2)
+    ts = m.timestamp
+    ts.seconds, ts.nanos = divmod(int(t_ns), 1_000_000_000)
+    pose = m.pose
+    pos, q = pose.position, pose.orientation
+    pos.x, pos.y, pos.z = e.x, e.y, 0.0
+    half = e.yaw / 2
+    q.z, q.w = math.sin(half), math.cos(half)
     return m
 
 
@@ -111,7 +115,7 @@ def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: int = Log.INF
 def plan_msg(plan: Plan, mission: MissionPlan, map_path: str) -> services_pb2.Plan:
     m = services_pb2.Plan(
         map=plan.grid.source, robot_radius_m=plan.options.robot_radius_m, spacing_m=plan.options.spacing,
-        task=plan.options.task, transit_m=plan.transit_m, transit_dfs_m=plan.transit_dfs_m, map_path=map_path,
+        task=plan.options.task, transit_m=plan.transit_m, transit_dfs_m=plan.transit_dfs_known or 0.0, map_path=map_path,
     )
     for c in plan.decomposition.cells:
         m.cells.add(id=c.id, polygon=[_pt(p) for p in c.polygon])

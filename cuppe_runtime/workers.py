@@ -239,10 +239,10 @@ class Publishers:
 
     def put(self, topic: str, full_name: str, payload: bytes, t_ns: int, *, cache: int = 0) -> None:
         """Publish on ``cuppe/<robot>/<topic>`` (a ``topic`` with a slash: on ``cuppe/<topic>``)."""
-        key = f"cuppe/{topic}" if "/" in topic else f"cuppe/{self.robot}/{topic}"
-        pub = self.pubs.get(key)
+        pub = self.pubs.get(topic)
         if pub is None:
-            pub = self.pubs[key] = self.bus.publisher(key, full_name, cache=cache)
+            key = f"cuppe/{topic}" if "/" in topic else f"cuppe/{self.robot}/{topic}"
+            pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache)
         pub.put(payload, t_ns)  # type: ignore[attr-defined]
 
 
@@ -289,9 +289,15 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     stream = MissionMessages(mission, robot=config.robot, tray=config.mission.tray, radius_m=config.plan.robot_radius_m,
                              map_name=os.path.basename(config.map_path), task=config.plan.task, start_ns=start_ns)
 
+    pubs = out.pubs
+
     def put(msgs: list[tuple[str, Any, int, int]]) -> None:
         for topic, msg, t_ns, cache in msgs:
-            out.put(topic, msg.DESCRIPTOR.full_name, msg.SerializeToString(), t_ns, cache=cache)
+            pub = pubs.get(topic)
+            if pub is None:
+                out.put(topic, msg.DESCRIPTOR.full_name, msg.SerializeToString(), t_ns, cache=cache)
+            else:
+                pub.put(msg.SerializeToString(), t_ns)  # type: ignore[attr-defined]
 
     put(stream.start())
     for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):

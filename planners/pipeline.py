@@ -6,6 +6,7 @@ visiting order -> cup reachability and keeps the time each stage took.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Literal
@@ -76,7 +77,6 @@ class Plan:
     dfs_order: tuple[int, ...]
     order: tuple[tuple[int, int], ...]
     """The default visiting order: ``(cell, variant of its coverage path)``."""
-    transit_dfs_m: float
     transit_m: float
     transit_routes: tuple[Route, ...]
     """Per entry of :attr:`order`, the route to its entry from the previous exit (the first from the start)."""
@@ -86,6 +86,23 @@ class Plan:
     cup_approach_m: npt.NDArray[np.float64]
     """Per cup, a point of the reachable space within the pickup radius that sees it (nan: none)."""
     stage_s: dict[str, float] = field(default_factory=dict)
+    _dfs_m: list[float] = field(default_factory=list, repr=False)
+    """The seed's DFS transit, once computed (see :attr:`transit_dfs_m`)."""
+
+    @property
+    def transit_dfs_m(self) -> float:
+        """Transit of the seed's DFS order, for comparison. The planner computes it only when its
+        straight-line lower bound says the DFS could beat the default order; otherwise here, when
+        first asked for (about two thirds of the road-map searches of planning a building)."""
+        if not self._dfs_m:
+            legs = [(self.coverage[c].start(0), self.coverage[c].end(0)) for c in self.dfs_order]
+            self._dfs_m.append(_transit(self.roadmap, self.cspace.start_m, legs)[0])
+        return self._dfs_m[0]
+
+    @property
+    def transit_dfs_known(self) -> float | None:
+        """:attr:`transit_dfs_m` if it has been computed, else None (without computing it)."""
+        return self._dfs_m[0] if self._dfs_m else None
 
     @property
     def coverage_length_m(self) -> float:
@@ -158,6 +175,15 @@ def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.boo
     return ok, approach
 
 
+def _straight(start: XY, legs: list[tuple[XY, XY]]) -> float:
+    """The straight-line length of the transits: a lower bound of :func:`_transit`'s."""
+    total, here = 0.0, start
+    for entry, exit_ in legs:
+        total += math.hypot(entry[0] - here[0], entry[1] - here[1])
+        here = exit_
+    return total
+
+
 def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> tuple[float, tuple[Route, ...]]:
     """Total length and the routes from ``start`` to the first entry and from each exit to the next entry."""
     routes = []
@@ -197,14 +223,19 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     times["coverage"] = t4 - t3
     say("order")
     dfs = rm.dfs_order(start_cell)
-    transit_dfs, routes_dfs = _transit(rm, cs.start_m, [(coverage[c].start(0), coverage[c].end(0)) for c in dfs])
     entries = {c: [coverage[c].start(v) for v in range(VARIANTS)] for c in todo}
     exits = {c: [coverage[c].end(v) for v in range(VARIANTS)] for c in todo}
     order = rm.greedy_order(cs.start_m, entries, exits)
     transit, routes = _transit(rm, cs.start_m, [(coverage[c].start(v), coverage[c].end(v)) for c, v in order])
     order_name = "nearest entry"
-    if transit_dfs < transit:  # on a few cells nearest-first can lose: keep the better order
-        order, transit, routes, order_name = [(c, 0) for c in dfs], transit_dfs, routes_dfs, "seed DFS"
+    legs_dfs = [(coverage[c].start(0), coverage[c].end(0)) for c in dfs]
+    dfs_m: list[float] = []
+    # Every route is at least the straight line: when even that sum is longer, the DFS cannot win.
+    if _straight(cs.start_m, legs_dfs) < transit:
+        transit_dfs, routes_dfs = _transit(rm, cs.start_m, legs_dfs)
+        dfs_m.append(transit_dfs)
+        if transit_dfs < transit:  # on a few cells nearest-first can lose: keep the better order
+            order, transit, routes, order_name = [(c, 0) for c in dfs], transit_dfs, routes_dfs, "seed DFS"
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("cups")
@@ -221,11 +252,11 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         coverage=coverage,
         dfs_order=tuple(dfs),
         order=tuple(order),
-        transit_dfs_m=transit_dfs,
         transit_m=transit,
         transit_routes=routes,
         order_name=order_name,
         cups_reachable=cups,
         cup_approach_m=approach,
         stage_s=times,
+        _dfs_m=dfs_m,
     )
