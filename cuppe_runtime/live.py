@@ -14,7 +14,6 @@ The bridge imports foxglove-sdk (module ``foxglove``) and never zenoh: samples r
 
 from __future__ import annotations
 
-import threading
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,13 +53,12 @@ class FoxgloveBridge:
                 name=name, host=host, port=port, context=self.context, server_listener=_Listener(),  # type: ignore[arg-type]
             )
         except Exception as exc:  # foxglove-sdk raises its own error for a port in use
-            raise CuppeError(f"--port {port}: cannot serve the Foxglove WebSocket on {host}: {exc}") from None
+            raise CuppeError(f"--host {host} --port {port}: cannot serve the Foxglove WebSocket there: {exc}") from None
         self.host, self.port = host, int(self.server.port)
         self.stats = BridgeStats()
         self._channels: dict[tuple[str, str], Any] = {}
         self._by_id: dict[int, Any] = {}
         self._latest: dict[int, tuple[bytes, int]] = {}
-        self._lock = threading.Lock()
 
     @property
     def url(self) -> str:
@@ -94,7 +92,9 @@ class FoxgloveBridge:
         self.stats.forwarded += 1
 
     def resend_subscribed(self) -> None:
-        """Send the latest sample of every channel a client subscribed to since the last call."""
+        """Send the latest sample of every channel a client subscribed to since the last call
+        (to every subscriber of the channel: foxglove-sdk logs to a channel, not to one client;
+        the others see one repeated sample)."""
         while self._subscribed:
             cid = self._subscribed.popleft()
             latest = self._latest.get(cid)

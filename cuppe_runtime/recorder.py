@@ -75,7 +75,8 @@ class McapSink:
         self._sources: list[SampleChannel] = []
         self._stopping = threading.Event()
         self._schemas: dict[str, int] = {}
-        self._channels: dict[tuple[str, str], int] = {}
+        self._channels: dict[tuple[str, str, bytes | None], int] = {}
+        """(key, encoding, publisher id) -> MCAP channel id."""
         self.error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
         self._thread.start()

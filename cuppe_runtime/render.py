@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from cuppe_runtime.errors import CuppeError
 from planners.cells import EdgeKind
 from planners.pipeline import Plan
 
@@ -138,5 +139,10 @@ def _legend(img: npt.NDArray[np.uint8], plan: Plan, s: int) -> npt.NDArray[np.ui
 
 
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
-    if not cv2.imwrite(str(path), image):
-        raise OSError(f"cannot write PNG {path}")
+    """Write ``image`` as a PNG; :class:`CuppeError` naming the file when it cannot be written."""
+    try:
+        ok = cv2.imwrite(str(path), image)
+    except cv2.error as exc:
+        raise CuppeError(f"{path}: cannot write the PNG: {str(exc).strip().splitlines()[-1]}") from None
+    if not ok:
+        raise CuppeError(f"{path}: cannot write the PNG (a folder that cannot be written, or a full disk?)")

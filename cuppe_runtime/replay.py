@@ -37,6 +37,7 @@ __all__ = [
     "LogError",
     "READ_ERRORS",
     "open_log",
+    "unreadable",
     "messages",
     "Recorded",
     "recorded",
@@ -56,6 +57,11 @@ class LogError(CuppeError):
 
 READ_ERRORS = (McapError, DecodeError, EOFError, ValueError, KeyError, IndexError, struct.error)
 """What the mcap and protobuf readers raise on a file that is not what it should be."""
+
+
+def unreadable(path: str, exc: BaseException) -> LogError:
+    """The error for a file the indexed reader refuses (with the way out for a killed recorder's)."""
+    return LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc} (if its recorder was killed: cuppe recover)")
 
 
 def _classes_from_file(schema_name: str, data: bytes) -> type[Message]:
@@ -104,7 +110,7 @@ def messages(path: str, keys: str | Sequence[str] = "cuppe/**") -> Iterator[tupl
                 m.ParseFromString(msg.data)
                 yield channel.topic, msg.log_time, m
         except READ_ERRORS as exc:
-            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+            raise unreadable(path, exc) from None
 
 
 @dataclass(frozen=True)
@@ -146,7 +152,7 @@ def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
                 att = pack(h[1], msg.sequence, msg.log_time) if h[1] is not None else None
                 yield Recorded(channel.topic, h[0], att, msg.log_time, bytes(msg.data))
         except READ_ERRORS as exc:
-            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+            raise unreadable(path, exc) from None
 
 
 def first_log_time(path: str) -> int | None:
@@ -155,7 +161,7 @@ def first_log_time(path: str) -> int | None:
         try:
             summary = make_reader(f).get_summary()
         except READ_ERRORS as exc:
-            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+            raise unreadable(path, exc) from None
     if summary is None or summary.statistics is None:
         for r in recorded(path):
             return r.log_time_ns
@@ -170,7 +176,7 @@ def metadata(path: str) -> dict[str, dict[str, str]]:
         try:
             return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
         except READ_ERRORS as exc:
-            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+            raise unreadable(path, exc) from None
 
 
 def attachments(path: str) -> dict[str, bytes]:
@@ -179,7 +185,7 @@ def attachments(path: str) -> dict[str, bytes]:
         try:
             return {a.name: bytes(a.data) for a in make_reader(f).iter_attachments()}
         except READ_ERRORS as exc:
-            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+            raise unreadable(path, exc) from None
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,9 @@ key                       content                                               
                           that entity and sends the remaining ones again                  each pickup
 ``cuppe/<robot>/scene``   the body (frame ``<robot>/base_link``), the current route, the  each change of
                           swath of the cell being covered (``swath/<cell>``)              behaviour
-``cuppe/<robot>/tf``      map -> ``<robot>/base_link``                                    each pose
+``cuppe/<robot>/tf``      map -> ``<robot>/base_link``                                    where the motion
+                                                                                          changes (or each
+                                                                                          pose, live)
 ========================  ==============================================================  ===========
 
 The cups are a topic of their own, not part of ``cuppe/map/scene``: a pickup would otherwise
@@ -232,8 +234,10 @@ class MissionMessages:
     bus. ``cache`` > 0 marks the topics whose latest sample late joiners need.
     """
 
-    def __init__(self, plan: MissionPlan, *, robot: str, tray: int, radius_m: float, map_name: str, task: str, start_ns: int) -> None:
+    def __init__(self, plan: MissionPlan, *, robot: str, tray: int, radius_m: float, map_name: str, task: str, start_ns: int,
+                 every_pose_tf: bool = False) -> None:
         self.plan = plan
+        self.every_pose_tf = every_pose_tf
         self.robot, self.tray, self.radius_m = robot, tray, radius_m
         self.map_name, self.task, self.start_ns = map_name, task, start_ns
         self.on_floor = list(range(len(plan.cups)))
@@ -253,7 +257,7 @@ class MissionMessages:
 
     def stopped(self, t_s: float) -> list[tuple[str, Message, int, int]]:
         t = self.t_ns(t_s)
-        return [("log", log_msg("stopped before the end", t, level=Log.WARNING), t, 0)]
+        return [*self._flush(), ("log", log_msg("stopped before the end", t, level=Log.WARNING), t, 0)]
 
     def of(self, ev: object) -> list[tuple[str, Message, int, int]]:
         t = self.t_ns(ev.t_s)  # type: ignore[attr-defined]
@@ -280,33 +284,46 @@ class MissionMessages:
             return [*self._flush(), ("summary", summary_msg(ev, t, robot, self.map_name, self.task), t, 0)]
         return []
 
-    def _tf(self, p: Pose, t: int) -> tuple[str, Message, int, int]:
-        return ("tf", tf_msg(self.robot, p.x, p.y, math.sin(p.yaw / 2), math.cos(p.yaw / 2), t), t, 0)
+    def _tf(self, x: float, y: float, yaw: float, t: int) -> tuple[str, Message, int, int]:
+        return ("tf", tf_msg(self.robot, x, y, math.sin(yaw / 2), math.cos(yaw / 2), t), t, 0)
 
     def _transform(self, p: Pose, t: int) -> list[tuple[str, Message, int, int]]:
-        """The robot frame's transforms, only where the motion changes: the first pose, and a pose
-        where the robot turns or changes speed (stops, waits), sent when the next pose shows it.
-        Foxglove interpolates between transforms, which is exact on the straight, uniform
-        stretches between them; a transform at every pose would double the mission's messages."""
-        last, self._last = self._last, None
+        """The robot frame's transforms. With ``every_pose_tf`` one per pose (a live view cannot
+        interpolate towards a transform it has not received yet). Otherwise only where the motion
+        changes, which Foxglove's interpolation makes exact in between (position and heading):
+        the first pose; where the robot turns, the corner with the old heading and, 1 ns later,
+        with the new one; where it waits (unloading), its arrival and its departure; where its
+        speed changes, that pose. Each is sent when the next pose shows the change. A transform at
+        every pose would almost double the messages of a mission."""
+        if self.every_pose_tf:
+            return [self._tf(p.x, p.y, p.yaw, t)]
+        last, self._last = self._last, (p, t, None)
         if last is None:
-            self._last = (p, t, None)
-            return [self._tf(p, t)]
+            return [self._tf(p.x, p.y, p.yaw, t)]
         lp, lt, lspeed = last
+        dist = math.hypot(p.x - lp.x, p.y - lp.y)
         dt = (t - lt) / 1e9
-        speed = math.hypot(p.x - lp.x, p.y - lp.y) / dt if dt > 0 else math.inf
+        speed = dist / dt if dt > 0 else math.inf
+        turned = p.yaw != lp.yaw
         out = []
-        if lspeed is not None and (p.yaw != lp.yaw or not math.isclose(speed, lspeed, rel_tol=1e-6, abs_tol=1e-9)):
-            out.append(self._tf(lp, lt))
-            if lspeed > 0 and speed < lspeed:  # it waited at lp (unloading): it leaves when the step begins
-                leave = t - math.ceil(math.hypot(p.x - lp.x, p.y - lp.y) / lspeed * 1e9)
-                if leave > lt:
-                    out.append(self._tf(lp, leave))
-                    speed = lspeed
+        if lspeed is None:  # lp is the first pose, its transform already out
+            if turned:
+                out.append(self._tf(lp.x, lp.y, p.yaw, lt + 1))
+        elif turned or not math.isclose(speed, lspeed, rel_tol=1e-6, abs_tol=1e-9):
+            out.append(self._tf(lp.x, lp.y, lp.yaw, lt))
+            leave = t - math.ceil(dist / lspeed * 1e9) if 0 < lspeed and speed < lspeed else lt
+            if leave > lt:  # it waited at lp: it leaves, with its new heading, when the step begins
+                out.append(self._tf(lp.x, lp.y, p.yaw, leave))
+                speed = lspeed
+            elif turned:
+                out.append(self._tf(lp.x, lp.y, p.yaw, lt + 1))
         self._last = (p, t, speed)
         return out
 
     def _flush(self) -> list[tuple[str, Message, int, int]]:
-        """The last pose's transform (the mission ends there)."""
+        """The last pose's transform (the mission ends, or stops, there)."""
         last, self._last = self._last, None
-        return [self._tf(last[0], last[1])] if last is not None and last[2] is not None else []
+        if last is None or self.every_pose_tf or last[2] is None:  # none pending
+            return []
+        p, t, _ = last
+        return [self._tf(p.x, p.y, p.yaw, t)]

@@ -117,7 +117,15 @@ def draw_snapshot(snap: Snapshot, *, scale: int | None = None) -> npt.NDArray[np
     img = cv2.addWeighted(overlay, 0.5, img, 0.5, 0)
     img[np.repeat(np.repeat(occ >= 100, s, 0), s, 1)] = (70, 70, 70)
     for e in ents:
-        for ln in e.lines:
+        for sp in e.spheres:
+            c = px([sp.pose.position], e.frame_id)[0]
+            cv2.circle(img, tuple(c), max(2 * s, metres(sp.size.x / 2)) << _SHIFT, _bgr(sp.color), -1, cv2.LINE_AA, _SHIFT)
+        for cy in e.cylinders:
+            c = px([cy.pose.position], e.frame_id)[0]
+            r = metres(cy.size.x / 2)
+            cv2.circle(img, tuple(c), r << _SHIFT, _bgr(cy.color), -1, cv2.LINE_AA, _SHIFT)
+            cv2.circle(img, tuple(c), r << _SHIFT, (20, 20, 20), 1, cv2.LINE_AA, _SHIFT)
+        for ln in e.lines:  # after the solids of the entity: the body's heading line shows on top of it
             pts = px(ln.points, e.frame_id)
             thick = max(1, int(round(ln.thickness))) if ln.scale_invariant else metres(ln.thickness)
             colour = _bgr(ln.color)
@@ -130,14 +138,6 @@ def draw_snapshot(snap: Snapshot, *, scale: int | None = None) -> npt.NDArray[np
                     cv2.line(img, tuple(a), tuple(b), colour, thick, cv2.LINE_AA, _SHIFT)
             else:
                 cv2.polylines(img, [pts], ln.type == ln.LINE_LOOP, colour, thick, cv2.LINE_AA, _SHIFT)
-        for sp in e.spheres:
-            c = px([sp.pose.position], e.frame_id)[0]
-            cv2.circle(img, tuple(c), max(2 * s, metres(sp.size.x / 2)) << _SHIFT, _bgr(sp.color), -1, cv2.LINE_AA, _SHIFT)
-        for cy in e.cylinders:
-            c = px([cy.pose.position], e.frame_id)[0]
-            r = metres(cy.size.x / 2)
-            cv2.circle(img, tuple(c), r << _SHIFT, _bgr(cy.color), -1, cv2.LINE_AA, _SHIFT)
-            cv2.circle(img, tuple(c), r << _SHIFT, (20, 20, 20), 1, cv2.LINE_AA, _SHIFT)
     return np.concatenate([img, _band(snap, img.shape[1], s)], axis=0)
 
 

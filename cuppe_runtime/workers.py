@@ -287,7 +287,8 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     wall0 = time.monotonic()
     stream = MissionMessages(mission, robot=config.robot, tray=config.mission.tray, radius_m=config.plan.robot_radius_m,
-                             map_name=os.path.basename(config.map_path), task=config.plan.task, start_ns=start_ns)
+                             map_name=os.path.basename(config.map_path), task=config.plan.task, start_ns=start_ns,
+                             every_pose_tf=config.realtime > 0)  # someone watches: no transform held back
 
     pubs = out.pubs
 

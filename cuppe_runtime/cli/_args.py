@@ -11,6 +11,10 @@ from cuppe_runtime.errors import CuppeError, OutputExistsError
 __all__ = ["positive_float", "nonneg_int", "point", "check_output", "map_path"]
 
 
+_MAX_FLOAT = 1e12
+_MAX_INT = 2**63 - 1
+
+
 def _float(text: str, *, zero_ok: bool) -> float:
     try:
         v = float(text)
@@ -18,6 +22,8 @@ def _float(text: str, *, zero_ok: bool) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
         raise argparse.ArgumentTypeError(f"{text!r} must be {'>= 0' if zero_ok else '> 0'}")
+    if v > _MAX_FLOAT:  # no flag means anything near it; larger overflows nanoseconds
+        raise argparse.ArgumentTypeError(f"{text!r} is too large (at most {_MAX_FLOAT:g})")
     return v
 
 
@@ -38,6 +44,8 @@ def nonneg_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
     if v < 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    if v > _MAX_INT:
+        raise argparse.ArgumentTypeError(f"{text!r} is too large (at most 2**63 - 1)")
     return v
 
 

@@ -30,7 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def describe(path: str) -> dict[str, Any]:
     from mcap.reader import make_reader
 
-    from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log
+    from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log, unreadable
 
     with open_log(path) as f:
         try:
@@ -49,7 +49,7 @@ def describe(path: str) -> dict[str, Any]:
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             atts = [{"name": a.name, "media_type": a.media_type, "bytes": len(a.data)} for a in reader.iter_attachments()]
         except READ_ERRORS as exc:
-            raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
+            raise unreadable(path, exc) from None
     out: dict[str, Any] = {
         "log": path,
         "bytes": os.path.getsize(path),

@@ -110,6 +110,8 @@ def _flags(args: argparse.Namespace) -> list[str]:
 
 def main(args: argparse.Namespace) -> int:
     check_output(args.json, args.force)
+    if not args.foxglove and (args.port != 8765 or args.host != "127.0.0.1"):
+        raise CuppeError("--port and --host are the live view's: add --foxglove")
     load_map(args.map)  # a bad map is the user's error: say so before any process starts
     plan_opts = plan_options(args)
     mission_opts = mission_options(args)

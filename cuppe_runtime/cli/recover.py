@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 
 from cuppe_runtime.cli._args import check_output
 from cuppe_runtime.errors import CuppeError, OutputExistsError
@@ -35,19 +36,30 @@ def main(args: argparse.Namespace) -> int:
     open_log(args.log).close()  # missing or a directory: say so before making the output
     if os.path.exists(args.output) and os.path.samefile(args.log, args.output):
         raise CuppeError(f"{args.output}: is the log being recovered; write the recovered log elsewhere")
+    # Written beside the output and renamed into place at the end: a failure (not an MCAP file, a
+    # full disk, a signal) never leaves a half file, nor costs an existing one given with --force.
+    folder = os.path.dirname(os.path.abspath(args.output))
     try:
-        out = open(args.output, "wb" if args.force else "xb")
-    except FileExistsError:
-        raise OutputExistsError(args.output) from None
+        fd, tmp = tempfile.mkstemp(prefix=".recover-", suffix=".mcap", dir=folder)
     except OSError as exc:
         raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
     try:
-        with out:
+        with os.fdopen(fd, "wb") as out:
             st = recover(args.log, out)
-    except BaseException:
-        os.unlink(args.output)  # no half-written file left behind
-        raise
+        if not args.force and os.path.exists(args.output):
+            raise OutputExistsError(args.output)
+        os.replace(tmp, args.output)
+    except OSError as exc:
+        raise CuppeError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     lost = st.bytes_total - st.bytes_read
-    how = "the log was whole" if st.complete else f"dropped the last {lost} bytes ({st.stopped_by})"
+    if st.complete:
+        how = "the log was whole"
+    elif lost == 0:
+        how = f"the log ended after a complete record, without its summary ({st.stopped_by})"
+    else:
+        how = f"dropped the last {lost} bytes ({st.stopped_by})"
     print(f"recovered {st.messages} messages on {st.channels} channel{'' if st.channels == 1 else 's'} to {args.output}; {how}", flush=True)
     return 0

@@ -63,6 +63,7 @@ def main(args: argparse.Namespace) -> int:
         pubs: dict[tuple[str, str], RawPublisher] = {}
         while not stop.is_set():
             wall0 = time.monotonic()
+            before = n
             for r in recorded(args.log, keys):
                 if r.log_time_ns < begin:
                     continue
@@ -78,8 +79,9 @@ def main(args: argparse.Namespace) -> int:
                 pub.put(r.payload, r.attachment)
                 n += 1
             rounds += 1
-            if not args.loop:
+            if not args.loop or n == before:  # a round with nothing to send would spin
                 break
     times = f" in {rounds} rounds" if rounds > 1 else ""
-    print(f"replayed {n} messages from {args.log}{times}", flush=True)
+    none = " (no message matches -k after --start)" if n == 0 else ""
+    print(f"replayed {n} messages from {args.log}{times}{none}", flush=True)
     return 0

@@ -37,11 +37,11 @@ def main(args: argparse.Namespace) -> int:
     if not args.output.lower().endswith(".png"):
         raise CuppeError(f"{args.output}: the picture is a PNG; give the file a .png name")
     check_output(args.output, args.force)
+    folder = os.path.dirname(os.path.abspath(args.output))
+    if not os.access(folder, os.W_OK):
+        raise CuppeError(f"{args.output}: cannot write: the folder {folder} is not writable")
     snap = read_snapshot(args.log, args.at, args.robot)
-    try:
-        write_png(args.output, draw_snapshot(snap, scale=args.scale))
-    except OSError as exc:
-        raise CuppeError(f"{args.output}: {exc}") from None
+    write_png(args.output, draw_snapshot(snap, scale=args.scale))
     t = (snap.t_ns - snap.start_ns) / 1e9
     print(f"{args.output}: {os.path.basename(args.log)} at {t:.1f} s of log time", flush=True)
     return 0

@@ -114,7 +114,7 @@ def test_the_live_view_refuses_a_port_in_use(tmp_path: Path) -> None:
             router.wait(timeout=30)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"cuppe foxglove: error: --port {port}: cannot serve"), proc.stderr
+    assert len(lines) == 1 and lines[0].startswith(f"cuppe foxglove: error: --host 127.0.0.1 --port {port}: cannot serve"), proc.stderr
 
 
 @pytest.mark.timeout(180)
@@ -145,7 +145,7 @@ def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: 
             client.close()
         mission.send_signal(signal.SIGINT)
         out, err = mission.communicate(timeout=60)
-    assert mission.returncode == 130, err
+    assert mission.returncode in (0, 130), err  # stopped, or (on a slow machine) already done
     assert f"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://127.0.0.1:{port}" in err
     log = Path(out.strip().splitlines()[-1])
     assert log.exists()

@@ -42,16 +42,26 @@ def _messages(data: bytes) -> list[tuple[str, int, int, int, bytes]]:
     return [(c.topic, m.log_time, m.publish_time, m.sequence, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
 
 
-def _chunk_ends(data: bytes) -> list[int]:
-    """The end offset of every chunk of a whole file."""
+def _chunk_ends(data: bytes) -> list[tuple[int, int]]:
+    """(end offset, messages in it) of every chunk of a whole file."""
+    from mcap.records import Message
+    from mcap.stream_reader import breakup_chunk
+
     f = io.BytesIO(data)
     out = []
     for rec in StreamReader(f, emit_chunks=True).records:
         if isinstance(rec, Chunk):
-            out.append(f.tell())
+            out.append((f.tell(), sum(isinstance(r, Message) for r in breakup_chunk(rec))))
         if isinstance(rec, DataEnd):
             break
     return out
+
+
+def _has_chunk(path: Path) -> bool:
+    try:
+        return any(isinstance(r, Chunk) for r in StreamReader(io.BytesIO(path.read_bytes()), emit_chunks=True).records)
+    except Exception:  # the file ends inside a record: it is still being written
+        return False
 
 
 def test_a_whole_log_is_copied_with_its_content(tmp_path: Path) -> None:
@@ -74,23 +84,19 @@ def test_a_whole_log_is_copied_with_its_content(tmp_path: Path) -> None:
 def test_a_cut_log_keeps_every_complete_chunk(tmp_path: Path) -> None:
     data = _synthetic_log()
     whole = _messages(data)
-    ends = _chunk_ends(data)
-    assert len(ends) > 20
-    # Per complete chunk: the messages it holds, counted from the recovered prefix of the whole.
+    chunks = _chunk_ends(data)
+    ends = [e for e, _ in chunks]
+    assert len(ends) > 20 and sum(n for _, n in chunks) == 3000
     src = tmp_path / "cut.mcap"
     for cut in (ends[0] - 1, ends[0], ends[5] + 17, ends[-1], ends[-1] + 40, len(data) - 8):
         src.write_bytes(data[:cut])
         out = io.BytesIO()
         st = recover(str(src), out)
         got = _messages(out.getvalue())
-        complete = sum(1 for e in ends if e <= cut)
+        # exactly the messages of the chunks that end before the cut, in order
+        assert len(got) == sum(n for e, n in chunks if e <= cut), cut
         assert got == whole[: len(got)], cut
         assert st.messages == len(got)
-        # every complete chunk is kept, none that was cut
-        n_chunks = sum(1 for rec in StreamReader(io.BytesIO(out.getvalue()), emit_chunks=True).records if isinstance(rec, Chunk))
-        assert (n_chunks > 0) == (complete > 0)
-        if cut >= ends[-1]:
-            assert len(got) == 3000
         if cut < len(data) - 8:
             assert not st.complete
         assert st.bytes_read <= cut
@@ -139,13 +145,12 @@ def test_the_log_of_a_killed_recorder_is_recovered(tmp_path: Path) -> None:
         time.sleep(0.3)
         rec = subprocess.Popen([CUPPE, "record", "-o", str(broken), "--connect", ep, "--no-map", "-k", "cuppe/t/**"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        wait_for(broken.exists, timeout_s=30, what="the recorder's file")
-        header = broken.stat().st_size
         with open_bus(ZenohOptions(connect=(ep,))) as bus:
+            wait_for(lambda: bool(bus.alive("cuppe/alive/recorder/**")), timeout_s=30, what="the recorder")  # it subscribes first
             pub = bus.publisher("cuppe/t/n", "cuppe.v1.MissionSummary")
             n = 0
             # publish until a chunk has reached the file (the recorder ends one every second), then a little more
-            while broken.stat().st_size == header:
+            while not _has_chunk(broken):
                 n += 1
                 pub.put(b"x" * 100, n)
                 time.sleep(0.001)
@@ -165,6 +170,7 @@ def test_the_log_of_a_killed_recorder_is_recovered(tmp_path: Path) -> None:
     got = list(recorded(str(fixed)))
     seqs = [r.log_time_ns for r in got]
     assert len(got) >= 1 and seqs == list(range(1, len(got) + 1)), "a gap in the recovered messages"
-    assert proc.stdout.startswith(f"recovered {len(got)} messages on 1 channel to {fixed}; dropped the last ")
+    assert proc.stdout.startswith(f"recovered {len(got)} messages on 1 channel to {fixed}; ")
+    assert "dropped the last " in proc.stdout or "the log ended after a complete record, without its summary" in proc.stdout
     info = subprocess.run([CUPPE, "info", str(fixed), "--json"], capture_output=True, text=True, timeout=60)
     assert info.returncode == 0, info.stderr

@@ -78,9 +78,21 @@ def test_replay_start_keys_and_loop(router: str, small_mission: SmallMission, tm
     assert 0 < len(wanted) < len(list(recorded(log, keys)))
     again = tmp_path / "loop.mcap"
     rec = _start_recorder(router, again, "--no-map")
-    replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "0", "--start", "30", "--loop", "-k", keys[0], "-k", keys[1], "--connect", router],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for(lambda: again.stat().st_size > 200_000 or replay.poll() is not None, timeout_s=60, what="two rounds of the replay")
+    from cuppe_runtime.bus import ZenohOptions, open_bus
+
+    with open_bus(ZenohOptions(connect=(router,))) as bus:
+        seen = bus.channel(keys[0])
+        replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "0", "--start", "30", "--loop", "-k", keys[0], "-k", keys[1], "--connect", router],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        per_round = sum(1 for k, *_ in wanted if k == keys[0])
+        count = [0]
+
+        def two_rounds() -> bool:
+            while seen.try_recv() is not None:
+                count[0] += 1
+            return count[0] > 2 * per_round or replay.poll() is not None
+
+        wait_for(two_rounds, timeout_s=60, what="two rounds of the replay")
     out = _stop(replay)
     assert out.startswith("replayed ") and " rounds" in out
     time.sleep(1.0)

@@ -97,12 +97,20 @@ def _assert_transforms_interpolate_to_the_poses(poses, tfs) -> None:  # type: ig
     t_p = np.array([t for t, _ in poses])
     xy_p = np.array([(m.pose.position.x, m.pose.position.y) for _, m in poses])
     assert np.abs(_interpolated(tfs, t_p) - xy_p).max() < 1e-6
-    # at a transform, the heading is the pose's
-    yaw_of = {t: 2 * np.arctan2(m.pose.orientation.z, m.pose.orientation.w) for t, m in poses}
-    for t, m in tfs:
-        if t in yaw_of:
-            q = m.transforms[0].rotation
-            assert abs(np.angle(np.exp(1j * (2 * np.arctan2(q.z, q.w) - yaw_of[t])))) < 1e-9
+    # The heading too: at a pose, the transform at its time has the pose's heading; between two
+    # transforms, both have it (so interpolating them turns nothing on a straight stretch).
+    yaw_tf = np.array([2 * np.arctan2(m.transforms[0].rotation.z, m.transforms[0].rotation.w) for _, m in tfs])
+    yaw_p = np.array([2 * np.arctan2(m.pose.orientation.z, m.pose.orientation.w) for _, m in poses])
+
+    def same(a, b):  # type: ignore[no-untyped-def]
+        return np.abs(np.angle(np.exp(1j * (a - b)))) < 1e-9
+
+    lo = np.searchsorted(t_tf, t_p, side="right") - 1  # the last transform at or before each pose
+    exact = t_tf[lo] == t_p
+    first_at = np.searchsorted(t_tf, t_p, side="left")  # at a pose's own time, the first transform is its heading
+    assert same(yaw_tf[first_at[exact]], yaw_p[exact]).all()
+    between = ~exact & (lo + 1 < len(t_tf))
+    assert same(yaw_tf[lo[between]], yaw_p[between]).all() and same(yaw_tf[lo[between] + 1], yaw_p[between]).all()
 
 
 def test_transforms_interpolate_to_the_poses_across_waits_at_stations() -> None:
@@ -192,9 +200,17 @@ def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: Smal
     g = end.grid
     h = len(g.data) // g.row_stride
     assert img.shape[1] == 2 * g.column_count and img.shape[0] > 2 * h
-    col = int((last.x - g.pose.position.x) / g.cell_size.x * 2)
-    row = int((h - (last.y - g.pose.position.y) / g.cell_size.y) * 2)
-    assert tuple(img[row, col]) == (25, 191, 242)  # the body's yellow (BGR) where the robot ended
+    # Beside the robot's centre, across its heading (the heading line runs ahead of the centre):
+    # the body's yellow (BGR), where the robot ended.
+    yaw = end.base[2]
+    bx, by = last.x - 0.2 * np.sin(yaw), last.y + 0.2 * np.cos(yaw)
+    col = int((bx - g.pose.position.x) / g.cell_size.x * 2)
+    row = int((h - (by - g.pose.position.y) / g.cell_size.y) * 2)
+    assert tuple(img[row, col]) == (25, 191, 242)
+    hx, hy = last.x + 0.25 * np.cos(yaw), last.y + 0.25 * np.sin(yaw)
+    col = int((hx - g.pose.position.x) / g.cell_size.x * 2)
+    row = int((h - (hy - g.pose.position.y) / g.cell_size.y) * 2)
+    assert tuple(img[row, col]) == (25, 25, 25)  # the heading line, drawn over the body
     proc = subprocess.run([CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png"), "--at", "60"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout.startswith(f"{tmp_path / 's.png'}: ") and (tmp_path / "s.png").stat().st_size > 1000
     bad = subprocess.run([CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png")], capture_output=True, text=True, timeout=60)
