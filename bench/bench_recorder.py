@@ -35,8 +35,12 @@ with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
     for i in range(n):
         pub.put(data, 1_000_000_000 + i)
     dt = time.perf_counter() - t0
-    # The end marker: the recorder (--until-summary) stops once it has written it.
+    # The end marker: the recorder (--until-summary) stops once it has written it. The session
+    # stays open until then: closing it at once may drop what is still queued for the router.
     bus.publisher("cuppe/bench/summary", "cuppe.v1.MissionSummary").put(b"", 1_000_000_000 + n)
+    deadline = time.monotonic() + 120
+    while waits_for == "recorder" and any(waits_for in k for k in bus.alive()) and time.monotonic() < deadline:
+        time.sleep(0.05)
     print(dt)
 '''
 

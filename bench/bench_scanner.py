@@ -89,8 +89,8 @@ def seed_cups_between(img: npt.NDArray[np.uint8], grid: GridMap, a: tuple[float,
                 lo = side[0]
             else:
                 hi = side[0]
-        elif len(side) == 1:
-            lo = hi = side[0]
+        # else (one side line and no travel line, or none): the seed adjusts nothing, the row is
+        # scanned across the whole box
         lo_i, hi_i = max(x0, math.ceil(lo)), min(x1, math.floor(hi))
         if hi_i < lo_i:
             continue
