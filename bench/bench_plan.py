@@ -61,10 +61,55 @@ def bench_map(path: str, runs: int) -> dict[str, object]:
     }
 
 
+STAGES = ["load", "cspace", "cells", "roadmap", "coverage", "order", "cups"]
+_COLOURS = [(120, 120, 120), (200, 120, 40), (40, 160, 40), (200, 60, 200), (30, 110, 230), (40, 40, 200), (160, 160, 0)]
+
+
+def plot(results: list[dict[str, object]], path: str) -> None:
+    """A PNG of time against floor area: one line per stage, the in-process total and the whole
+    process, on linear axes (a straight line is linear growth)."""
+    import cv2
+    import numpy as np
+
+    w, h, m = 900, 560, 70
+    img = np.full((h, w, 3), 255, np.uint8)
+    xs = [float(r["floor_m2"]) for r in results]  # type: ignore[arg-type]
+    series = {k: [float(r["median_s"][k]) for r in results] for k in STAGES + ["total"]}  # type: ignore[index]
+    series["whole process"] = [float(r["process_median_s"]) for r in results]  # type: ignore[arg-type]
+    xmax, ymax = max(xs) * 1.05, max(max(v) for v in series.values()) * 1.1
+
+    def pt(x: float, y: float) -> tuple[int, int]:
+        return (int(m + x / xmax * (w - 2 * m)), int(h - m - y / ymax * (h - 2 * m)))
+
+    cv2.line(img, pt(0, 0), pt(xmax, 0), (0, 0, 0), 1)
+    cv2.line(img, pt(0, 0), pt(0, ymax), (0, 0, 0), 1)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for i in range(6):
+        x, y = xmax * i / 5, ymax * i / 5
+        cv2.putText(img, f"{x / 1000:.0f}k", (pt(x, 0)[0] - 12, h - m + 20), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(img, f"{y:.1f}", (m - 40, pt(0, y)[1] + 4), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.line(img, (m, pt(0, y)[1]), (w - m, pt(0, y)[1]), (230, 230, 230), 1)
+    cv2.putText(img, "floor area, m2", (w // 2 - 50, h - 20), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, "seconds (median)", (10, m - 15), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    colours = dict(zip(STAGES, _COLOURS)) | {"total": (0, 0, 0), "whole process": (0, 0, 140)}
+    order = sorted(zip(xs, range(len(xs))))
+    for k, (name, ys) in enumerate(series.items()):
+        pts = np.array([pt(x, ys[i]) for x, i in order], np.int32)
+        thick = 2 if name in ("total", "whole process") else 1
+        cv2.polylines(img, [pts], False, colours[name], thick, cv2.LINE_AA)
+        for p_ in pts:
+            cv2.circle(img, tuple(int(v) for v in p_), 3, colours[name], -1, cv2.LINE_AA)
+        cv2.putText(img, name, (w - m - 150, m + 18 * k), font, 0.45, colours[name], 1, cv2.LINE_AA)
+    cv2.putText(img, "offline plan, stage by stage, against floor area", (m + 150, 25), font, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
+    if not cv2.imwrite(path, img):
+        raise SystemExit(f"cannot write {path}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=5, help="measured runs per map (after one warm-up)")
     ap.add_argument("--out", default="bench/results/plan.json", help="JSON output")
+    ap.add_argument("--png", default="bench/results/plan.png", help="the plot of time against floor area")
     args = ap.parse_args()
     results = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -76,7 +121,7 @@ def main() -> int:
         for m in maps:
             print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
             results.append(bench_map(m, args.runs))
-    cols = ["load", "cspace", "cells", "roadmap", "coverage", "order", "cups", "total"]
+    cols = [*STAGES, "total"]
     print(f"median of {args.runs} runs after a warm-up; seconds")
     print(f"{'map':28s} {'px':>11s} {'floor m2':>9s} {'cells':>6s} " + " ".join(f"{c:>8s}" for c in cols) + f" {'process':>8s}")
     for r in results:
@@ -85,6 +130,8 @@ def main() -> int:
         print(f"{r['map']:28s} {size:>11s} {r['floor_m2']:>9.0f} {r['stats']['cells']:>6d} "  # type: ignore[index]
               + " ".join(f"{med[c]:>8.3f}" for c in cols) + f" {r['process_median_s']:>8.3f}")  # type: ignore[index]
     write_results(args.out, {"runs": args.runs, "results": results})
+    plot(results, args.png)
+    print(f"wrote {args.png}")
     print(f"machine: {machine()}")
     print(f"wrote {args.out}")
     return 0

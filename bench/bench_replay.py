@@ -1,0 +1,108 @@
+"""Benchmark of reading logs back: messages per second of the replay API
+(``cuppe_runtime.replay.messages``, every message decoded into its class) and of ``cuppe replay
+--rate 0`` (every message put back on the bus through a router, counted by a subscriber process
+that drains a FifoChannel), on the log of a mission on the bundled map. Beside them, the raw mcap
+reader (``iter_messages`` without decoding) in the same run. Medians of --runs runs after a warm-up.
+
+    .venv/bin/python bench/bench_replay.py [--runs 5] [--out bench/results/replay.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from mcap.reader import make_reader
+
+from cuppe_runtime.replay import messages
+
+from _common import write_results
+
+COUNT = r'''
+import sys, time
+from cuppe_runtime.bus import ZenohOptions, open_bus
+endpoint, n = sys.argv[1], int(sys.argv[2])
+with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
+    ch = bus.channel("**")
+    bus.token("cuppe/alive/counter/0")
+    got, t0 = 0, None
+    deadline = time.monotonic() + 300
+    while got < n and time.monotonic() < deadline:
+        s = ch.try_recv()
+        if s is None:
+            time.sleep(0.0005)
+            continue
+        if t0 is None:
+            t0 = time.perf_counter()
+        got += 1
+    print(got, (got - 1) / (time.perf_counter() - t0))
+'''
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def replay_rate(cuppe: str, log: str, n: int) -> tuple[int, float]:
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.5)
+        counter = subprocess.Popen([sys.executable, "-c", COUNT, ep, str(n)], stdout=subprocess.PIPE, text=True)
+        while subprocess.run([cuppe, "status", "--json", "--connect", ep], capture_output=True, text=True).stdout.count('"counter"') == 0:
+            time.sleep(0.1)
+        subprocess.run([cuppe, "replay", log, "--rate", "0", "--no-map", "--connect", ep], check=True, stdout=subprocess.DEVNULL)
+        out, _ = counter.communicate(timeout=300)
+        got, rate = out.split()
+        return int(got), float(rate)
+    finally:
+        router.terminate()
+        router.wait()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--out", default="bench/results/replay.json")
+    args = ap.parse_args()
+    cuppe = str(Path(sys.executable).with_name("cuppe"))
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.run([cuppe, "mission", "--out", tmp, "-q"], capture_output=True, text=True, check=True)
+        log = proc.stdout.strip().splitlines()[-1]
+        with open(log, "rb") as f:
+            n = sum(1 for _ in make_reader(f).iter_messages())
+        print(f"log of the bundled map's mission: {n} messages", file=sys.stderr)
+        api, raw, bus = [], [], []
+        for i in range(args.runs + 1):
+            t0 = time.perf_counter()
+            k = sum(1 for _ in messages(log, "**"))
+            dt = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            with open(log, "rb") as f:
+                k_raw = sum(1 for _ in make_reader(f).iter_messages(log_time_order=True))
+            dt_raw = time.perf_counter() - t0
+            got, rate = replay_rate(cuppe, log, n)
+            assert k == k_raw == n, (k, k_raw, n)
+            if i:  # the first run warms up
+                api.append(n / dt)
+                raw.append(n / dt_raw)
+                bus.append(rate)
+            print(f"  run {i}: api {n / dt:.0f}, raw reader {n / dt_raw:.0f}, cuppe replay {rate:.0f} msg/s ({got} of {n} received)", file=sys.stderr)
+    row = {"messages": n, "runs": args.runs, "api_msg_s": statistics.median(api), "raw_reader_msg_s": statistics.median(raw),
+           "cuppe_replay_msg_s": statistics.median(bus)}
+    print(f"{'messages':>9s} {'runs':>4s} {'replay.messages':>16s} {'mcap reader (raw)':>18s} {'cuppe replay --rate 0':>22s}")
+    print(f"{n:>9d} {args.runs:>4d} {row['api_msg_s']:>16.0f} {row['raw_reader_msg_s']:>18.0f} {row['cuppe_replay_msg_s']:>22.0f}")
+    write_results(args.out, {"results": [row]})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
