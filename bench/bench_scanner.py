@@ -36,7 +36,7 @@ from planners.maps import GridMap, load_map, write_pgm
 from planners.pipeline import plan
 from planners.scanner import CupIndex
 
-from _common import machine, write_results
+from _common import write_results
 
 
 def seed_cups_between(img: npt.NDArray[np.uint8], grid: GridMap, a: tuple[float, float], b: tuple[float, float], r: float, cup_value: int = 150) -> list[tuple[int, int]]:

@@ -22,6 +22,7 @@ SUITE = [
     ("mission", "bench_mission.py", ["--runs", "3", "--full-size-runs", "3"], ["--runs", "1", "--full-size-runs", "1"]),
     ("recorder", "bench_recorder.py", ["--runs", "5"], ["--runs", "2"]),
     ("replay", "bench_replay.py", ["--runs", "5"], ["--runs", "2"]),
+    ("quality", "bench_quality.py", [], []),
 ]
 
 

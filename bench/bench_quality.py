@@ -1,0 +1,84 @@
+"""Quality of the plan on the bundled map and generated buildings (deterministic: one run each).
+
+Per map: the coverage ratio of the planned path (coverage paths and transits in the default order,
+judged as the mission judges it: swept floor over coverable floor on the pixel grid); the sweep
+path against its lower bound (coverable area / spacing: the length of lines that would cover the
+floor with no overlap and no turns); (coverage + transit) against the same bound; the transit of
+the default order against the seed's DFS order.
+
+Not here yet: routes against the geodesic shortest path (a visibility graph of the configuration
+space); the road map's routes are pulled straight through their portals (funnel algorithm), but
+are shortest only within their channel of cells.
+
+    .venv/bin/python bench/bench_quality.py [--out bench/results/quality.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+
+
+import cuppe_maps
+from planners.buildings import generate_building
+from planners.maps import load_map, write_pgm
+from planners.mission import CoverageJudge
+from planners.pipeline import plan
+
+from _common import write_results
+
+SIZES = [(1300, 375, 100), (2600, 750, 200), (5200, 1500, 400)]
+
+
+def quality(path: str) -> dict[str, object]:
+    grid = load_map(path)
+    p = plan(grid)
+    judge = CoverageJudge(p.cspace)
+    pts: list[tuple[float, float]] = []
+    for (c, v), route in zip(p.order, p.transit_routes):
+        pts.extend(route.points)
+        pts.extend(p.coverage[c].path(v).points)
+    ratio = judge.ratio(pts)
+    res = grid.resolution_m_per_px
+    bound = judge.total * res * res / p.options.spacing
+    return {
+        "map": os.path.basename(path),
+        "cells": len(p.decomposition.cells),
+        "coverage_ratio": round(ratio, 5),
+        "coverage_m": round(p.coverage_length_m, 1),
+        "transit_m": round(p.transit_m, 1),
+        "transit_dfs_m": round(p.transit_dfs_m, 1),
+        "lower_bound_m": round(bound, 1),
+        "sweep_over_bound": round(p.coverage_length_m / bound, 3),
+        "total_over_bound": round((p.coverage_length_m + p.transit_m) / bound, 3),
+        "transit_over_dfs": round(p.transit_m / p.transit_dfs_m, 3) if p.transit_dfs_m > 0 else 1.0,
+        "order": p.order_name,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="bench/results/quality.json")
+    args = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        maps = [str(cuppe_maps.bundled())]
+        for w, h, c in SIZES:
+            m = os.path.join(tmp, f"building-{w}x{h}.pgm")
+            write_pgm(m, generate_building(w, h, cups=c, seed=7))
+            maps.append(m)
+        for m in maps:
+            print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
+            rows.append(quality(m))
+    cols = ["cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "transit_over_dfs", "order"]
+    print(f"{'map':24s} " + " ".join(f"{c:>17s}" for c in cols))
+    for r in rows:
+        print(f"{r['map']:24s} " + " ".join(f"{r[c]!s:>17s}" for c in cols))
+    write_results(args.out, {"results": rows})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
