@@ -50,14 +50,23 @@ from schemas.cuppe.v1 import geometry_pb2, services_pb2
 
 __all__ = [
     "PlannerConfig", "ScannerConfig", "StepperConfig", "planner_main", "scanner_main", "stepper_main",
-    "stop_on_signals", "RemoteRoutes", "RemoteSensor", "Publishers", "map_files_msg",
+    "stop_on_signals", "PARENT_ENV", "RemoteRoutes", "RemoteSensor", "Publishers", "map_files_msg",
 ]
 
 XY = tuple[float, float]
 
 
+PARENT_ENV = "CUPPE_PARENT_PID"
+"""Set by ``cuppe mission`` for the workers it starts: they stop when that process is gone."""
+
+
 def stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (the worker then stops cleanly, closing its session)."""
+    """An event set by SIGINT or SIGTERM (the worker then stops cleanly, closing its session).
+
+    A worker started by ``cuppe mission`` (:data:`PARENT_ENV` in its environment) also stops when
+    the launcher is gone, even killed with SIGKILL: the workers live in their own sessions (so that
+    Ctrl-C reaches only the launcher), and nothing else would stop them. The recorder then still
+    finishes its file."""
     stop = threading.Event()
 
     def handler(signum: int, frame: object) -> None:
@@ -65,6 +74,14 @@ def stop_on_signals() -> threading.Event:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+    parent = os.environ.get(PARENT_ENV, "")
+    if parent.isdigit():
+        def watch(pid: int = int(parent)) -> None:
+            while not stop.wait(0.2):
+                if os.getppid() != pid:  # re-parented: the launcher is gone
+                    stop.set()
+
+        threading.Thread(target=watch, name="watch-launcher", daemon=True).start()
     return stop
 
 

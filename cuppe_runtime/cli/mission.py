@@ -27,6 +27,7 @@ from cuppe_runtime import __version__
 from cuppe_runtime.bus import ZenohOptions, open_bus
 from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options, positive_float
 from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.workers import PARENT_ENV
 from planners.maps import load_map
 
 SUMMARY = "run the whole mission: workers over zenoh, recorded to MCAP"
@@ -178,8 +179,9 @@ def main(args: argparse.Namespace) -> int:
                     # goes to a file, never a pipe that could fill up while nobody reads it.
                     err = tempfile.TemporaryFile()
                     errs[name] = err
+                    env = {**os.environ, PARENT_ENV: str(os.getpid())}  # they stop if the launcher dies
                     procs[name] = subprocess.Popen(commands[name], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                                   stderr=err, start_new_session=True)
+                                                   stderr=err, start_new_session=True, env=env)
 
                 def wait_up(names: list[str]) -> None:
                     deadline = time.monotonic() + args.startup_timeout

@@ -13,6 +13,7 @@ import pytest
 from mcap.reader import make_reader
 
 import cuppe_maps
+from cuppe_runtime.replay import metadata
 from cuppe_runtime import codec
 from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
 from planners.maps import load_map
@@ -117,3 +118,40 @@ def test_mission_out_that_is_a_file(tmp_path: Path) -> None:
     proc = subprocess.run([CUPPE, "mission", "--out", str(f)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [f"cuppe mission: error: {f}: cannot make the folder for the log: File exists"]
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.timeout(120)
+def test_a_killed_launcher_leaves_no_worker_and_a_finished_log(tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    proc = subprocess.Popen([CUPPE, "mission", "--realtime", "300", "-q", "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    grown = os.path.getsize(cuppe_maps.bundled().with_suffix(".pgm")) + 20_000
+    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
+    workers = _children(proc.pid)
+    assert len(workers) == 4  # recorder, planner, scanner, stepper
+    proc.kill()  # SIGKILL: the launcher (and its router) gone without a word
+    proc.wait(timeout=30)
+    wait_for(lambda: not any(_alive(p) for p in workers), timeout_s=60, what="every worker to stop")
+    (log,) = out.glob("*.mcap")
+    meta = metadata(str(log))  # indexed and finished: the recorder closed it
+    assert meta["cuppe.recorder"]["stopped_by"] == "signal"
