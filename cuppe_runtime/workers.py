@@ -113,7 +113,9 @@ class StepperConfig:
     start_ns: int | None = None
     """Log time of the mission start; default: now."""
     query_timeout_s: float = 5.0
-    query_retries: int = 20
+    query_retries: int = 60
+    """With 0.5 s between tries when nobody answers: a worker restarted by the launcher has about
+    30 s to come back (a full-size building's planner needs about 8)."""
     plan_wait_s: float = 60.0
 
 

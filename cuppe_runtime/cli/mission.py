@@ -46,6 +46,8 @@ examples:
 """
 
 WORKERS = ("planner", "scanner", "stepper")
+MAX_RESTARTS = 3
+"""How often the launcher starts a new planner or scanner after one died during a mission."""
 SUMMARY_FIELDS = (
     "distance_m", "coverage_distance_m", "transit_distance_m", "detour_distance_m", "unload_distance_m",
     "cups_total", "cups_reachable", "cups_unreachable", "cups_collected", "cups_unloaded", "unload_trips",
@@ -212,6 +214,7 @@ def main(args: argparse.Namespace) -> int:
                 wait_up(["planner", "scanner"])
                 wall0 = time.monotonic()
                 next_report = wall0
+                restarts = {"planner": 0, "scanner": 0}
                 while procs["stepper"].poll() is None:
                     if interrupted.is_set():
                         raise KeyboardInterrupt
@@ -219,7 +222,15 @@ def main(args: argparse.Namespace) -> int:
                         if n == "recorder" and procs[n].poll() == 0:
                             continue  # --until-summary: it stops by itself once the summary is written
                         if procs[n].poll() is not None:
-                            raise CuppeError(f"the {n} exited with status {procs[n].returncode} during the mission: {_last_line(errs.get(n))}")
+                            why = f"the {n} exited with status {procs[n].returncode} during the mission"
+                            if n in restarts and restarts[n] < MAX_RESTARTS:
+                                # The planner and the scanner hold no state the mission needs: a new
+                                # one answers the same; the stepper's queries wait for it and retry.
+                                restarts[n] += 1
+                                print(f"cuppe mission: {why}; starting a new one ({restarts[n]} of {MAX_RESTARTS})", file=sys.stderr, flush=True)
+                                start(n)
+                                continue
+                            raise CuppeError(f"{why}: {_last_line(errs.get(n))}")
                     now = time.monotonic()
                     if not args.quiet and last_state and now >= next_report:
                         s = last_state

@@ -3,6 +3,7 @@ the recorded events equal the pure in-process run's."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -13,7 +14,7 @@ import pytest
 from mcap.reader import make_reader
 
 import cuppe_maps
-from cuppe_runtime.replay import metadata
+from cuppe_runtime.replay import MissionLog, assert_valid_mission, metadata
 from cuppe_runtime import codec
 from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
 from planners.maps import load_map
@@ -155,3 +156,24 @@ def test_a_killed_launcher_leaves_no_worker_and_a_finished_log(tmp_path: Path) -
     (log,) = out.glob("*.mcap")
     meta = metadata(str(log))  # indexed and finished: the recorder closed it
     assert meta["cuppe.recorder"]["stopped_by"] == "signal"
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("victim", ["scanner", "planner"])
+def test_a_killed_scanner_or_planner_is_replaced_and_the_mission_ends_the_same(small_mission: SmallMission, tmp_path: Path, victim: str) -> None:
+    out = tmp_path / "runs"
+    proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--tray", "3", "-q", "--out", str(out),
+                             "--json", str(tmp_path / "s.json"), "--realtime", "120"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    grown = small_mission.map.stat().st_size + 20_000  # past the attached map: the mission is under way
+    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
+    (pid,) = [p for p in _children(proc.pid) if f"cuppe {victim} " in Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()]
+    os.kill(pid, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=150)
+    assert proc.returncode == 0, stderr
+    assert f"cuppe mission: the {victim} exited with status -9 during the mission; starting a new one (1 of 3)" in stderr
+    got = json.loads((tmp_path / "s.json").read_text())
+    want = json.loads(small_mission.summary_json.read_text())
+    got.pop("log"), want.pop("log")
+    assert got == want  # the same mission as the undisturbed one
+    assert_valid_mission(MissionLog.read(stdout.strip().splitlines()[-1]))
