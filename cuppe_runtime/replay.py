@@ -13,6 +13,7 @@ and the recorder's metadata.
 
 from __future__ import annotations
 
+import heapq
 import json
 import math
 import os
@@ -39,6 +40,7 @@ __all__ = [
     "open_log",
     "unreadable",
     "messages",
+    "parts",
     "Recorded",
     "recorded",
     "first_log_time",
@@ -85,8 +87,25 @@ def open_log(path: str) -> BinaryIO:
         raise LogError(f"{path}: cannot read: {exc.strerror}") from None
 
 
-def messages(path: str, keys: str | Sequence[str] = "cuppe/**") -> Iterator[tuple[str, int, Any]]:
-    """``(key, log_time_ns, message)`` of every message whose key matches ``keys``, by log time."""
+def parts(path: str) -> list[str]:
+    """The files of one mission's log: ``path`` and the parts that follow it (``<name>-part2.mcap``,
+    ``-part3``, ...: written by the recorders that replaced a killed one), those that exist."""
+    out = [path]
+    stem = path[: -len(".mcap")] if path.endswith(".mcap") else path
+    k = 2
+    while os.path.exists(f"{stem}-part{k}.mcap"):
+        out.append(f"{stem}-part{k}.mcap")
+        k += 1
+    return out
+
+
+def messages(path: str | Sequence[str], keys: str | Sequence[str] = "cuppe/**") -> Iterator[tuple[str, int, Any]]:
+    """``(key, log_time_ns, message)`` of every message whose key matches ``keys``, by log time.
+
+    ``path``: one file, or several (the parts of one log, :func:`parts`), merged by log time."""
+    if not isinstance(path, str):
+        yield from heapq.merge(*(messages(p, keys) for p in path), key=lambda m: m[1])
+        return
     match = key_matcher([keys] if isinstance(keys, str) else list(keys))
     decoders: dict[int, Any] = {}
     wanted: dict[int, bool] = {}
@@ -210,12 +229,23 @@ class MissionLog:
     summary: Any = None
     """The ``cuppe.v1.MissionSummary``, or None when the log has none (the mission did not end)."""
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    parts: list[str] = field(default_factory=list)
+    """The files read: the log and the parts that follow it."""
 
     @classmethod
     def read(cls, path: str, robot: str = "r1") -> "MissionLog":
-        log = cls(path, robot, metadata=metadata(path))
+        """The mission in ``path`` and the parts that follow it (:func:`parts`); the metadata of
+        the first part, with the recorder's counts (``cuppe.recorder``) of the last."""
+        files = parts(path)
+        meta = metadata(path)
+        if len(files) > 1:
+            last = metadata(files[-1])
+            if "cuppe.recorder" in last:
+                meta["cuppe.recorder"] = last["cuppe.recorder"]
+        log = cls(path, robot, metadata=meta)
+        log.parts = files
         base = f"cuppe/{robot}"
-        for key, t, m in messages(path, [f"{base}/pose", f"{base}/cups", f"{base}/state", f"{base}/summary"]):
+        for key, t, m in messages(files, [f"{base}/pose", f"{base}/cups", f"{base}/state", f"{base}/summary"]):
             kind = key.rsplit("/", 1)[1]
             if kind == "pose":
                 q = m.pose.orientation

@@ -30,7 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def describe(path: str) -> dict[str, Any]:
     from mcap.reader import make_reader
 
-    from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log, unreadable
+    from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log, parts, unreadable
 
     with open_log(path) as f:
         try:
@@ -61,11 +61,11 @@ def describe(path: str) -> dict[str, Any]:
         "metadata": meta,
         "attachments": atts,
         "summary": None,
+        "parts": parts(path),
     }
-    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary"]
-    if summaries:
-        for _, _, m in messages(path, summaries):
-            out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True)
+    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary"] or ["cuppe/*/summary"]
+    for _, _, m in messages(out["parts"], summaries):  # a log in parts has its summary in the last
+        out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True)
     return out
 
 
@@ -77,6 +77,8 @@ def main(args: argparse.Namespace) -> int:
         return 0
     print(f"log        {d['log']} ({d['bytes'] / 1e6:.1f} MB)")
     print(f"messages   {d['messages']} over {d['span_s']:.1f} s of log time ({d['span_s'] / 3600:.2f} h)")
+    if len(d["parts"]) > 1:
+        print(f"parts      this is part 1 of {len(d['parts'])}: " + ", ".join(d["parts"][1:]) + " (the replay API and MissionLog read them all)")
     print("channels")
     for ch in d["channels"]:
         print(f"  {ch['key']:32s} {ch['messages']:>8d}  {ch['schema'] or ch['encoding']}")

@@ -127,7 +127,7 @@ def main(args: argparse.Namespace) -> int:
     connect = ["--connect", endpoint, "--connect-timeout", "10"]
     start = ["--mission-start", str(time.time_ns())]  # one start for the map's messages and the mission's
     commands = {
-        "recorder": [*cuppe, "record", "-o", log, "--until-summary", "-k", "cuppe/**", *connect,
+        "recorder": [*cuppe, "record", "-o", log, "--until-summary", "-k", "cuppe/**", *connect, "--meta", "part=1",
                      "--meta", f"robot={args.robot}", "--meta", f"map={os.path.abspath(args.map)}",
                      "--meta", f"mission_options={json.dumps(dataclasses.asdict(mission_opts), sort_keys=True)}",
                      "--meta", f"plan_options={json.dumps(dataclasses.asdict(plan_opts), sort_keys=True)}",
@@ -140,6 +140,8 @@ def main(args: argparse.Namespace) -> int:
                     "--realtime", repr(args.realtime), *start, *connect],
     }
     procs: dict[str, subprocess.Popen[bytes]] = {}
+    parts = [log]
+    """The log's files: a recorder that dies is replaced by one that writes the next part."""
     errs: dict[str, "tempfile._TemporaryFileWrapper[bytes] | IO[bytes]"] = {}
     interrupted = threading.Event()
     got_signal = [signal.SIGINT]
@@ -214,7 +216,7 @@ def main(args: argparse.Namespace) -> int:
                 wait_up(["planner", "scanner"])
                 wall0 = time.monotonic()
                 next_report = wall0
-                restarts = {"planner": 0, "scanner": 0}
+                restarts = {"planner": 0, "scanner": 0, "recorder": 0}
                 while procs["stepper"].poll() is None:
                     if interrupted.is_set():
                         raise KeyboardInterrupt
@@ -226,7 +228,15 @@ def main(args: argparse.Namespace) -> int:
                             if n in restarts and restarts[n] < MAX_RESTARTS:
                                 # The planner and the scanner hold no state the mission needs: a new
                                 # one answers the same; the stepper's queries wait for it and retry.
+                                # A new recorder writes the next part of the log (the map's topics
+                                # come from the caches; what was sent while none listened is lost).
                                 restarts[n] += 1
+                                if n == "recorder":
+                                    part = f"{log[:-len('.mcap')]}-part{len(parts) + 1}.mcap"
+                                    commands[n] = [part if a == parts[-1] else a for a in commands[n]]
+                                    commands[n][commands[n].index("part=" + str(len(parts)))] = f"part={len(parts) + 1}"
+                                    parts.append(part)
+                                    why += f"; the log continues in {part}"
                                 print(f"cuppe mission: {why}; starting a new one ({restarts[n]} of {MAX_RESTARTS})", file=sys.stderr, flush=True)
                                 start(n)
                                 continue
@@ -253,6 +263,7 @@ def main(args: argparse.Namespace) -> int:
                 # through; the recorder goes last and finishes the file.
                 _stop_all(procs)
     except KeyboardInterrupt:
+        _recover_parts(parts)
         print(f"cuppe mission: stopped by {got_signal[0].name}; the log is {log}", file=sys.stderr)
         print(log)
         return 128 + int(got_signal[0])
@@ -262,6 +273,7 @@ def main(args: argparse.Namespace) -> int:
             f.close()
         for s, h in previous.items():
             signal.signal(s, h)
+    _recover_parts(parts)
     if not summary:
         raise CuppeError("the mission ended without a summary")
     _print_summary(summary)
@@ -270,6 +282,26 @@ def main(args: argparse.Namespace) -> int:
             json.dump({**summary, "log": log}, f, indent=1)
     print(log)
     return 0
+
+
+def _recover_parts(parts: list[str]) -> None:
+    """Make every part but the last, left by a killed recorder, a valid file in place (what
+    ``cuppe recover`` does), saying so."""
+    from cuppe_runtime.recover import recover
+    from cuppe_runtime.replay import LogError
+
+    for part in parts[:-1]:
+        tmp = part + ".recovering"
+        try:
+            with open(tmp, "wb") as out:
+                st = recover(part, out)
+            os.replace(tmp, part)
+            print(f"cuppe mission: recovered {part}: {st.messages} messages ({st.stopped_by})", file=sys.stderr, flush=True)
+        except (OSError, LogError) as exc:
+            print(f"cuppe mission: cannot recover {part}: {exc}", file=sys.stderr, flush=True)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
 
 
 def _last_line(err: "IO[bytes] | None") -> str:

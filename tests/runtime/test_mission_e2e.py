@@ -177,3 +177,35 @@ def test_a_killed_scanner_or_planner_is_replaced_and_the_mission_ends_the_same(s
     got.pop("log"), want.pop("log")
     assert got == want  # the same mission as the undisturbed one
     assert_valid_mission(MissionLog.read(stdout.strip().splitlines()[-1]))
+
+
+@pytest.mark.timeout(180)
+def test_a_killed_recorder_is_replaced_by_one_writing_the_next_part(small_mission: SmallMission, tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--tray", "3", "-q", "--out", str(out),
+                             "--json", str(tmp_path / "s.json"), "--realtime", "120"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    grown = small_mission.map.stat().st_size + 20_000
+    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
+    (pid,) = [p for p in _children(proc.pid) if "cuppe record " in Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()]
+    os.kill(pid, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=150)
+    assert proc.returncode == 0, stderr
+    log = Path(stdout.strip().splitlines()[-1])
+    part2 = log.with_name(log.stem + "-part2.mcap")
+    assert f"the recorder exited with status -9 during the mission; the log continues in {part2}; starting a new one (1 of 3)" in stderr
+    assert f"cuppe mission: recovered {log}: " in stderr
+    assert sorted(out.glob("*.mcap")) == sorted([log, part2])
+    # Both parts are valid files; read as one, the mission is whole but for the samples sent while
+    # no recorder listened, and it ends with the undisturbed run's summary.
+    assert metadata(str(log))["cuppe.mission"]["part"] == "1" and metadata(str(part2))["cuppe.mission"]["part"] == "2"
+    m = MissionLog.read(str(log))
+    assert m.parts == [str(log), str(part2)]
+    want = json.loads(small_mission.summary_json.read_text())
+    assert m.summary is not None and m.summary.cups_collected == want["cups_collected"] and m.summary.distance_m == want["distance_m"]
+    times = [p.t_ns for p in m.poses]
+    assert times == sorted(times)
+    assert metadata(str(part2))["cuppe.map"]["attached"] == "true"  # the new recorder asked for the map again
+    info = subprocess.run([CUPPE, "info", str(log), "--json"], capture_output=True, text=True, timeout=60)
+    d = json.loads(info.stdout)
+    assert d["parts"] == [str(log), str(part2)] and d["summary"]["cups_collected"] == want["cups_collected"]
