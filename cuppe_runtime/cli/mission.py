@@ -142,6 +142,7 @@ def main(args: argparse.Namespace) -> int:
     procs: dict[str, subprocess.Popen[bytes]] = {}
     parts = [log]
     """The log's files: a recorder that dies is replaced by one that writes the next part."""
+    stepper_failed = ""
     errs: dict[str, "tempfile._TemporaryFileWrapper[bytes] | IO[bytes]"] = {}
     interrupted = threading.Event()
     got_signal = [signal.SIGINT]
@@ -249,8 +250,10 @@ def main(args: argparse.Namespace) -> int:
                         next_report = now + 1.0
                     time.sleep(0.05)
                 if procs["stepper"].returncode != 0:
-                    raise CuppeError(f"the stepper exited with status {procs['stepper'].returncode}: {_last_line(errs.get('stepper'))}")
-                deadline = time.monotonic() + 30
+                    # The mission cannot go on without it: stop the others (the recorder finishes
+                    # the log), say why, exit 1 (no summary); the log holds the mission so far.
+                    stepper_failed = f"the stepper exited with status {procs['stepper'].returncode}: {_last_line(errs.get('stepper'))}"
+                deadline = time.monotonic() + (0 if stepper_failed else 30)
                 while procs["recorder"].poll() is None and time.monotonic() < deadline and not interrupted.is_set():
                     time.sleep(0.05)
                 if procs["recorder"].poll() is None:
@@ -274,6 +277,10 @@ def main(args: argparse.Namespace) -> int:
         for s, h in previous.items():
             signal.signal(s, h)
     _recover_parts(parts)
+    if stepper_failed:
+        print(f"cuppe mission: {stepper_failed}; the log is {log}", file=sys.stderr)
+        print(log)
+        return 1
     if not summary:
         raise CuppeError("the mission ended without a summary")
     _print_summary(summary)

@@ -209,3 +209,23 @@ def test_a_killed_recorder_is_replaced_by_one_writing_the_next_part(small_missio
     info = subprocess.run([CUPPE, "info", str(log), "--json"], capture_output=True, text=True, timeout=60)
     d = json.loads(info.stdout)
     assert d["parts"] == [str(log), str(part2)] and d["summary"]["cups_collected"] == want["cups_collected"]
+
+
+@pytest.mark.timeout(120)
+def test_a_killed_stepper_ends_the_mission_with_status_1_and_a_finished_log(small_mission: SmallMission, tmp_path: Path) -> None:
+    out = tmp_path / "runs"
+    proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--tray", "3", "-q", "--out", str(out), "--realtime", "120"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    grown = small_mission.map.stat().st_size + 20_000
+    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
+    workers = _children(proc.pid)
+    (pid,) = [p for p in workers if "cuppe stepper " in Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()]
+    os.kill(pid, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=90)
+    assert proc.returncode == 1, stderr
+    log = Path(stdout.strip().splitlines()[-1])
+    assert stderr.strip().splitlines()[-1] == f"cuppe mission: the stepper exited with status -9: (no message); the log is {log}"
+    m = MissionLog.read(str(log))  # finished and indexed, with the mission so far
+    assert m.summary is None and len(m.poses) > 10
+    assert metadata(str(log))["cuppe.recorder"]["stopped_by"] == "signal"
+    assert not any(_alive(p) for p in workers)
