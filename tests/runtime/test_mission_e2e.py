@@ -142,13 +142,37 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def _wait_under_way(proc: subprocess.Popen[str] | subprocess.Popen[bytes], out: Path) -> list[int]:
+    """Wait until every worker of the launcher is up (liveliness, on the mission's own router) and
+    the log grows by the mission's messages; the workers' pids."""
+    wait_for(lambda: any("cuppe stepper " in _cmdline(p) for p in _children(proc.pid)), timeout_s=60, what="the stepper to start")
+    stepper = next(_cmdline(p) for p in _children(proc.pid) if "cuppe stepper " in _cmdline(p)).split()
+    endpoint = stepper[stepper.index("--connect") + 1]
+
+    def all_up() -> bool:
+        st = subprocess.run([CUPPE, "status", "--json", "--connect", endpoint], capture_output=True, text=True, timeout=30)
+        return st.returncode == 0 and {w["kind"] for w in json.loads(st.stdout)} >= {"recorder", "planner", "scanner", "stepper"}
+
+    wait_for(all_up, timeout_s=60, what="every worker up")
+    wait_for(lambda: any(out.glob("*.mcap")), timeout_s=30, what="the log")
+    log = next(out.glob("*.mcap"))
+    size = log.stat().st_size
+    wait_for(lambda: log.stat().st_size > size + 20_000, timeout_s=60, what="the mission's messages in the log")
+    return _children(proc.pid)
+
+
 @pytest.mark.timeout(120)
 def test_a_killed_launcher_leaves_no_worker_and_a_finished_log(tmp_path: Path) -> None:
     out = tmp_path / "runs"
     proc = subprocess.Popen([CUPPE, "mission", "--realtime", "300", "-q", "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    grown = os.path.getsize(cuppe_maps.bundled().with_suffix(".pgm")) + 20_000
-    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
-    workers = _children(proc.pid)
+    workers = _wait_under_way(proc, out)
     assert len(workers) == 4  # recorder, planner, scanner, stepper
     proc.kill()  # SIGKILL: the launcher (and its router) gone without a word
     proc.wait(timeout=30)
@@ -165,9 +189,7 @@ def test_a_killed_scanner_or_planner_is_replaced_and_the_mission_ends_the_same(s
     proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--tray", "3", "-q", "--out", str(out),
                              "--json", str(tmp_path / "s.json"), "--realtime", "120"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    grown = small_mission.map.stat().st_size + 20_000  # past the attached map: the mission is under way
-    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
-    (pid,) = [p for p in _children(proc.pid) if f"cuppe {victim} " in Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()]
+    (pid,) = [p for p in _wait_under_way(proc, out) if f"cuppe {victim} " in _cmdline(p)]
     os.kill(pid, signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=150)
     assert proc.returncode == 0, stderr
@@ -185,9 +207,7 @@ def test_a_killed_recorder_is_replaced_by_one_writing_the_next_part(small_missio
     proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--tray", "3", "-q", "--out", str(out),
                              "--json", str(tmp_path / "s.json"), "--realtime", "120"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    grown = small_mission.map.stat().st_size + 20_000
-    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
-    (pid,) = [p for p in _children(proc.pid) if "cuppe record " in Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()]
+    (pid,) = [p for p in _wait_under_way(proc, out) if "cuppe record " in _cmdline(p)]
     os.kill(pid, signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=150)
     assert proc.returncode == 0, stderr
@@ -216,10 +236,8 @@ def test_a_killed_stepper_ends_the_mission_with_status_1_and_a_finished_log(smal
     out = tmp_path / "runs"
     proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--tray", "3", "-q", "--out", str(out), "--realtime", "120"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    grown = small_mission.map.stat().st_size + 20_000
-    wait_for(lambda: any(out.glob("*.mcap")) and next(out.glob("*.mcap")).stat().st_size > grown, timeout_s=60, what="the log to grow")
-    workers = _children(proc.pid)
-    (pid,) = [p for p in workers if "cuppe stepper " in Path(f"/proc/{p}/cmdline").read_bytes().replace(b"\0", b" ").decode()]
+    workers = _wait_under_way(proc, out)
+    (pid,) = [p for p in workers if "cuppe stepper " in _cmdline(p)]
     os.kill(pid, signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=90)
     assert proc.returncode == 1, stderr
