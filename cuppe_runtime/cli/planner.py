@@ -7,6 +7,7 @@ import argparse
 from cuppe_runtime.bus import open_bus
 from cuppe_runtime.cli._args import add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
 from cuppe_runtime.workers import PlannerConfig, planner_main, stop_on_signals
+from planners.maps import load_map
 
 SUMMARY = "worker: plans the map, answers cuppe/planner/route and /plan, publishes cuppe/map/*"
 DESCRIPTION = """\
@@ -28,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
     with open_bus(zenoh_options(args), "planner") as bus:
         return planner_main(PlannerConfig(args.map, plan_options(args), start_ns=args.mission_start), bus, stop)

@@ -456,3 +456,28 @@ def test_make_map_output_folder_missing(tmp_path: Path, capsys: pytest.CaptureFi
     code, _, err = run(["make-map", "-o", str(target)], capsys)
     assert code == 2
     assert str(target) in error_line(err)
+
+
+# The same bad maps for every command that takes one: each says so in one line, before it
+# connects to anything (the router given here does not exist).
+MAP_COMMANDS = [
+    ["mission", "--out", "{tmp}/runs", "--map"],
+    ["planner", "--connect", "tcp/127.0.0.1:9", "--connect-timeout", "1", "--map"],
+    ["scanner", "--connect", "tcp/127.0.0.1:9", "--connect-timeout", "1", "--map"],
+    ["stepper", "--connect", "tcp/127.0.0.1:9", "--connect-timeout", "1", "--map"],
+]
+
+
+@pytest.mark.parametrize("case", ["missing", "empty", "truncated P5", "16 bit", "no station"])
+@pytest.mark.parametrize("command", MAP_COMMANDS, ids=[c[0] for c in MAP_COMMANDS])
+def test_every_command_refuses_a_bad_map_in_one_line(command: list[str], case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    data, text = BAD_MAPS[case]
+    path = tmp_path / "bad.pgm"
+    if data is not None:
+        path.write_bytes(data)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in command] + [str(path)]
+    code, _, err = run(argv, capsys)
+    assert code == 2
+    line = error_line(err)
+    assert line.startswith(f"cuppe {command[0]}: error: {path}: ") and text in line, err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())  # no log of a mission that never ran
