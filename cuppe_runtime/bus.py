@@ -69,6 +69,16 @@ class NoReply(CuppeError):
         super().__init__(f"{key}: nobody answered ({attempts} attempts of {timeout_s:g} s)")
 
 
+def _zenoh_reason(exc: BaseException) -> str:
+    """zenoh's error on one line: its position (``line:col``) and its last words, without the
+    source excerpt and the Rust file it points at."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    where = next((ln[4:] for ln in lines if ln.startswith("--> ")), "")
+    what = next((ln[2:] for ln in reversed(lines) if ln.startswith("= ")), lines[-1] if lines else type(exc).__name__)
+    what = what.split(" at /", 1)[0].rstrip(".")
+    return f"{what} (line:column {where})" if where else what
+
+
 @dataclass(frozen=True)
 class ZenohOptions:
     mode: str = "client"
@@ -84,7 +94,7 @@ class ZenohOptions:
             try:
                 conf = zenoh.Config.from_file(self.config_file)
             except Exception as exc:  # zenoh raises its own ZError for any bad config
-                raise BusError(f"{self.config_file}: not a valid zenoh config: {str(exc).splitlines()[0]}") from None
+                raise BusError(f"{self.config_file}: not a valid zenoh config: {_zenoh_reason(exc)}") from None
         else:
             conf = zenoh.Config()
         try:

@@ -481,3 +481,24 @@ def test_every_command_refuses_a_bad_map_in_one_line(command: list[str], case: s
     line = error_line(err)
     assert line.startswith(f"cuppe {command[0]}: error: {path}: ") and text in line, err
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())  # no log of a mission that never ran
+
+
+ZENOH_COMMANDS = [
+    ["echo", "cuppe/**"], ["record", "-o", "{tmp}/r.mcap"], ["status"], ["foxglove", "--port", "0"],
+    ["replay", str(Path(__file__).parents[1] / "data" / "golden" / "sweep-tray3.mcap")], ["scanner"], ["router"],
+]
+
+
+@pytest.mark.parametrize("config", [None, "{ this is: not json5 ]", '{ mode: "nonsense" }'], ids=["missing", "not json5", "bad value"])
+@pytest.mark.parametrize("command", ZENOH_COMMANDS, ids=[c[0] for c in ZENOH_COMMANDS])
+def test_a_bad_zenoh_config_is_one_line_naming_the_file(command: list[str], config: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "zenoh.json5"
+    if config is not None:
+        path.write_text(config)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in command] + ["--zenoh-config", str(path)]
+    code, _, err = run(argv, capsys)
+    assert code == 2
+    why = "no such zenoh config file" if config is None else "not a valid zenoh config: "
+    line = error_line(err)
+    assert line.startswith(f"cuppe {command[0]}: error: {path}: {why}") and " at /" not in line, err
+    assert not (tmp_path / "r.mcap").exists()
