@@ -25,3 +25,36 @@ def write_results(path: str, payload: dict[str, object]) -> None:
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     with open(path, "w") as f:
         json.dump({"machine": machine(), **payload}, f, indent=1)
+
+
+def free_port() -> int:
+    """A free TCP port on loopback (for a router of the benchmark's own)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+COUNTER = r'''
+import sys, time
+from cuppe_runtime.bus import ZenohOptions, open_bus
+endpoint, n, keyexpr, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
+    ch = bus.channel(keyexpr)
+    bus.token(f"cuppe/alive/{kind}/0")
+    got, t0 = 0, None
+    deadline = time.monotonic() + 300
+    while got < n and time.monotonic() < deadline:
+        s = ch.try_recv()
+        if s is None:
+            time.sleep(0.0005)
+            continue
+        if t0 is None:
+            t0 = time.perf_counter()
+        got += 1
+    print(got, (got - 1) / (time.perf_counter() - t0))
+'''
+"""A subscriber process: ``python -c COUNTER ENDPOINT N KEYEXPR KIND`` drains a FifoChannel until it
+has N samples (or 300 s passed), declaring ``cuppe/alive/KIND/0`` once it listens; prints how many
+it got and their rate from the first one."""

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import socket
 import statistics
 import subprocess
 import sys
@@ -20,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import write_results
+from _common import COUNTER, free_port, write_results
 
 PUBLISH = r'''
 import sys, time
@@ -43,12 +42,6 @@ with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
         time.sleep(0.05)
     print(dt)
 '''
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
@@ -76,26 +69,6 @@ def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
     return {"published_msg_s": n / publish_s, "recorded": got, "lost": n - got, "publish_s": publish_s, "total_s": total_s}
 
 
-SINK = r'''
-import sys, time
-from cuppe_runtime.bus import ZenohOptions, open_bus
-endpoint, n = sys.argv[1], int(sys.argv[2])
-with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
-    ch = bus.channel("cuppe/bench/flood")
-    bus.token("cuppe/alive/sink/0")
-    got, t0 = 0, None
-    while got < n:
-        s = ch.try_recv()
-        if s is None:
-            time.sleep(0.0005)
-            continue
-        if t0 is None:
-            t0 = time.perf_counter()
-        got += 1
-    print((n - 1) / (time.perf_counter() - t0))
-'''
-
-
 def zenoh_limit(n: int, size: int) -> float:
     """Messages per second from one Python process to another: a FifoChannel drained in a loop."""
     port = free_port()
@@ -104,10 +77,10 @@ def zenoh_limit(n: int, size: int) -> float:
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(0.5)
-        sink = subprocess.Popen([sys.executable, "-c", SINK, ep, str(n)], stdout=subprocess.PIPE, text=True)
+        sink = subprocess.Popen([sys.executable, "-c", COUNTER, ep, str(n), "cuppe/bench/flood", "sink"], stdout=subprocess.PIPE, text=True)
         subprocess.run([sys.executable, "-c", PUBLISH, ep, str(n), str(size), "sink"], capture_output=True, text=True, check=True)
         out, _ = sink.communicate(timeout=300)
-        return float(out.strip())
+        return float(out.split()[1])
     finally:
         router.terminate()
         router.wait()

@@ -10,7 +10,6 @@ reader (``iter_messages`` without decoding) in the same run. Medians of --runs r
 from __future__ import annotations
 
 import argparse
-import socket
 import statistics
 import subprocess
 import sys
@@ -22,33 +21,7 @@ from mcap.reader import make_reader
 
 from cuppe_runtime.replay import messages
 
-from _common import write_results
-
-COUNT = r'''
-import sys, time
-from cuppe_runtime.bus import ZenohOptions, open_bus
-endpoint, n = sys.argv[1], int(sys.argv[2])
-with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
-    ch = bus.channel("**")
-    bus.token("cuppe/alive/counter/0")
-    got, t0 = 0, None
-    deadline = time.monotonic() + 300
-    while got < n and time.monotonic() < deadline:
-        s = ch.try_recv()
-        if s is None:
-            time.sleep(0.0005)
-            continue
-        if t0 is None:
-            t0 = time.perf_counter()
-        got += 1
-    print(got, (got - 1) / (time.perf_counter() - t0))
-'''
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+from _common import COUNTER, free_port, write_results
 
 
 def replay_rate(cuppe: str, log: str, n: int) -> tuple[int, float]:
@@ -56,7 +29,7 @@ def replay_rate(cuppe: str, log: str, n: int) -> tuple[int, float]:
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(0.5)
-        counter = subprocess.Popen([sys.executable, "-c", COUNT, ep, str(n)], stdout=subprocess.PIPE, text=True)
+        counter = subprocess.Popen([sys.executable, "-c", COUNTER, ep, str(n), "**", "counter"], stdout=subprocess.PIPE, text=True)
         while subprocess.run([cuppe, "status", "--json", "--connect", ep], capture_output=True, text=True).stdout.count('"counter"') == 0:
             time.sleep(0.1)
         subprocess.run([cuppe, "replay", log, "--rate", "0", "--no-map", "--connect", ep], check=True, stdout=subprocess.DEVNULL)

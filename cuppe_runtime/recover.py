@@ -10,6 +10,7 @@ recorder ends a chunk at least every second, so what is lost is at most the last
 from __future__ import annotations
 
 import os
+import tempfile
 from dataclasses import dataclass
 from typing import BinaryIO
 
@@ -18,9 +19,10 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from cuppe_runtime import __version__
+from cuppe_runtime.errors import CuppeError, OutputExistsError
 from cuppe_runtime.replay import READ_ERRORS, LogError, open_log
 
-__all__ = ["RecoverStats", "recover"]
+__all__ = ["RecoverStats", "recover", "recover_file"]
 
 
 @dataclass
@@ -93,4 +95,28 @@ def recover(path: str, out: BinaryIO) -> RecoverStats:
             "stopped_by": st.stopped_by,
         })
         writer.finish()
+    return st
+
+
+def recover_file(path: str, output: str, *, force: bool = True) -> RecoverStats:
+    """:func:`recover` ``path`` into the file ``output`` (which may be ``path`` itself): written
+    beside it and renamed into place at the end, so that a failure (not an MCAP file, a full disk,
+    a signal) never leaves a half file, nor costs the file that was there. ``force`` False: refuse
+    (:class:`~cuppe_runtime.errors.OutputExistsError`) when ``output`` exists by then."""
+    folder = os.path.dirname(os.path.abspath(output))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".recover-", suffix=".mcap", dir=folder)
+    except OSError as exc:
+        raise CuppeError(f"{output}: cannot write: {exc.strerror}") from None
+    try:
+        with os.fdopen(fd, "wb") as out:
+            st = recover(path, out)
+        if not force and os.path.exists(output):
+            raise OutputExistsError(output)
+        os.replace(tmp, output)
+    except OSError as exc:
+        raise CuppeError(f"{output}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     return st

@@ -256,13 +256,14 @@ class Publishers:
     robot: str
     pubs: dict[str, object] = field(default_factory=dict)
 
-    def put(self, topic: str, full_name: str, payload: bytes, t_ns: int, *, cache: int = 0) -> None:
-        """Publish on ``cuppe/<robot>/<topic>`` (a ``topic`` with a slash: on ``cuppe/<topic>``)."""
+    def publisher(self, topic: str, full_name: str, *, cache: int = 0) -> Any:
+        """The publisher on ``cuppe/<robot>/<topic>`` (a ``topic`` with a slash: on
+        ``cuppe/<topic>``), declared on first use."""
         pub = self.pubs.get(topic)
         if pub is None:
             key = f"cuppe/{topic}" if "/" in topic else f"cuppe/{self.robot}/{topic}"
             pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache)
-        pub.put(payload, t_ns)  # type: ignore[attr-defined]
+        return pub
 
 
 def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_event: Callable[[object], None] | None = None) -> int:
@@ -313,11 +314,8 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
 
     def put(msgs: list[tuple[str, Any, int, int]]) -> None:
         for topic, msg, t_ns, cache in msgs:
-            pub = pubs.get(topic)
-            if pub is None:
-                out.put(topic, msg.DESCRIPTOR.full_name, msg.SerializeToString(), t_ns, cache=cache)
-            else:
-                pub.put(msg.SerializeToString(), t_ns)  # type: ignore[attr-defined]
+            pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name, cache=cache)
+            pub.put(msg.SerializeToString(), t_ns)
 
     put(stream.start())
     for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):

@@ -126,12 +126,16 @@ def main(args: argparse.Namespace) -> int:
     cuppe = _cuppe()
     connect = ["--connect", endpoint, "--connect-timeout", "10"]
     start = ["--mission-start", str(time.time_ns())]  # one start for the map's messages and the mission's
+
+    def recorder(path: str, part: int) -> list[str]:
+        return [*cuppe, "record", "-o", path, "--until-summary", "-k", "cuppe/**", *connect, "--meta", f"part={part}",
+                "--meta", f"robot={args.robot}", "--meta", f"map={os.path.abspath(args.map)}",
+                "--meta", f"mission_options={json.dumps(dataclasses.asdict(mission_opts), sort_keys=True)}",
+                "--meta", f"plan_options={json.dumps(dataclasses.asdict(plan_opts), sort_keys=True)}",
+                "--meta", f"software=cuppe {__version__}"]
+
     commands = {
-        "recorder": [*cuppe, "record", "-o", log, "--until-summary", "-k", "cuppe/**", *connect, "--meta", "part=1",
-                     "--meta", f"robot={args.robot}", "--meta", f"map={os.path.abspath(args.map)}",
-                     "--meta", f"mission_options={json.dumps(dataclasses.asdict(mission_opts), sort_keys=True)}",
-                     "--meta", f"plan_options={json.dumps(dataclasses.asdict(plan_opts), sort_keys=True)}",
-                     "--meta", f"software=cuppe {__version__}"],
+        "recorder": recorder(log, 1),
         "planner": [*cuppe, "planner", *_flags(args), *start, *connect],
         "scanner": [*cuppe, "scanner", "--map", args.map, *connect],
         "foxglove": [*cuppe, "foxglove", "--port", str(args.port), "--host", args.host, *connect],
@@ -234,9 +238,8 @@ def main(args: argparse.Namespace) -> int:
                                 restarts[n] += 1
                                 if n == "recorder":
                                     part = f"{log[:-len('.mcap')]}-part{len(parts) + 1}.mcap"
-                                    commands[n] = [part if a == parts[-1] else a for a in commands[n]]
-                                    commands[n][commands[n].index("part=" + str(len(parts)))] = f"part={len(parts) + 1}"
                                     parts.append(part)
+                                    commands[n] = recorder(part, len(parts))
                                     why += f"; the log continues in {part}"
                                 print(f"cuppe mission: {why}; starting a new one ({restarts[n]} of {MAX_RESTARTS})", file=sys.stderr, flush=True)
                                 start(n)
@@ -294,21 +297,14 @@ def main(args: argparse.Namespace) -> int:
 def _recover_parts(parts: list[str]) -> None:
     """Make every part but the last, left by a killed recorder, a valid file in place (what
     ``cuppe recover`` does), saying so."""
-    from cuppe_runtime.recover import recover
-    from cuppe_runtime.replay import LogError
+    from cuppe_runtime.recover import recover_file
 
     for part in parts[:-1]:
-        tmp = part + ".recovering"
         try:
-            with open(tmp, "wb") as out:
-                st = recover(part, out)
-            os.replace(tmp, part)
+            st = recover_file(part, part)
             print(f"cuppe mission: recovered {part}: {st.messages} messages ({st.stopped_by})", file=sys.stderr, flush=True)
-        except (OSError, LogError) as exc:
+        except CuppeError as exc:  # LogError too
             print(f"cuppe mission: cannot recover {part}: {exc}", file=sys.stderr, flush=True)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
 
 
 def _last_line(err: "IO[bytes] | None") -> str:

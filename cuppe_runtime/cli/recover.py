@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
 
 from cuppe_runtime.cli._args import check_output
-from cuppe_runtime.errors import CuppeError, OutputExistsError
+from cuppe_runtime.errors import CuppeError
 
 SUMMARY = "make a log whose recorder was killed a valid, indexed MCAP file"
 DESCRIPTION = """\
@@ -29,31 +28,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cuppe_runtime.recover import recover
+    from cuppe_runtime.recover import recover_file
     from cuppe_runtime.replay import open_log
 
     check_output(args.output, args.force)
     open_log(args.log).close()  # missing or a directory: say so before making the output
     if os.path.exists(args.output) and os.path.samefile(args.log, args.output):
         raise CuppeError(f"{args.output}: is the log being recovered; write the recovered log elsewhere")
-    # Written beside the output and renamed into place at the end: a failure (not an MCAP file, a
-    # full disk, a signal) never leaves a half file, nor costs an existing one given with --force.
-    folder = os.path.dirname(os.path.abspath(args.output))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".recover-", suffix=".mcap", dir=folder)
-    except OSError as exc:
-        raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
-    try:
-        with os.fdopen(fd, "wb") as out:
-            st = recover(args.log, out)
-        if not args.force and os.path.exists(args.output):
-            raise OutputExistsError(args.output)
-        os.replace(tmp, args.output)
-    except OSError as exc:
-        raise CuppeError(f"{args.output}: cannot write: {exc.strerror or exc}") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    st = recover_file(args.log, args.output, force=args.force)
     lost = st.bytes_total - st.bytes_read
     if st.complete:
         how = "the log was whole"
