@@ -4,7 +4,10 @@ Per map: the coverage ratio of the planned path (coverage paths and transits in 
 judged as the mission judges it: swept floor over coverable floor on the pixel grid); the sweep
 path against its lower bound (coverable area / spacing: the length of lines that would cover the
 floor with no overlap and no turns); (coverage + transit) against the same bound; the transit of
-the default order against the seed's DFS order.
+the default order against the seed's DFS order; and a floor under the total that no visiting order
+of these coverage paths can beat: a cell with a single soft edge (a room behind its door) is entered
+and left through that edge, so every tour pays at least, per such cell, the distance from the edge
+to its path's start plus from its end back to the edge (the best of its variants).
 
 Not here yet: routes against the geodesic shortest path (a visibility graph of the configuration
 space); the road map's routes are pulled straight through their portals (funnel algorithm), but
@@ -21,6 +24,8 @@ import sys
 import tempfile
 
 
+import shapely
+
 import cuppe_maps
 from planners.buildings import generate_building
 from planners.maps import load_map, write_pgm
@@ -30,6 +35,19 @@ from planners.pipeline import plan
 from _common import write_results
 
 SIZES = [(1300, 375, 100), (2600, 750, 200), (5200, 1500, 400)]
+
+
+def dead_end_floor_m(p) -> float:
+    """Sum over cells with one soft edge of the least there-and-back from that edge."""
+    total = 0.0
+    for c in p.cells_to_cover:
+        edges = p.decomposition.neighbours(c)
+        if len(edges) != 1:
+            continue
+        door = shapely.LineString([edges[0][1].a, edges[0][1].b])
+        cov = p.coverage[c]
+        total += min(door.distance(shapely.Point(cov.start(v))) + door.distance(shapely.Point(cov.end(v))) for v in range(4))
+    return total
 
 
 def quality(path: str) -> dict[str, object]:
@@ -43,6 +61,7 @@ def quality(path: str) -> dict[str, object]:
     ratio = judge.ratio(pts)
     res = grid.resolution_m_per_px
     bound = judge.total * res * res / p.options.spacing
+    floor = dead_end_floor_m(p)
     return {
         "map": os.path.basename(path),
         "cells": len(p.decomposition.cells),
@@ -54,6 +73,8 @@ def quality(path: str) -> dict[str, object]:
         "sweep_over_bound": round(p.coverage_length_m / bound, 3),
         "total_over_bound": round((p.coverage_length_m + p.transit_m) / bound, 3),
         "transit_over_dfs": round(p.transit_m / p.transit_dfs_m, 3) if p.transit_dfs_m > 0 else 1.0,
+        "dead_end_floor_m": round(floor, 1),
+        "floor_over_bound": round((p.coverage_length_m + floor) / bound, 3),
         "order": p.order_name,
     }
 
@@ -72,7 +93,7 @@ def main() -> int:
         for m in maps:
             print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
             rows.append(quality(m))
-    cols = ["cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "transit_over_dfs", "order"]
+    cols = ["cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound", "transit_over_dfs", "order"]
     print(f"{'map':24s} " + " ".join(f"{c:>17s}" for c in cols))
     for r in rows:
         print(f"{r['map']:24s} " + " ".join(f"{r[c]!s:>17s}" for c in cols))
