@@ -22,6 +22,7 @@ import json
 import os
 import struct
 import time
+import threading
 import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -79,6 +80,16 @@ def _zenoh_reason(exc: BaseException) -> str:
     return f"{what} (line:column {where})" if where else what
 
 
+def _endpoints(conf: zenoh.Config, key: str) -> list[str]:
+    """The list of endpoints at ``key``; empty when there is none (zenoh's own default endpoints
+    are a per-mode object, so a list is what a config file or a flag said)."""
+    try:
+        value = json.loads(conf.get_json(key))
+    except Exception:
+        return []
+    return [str(e) for e in value] if isinstance(value, list) else []
+
+
 @dataclass(frozen=True)
 class ZenohOptions:
     mode: str = "client"
@@ -101,7 +112,9 @@ class ZenohOptions:
             conf.insert_json5("mode", json.dumps(self.mode))
             if self.config_file is None or self.connect != (DEFAULT_CONNECT,):
                 conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
-            if self.listen:
+            # A config file's own list of listen endpoints (a TLS router's) wins over the router's
+            # default loopback endpoint, as its connect endpoints win over the client's default.
+            if self.listen and (self.config_file is None or self.listen != (DEFAULT_LISTEN,) or not _endpoints(conf, "listen/endpoints")):
                 conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
             elif self.config_file is None and self.mode != "router":
                 conf.insert_json5("listen/endpoints", "[]")
@@ -110,7 +123,7 @@ class ZenohOptions:
             conf.insert_json5("timestamping/enabled", "true")
             conf.insert_json5("connect/timeout_ms", json.dumps(int(self.connect_timeout_s * 1000)))
         except Exception as exc:
-            raise BusError(f"bad zenoh option: {str(exc).splitlines()[0]}") from None
+            raise BusError(f"bad zenoh option: {_zenoh_reason(exc)}") from None
         return conf
 
 
@@ -188,7 +201,7 @@ def check_keyexpr(keyexpr: str) -> str:
     try:
         zenoh.KeyExpr(keyexpr)
     except Exception as exc:
-        raise BusError(f"{keyexpr!r} is not a valid key expression: {str(exc).splitlines()[0]}") from None
+        raise BusError(f"{keyexpr!r} is not a valid key expression: {_zenoh_reason(exc)}") from None
     return keyexpr
 
 
@@ -248,6 +261,9 @@ class Bus:
     def __init__(self, session: Any, name: str) -> None:
         self.session = session
         self.name = name
+        self.stopping = threading.Event()
+        """Set it (a signal handler does) and queries stop retrying: they raise :class:`NoReply`
+        at once instead of waiting out their retries."""
         self._declared: list[Any] = []
 
     def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0) -> Publisher:
@@ -283,19 +299,23 @@ class Bus:
 
         return self._declare_subscriber(keyexpr, on_sample)
 
-    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False) -> SampleChannel:
+    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool | int = False) -> SampleChannel:
         """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`).
 
         ``history``: also receive what the caching publishers (``publisher(..., cache=N)``) put
         before this subscriber came, and what caching publishers that come later hold (a zenoh.ext
-        AdvancedSubscriber that detects late publishers)."""
+        AdvancedSubscriber that detects late publishers): ``True`` all they hold (a recorder), a
+        number at most that many of the latest samples per key (``1``: the current state, for a
+        viewer)."""
         return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.FifoChannel(capacity), history=history))
 
-    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool = False) -> Any:
+    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool | int = False) -> Any:
         try:
             if history:
+                latest = None if history is True else int(history)
                 sub = zenoh.ext.declare_advanced_subscriber(
-                    self.session, check_keyexpr(keyexpr), handler, history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
+                    self.session, check_keyexpr(keyexpr), handler,
+                    history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=latest),
                 )
             else:
                 sub = self.session.declare_subscriber(check_keyexpr(keyexpr), handler)
@@ -335,8 +355,8 @@ class Bus:
             data = self._first_reply(key, self.session.get(key, payload=payload, timeout=timeout_s))
             if data is not None:
                 return data
-            if i + 1 < attempts:
-                time.sleep(wait_s)
+            if i + 1 < attempts and self.stopping.wait(wait_s):
+                raise NoReply(key, i + 1, timeout_s)
         raise NoReply(key, attempts, timeout_s)
 
     def query_later(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3, wait_s: float = 0.5) -> Callable[[], bytes]:
@@ -348,9 +368,8 @@ class Bus:
             data = self._first_reply(key, replies)
             if data is not None:
                 return data
-            if retries <= 1:
+            if retries <= 1 or self.stopping.wait(wait_s):
                 raise NoReply(key, 1, timeout_s)
-            time.sleep(wait_s)
             try:
                 return self.query(key, payload, timeout_s=timeout_s, retries=retries - 1, wait_s=wait_s)
             except NoReply:
@@ -398,11 +417,13 @@ def open_bus(options: ZenohOptions, name: str = "cuppe") -> Iterator[Bus]:
     try:
         session = zenoh.open(conf)
     except Exception as exc:
-        where = ", ".join(options.listen if options.mode == "router" else options.connect)
+        # The endpoints the session tried: a config file's own when the flags left them to it.
+        key = "listen/endpoints" if options.mode == "router" else "connect/endpoints"
+        where = ", ".join(_endpoints(conf, key) or (options.listen if options.mode == "router" else options.connect))
         first = str(exc).splitlines()[0]
         if "Timeout" in first or "Unable to connect" in first:
             raise BusError(f"{where}: no zenoh router answered within {options.connect_timeout_s:g} s") from None
-        raise BusError(f"{where}: cannot open a zenoh session: {first}") from None
+        raise BusError(f"{where}: cannot open a zenoh session: {_zenoh_reason(exc)}") from None
     bus = Bus(session, name)
     try:
         yield bus

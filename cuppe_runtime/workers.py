@@ -16,13 +16,14 @@ import dataclasses
 import json
 import os
 import signal
+import sys
 import threading
 import time
 import uuid
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
-from cuppe_runtime.bus import Bus
+from cuppe_runtime.bus import Bus, NoReply
 from cuppe_runtime.errors import CuppeError
 from cuppe_runtime.messages import (
     mission_plan_from_msg,
@@ -58,6 +59,12 @@ XY = tuple[float, float]
 
 PARENT_ENV = "CUPPE_PARENT_PID"
 """Set by ``cuppe mission`` for the workers it starts: they stop when that process is gone."""
+
+HANDOVER_CACHE = 65536
+"""Samples each of the stepper's publishers keeps (zenoh.ext AdvancedPublisher) for a recorder
+that comes later: the one ``cuppe mission`` starts when a recorder dies asks for them, so what the
+dead one had not written yet and what was sent while none listened is in the next part. 65,536
+poses are 3.8 MB and, at the full-size mission's 6,000 poses per second, 10 s."""
 
 
 def stop_on_signals() -> threading.Event:
@@ -117,6 +124,28 @@ class StepperConfig:
     """With 0.5 s between tries when nobody answers: a worker restarted by the launcher has about
     30 s to come back (a full-size building's planner needs about 8)."""
     plan_wait_s: float = 60.0
+    handover_wait_s: float = 30.0
+    """At the end of a mission that had a recorder, how long to wait for one to be back when
+    none is (the launcher is starting the successor of a dead one): the stepper's publishers hold
+    the samples it missed (:data:`HANDOVER_CACHE`), and they go when the stepper does."""
+
+
+RECORDERS = "cuppe/alive/recorder/*"
+
+
+def hand_over(bus: Bus, stop: threading.Event, wait_s: float, *, linger_s: float = 1.0) -> bool:
+    """Wait until a recorder is alive, at most ``wait_s``; when one had to be waited for, stay
+    ``linger_s`` more for its history query to reach the caches. False when none came."""
+    deadline = time.monotonic() + wait_s
+    waited = False
+    while not bus.alive(RECORDERS, timeout_s=0.5):
+        if stop.is_set() or time.monotonic() > deadline:
+            return False
+        waited = True
+        stop.wait(0.2)
+    if waited:
+        stop.wait(linger_s)
+    return True
 
 
 def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> services_pb2.MapFiles:
@@ -303,6 +332,7 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     assert isinstance(judge, CoverageJudge)
     routes = RemoteRoutes(bus, config.query_timeout_s, config.query_retries)
     sensor = RemoteSensor(bus, config.query_timeout_s, config.query_retries)
+    recorded = bool(bus.alive(RECORDERS, timeout_s=0.5))  # then the end waits for a recorder, if it died
     out = Publishers(bus, config.robot)
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     wall0 = time.monotonic()
@@ -314,21 +344,35 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
 
     def put(msgs: list[tuple[str, Any, int, int]]) -> None:
         for topic, msg, t_ns, cache in msgs:
-            pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name, cache=cache)
+            pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name, cache=max(cache, HANDOVER_CACHE))
             pub.put(msg.SerializeToString(), t_ns)
 
     put(stream.start())
-    for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):
-        if stop.is_set():
-            put(stream.stopped(getattr(ev, "t_s", 0.0)))
-            return 1
-        if config.realtime > 0:
-            delay = wall0 + ev.t_s / config.realtime - time.monotonic()  # type: ignore[attr-defined]
-            if delay > 0:
-                stop.wait(delay)
-        put(stream.of(ev))
-        if on_event is not None:
-            on_event(ev)
+    bus.stopping = stop  # a query waiting for a worker to come back gives up when the stepper is stopped
+    t_s, stopped = 0.0, False
+    try:
+        for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):
+            t_s = getattr(ev, "t_s", t_s)
+            if stop.is_set():
+                stopped = True
+                break
+            if config.realtime > 0:
+                delay = wall0 + t_s / config.realtime - time.monotonic()
+                if delay > 0:
+                    stop.wait(delay)
+            put(stream.of(ev))
+            if on_event is not None:
+                on_event(ev)
+    except NoReply:
+        if not stop.is_set():
+            raise
+        stopped = True
+    if stopped:
+        put(stream.stopped(t_s))
+        return 1
+    if recorded and not hand_over(bus, stop, config.handover_wait_s):
+        print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; the log misses the end of the mission",
+              file=sys.stderr, flush=True)
     return 0
 
 

@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 
 from cuppe_runtime.errors import CuppeError, OutputExistsError
 
-__all__ = ["positive_float", "nonneg_int", "point", "check_output", "map_path"]
+__all__ = ["positive_float", "nonneg_int", "point", "check_output", "map_path", "robot_name", "endpoint", "keyexpr"]
 
 
 _MAX_FLOAT = 1e12
@@ -63,6 +64,44 @@ def point(text: str) -> tuple[float, float]:
     return (x, y)
 
 
+_ROBOT = re.compile(r"[A-Za-z0-9_-]{1,64}")
+
+
+def robot_name(text: str) -> str:
+    """An argparse type: a robot name, one chunk of a zenoh key and a Foxglove frame name."""
+    if not _ROBOT.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a robot name (1 to 64 letters, digits, '_' or '-')")
+    return text
+
+
+# Zenoh's locators: <protocol>/<address>[?<metadata>][#<config>]; the IP protocols end in :port.
+_ENDPOINT = re.compile(r"(?P<proto>[a-z][a-z0-9+-]*)/(?P<addr>[^?#]+)(\?[^#]*)?(#.*)?")
+_IP_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
+
+
+def endpoint(text: str) -> str:
+    """An argparse type: a zenoh endpoint such as ``tcp/127.0.0.1:7447`` (zenoh checks the rest)."""
+    m = _ENDPOINT.fullmatch(text)
+    if m is None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a zenoh endpoint (<protocol>/<address>, e.g. tcp/127.0.0.1:7447)")
+    if m["proto"] in _IP_PROTOCOLS:
+        host, _, port = m["addr"].rpartition(":")
+        if not host or not port.isdigit() or int(port) > 65535:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a zenoh endpoint: {m['proto']} needs <host>:<port>, port 0-65535")
+    return text
+
+
+def keyexpr(text: str) -> str:
+    """An argparse type: a zenoh key expression (zenoh's own check)."""
+    from cuppe_runtime.bus import check_keyexpr
+    from cuppe_runtime.errors import CuppeError
+
+    try:
+        return check_keyexpr(text)
+    except CuppeError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def check_output(path: str | None, force: bool) -> None:
     """Refuse to overwrite an existing file without ``--force`` (checked before any work is done)."""
     if path is None:
@@ -94,9 +133,9 @@ def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False) -> 
     g = p.add_argument_group("zenoh")
     g.add_argument("--mode", choices=("client", "peer", "router"), default="router" if router else "client",
                    help="zenoh session mode")
-    g.add_argument("--connect", action="append", metavar="ENDPOINT", default=None,
+    g.add_argument("--connect", action="append", type=endpoint, metavar="ENDPOINT", default=None,
                    help=f"endpoint to connect to, repeatable (default: {'none' if router else DEFAULT_CONNECT})")
-    g.add_argument("--listen", action="append", metavar="ENDPOINT", default=None,
+    g.add_argument("--listen", action="append", type=endpoint, metavar="ENDPOINT", default=None,
                    help=f"endpoint to listen on, repeatable (default: {DEFAULT_LISTEN if router else 'none'}; loopback only unless asked)")
     g.add_argument("--zenoh-config", metavar="FILE", default=None, help="a zenoh JSON5 config file (TLS, access control, ...)")
     g.add_argument("--connect-timeout", type=positive_float, default=10.0, metavar="S",
@@ -125,7 +164,8 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> 
 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", default="r1", metavar="NAME", help="robot name, the <robot> in cuppe/<robot>/...")
+    p.add_argument("--robot", type=robot_name, default="r1", metavar="NAME",
+                   help="robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; default: r1)")
     p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
     p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius, metres (> 0)")
     p.add_argument("--tray", type=positive_int, default=20, metavar="N", help="cups the tray holds (> 0)")

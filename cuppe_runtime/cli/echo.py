@@ -11,7 +11,7 @@ from google.protobuf.message import DecodeError
 
 from cuppe_runtime import codec
 from cuppe_runtime.bus import Received, check_keyexpr, open_bus
-from cuppe_runtime.cli._args import add_zenoh_arguments, nonneg_int, zenoh_options
+from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, nonneg_int, zenoh_options
 from cuppe_runtime.workers import stop_on_signals
 
 SUMMARY = "print each sample on a key expression as one JSON line"
@@ -28,7 +28,7 @@ examples:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("key", metavar="KEYEXPR", help="zenoh key expression, for example 'cuppe/**'")
+    p.add_argument("key", type=keyexpr, metavar="KEYEXPR", help="zenoh key expression, for example 'cuppe/**'")
     p.add_argument("--count", type=nonneg_int, default=0, metavar="N", help="stop after N samples (0: never)")
     add_zenoh_arguments(p)
 

@@ -8,7 +8,7 @@ import sys
 import time
 
 from cuppe_runtime.bus import check_keyexpr, open_bus
-from cuppe_runtime.cli._args import add_zenoh_arguments, zenoh_options
+from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, zenoh_options
 from cuppe_runtime.workers import stop_on_signals
 
 SUMMARY = "serve what is on the bus to the Foxglove app (WebSocket, loopback)"
@@ -30,7 +30,7 @@ examples:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_bridge_arguments(p)
-    p.add_argument("-k", "--key", action="append", metavar="KEYEXPR", help="key expression to serve, repeatable (default: cuppe/**)")
+    p.add_argument("-k", "--key", action="append", type=keyexpr, metavar="KEYEXPR", help="key expression to serve, repeatable (default: cuppe/**)")
     add_zenoh_arguments(p)
 
 

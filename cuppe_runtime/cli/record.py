@@ -8,7 +8,7 @@ import threading
 import time
 
 from cuppe_runtime.bus import Bus, check_keyexpr, open_bus
-from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, nonneg_float, zenoh_options
+from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, keyexpr, nonneg_float, zenoh_options
 from cuppe_runtime.errors import CuppeError, OutputExistsError
 from cuppe_runtime.recorder import McapSink
 from cuppe_runtime.workers import stop_on_signals
@@ -27,9 +27,15 @@ examples:
 """
 
 
+RECORDER_QUEUE = 8192
+"""Samples the recorder's zenoh channel holds before zenoh waits for the writer (a publisher with
+CongestionControl.BLOCK then waits too). Counted in samples, not bytes: 65,536 held 655 MB of
+10 kB messages under a flood and the heap never gave it back; 8,192 is 80 MB at most, and the
+writer drains in batches far smaller than that."""
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FILE.mcap", help="the MCAP file to write")
-    p.add_argument("-k", "--key", action="append", metavar="KEYEXPR", help="key expression to record, repeatable (default: cuppe/**)")
+    p.add_argument("-k", "--key", action="append", type=keyexpr, metavar="KEYEXPR", help="key expression to record, repeatable (default: cuppe/**)")
     p.add_argument("--until-summary", action="store_true", help="stop after a cuppe/<robot>/summary sample is written")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--map-wait", type=nonneg_float, default=30.0, metavar="S",
@@ -93,7 +99,7 @@ def main(args: argparse.Namespace) -> int:
             meta = {"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **dict(args.meta)}
             sink = McapSink(f, metadata=meta, on_written=written)
             for k in keys:
-                sink.attach(bus.channel(k, history=True))
+                sink.attach(bus.channel(k, RECORDER_QUEUE, history=True))
             bus.token(f"cuppe/alive/recorder/{os.getpid()}")
             if not args.no_map:
                 threading.Thread(target=_fetch_map, args=(bus, sink, args.map_wait, stop), name="map", daemon=True).start()

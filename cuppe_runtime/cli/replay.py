@@ -7,7 +7,7 @@ import os
 import time
 
 from cuppe_runtime.bus import RawPublisher, check_keyexpr, open_bus
-from cuppe_runtime.cli._args import add_zenoh_arguments, nonneg_float, zenoh_options
+from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, nonneg_float, zenoh_options
 from cuppe_runtime.workers import stop_on_signals
 
 SUMMARY = "republish a log's messages on their keys, paced by log time"
@@ -36,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loop", action="store_true", help="start again at the end, until SIGINT or SIGTERM")
     p.add_argument("--start", type=nonneg_float, default=0.0, metavar="SECONDS",
                    help="skip the messages of the first SECONDS of log time")
-    p.add_argument("-k", "--key", action="append", metavar="KEYEXPR", help="replay only these keys, repeatable (default: every key)")
+    p.add_argument("-k", "--key", action="append", type=keyexpr, metavar="KEYEXPR", help="replay only these keys, repeatable (default: every key)")
     p.add_argument("--no-map", action="store_true", help="do not answer cuppe/planner/map with the log's map")
     add_zenoh_arguments(p)
 

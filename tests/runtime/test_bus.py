@@ -114,6 +114,16 @@ def test_a_bad_key_expression_is_a_bus_error(router_endpoint: str) -> None:
             a.subscribe("a//b", lambda s: None)
 
 
+def test_a_stopping_bus_stops_retrying(router_endpoint: str) -> None:
+    """60 tries 0.5 s apart would take half a minute; the stop (a signal) ends them at the next wait."""
+    with open_bus(client(router_endpoint)) as bus:
+        threading.Timer(0.3, bus.stopping.set).start()
+        with pytest.raises(NoReply, match=r"cuppe/test/none: nobody answered \(1 attempts of 0.1 s\)"):
+            bus.query("cuppe/test/none", b"", timeout_s=0.1, retries=60, wait_s=0.5)
+        with pytest.raises(NoReply, match=r"cuppe/test/none: nobody answered \(1 attempts of 0.1 s\)"):
+            bus.query_later("cuppe/test/none", b"", timeout_s=0.1, retries=60, wait_s=0.5)()
+
+
 def test_query_later_overlaps_the_wait_and_retries_when_nobody_answered(router_endpoint: str) -> None:
     with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
         b.queryable("cuppe/test/echo", lambda p: (p[::-1], "x.Y"))

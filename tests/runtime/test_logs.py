@@ -213,4 +213,5 @@ def test_status_lists_the_workers_and_echo_prints_json_lines(small_mission: Smal
                 p.terminate()
                 p.wait(timeout=30)
     bad = subprocess.run([CUPPE, "echo", "a//b", "--connect", ep], capture_output=True, text=True, timeout=30)
-    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "'a//b' is not a valid key expression" in bad.stderr
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.splitlines()[-1].startswith("cuppe echo: error: argument KEYEXPR: 'a//b' is not a valid key expression")

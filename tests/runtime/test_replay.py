@@ -140,7 +140,7 @@ def test_replay_bad_logs_are_one_line(tmp_path: Path, small_mission: SmallMissio
 @pytest.mark.parametrize(("flags", "message"), [
     (["--rate", "-1"], "argument --rate: '-1' must be >= 0"),
     (["--start", "x"], "argument --start: 'x' is not a number"),
-    (["-k", "a//b"], "'a//b' is not a valid key expression"),
+    (["-k", "a//b"], "argument -k/--key: 'a//b' is not a valid key expression"),
 ])
 def test_replay_bad_flags(flags: list[str], message: str, small_mission: SmallMission) -> None:
     proc = subprocess.run([CUPPE, "replay", str(small_mission.log), *flags, "--connect", "tcp/127.0.0.1:9"], capture_output=True, text=True, timeout=60)
