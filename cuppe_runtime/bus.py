@@ -98,6 +98,11 @@ class ZenohOptions:
     config_file: str | None = None
     connect_timeout_s: float = 10.0
 
+    def endpoints(self, kind: str = "listen") -> list[str]:
+        """The ``listen`` or ``connect`` endpoints the session will use: the flags', else the
+        config file's."""
+        return _endpoints(self.config(), f"{kind}/endpoints") or list(self.listen if kind == "listen" else self.connect)
+
     def config(self) -> zenoh.Config:
         if self.config_file is not None:
             if not os.path.isfile(self.config_file):

@@ -9,7 +9,8 @@ from cuppe_runtime.cli._args import add_zenoh_arguments, zenoh_options
 from cuppe_runtime.workers import stop_on_signals
 
 SUMMARY = "a zenoh router for the workers (loopback by default)"
-DESCRIPTION = "Run a zenoh router until SIGINT or SIGTERM. It listens on tcp/127.0.0.1:7447 unless --listen says otherwise."
+DESCRIPTION = ("Run a zenoh router until SIGINT or SIGTERM. It listens on tcp/127.0.0.1:7447 unless --listen or the "
+               "--zenoh-config file says otherwise.")
 EPILOG = """\
 examples:
   cuppe router
@@ -25,6 +26,6 @@ def main(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     opts = zenoh_options(args, router=True)
     with open_bus(opts, "router"):
-        print(f"router listening on {', '.join(opts.listen)}", flush=True)
+        print(f"router listening on {', '.join(opts.endpoints('listen'))}", flush=True)
         stop.wait()
     return 0

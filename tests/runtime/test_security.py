@@ -267,6 +267,8 @@ def tls_router(pkis: tuple[Pki, Pki], tmp_path_factory: pytest.TempPathFactory) 
         port = int(ep.rsplit(":", 1)[1])
         wait_for(lambda: router.poll() is not None or ("tcp", "127.0.0.1", port) in listening(router.pid), timeout_s=20, what="the TLS router")
         assert router.poll() is None, ps.output(router)
+        wait_for(lambda: ps.output(router).strip() != "", timeout_s=10, what="the router's first line")
+        assert ps.output(router).strip() == f"router listening on {ep}"  # where the file says, not the default
         yield TlsRouter(ep, pki, rogue, d, router.pid)
     finally:
         ps.stop_all()
