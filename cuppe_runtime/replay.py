@@ -14,6 +14,7 @@ and the recorder's metadata.
 from __future__ import annotations
 
 import heapq
+import io
 import json
 import math
 import os
@@ -26,12 +27,13 @@ import numpy as np
 import shapely
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from google.protobuf.message import DecodeError, Message
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 
 from cuppe_runtime import codec
 from cuppe_runtime.bus import ATTACHMENT, key_matcher
 from cuppe_runtime.errors import CuppeError
+from planners.errors import PlannerError
 from planners.maps import GridMap, load_map
 
 __all__ = [
@@ -57,8 +59,15 @@ class LogError(CuppeError):
     """A log that cannot be read: missing, not an MCAP file, cut short, or with a bad message."""
 
 
-READ_ERRORS = (McapError, DecodeError, EOFError, ValueError, KeyError, IndexError, struct.error)
-"""What the mcap and protobuf readers raise on a file that is not what it should be."""
+try:
+    from zstandard import ZstdError
+except ImportError:  # mcap reads zstd chunks only with it
+    ZstdError = McapError  # type: ignore[misc,assignment]
+
+READ_ERRORS = (McapError, DecodeError, EOFError, ValueError, KeyError, IndexError, OverflowError, struct.error, ZstdError)
+"""What the mcap and protobuf readers raise on a file that is not what it should be (a corrupted
+zstd chunk is a ``ZstdError``, which is no ``ValueError``; a length of 2**63 or more in a record
+inside a chunk an ``OverflowError``)."""
 
 
 def unreadable(path: str, exc: BaseException) -> LogError:
@@ -75,12 +84,35 @@ def _classes_from_file(schema_name: str, data: bytes) -> type[Message]:
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
 
 
+class _LogFile(io.BufferedReader):
+    """A log file whose reads stop at its end.
+
+    The mcap reader reads as many bytes as a record's length fields say; a corrupted one says up
+    to 2**64, and CPython's ``read(n)`` allocates ``n`` bytes before it reads: an OverflowError,
+    a MemoryError, or gigabytes for a moment. Cut to what the file holds, the read comes back
+    short, as it would at the end of a cut file, and the reader reports a record cut short."""
+
+    def read(self, size: int | None = -1) -> bytes:
+        if size is not None and size > 1 << 16:  # small reads are most reads: no fstat for them
+            size = max(0, min(size, os.fstat(self.fileno()).st_size - self.tell()))
+        return super().read(size)
+
+    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
+        # The offsets come from the file (the footer's, the indexes'): one before its start (a file
+        # shorter than a footer) or far past its end was an OSError (EINVAL) or an OverflowError.
+        size = os.fstat(self.fileno()).st_size
+        target = offset + (size if whence == io.SEEK_END else self.tell() if whence == io.SEEK_CUR else 0)
+        if not 0 <= target <= size:
+            raise EndOfFile(f"offset {target} is outside the file ({size} bytes)")
+        return super().seek(offset, whence)
+
+
 def open_log(path: str) -> BinaryIO:
     """The log file opened for reading; :class:`LogError` naming it when it cannot be."""
     if os.path.isdir(path):
         raise LogError(f"{path}: is a directory, not an MCAP log")
     try:
-        return open(path, "rb")
+        return _LogFile(io.FileIO(path, "rb"))
     except FileNotFoundError:
         raise LogError(f"{path}: no such log") from None
     except OSError as exc:
@@ -102,13 +134,28 @@ def parts(path: str) -> list[str]:
 def messages(path: str | Sequence[str], keys: str | Sequence[str] = "cuppe/**") -> Iterator[tuple[str, int, Any]]:
     """``(key, log_time_ns, message)`` of every message whose key matches ``keys``, by log time.
 
-    ``path``: one file, or several (the parts of one log, :func:`parts`), merged by log time."""
-    if not isinstance(path, str):
-        yield from heapq.merge(*(messages(p, keys) for p in path), key=lambda m: m[1])
+    ``path``: one file, or several (the parts of one log, :func:`parts`), merged by log time. A
+    message that is in more than one part (same publisher id and sequence number: the recorder
+    that took over asked the publishers for what they still held) comes once."""
+    if isinstance(path, str):
+        for key, t, m, _ in _messages(path, keys):
+            yield key, t, m
         return
+    seen: set[tuple[bytes, int]] = set()
+    for key, t, m, ident in heapq.merge(*(_messages(p, keys) for p in path), key=lambda r: r[1]):
+        if ident is not None:
+            if ident in seen:
+                continue
+            seen.add(ident)
+        yield key, t, m
+
+
+def _messages(path: str, keys: str | Sequence[str]) -> Iterator[tuple[str, int, Any, tuple[bytes, int] | None]]:
+    """:func:`messages` of one file, each with its (publisher id, sequence), None without."""
     match = key_matcher([keys] if isinstance(keys, str) else list(keys))
     decoders: dict[int, Any] = {}
     wanted: dict[int, bool] = {}
+    publisher: dict[int, bytes | None] = {}
     with open_log(path) as f:
         try:
             reader = make_reader(f)
@@ -116,18 +163,22 @@ def messages(path: str | Sequence[str], keys: str | Sequence[str] = "cuppe/**") 
                 ok = wanted.get(channel.id)
                 if ok is None:
                     ok = wanted[channel.id] = match(channel.topic)
+                    pub = channel.metadata.get("publisher_id")
+                    publisher[channel.id] = bytes.fromhex(pub) if pub else None
                 if not ok:
                     continue
                 if channel.id not in decoders:
                     protobuf = schema is not None and schema.encoding == "protobuf"
                     decoders[channel.id] = (codec.message_class(schema.name) or _classes_from_file(schema.name, schema.data)) if protobuf else None
                 cls = decoders[channel.id]
+                pid = publisher[channel.id]
+                ident = (pid, msg.sequence) if pid is not None else None
                 if cls is None:
-                    yield channel.topic, msg.log_time, msg.data
+                    yield channel.topic, msg.log_time, msg.data, ident
                     continue
                 m = cls()
                 m.ParseFromString(msg.data)
-                yield channel.topic, msg.log_time, m
+                yield channel.topic, msg.log_time, m, ident
         except READ_ERRORS as exc:
             raise unreadable(path, exc) from None
 
@@ -272,13 +323,20 @@ class MissionLog:
         m = map_files(self.path)
         if m is None:
             return None
+        names = {f.name for f in m.files}
+        for name in sorted(names):
+            if os.path.basename(name) != name or name in ("", ".", ".."):
+                raise LogError(f"{self.path}: the map file {name!r} is not a plain file name")
+        if m.map not in names:  # else an absolute cuppe.map would load any file on this machine
+            raise LogError(f"{self.path}: the map {m.map!r} is not one of its attached files {sorted(names)}")
         with tempfile.TemporaryDirectory() as tmp:
             for f in m.files:
-                if os.path.basename(f.name) != f.name or not f.name:
-                    raise LogError(f"{self.path}: the map file {f.name!r} is not a plain file name")
                 with open(os.path.join(tmp, f.name), "wb") as fh:
                     fh.write(f.data)
-            return load_map(os.path.join(tmp, m.map))
+            try:
+                return load_map(os.path.join(tmp, m.map))
+            except PlannerError as exc:  # named after the log: the temporary folder is gone by then
+                raise LogError(f"{self.path}: the map it carries cannot be used: {str(exc).replace(tmp + os.sep, '')}") from None
 
 
 def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolerance_m: float = 1e-6) -> None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import reprlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -214,6 +215,9 @@ def _pgm_tokens(data: bytes, count: int, path: str) -> tuple[list[int], int]:
         if start == i:
             found = data[start : start + 8]
             raise MapFormatError(path, f"truncated or malformed PGM header: expected a number, found {found!r}", found)
+        if i - start > 18:  # no image is that big, and int() refuses more than 4300 digits
+            shown = data[start : start + 18].decode("ascii")
+            raise MapFormatError(path, f"PGM header number {shown}... is too large ({i - start} digits)", shown)
         values.append(int(data[start:i]))
     return values, i
 
@@ -286,6 +290,8 @@ def _read_bytes(path: str) -> bytes:
         raise MapFormatError(path, "no such file", path)
     if os.path.isdir(path):
         raise MapFormatError(path, "is a directory, expected a map file (.pgm or .yaml)", path)
+    if not os.path.isfile(path):  # /dev/zero would be read until memory runs out
+        raise MapFormatError(path, "is not a regular file (a device?), expected a map file (.pgm or .yaml)", path)
     try:
         with open(path, "rb") as f:
             data = f.read()
@@ -394,38 +400,60 @@ def _pixel_value(path: str, name: str, value: Any) -> int | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 255:
-        raise MapFormatError(path, f"cuppe.{name} must be a pixel value 0..255 or null, got {value!r}", value)
+        raise MapFormatError(path, f"cuppe.{name} must be a pixel value 0..255 or null, got {_short(value)}", value)
     return int(value)
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 3, 8, 4, 60, 60
+
+
 def _short(value: Any, limit: int = 60) -> str:
-    text = repr(value)
+    """``repr(value)`` cut to ``limit`` characters, in bounded time: YAML aliases can make a value
+    whose full repr is exponentially long (``&a [1, 1]``, ``&b [*a, *a]``, ...) or recursive."""
+    text = _REPR.repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _points(path: str, name: str, value: Any) -> Points:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):
-        arr = np.empty((0,))
+    # The shape is checked before numpy sees the value: numpy would walk every element of nested
+    # YAML aliases, exponentially many.
+    arr = np.empty((0,))
+    if isinstance(value, list) and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in value):
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except OverflowError:
+            pass
     if arr.ndim != 2 or arr.shape[1] != 2 or not np.isfinite(arr).all():
         shown = _short(value)
         raise MapFormatError(path, f"cuppe.{name} must be a list of [x, y] pairs in metres, got {shown}", shown)
     return arr
 
 
-def _load_yaml(path: str) -> GridMap:
+def _yaml_doc(path: str) -> Any:
+    """The YAML document in the file, or :class:`MapFormatError`.
+
+    libyaml's loader where PyYAML has it: the pure-Python scanner takes quadratic time in the
+    nesting depth (30 kB of ``[`` take minutes), libyaml stops at depth 1000 at once."""
     import yaml  # local: only YAML maps need it
 
     text = _read_bytes(path)
     try:
-        doc = yaml.safe_load(text)
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
         raise MapFormatError(path, f"not valid YAML: {str(exc).splitlines()[0]}") from None
     except RecursionError:
         raise MapFormatError(path, "not a map_server YAML: nested too deeply") from None
     except (UnicodeDecodeError, ValueError) as exc:
         raise MapFormatError(path, f"not valid YAML: {exc}") from None
+
+
+def _load_yaml(path: str) -> GridMap:
+    doc = _yaml_doc(path)
     if not isinstance(doc, dict):
         raise MapFormatError(path, f"expected a mapping of map_server keys, got {type(doc).__name__}", doc)
     unknown = sorted(set(map(str, doc)) - _YAML_KEYS)
@@ -434,13 +462,13 @@ def _load_yaml(path: str) -> GridMap:
     if "image" not in doc:
         raise MapFormatError(path, "missing key 'image' (the map's image file)")
     if not isinstance(doc["image"], str) or not doc["image"]:
-        raise MapFormatError(path, f"image must be a file name, got {doc['image']!r}", doc["image"])
+        raise MapFormatError(path, f"image must be a file name, got {_short(doc['image'])}", doc["image"])
     if "resolution" not in doc:
         raise MapFormatError(path, "missing key 'resolution' (metres per pixel)")
     res = _number(path, "resolution", doc["resolution"], positive=True)
     origin = doc.get("origin", [0.0, 0.0, 0.0])
     if not isinstance(origin, list) or len(origin) not in (2, 3):
-        raise MapFormatError(path, f"origin must be [x, y, yaw], got {origin!r}", origin)
+        raise MapFormatError(path, f"origin must be [x, y, yaw], got {_short(origin)}", origin)
     ox = _number(path, "origin[0]", origin[0])
     oy = _number(path, "origin[1]", origin[1])
     yaw = _number(path, "origin[2]", origin[2]) if len(origin) == 3 else 0.0
@@ -448,18 +476,18 @@ def _load_yaml(path: str) -> GridMap:
         raise MapFormatError(path, f"origin yaw {yaw!r} is not supported: rotate the image instead (yaw must be 0)", yaw)
     negate = doc.get("negate", 0)
     if negate not in (0, 1, True, False):
-        raise MapFormatError(path, f"negate must be 0 or 1, got {negate!r}", negate)
+        raise MapFormatError(path, f"negate must be 0 or 1, got {_short(negate)}", negate)
     occ = _number(path, "occupied_thresh", doc.get("occupied_thresh", 0.65), lo=0.0, hi=1.0)
     fre = _number(path, "free_thresh", doc.get("free_thresh", 0.196), lo=0.0, hi=1.0)
     if fre > occ:
         raise MapFormatError(path, f"free_thresh {fre} is above occupied_thresh {occ}", fre)
     mode = doc.get("mode", "trinary")
     if mode not in ("trinary", "scale", "raw"):
-        raise MapFormatError(path, f"mode must be trinary, scale or raw, got {mode!r}", mode)
+        raise MapFormatError(path, f"mode must be trinary, scale or raw, got {_short(mode)}", mode)
 
     section = doc.get("cuppe") or {}
     if not isinstance(section, dict):
-        raise MapFormatError(path, f"cuppe must be a mapping, got {section!r}", section)
+        raise MapFormatError(path, f"cuppe must be a mapping, got {_short(section)}", section)
     unknown = sorted(set(map(str, section)) - _CUPPE_KEYS)
     if unknown:
         raise MapFormatError(path, f"unknown key cuppe.{unknown[0]}; expected some of {sorted(_CUPPE_KEYS)}", unknown[0])
@@ -469,7 +497,7 @@ def _load_yaml(path: str) -> GridMap:
         or len(elev) != 2
         or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in elev)
     ):
-        raise MapFormatError(path, f"cuppe.elevator_values must be [lowest, highest] pixel values, got {elev!r}", elev)
+        raise MapFormatError(path, f"cuppe.elevator_values must be [lowest, highest] pixel values, got {_short(elev)}", elev)
     values = PixelValues(
         cup=_pixel_value(path, "cup_value", section.get("cup_value", 150)),
         station=_pixel_value(path, "station_value", section.get("station_value", 100)),
@@ -487,7 +515,7 @@ def _load_yaml(path: str) -> GridMap:
         else:
             pt = _points(path, "start", [start]) if isinstance(start, list) else None
             if pt is None:
-                raise MapFormatError(path, f"cuppe.start must be a station index or [x, y], got {start!r}", start)
+                raise MapFormatError(path, f"cuppe.start must be a station index or [x, y], got {_short(start)}", start)
             start_m = (float(pt[0, 0]), float(pt[0, 1]))
 
     image_path = doc["image"] if os.path.isabs(doc["image"]) else os.path.join(os.path.dirname(path), doc["image"])
@@ -523,7 +551,10 @@ def _read_image(path: str) -> npt.NDArray[np.uint8]:
     if path.lower().endswith((".pgm", ".pnm")):
         return read_pgm(path)
     _read_bytes(path)  # the same errors for missing, directory, empty
-    img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    try:
+        img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:  # a header promising more than CV_IO_MAX_IMAGE_PIXELS, ...
+        raise MapFormatError(path, f"OpenCV cannot read it: {exc.err}") from None
     if img is None:
         raise MapFormatError(path, "not an image that OpenCV can read (expected PGM or PNG)")
     if img.dtype != np.uint8:
@@ -556,16 +587,10 @@ def map_files(path: str | os.PathLike[str]) -> list[str]:
     """The files a map is made of: the ``.yaml`` and its image, or the bare image.
 
     For logs that carry their map (the paths as given; a missing file raises :class:`MapFormatError`)."""
-    import yaml
-
     p = os.fspath(path)
     if Path(p).suffix.lower() not in (".yaml", ".yml"):
         return [p]
-    try:
-        with open(p, encoding="utf-8") as f:
-            doc = yaml.safe_load(f)
-    except (OSError, yaml.YAMLError) as exc:
-        raise MapFormatError(p, f"cannot read: {exc}", None) from None
+    doc = _yaml_doc(p)
     image = doc.get("image") if isinstance(doc, dict) else None
     if not isinstance(image, str):
         raise MapFormatError(p, "no image: key", image)
