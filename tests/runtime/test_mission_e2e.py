@@ -107,7 +107,8 @@ def test_record_bad_key_and_no_router_leave_no_file(tmp_path: Path) -> None:
     out = tmp_path / "r.mcap"
     proc = subprocess.run([CUPPE, "record", "-o", str(out), "-k", "a//b", "--connect-timeout", "1"], capture_output=True, text=True, timeout=50)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == ["cuppe record: error: 'a//b' is not a valid key expression: " + proc.stderr.split(": ", 3)[-1].strip()]
+    assert proc.stderr.strip().splitlines()[-1].startswith("cuppe record: error: argument -k/--key: 'a//b' is not a valid key expression: ")
+    assert "Traceback" not in proc.stderr
     proc = subprocess.run([CUPPE, "record", "-o", str(out), "--connect", "tcp/127.0.0.1:9", "--connect-timeout", "1"], capture_output=True, text=True, timeout=50)
     assert proc.returncode == 2 and "tcp/127.0.0.1:9: no zenoh router answered within 1 s" in proc.stderr
     assert not out.exists()
@@ -216,8 +217,13 @@ def test_a_killed_recorder_is_replaced_by_one_writing_the_next_part(small_missio
     assert f"the recorder exited with status -9 during the mission; the log continues in {part2}; starting a new one (1 of 3)" in stderr
     assert f"cuppe mission: recovered {log}: " in stderr
     assert sorted(out.glob("*.mcap")) == sorted([log, part2])
-    # Both parts are valid files; read as one, the mission is whole but for the samples sent while
-    # no recorder listened, and it ends with the undisturbed run's summary.
+    # Nothing is lost: every sample of every stepper publisher (sequence numbers 1..N) is in one
+    # part or the other; the new recorder got from the publishers' caches what the dead one had
+    # not written and what was sent while no recorder listened.
+    for pub, seqs in _sequences([log, part2]).items():
+        assert seqs == set(range(1, max(seqs) + 1)), (pub, sorted(set(range(1, max(seqs) + 1)) - seqs)[:10])
+    # Both parts are valid files; read as one (each message once), the mission is whole and
+    # equals the undisturbed run's, pose by pose, and ends with its summary.
     assert metadata(str(log))["cuppe.mission"]["part"] == "1" and metadata(str(part2))["cuppe.mission"]["part"] == "2"
     m = MissionLog.read(str(log))
     assert m.parts == [str(log), str(part2)]
@@ -225,10 +231,24 @@ def test_a_killed_recorder_is_replaced_by_one_writing_the_next_part(small_missio
     assert m.summary is not None and m.summary.cups_collected == want["cups_collected"] and m.summary.distance_m == want["distance_m"]
     times = [p.t_ns for p in m.poses]
     assert times == sorted(times)
+    undisturbed = MissionLog.read(str(small_mission.log)).poses
+    assert [(p.t_ns - times[0], p.x, p.y) for p in m.poses] == [(p.t_ns - undisturbed[0].t_ns, p.x, p.y) for p in undisturbed]
     assert metadata(str(part2))["cuppe.map"]["attached"] == "true"  # the new recorder asked for the map again
     info = subprocess.run([CUPPE, "info", str(log), "--json"], capture_output=True, text=True, timeout=60)
     d = json.loads(info.stdout)
     assert d["parts"] == [str(log), str(part2)] and d["summary"]["cups_collected"] == want["cups_collected"]
+
+
+def _sequences(files: list[Path]) -> dict[tuple[str, str], set[int]]:
+    """Per (key, publisher id) of the robot's topics, the sequence numbers found in any of the files."""
+    out: dict[tuple[str, str], set[int]] = {}
+    for f in files:
+        with open(f, "rb") as fh:
+            for _, channel, msg in make_reader(fh).iter_messages():
+                pub = channel.metadata.get("publisher_id")
+                if pub and channel.topic.startswith("cuppe/r1/"):
+                    out.setdefault((channel.topic, pub), set()).add(msg.sequence)
+    return out
 
 
 @pytest.mark.timeout(120)
@@ -247,3 +267,4 @@ def test_a_killed_stepper_ends_the_mission_with_status_1_and_a_finished_log(smal
     assert m.summary is None and len(m.poses) > 10
     assert metadata(str(log))["cuppe.recorder"]["stopped_by"] == "signal"
     assert not any(_alive(p) for p in workers)
+
