@@ -22,13 +22,14 @@ from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely.geometry import Point, Polygon
 
 from planners.cells import Decomposition, EdgeKind
 from planners.errors import ParameterError, RouteError
 
-__all__ = ["Route", "RoadMap", "geodesic_length", "funnel"]
+__all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel"]
 
 XY = tuple[float, float]
 
@@ -445,3 +446,78 @@ def geodesic_length(polygon: Polygon, a: XY, b: XY) -> float:
                 dist[j] = d + wt
                 heapq.heappush(heap, (d + wt, j))
     return math.inf
+
+
+class Geodesics:
+    """Exact shortest paths inside a polygon with holes, for many queries: a visibility graph over
+    its reflex vertices only (a shortest path bends nowhere else), built once.
+
+    Building tests every pair of reflex vertices for visibility (vectorised, about 10 s for the
+    bundled map's 1,500); each query then adds its two ends and runs a Dijkstra. A reference for
+    benchmarks, like :func:`geodesic_length`.
+    """
+
+    def __init__(self, polygon: Polygon) -> None:
+        from shapely.geometry.polygon import orient
+
+        poly = orient(polygon, 1.0)  # exterior counter-clockwise, holes clockwise: free space on the left
+        pts: list[XY] = []
+        for ring in [poly.exterior, *poly.interiors]:
+            v = np.asarray(ring.coords)[:-1]
+            if len(v) < 3:
+                continue
+            prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
+            cross = (v[:, 0] - prev[:, 0]) * (nxt[:, 1] - v[:, 1]) - (v[:, 1] - prev[:, 1]) * (nxt[:, 0] - v[:, 0])
+            pts.extend(map(tuple, v[cross < -1e-12].tolist()))  # a right turn: the free space bends around it
+        self.polygon = polygon
+        shapely.prepare(polygon)
+        self.nodes = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        n = len(self.nodes)
+        self._adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+        if n >= 2:
+            ii, jj = np.triu_indices(n, 1)
+            ok = self._visible(self.nodes[ii], self.nodes[jj])
+            w = np.hypot(*(self.nodes[ii] - self.nodes[jj]).T)
+            for i, j, wt in zip(ii[ok].tolist(), jj[ok].tolist(), w[ok].tolist()):
+                self._adj[i].append((j, wt))
+                self._adj[j].append((i, wt))
+
+    def _visible(self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+        out = np.zeros(len(a), bool)
+        step = 200_000  # lines at a time: bounded memory
+        for k in range(0, len(a), step):
+            lines = shapely.linestrings(np.stack([a[k : k + step], b[k : k + step]], axis=1))
+            out[k : k + step] = shapely.covers(self.polygon, lines)
+        return out
+
+    def length(self, a: XY, b: XY) -> float:
+        """The length of the shortest path from ``a`` to ``b`` inside the polygon (inf: none)."""
+        pa, pb = np.asarray([a], np.float64), np.asarray([b], np.float64)
+        if self._visible(pa, pb)[0]:
+            return float(math.hypot(b[0] - a[0], b[1] - a[1]))
+        n = len(self.nodes)
+        if n == 0:
+            return math.inf
+        from_a = self._visible(np.repeat(pa, n, axis=0), self.nodes)
+        to_b = self._visible(self.nodes, np.repeat(pb, n, axis=0))
+        da = np.hypot(*(self.nodes - pa).T)
+        db = np.hypot(*(self.nodes - pb).T)
+        dist = np.where(from_a, da, np.inf).tolist()
+        goal = np.where(to_b, db, np.inf).tolist()
+        heap = [(d, i) for i, d in enumerate(dist) if d < math.inf]
+        heapq.heapify(heap)
+        best = math.inf
+        done = [False] * n
+        while heap:
+            d, i = heapq.heappop(heap)
+            if d >= best:
+                break
+            if done[i]:
+                continue
+            done[i] = True
+            best = min(best, d + goal[i])
+            for j, wt in self._adj[i]:
+                if d + wt < dist[j]:
+                    dist[j] = d + wt
+                    heapq.heappush(heap, (d + wt, j))
+        return best
