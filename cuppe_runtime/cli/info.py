@@ -63,10 +63,23 @@ def describe(path: str) -> dict[str, Any]:
         "summary": None,
         "parts": parts(path),
     }
-    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary"] or ["cuppe/*/summary"]
+    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary" and _is_key(ch["key"])] or ["cuppe/*/summary"]
     for _, _, m in messages(out["parts"], summaries):  # a log in parts has its summary in the last
         out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True)
     return out
+
+
+def _is_key(topic: str) -> bool:
+    """Whether a topic of the log is a zenoh key (a log from another tool, or a damaged one, may
+    have topics that are not)."""
+    from cuppe_runtime.bus import check_keyexpr
+    from cuppe_runtime.errors import CuppeError
+
+    try:
+        check_keyexpr(topic)
+    except CuppeError:
+        return False
+    return True
 
 
 def main(args: argparse.Namespace) -> int:

@@ -7,6 +7,7 @@ router that is not there, and existing outputs.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -119,3 +120,15 @@ def test_snapshot_of_a_robot_that_is_not_in_the_log(tmp_path: Path, capsys: pyte
     assert code == 2
     assert error_line(err) == f"cuppe snapshot: error: {GOLDEN}: no pose or state of robot 'r9' in the log (keys cuppe/r9/pose, cuppe/r9/state)"
     assert not out.exists()
+
+
+def test_info_of_a_log_whose_topic_is_no_zenoh_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A damaged (or foreign) log's topic is data, not a key expression to subscribe with."""
+    data = GOLDEN.read_bytes()
+    assert data.count(b"cuppe/r1/summary") >= 1
+    bad = tmp_path / "odd-topic.mcap"
+    bad.write_bytes(data.replace(b"cuppe/r1/summary", b"cuppe/r1/summa*y"))
+    code, out, err = run(["info", str(bad), "--json"], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    assert "cuppe/r1/summa*y" in [c["key"] for c in d["channels"]] and d["summary"] is None
