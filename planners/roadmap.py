@@ -452,35 +452,53 @@ class Geodesics:
     """Exact shortest paths inside a polygon with holes, for many queries: a visibility graph over
     its reflex vertices only (a shortest path bends nowhere else), built once.
 
-    Building tests every pair of reflex vertices for visibility (vectorised, about 10 s for the
-    bundled map's 1,500); each query then adds its two ends and runs a Dijkstra. A reference for
-    benchmarks, like :func:`geodesic_length`.
+    Building tests the pairs of reflex vertices that a shortest path could join (tangent at both)
+    for visibility, vectorised; each query then adds its two ends and runs a Dijkstra. A reference
+    for benchmarks, like :func:`geodesic_length`.
     """
 
     def __init__(self, polygon: Polygon) -> None:
         from shapely.geometry.polygon import orient
 
         poly = orient(polygon, 1.0)  # exterior counter-clockwise, holes clockwise: free space on the left
-        pts: list[XY] = []
+        pts, before, after = [], [], []
         for ring in [poly.exterior, *poly.interiors]:
             v = np.asarray(ring.coords)[:-1]
             if len(v) < 3:
                 continue
             prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
             cross = (v[:, 0] - prev[:, 0]) * (nxt[:, 1] - v[:, 1]) - (v[:, 1] - prev[:, 1]) * (nxt[:, 0] - v[:, 0])
-            pts.extend(map(tuple, v[cross < -1e-12].tolist()))  # a right turn: the free space bends around it
+            reflex = cross < -1e-12  # a right turn: the free space bends around it
+            pts.append(v[reflex])
+            before.append(prev[reflex])
+            after.append(nxt[reflex])
         self.polygon = polygon
         shapely.prepare(polygon)
-        self.nodes = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        self.nodes = np.concatenate(pts) if pts else np.empty((0, 2))
+        self._before = np.concatenate(before) if before else np.empty((0, 2))
+        self._after = np.concatenate(after) if after else np.empty((0, 2))
         n = len(self.nodes)
         self._adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
         if n >= 2:
             ii, jj = np.triu_indices(n, 1)
+            # A shortest path turns at a reflex vertex only around it: both of the vertex's
+            # neighbours lie on one side of the line it leaves along. Other pairs are never used.
+            keep = self._tangent(ii, self.nodes[jj]) & self._tangent(jj, self.nodes[ii])
+            ii, jj = ii[keep], jj[keep]
             ok = self._visible(self.nodes[ii], self.nodes[jj])
             w = np.hypot(*(self.nodes[ii] - self.nodes[jj]).T)
             for i, j, wt in zip(ii[ok].tolist(), jj[ok].tolist(), w[ok].tolist()):
                 self._adj[i].append((j, wt))
                 self._adj[j].append((i, wt))
+
+    def _tangent(self, idx: npt.NDArray[np.int64], other: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+        """Whether the line from node ``idx`` to ``other`` has both of the node's neighbours on one side."""
+        v = self.nodes[idx]
+        d = other - v
+        p, q = self._before[idx] - v, self._after[idx] - v
+        s1 = d[:, 0] * p[:, 1] - d[:, 1] * p[:, 0]
+        s2 = d[:, 0] * q[:, 1] - d[:, 1] * q[:, 0]
+        return s1 * s2 >= -1e-12
 
     def _visible(self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         out = np.zeros(len(a), bool)
@@ -498,8 +516,11 @@ class Geodesics:
         n = len(self.nodes)
         if n == 0:
             return math.inf
-        from_a = self._visible(np.repeat(pa, n, axis=0), self.nodes)
-        to_b = self._visible(self.nodes, np.repeat(pb, n, axis=0))
+        every = np.arange(n)
+        from_a = self._tangent(every, np.repeat(pa, n, axis=0))
+        to_b = self._tangent(every, np.repeat(pb, n, axis=0))
+        from_a[from_a] = self._visible(np.repeat(pa, int(from_a.sum()), axis=0), self.nodes[from_a])
+        to_b[to_b] = self._visible(self.nodes[to_b], np.repeat(pb, int(to_b.sum()), axis=0))
         da = np.hypot(*(self.nodes - pa).T)
         db = np.hypot(*(self.nodes - pb).T)
         dist = np.where(from_a, da, np.inf).tolist()
