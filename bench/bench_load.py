@@ -5,8 +5,8 @@ every sample carries the attachment with publisher id, sequence number and log t
 For every payload size and congestion control it reports what was published, what the finished
 file holds (every message read back with the mcap reader, per-publisher sequence numbers checked),
 the gaps the recorder counted in its metadata record ``cuppe.recorder``, whether recorded + gaps
-equals published for every publisher, and the recorder's memory: its peak RSS (``ru_maxrss`` of
-the process, from wait4) and its RSS sampled from /proc/PID/status during the flood.
+equals published for every publisher, and the recorder's memory: its peak RSS (the largest VmHWM of
+/proc/PID/status, sampled every 0.25 s until it exits) and its RSS during the flood.
 
 How a run goes: the publishers wait for the recorder's liveliness token, start together, flood
 for --seconds and report how many they sent. The benchmark then waits until the recorder is idle
@@ -310,7 +310,8 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
         "recorded_plus_gaps_eq_published": all(p["recorded_plus_gaps_eq_published"] for p in per),
         "metadata_messages_eq_file": meta.get("messages") == str(got["messages"]),
         "catch_up_s": t_idle - t_done, "delay_max_s": got["delay_max_s"],
-        "peak_rss_mb": peak_kb / 1024, "rss_idle_mb": rss_idle_mb,
+        "peak_rss_mb": max((hwm for _, _, hwm in sampler.samples), default=0) / 1024, "ru_maxrss_mb": peak_kb / 1024,
+        "rss_idle_mb": rss_idle_mb,
         "rss_max_first_half_mb": sampler.max_mb(t_go, mid), "rss_max_second_half_mb": sampler.max_mb(mid, t_done),
         "rss_mb_by_s": sampler.by_second(t_go), "vmhwm_mb_by_s": sampler.by_second(t_go, 2),
         "file_mb": os.path.getsize(out) / 1e6, "read_back_msg_s": got["read_msg_s"], "file": out,

@@ -9,11 +9,13 @@ of these coverage paths can beat: a cell with a single soft edge (a room behind 
 and left through that edge, so every tour pays at least, per such cell, the distance from the edge
 to its path's start plus from its end back to the edge (the best of its variants).
 
-Not here yet: routes against the geodesic shortest path (a visibility graph of the configuration
-space); the road map's routes are pulled straight through their portals (funnel algorithm), but
-are shortest only within their channel of cells.
+With --geodesic, also the transit routes of the default order against the true shortest path
+through the configuration space (planners.roadmap.Geodesics: a visibility graph of its reflex
+vertices) on the bundled map; the road map's routes are pulled straight through their portals
+(funnel algorithm) but are shortest only within their channel of cells. Building that graph and
+answering the 650 queries takes several minutes, hence an option.
 
-    .venv/bin/python bench/bench_quality.py [--out bench/results/quality.json]
+    .venv/bin/python bench/bench_quality.py [--geodesic] [--out bench/results/quality.json]
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import argparse
 import os
 import sys
 import tempfile
+import time
 
 
 import shapely
@@ -31,6 +34,7 @@ from planners.buildings import generate_building
 from planners.maps import load_map, write_pgm
 from planners.mission import CoverageJudge
 from planners.pipeline import plan
+from planners.roadmap import Geodesics
 
 from _common import write_results
 
@@ -48,6 +52,27 @@ def dead_end_floor_m(p) -> float:
         cov = p.coverage[c]
         total += min(door.distance(shapely.Point(cov.start(v))) + door.distance(shapely.Point(cov.end(v))) for v in range(4))
     return total
+
+
+def against_geodesic(p) -> dict[str, object]:
+    """Every transit route of the default order against the geodesic between its ends."""
+    t0 = time.perf_counter()
+    g = Geodesics(p.cspace.polygon)
+    built = time.perf_counter() - t0
+    pairs = [(r.length_m, g.length(r.points[0], r.points[-1])) for r in p.transit_routes if r.length_m > 1e-6]
+    ratio = sorted(a / b for a, b in pairs)
+    return {
+        "reflex_vertices": len(g.nodes),
+        "routes": len(pairs),
+        "route_m": round(sum(a for a, _ in pairs), 2),
+        "geodesic_m": round(sum(b for _, b in pairs), 2),
+        "total_ratio": round(sum(a for a, _ in pairs) / sum(b for _, b in pairs), 5),
+        "median_ratio": round(ratio[len(ratio) // 2], 5),
+        "max_ratio": round(ratio[-1], 5),
+        "over_1_percent": sum(r > 1.01 for r in ratio),
+        "build_s": round(built, 1),
+        "query_s": round(time.perf_counter() - t0 - built, 1),
+    }
 
 
 def quality(path: str) -> dict[str, object]:
@@ -82,6 +107,7 @@ def quality(path: str) -> dict[str, object]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="bench/results/quality.json")
+    ap.add_argument("--geodesic", action="store_true", help="also compare the bundled map's routes with the geodesic (minutes)")
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -97,7 +123,13 @@ def main() -> int:
     print(f"{'map':24s} " + " ".join(f"{c:>17s}" for c in cols))
     for r in rows:
         print(f"{r['map']:24s} " + " ".join(f"{r[c]!s:>17s}" for c in cols))
-    write_results(args.out, {"results": rows})
+    extra: dict[str, object] = {}
+    if args.geodesic:
+        print("  routes against the geodesic (bundled map) ...", file=sys.stderr, flush=True)
+        g = against_geodesic(plan(load_map(str(cuppe_maps.bundled()))))
+        print("routes against the geodesic, bundled map: " + ", ".join(f"{k} {v}" for k, v in g.items()))
+        extra["geodesic"] = g
+    write_results(args.out, {"results": rows, **extra})
     return 0
 
 

@@ -1,6 +1,6 @@
 """The whole benchmark suite, one command: every bench/bench_*.py in turn, each printing its table
 and writing its JSON under bench/results/ (the plan's plot too). Not a test: nothing is asserted.
-Takes about 20 minutes on a 2-core machine; run it on an otherwise idle machine.
+Takes about 30 minutes on a 2-core machine; run it on an otherwise idle machine.
 
     .venv/bin/python bench/run_all.py [--quick]
 
@@ -23,6 +23,7 @@ SUITE = [
     ("recorder", "bench_recorder.py", ["--runs", "5"], ["--runs", "2"]),
     ("replay", "bench_replay.py", ["--runs", "5"], ["--runs", "2"]),
     ("quality", "bench_quality.py", [], []),
+    ("recorder under load", "bench_load.py", ["--seconds", "60"], ["--seconds", "5"]),
 ]
 
 
