@@ -43,6 +43,7 @@ from planners.mission import (
     MissionOptions,
     MissionPlan,
     SeenCup,
+    Summary,
     run_mission,
 )
 from planners.pipeline import PlanOptions, plan
@@ -125,9 +126,9 @@ class StepperConfig:
     30 s to come back (a full-size building's planner needs about 8)."""
     plan_wait_s: float = 60.0
     handover_wait_s: float = 30.0
-    """At the end of a mission that had a recorder, how long to wait for one to be back when
-    none is (the launcher is starting the successor of a dead one): the stepper's publishers hold
-    the samples it missed (:data:`HANDOVER_CACHE`), and they go when the stepper does."""
+    """Before the summary of a mission that had a recorder, how long to wait for one to be back
+    when none is (the launcher is starting the successor of a dead one): the stepper's publishers
+    hold the samples it missed (:data:`HANDOVER_CACHE`), and they go when the stepper does."""
 
 
 RECORDERS = "cuppe/alive/recorder/*"
@@ -360,6 +361,11 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
                 delay = wall0 + t_s / config.realtime - time.monotonic()
                 if delay > 0:
                     stop.wait(delay)
+            if recorded and isinstance(ev, Summary) and not hand_over(bus, stop, config.handover_wait_s):
+                # Asked before the summary goes out: a recorder with --until-summary leaves once it
+                # has it, and that must not look like a dead one.
+                print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; the log misses the end of the mission",
+                      file=sys.stderr, flush=True)
             put(stream.of(ev))
             if on_event is not None:
                 on_event(ev)
@@ -370,9 +376,6 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     if stopped:
         put(stream.stopped(t_s))
         return 1
-    if recorded and not hand_over(bus, stop, config.handover_wait_s):
-        print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; the log misses the end of the mission",
-              file=sys.stderr, flush=True)
     return 0
 
 
