@@ -1,4 +1,4 @@
-"""What every benchmark shares: the machine it ran on, and writing its JSON."""
+"""What every benchmark shares: the machine it ran on, writing its JSON, free ports, the maps to run on."""
 
 from __future__ import annotations
 
@@ -6,6 +6,10 @@ import json
 import os
 import platform
 from pathlib import Path
+
+import cuppe_maps
+from planners.buildings import generate_building
+from planners.maps import write_pgm
 
 
 def machine() -> dict[str, object]:
@@ -58,3 +62,14 @@ with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
 """A subscriber process: ``python -c COUNTER ENDPOINT N KEYEXPR KIND`` drains a FifoChannel until it
 has N samples (or 300 s passed), declaring ``cuppe/alive/KIND/0`` once it listens; prints how many
 it got and their rate from the first one."""
+
+
+def maps_to_bench(tmp: str, sizes: list[tuple[int, int, int]]) -> list[str]:
+    """The bundled map and, written into ``tmp``, a generated building (seed 7) per
+    ``(width px, height px, cups)``."""
+    maps = [str(cuppe_maps.bundled())]
+    for w, h, c in sizes:
+        path = os.path.join(tmp, f"building-{w}x{h}.pgm")
+        write_pgm(path, generate_building(w, h, cups=c, seed=7))
+        maps.append(path)
+    return maps

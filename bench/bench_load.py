@@ -173,18 +173,13 @@ class RssSampler(threading.Thread):
         return max((kb for t, kb, _ in self.samples if t0 <= t <= t1), default=0) / 1024
 
 
-def _reap(proc: subprocess.Popen[Any], timeout_s: float) -> tuple[int, int]:
-    """Wait for ``proc`` (killed after ``timeout_s``): its exit status and its peak RSS in kB."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-        if pid:
-            proc.returncode = os.waitstatus_to_exitcode(status)
-            return proc.returncode, usage.ru_maxrss
-        if time.monotonic() > deadline:
-            proc.kill()
-            deadline = time.monotonic() + 30
-        time.sleep(0.05)
+def _reap(proc: subprocess.Popen[Any], timeout_s: float) -> int:
+    """Wait for ``proc`` (killed after ``timeout_s``): its exit status."""
+    try:
+        return proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait(timeout=30)
 
 
 def _stop(procs: list[subprocess.Popen[Any]]) -> None:
@@ -277,7 +272,7 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
         published = [int(_line(p, "sent", time.monotonic() + 60)[1]) for p in pubs]
         wait_idle(rec.pid)
         rec.send_signal(signal.SIGINT)
-        status, peak_kb = _reap(rec, 120)
+        status = _reap(rec, 120)
         sampler.stop.set()
         _tell(pubs, "exit")
     finally:
@@ -310,7 +305,7 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
         "recorded_plus_gaps_eq_published": all(p["recorded_plus_gaps_eq_published"] for p in per),
         "metadata_messages_eq_file": meta.get("messages") == str(got["messages"]),
         "catch_up_s": t_idle - t_done, "delay_max_s": got["delay_max_s"],
-        "peak_rss_mb": max((hwm for _, _, hwm in sampler.samples), default=0) / 1024, "ru_maxrss_mb": peak_kb / 1024,
+        "peak_rss_mb": max((hwm for _, _, hwm in sampler.samples), default=0) / 1024,
         "rss_idle_mb": rss_idle_mb,
         "rss_max_first_half_mb": sampler.max_mb(t_go, mid), "rss_max_second_half_mb": sampler.max_mb(mid, t_done),
         "rss_mb_by_s": sampler.by_second(t_go), "vmhwm_mb_by_s": sampler.by_second(t_go, 2),

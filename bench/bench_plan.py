@@ -18,12 +18,10 @@ import tempfile
 import time
 from pathlib import Path
 
-import cuppe_maps
-from planners.buildings import generate_building
-from planners.maps import load_map, write_pgm
+from planners.maps import load_map
 from planners.pipeline import plan
 
-from _common import machine, write_results
+from _common import machine, maps_to_bench, write_results
 
 SIZES = [(1300, 375, 100), (2600, 750, 200), (3900, 1125, 300), (5200, 1500, 400)]
 
@@ -113,12 +111,7 @@ def main() -> int:
     args = ap.parse_args()
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        maps = [str(cuppe_maps.bundled())]
-        for w, h, c in SIZES:
-            p = os.path.join(tmp, f"building-{w}x{h}.pgm")
-            write_pgm(p, generate_building(w, h, cups=c, seed=7))
-            maps.append(p)
-        for m in maps:
+        for m in maps_to_bench(tmp, SIZES):
             print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
             results.append(bench_map(m, args.runs))
     cols = [*STAGES, "total"]

@@ -30,13 +30,12 @@ import time
 import shapely
 
 import cuppe_maps
-from planners.buildings import generate_building
-from planners.maps import load_map, write_pgm
+from planners.maps import load_map
 from planners.mission import CoverageJudge
 from planners.pipeline import plan
 from planners.roadmap import Geodesics
 
-from _common import write_results
+from _common import maps_to_bench, write_results
 
 SIZES = [(1300, 375, 100), (2600, 750, 200), (5200, 1500, 400)]
 
@@ -111,12 +110,7 @@ def main() -> int:
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        maps = [str(cuppe_maps.bundled())]
-        for w, h, c in SIZES:
-            m = os.path.join(tmp, f"building-{w}x{h}.pgm")
-            write_pgm(m, generate_building(w, h, cups=c, seed=7))
-            maps.append(m)
-        for m in maps:
+        for m in maps_to_bench(tmp, SIZES):
             print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
             rows.append(quality(m))
     cols = ["cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound", "transit_over_dfs", "order"]

@@ -304,23 +304,19 @@ class Bus:
 
         return self._declare_subscriber(keyexpr, on_sample)
 
-    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool | int = False) -> SampleChannel:
+    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False) -> SampleChannel:
         """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`).
 
         ``history``: also receive what the caching publishers (``publisher(..., cache=N)``) put
         before this subscriber came, and what caching publishers that come later hold (a zenoh.ext
-        AdvancedSubscriber that detects late publishers): ``True`` all they hold (a recorder), a
-        number at most that many of the latest samples per key (``1``: the current state, for a
-        viewer)."""
+        AdvancedSubscriber that detects late publishers)."""
         return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.FifoChannel(capacity), history=history))
 
-    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool | int = False) -> Any:
+    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool = False) -> Any:
         try:
             if history:
-                latest = None if history is True else int(history)
                 sub = zenoh.ext.declare_advanced_subscriber(
-                    self.session, check_keyexpr(keyexpr), handler,
-                    history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=latest),
+                    self.session, check_keyexpr(keyexpr), handler, history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
                 )
             else:
                 sub = self.session.declare_subscriber(check_keyexpr(keyexpr), handler)

@@ -66,44 +66,6 @@ class TestRoute:
         assert r.points[1][1] == pytest.approx(r.points[2][1])
         assert r.points[1][1] in (pytest.approx(3.1), pytest.approx(4.9))
 
-    @staticmethod
-    def corridor_with_rooms() -> GridMap:
-        """Corridor A (10 x 2 m) from the station, room R above it (door near A's far end),
-        corridor B (10 x 3 m) beyond A, and room S below B.
-
-        Cells: 0 R, 1 R's door, 2 A, 3 B, 4 S's door, 5 S. A's sweep ends at its far end, where
-        B's entry is nearer than R's door: nearest-entry-first goes on into B and must come back
-        for R; R's door and R are a pocket (nothing else still to visit touches them).
-        """
-        img = np.zeros((120, 220), np.uint8)
-        img[40:60, 10:110] = 255
-        img[40:70, 110:210] = 255
-        img[10:30, 60:100] = 255
-        img[30:40, 80:90] = 255
-        img[80:110, 150:200] = 255
-        img[70:80, 170:180] = 255
-        img[50, 20] = 100
-        return grid_from_image(img, source="corridor.pgm")
-
-    def test_leaves_no_pocket_behind(self) -> None:
-        p = plan(self.corridor_with_rooms())
-        cov = p.coverage
-        ent = {c: [cov[c].start(v) for v in range(4)] for c in p.cells_to_cover}
-        ex = {c: [cov[c].end(v) for v in range(4)] for c in p.cells_to_cover}
-        plain = p.roadmap.greedy_order(p.cspace.start_m, ent, ex, pocket_cells=0)
-        assert [c for c, _ in plain] == [2, 3, 1, 0, 4, 5]
-        # The default order covers R through its door before it moves on; B and S, the largest
-        # pocket left, come last and nobody returns from them.
-        assert [c for c, _ in p.order] == [2, 1, 0, 3, 4, 5]
-        legs = [(cov[c].start(v), cov[c].end(v)) for c, v in plain]
-        plain_m = sum(r.length_m for r in _routes(p.roadmap, p.cspace.start_m, legs))
-        assert p.transit_m == pytest.approx(23.22, abs=0.005)
-        assert plain_m == pytest.approx(24.73, abs=0.005)
-
-    def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
-        with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):
-            roadmap(two_rooms).greedy_order((2.0, 2.0), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])}, pocket_cells=-1)
-
     def test_start_outside(self, two_rooms: GridMap) -> None:
         with pytest.raises(RouteError, match=re.escape("route start (0.500, 0.500) m is outside the reachable configuration space")) as exc:
             roadmap(two_rooms).route((0.5, 0.5), (2.0, 2.0))

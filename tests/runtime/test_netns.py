@@ -26,7 +26,9 @@ import pytest
 from cuppe_runtime.replay import MissionLog, assert_valid_mission
 
 from .netutil import wait_for
-from .test_security import CUPPE, TRAY, Procs, alive_kinds, client_config, listening, make_ca, pure_summary, router_config, small_map, strip_timestamp
+from .test_security import (  # procs: the fixture, shared
+    CUPPE, TRAY, Procs, alive_kinds, client_config, listening, make_ca, procs, pure_summary, router_config, small_map, strip_timestamp,
+)
 
 ROUTER_NAME = "router.example.lan"
 SUBNET = "10.77.0"
@@ -102,15 +104,6 @@ def hosts() -> Iterator[Hosts]:
                 Path("/etc/netns").rmdir()
             except OSError:  # another test's hosts are in it
                 pass
-
-
-@pytest.fixture
-def procs(tmp_path: Path) -> Iterator[Procs]:
-    ps = Procs(tmp_path)
-    try:
-        yield ps
-    finally:
-        ps.stop_all()
 
 
 def _netns(pid: int) -> str:
