@@ -43,6 +43,7 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None) -> dict[str, Any]:
             "task": opt.task,
             "sight_m": opt.sight_m,
             "pickup_m": opt.pickup_m,
+            "turn_cost_m": opt.turn_cost_m,
         },
         "cells": [{"id": c.id, "polygon": [_pt(p) for p in c.polygon]} for c in dec.cells],
         "edges": [{"kind": e.kind.value, "a": _pt(e.a), "b": _pt(e.b), "cells": list(e.cells)} for e in dec.edges],

@@ -27,6 +27,7 @@ from typing import Sequence
 
 import numpy as np
 import numpy.typing as npt
+import shapely
 
 from planners.errors import ParameterError, positive_number
 
@@ -137,67 +138,212 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     return np.concatenate(out)
 
 
-def _boustrophedon_pair(v: Points, spacing_m: float) -> tuple[Points, Points, int, Points]:
-    """Paths of variants 0 and 1 (first line run from its -u or its +u end), lines, direction."""
-    n = len(v)
-    i, width = sweep_direction(v)
-    u = v[(i + 1) % n] - v[i]
-    u /= np.hypot(u[0], u[1])
-    nrm = np.array([-u[1], u[0]])
-    depth = (v - v[i]) @ nrm
-    depth[i] = depth[(i + 1) % n] = 0.0
-    offsets = _offsets(depth, width, spacing_m)
-    lines = len(offsets)
-    # Two side chains from the base edge up to the far side: the +u side starts at the base
-    # edge's end and runs forward in ring order, the -u side starts at its start and runs back.
-    top = float(depth.max())
-    k = (i + 1) % n
-    plus = [k]
-    while depth[k] < top - 1e-12:
-        k = (k + 1) % n
-        plus.append(k)
-    k = i
-    minus = [k]
-    while depth[k] < top - 1e-12:
-        k = (k - 1) % n
-        minus.append(k)
-    pd, pp = _chain(v, depth, plus)
-    md, mp = _chain(v, depth, minus)
-    hi = _at(pd, pp, offsets) if len(pd) > 1 else np.repeat(pp[:1], lines, axis=0)
-    lo = _at(md, mp, offsets) if len(md) > 1 else np.repeat(mp[:1], lines, axis=0)
-    # Vertices strictly between consecutive lines, per side: the joins along the boundary.
-    p_cut = np.searchsorted(pd, offsets + 1e-9, side="left")
-    m_cut = np.searchsorted(md, offsets + 1e-9, side="left")
-    p_cut_hi = np.searchsorted(pd, offsets - 1e-9, side="left")
-    m_cut_hi = np.searchsorted(md, offsets - 1e-9, side="left")
+def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Points]:
+    """Per edge of a convex ring taken as the sweep lines' direction: the mean length of the two
+    open paths (line 0 run forward or back: their joins take turns on the two sides), the number
+    of lines, and the shorter of the first and the last line (inf, 0, 0 for an edge parallel to
+    an earlier one, which gives the same lines and paths, or for an edge of no length).
 
-    def assemble(first_forward: bool) -> Points:
-        # Line j runs from lo to hi when forward; the join after it follows the side it ended on.
-        fwd = np.ones(lines, bool)
-        fwd[1::2] = False
-        if not first_forward:
-            fwd = ~fwd
-        ends = np.where(fwd[:, None, None], np.stack([lo, hi], axis=1), np.stack([hi, lo], axis=1))
-        if lines == 1:
-            return clean_path(ends[0])
-        # Joins: chain vertices strictly between consecutive lines, on the side just reached.
-        jp = [pp[p_cut[j - 1] : p_cut_hi[j]] if fwd[j - 1] else mp[m_cut[j - 1] : m_cut_hi[j]] for j in range(1, lines)]
-        if not any(len(x) for x in jp):
-            return clean_path(ends.reshape(-1, 2))
-        out: list[Points] = [ends[0]]
-        for j in range(1, lines):
-            out.append(jp[j - 1])
-            out.append(ends[j])
+    The same numbers as building each :class:`_Sweep` and its path, but computed per edge without
+    the path: each line's length is the chord of the cell at its depth, each join the arc of one
+    side between two depths.
+    """
+    n = len(v)
+    e = np.roll(v, -1, axis=0) - v
+    ln = np.hypot(e[:, 0], e[:, 1])
+    lengths, lines, ends = np.full(n, np.inf), np.zeros(n, np.int64), np.zeros(n)
+    if n == 4 and np.all(np.abs((e * np.roll(e, -1, axis=0)).sum(axis=1)) <= 1e-9 * ln * np.roll(ln, -1)) and np.all(ln > 1e-9):
+        # A rectangle (all but a few cells of a building): lines along side a across side b.
+        for i in (0, 1):
+            a, b = float(ln[i]), float(ln[i + 1])
+            k = int(math.ceil(b / spacing_m - 1e-9)) + 1
+            lengths[i], lines[i], ends[i] = k * a + b, k, a
+        return lengths, lines, ends
+    arc_e = np.concatenate([[0.0], np.cumsum(np.concatenate([ln, ln]))])  # arc along the ring, twice round
+    # Parallel edges (a rectangle's opposite sides) give the same lines from the other side: one each.
+    ang = np.round(np.mod(np.arctan2(e[:, 1], e[:, 0]), np.pi), 9)
+    ang[ang >= np.round(np.pi, 9)] = 0.0
+    _, first = np.unique(np.where(ln > 1e-9, ang, np.nan), return_index=True)
+    for i in sorted(j for j in first.tolist() if ln[j] > 1e-9):
+        u = e[i] / ln[i]
+        depth = (v - v[i]) @ np.array([-u[1], u[0]])
+        depth[i] = depth[(i + 1) % n] = 0.0
+        t = v @ u
+        r = (np.arange(n) + i + 1) % n  # ring order from the base edge's end back to its start
+        dr = depth[r]
+        top = float(dr.max())
+        k = int(np.argmax(dr >= top - 1e-12))  # the plus side ends at the first top vertex
+        k2 = int(np.argmax(dr[::-1] >= top - 1e-12))  # the minus side at the last one
+        pi, mi = r[: k + 1], r[::-1][: k2 + 1]
+        pa = arc_e[i + 1 : i + 2 + k] - arc_e[i + 1]  # arc along the plus side from the base edge's end
+        ma = arc_e[n + i] - arc_e[n + i - np.arange(k2 + 1)]  # ... and along the minus side, backwards
+        pd, md = depth[pi], depth[mi]
+        keep_p = np.concatenate([[True], pd[1:] > pd[:-1] + 1e-12])
+        keep_m = np.concatenate([[True], md[1:] > md[:-1] + 1e-12])
+        offsets = _offsets(depth, top, spacing_m)
+        pdk, mdk = pd[keep_p], md[keep_m]
+        if len(pdk) > 1:
+            t_hi, a_hi = np.interp(offsets, pdk, t[pi][keep_p]), np.interp(offsets, pdk, pa[keep_p])
+        else:
+            t_hi, a_hi = np.full(len(offsets), t[pi[0]]), np.zeros(len(offsets))
+        if len(mdk) > 1:
+            t_lo, a_lo = np.interp(offsets, mdk, t[mi][keep_m]), np.interp(offsets, mdk, ma[keep_m])
+        else:
+            t_lo, a_lo = np.full(len(offsets), t[mi[0]]), np.zeros(len(offsets))
+        chord = t_hi - t_lo
+        # Join j (after line j - 1) runs along the plus side after a forward line: every other
+        # join on each side, the two paths (line 0 run forward or back) taking turns.
+        dp, dm = np.diff(a_hi), np.diff(a_lo)
+        joins = (dp.sum() + dm.sum()) / 2
+        lengths[i] = chord.sum() + joins
+        lines[i] = len(offsets)
+        ends[i] = min(chord[0], chord[-1])
+    return lengths, lines, ends
+
+
+class _Sweep:
+    """The sweep lines of one convex cell and the two side chains that join them."""
+
+    def __init__(self, v: Points, spacing_m: float, base: int | None = None) -> None:
+        """``base``: the edge the lines run parallel to (default: the narrowest direction's)."""
+        n = len(v)
+        if base is None:
+            i, width = sweep_direction(v)
+        else:
+            i = base
+        u = v[(i + 1) % n] - v[i]
+        u /= np.hypot(u[0], u[1])
+        nrm = np.array([-u[1], u[0]])
+        depth = (v - v[i]) @ nrm
+        depth[i] = depth[(i + 1) % n] = 0.0
+        if base is not None:
+            width = float(depth.max())
+        offsets = _offsets(depth, width, spacing_m)
+        self.spacing = spacing_m
+        self.base = i
+        self.u = u
+        self.lines = lines = len(offsets)
+        # Two side chains from the base edge up to the far side: the +u side starts at the base
+        # edge's end and runs forward in ring order, the -u side starts at its start and runs back.
+        top = float(depth.max())
+        k = (i + 1) % n
+        plus = [k]
+        while depth[k] < top - 1e-12:
+            k = (k + 1) % n
+            plus.append(k)
+        k = i
+        minus = [k]
+        while depth[k] < top - 1e-12:
+            k = (k - 1) % n
+            minus.append(k)
+        pd, pp = _chain(v, depth, plus)
+        md, mp = _chain(v, depth, minus)
+        self.hi = _at(pd, pp, offsets) if len(pd) > 1 else np.repeat(pp[:1], lines, axis=0)
+        self.lo = _at(md, mp, offsets) if len(md) > 1 else np.repeat(mp[:1], lines, axis=0)
+        # Vertices strictly between consecutive lines, per side: the joins along the boundary.
+        self._chains = {
+            True: (pp, np.searchsorted(pd, offsets + 1e-9, side="left"), np.searchsorted(pd, offsets - 1e-9, side="left")),
+            False: (mp, np.searchsorted(md, offsets + 1e-9, side="left"), np.searchsorted(md, offsets - 1e-9, side="left")),
+        }
+
+    def between(self, plus_side: bool, a: int, b: int) -> Points:
+        """The vertices of one side strictly between lines ``a`` and ``b = a +- 1``, from a to b."""
+        pts, cut, cut_hi = self._chains[plus_side]
+        j = min(a, b)
+        run = pts[cut[j] : cut_hi[j + 1]]
+        return run if b > a else run[::-1]
+
+    def boustrophedon(self, first_forward: bool) -> Points:
+        """The open path: line 0 from its -u end (``first_forward``) or its +u end, each join
+        along the side just reached."""
+        out: list[Points] = []
+        fwd = first_forward
+        for j in range(self.lines):
+            if j:
+                out.append(self.between(not fwd, j - 1, j))  # the side the last line ended on
+            out.append(np.stack([self.lo[j], self.hi[j]]) if fwd else np.stack([self.hi[j], self.lo[j]]))
+            fwd = not fwd
         return clean_path(np.concatenate(out))
 
-    return assemble(True), assemble(False), lines, u
+    def loop(self, plus_side: bool, reverse: bool) -> Points:
+        """A closed path (first point = last point) that sweeps what the open path sweeps.
+
+        One side of the cell is the way back (the *corridor*, walked from the last line to the
+        first); every line between the first and the last stops half a spacing short of it, and
+        the joins on that side run there. The loop is the open path plus about half the corridor's
+        length: the lines' ends are half a spacing shorter, the corridor is walked once more. (Lines
+        a whole spacing short would make the loop as long as the open path, a Hamiltonian cycle of a
+        grid with an even side, but leave a pocket of the cell unswept between every other pair of
+        line ends and the corridor; reaching into each costs as much as the half spacing.) With an
+        odd number of lines the first one is run there and back. ``reverse`` takes the lines from
+        the far side.
+        """
+        n = self.lines
+        near, far = (self.hi, self.lo) if plus_side else (self.lo, self.hi)
+        idx = list(range(n))[::-1] if reverse else list(range(n))
+        if n < 2:
+            k = idx[0]
+            return np.stack([near[k], far[k], near[k]])
+        d = far - near
+        ln = np.hypot(d[:, 0], d[:, 1])
+        short = near + d * (np.minimum(self.spacing / 2, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
+        out: list[Points] = []
+        # The corridor, from the last line's end back to the first line's.
+        for p in range(n - 1, 0, -1):
+            out.append(near[idx[p]][None, :])
+            out.append(self.between(plus_side, idx[p], idx[p - 1]))
+        out.append(np.stack([near[idx[0]], far[idx[0]]]))
+        on_far = True
+        if n % 2:
+            out.append(short[idx[0]][None, :])
+            on_far = False
+        for p in range(1, n):
+            k, last = idx[p], p == n - 1
+            if on_far:
+                out.append(self.between(not plus_side, idx[p - 1], k))
+                out.append(np.stack([far[k], near[k] if last else short[k]]))
+            else:
+                out.append(np.stack([short[k], far[k]]))
+            on_far = not on_far
+        path = clean_path(np.concatenate(out))
+        if len(path) > 1 and np.hypot(*(path[0] - path[-1])) > 1e-9:
+            path = np.concatenate([path, path[:1]])
+        path[-1] = path[0]  # closed exactly, not within rounding
+        return path
+
+
+def _rotate(loop: Points, point: Points) -> Points:
+    """A closed path started (and ended) at its point nearest to ``point``."""
+    a, b = loop[:-1], loop[1:]
+    ab = b - a
+    den = np.maximum((ab * ab).sum(axis=1), 1e-24)
+    t = np.clip(((point - a) * ab).sum(axis=1) / den, 0.0, 1.0)
+    foot = a + ab * t[:, None]
+    j = int(np.argmin(np.hypot(*(foot - point).T)))
+    split = foot[j][None, :]
+    return clean_path(np.concatenate([split, loop[j + 1 :], loop[1 : j + 1], split]))
+
+
+def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
+    """Of the sweep's four loops, the one with the least length plus way from the door and back,
+    started at its point nearest to the door."""
+    d = shapely.LineString(door)
+    loops = [sweep.loop(side, rev) for side in (False, True) for rev in (False, True)]
+    if len(loops[0]) < 2:
+        return loops[0]
+    geoms = shapely.linestrings(loops)
+    cost = [path_length(lp) + 2.0 * g for lp, g in zip(loops, shapely.distance(d, geoms).tolist())]
+    best = int(np.argmin(cost))
+    near = shapely.get_coordinates(shapely.shortest_line(d, geoms[best]))[1]
+    return _rotate(loops[best], near)
 
 
 @dataclass(frozen=True, eq=False)
 class CellCoverage:
-    """The coverage of one cell: the two distinct paths (variants 0 and 1) as arrays.
+    """The coverage of one cell: the two distinct open paths (variants 0 and 1) and, per door it
+    was given, a closed path that starts and ends at that door (variants 4, 5, ...).
 
-    Variants 2 and 3 are 0 and 1 run backwards; :meth:`path` builds any of the four.
+    Variants 2 and 3 are 0 and 1 run backwards; :meth:`path` builds any of them.
     """
 
     cell: int
@@ -205,8 +351,15 @@ class CellCoverage:
     p1: Points
     lines: int
     direction: XY
+    loops: tuple[Points, ...] = ()
+
+    @property
+    def variants(self) -> int:
+        return 4 + len(self.loops)
 
     def _pts(self, variant: int) -> Points:
+        if variant >= 4:
+            return self.loops[variant - 4]
         p = self.p1 if variant & 1 else self.p0
         return p[::-1] if variant & 2 else p
 
@@ -219,7 +372,7 @@ class CellCoverage:
         return (float(p[0]), float(p[1]))
 
     def length_m(self, variant: int) -> float:
-        return path_length(self.p1 if variant & 1 else self.p0)
+        return path_length(self._pts(variant))
 
     def path(self, variant: int) -> CoveragePath:
         pts = self._pts(variant)
@@ -229,15 +382,57 @@ class CellCoverage:
         return self.path(variant)
 
 
-def cell_coverage(ring: Sequence[XY] | Points, spacing_m: float, *, cell: int = 0) -> CellCoverage:
-    """Boustrophedon paths of a convex cell (counter-clockwise ring, metres), all variants."""
+def _corners(v: Points) -> Points:
+    """The ring without repeated vertices and vertices on a straight run (a cell from
+    :func:`planners.cells.decompose` has none; a sweep along an edge needs its real ends)."""
+    if len(v) < 3:
+        return v
+    inner = clean_path(np.concatenate([v[-1:], v, v[:1]]))[1:-1]  # the ends checked as middles too
+    return inner if len(inner) >= 3 else v
+
+
+def cell_coverage(
+    ring: Sequence[XY] | Points,
+    spacing_m: float,
+    *,
+    cell: int = 0,
+    doors: Sequence[tuple[XY, XY]] = (),
+    turn_cost_m: float | None = None,
+) -> CellCoverage:
+    """Boustrophedon paths of a convex cell (counter-clockwise ring, metres), all variants.
+
+    ``turn_cost_m``: ``None`` runs the lines along the narrowest direction (the fewest lines and
+    turns); a number tries the direction of every edge and takes the one whose path is shortest,
+    counting each turn as that many metres. The narrowest direction is not always the shortest:
+    3 lines along a 20 m corridor (60 m of lines) sweep what 26 lines across it do in 51 m, but
+    those turn 50 times and leave a pocket of the wall's strip unswept at every other turn.
+
+    ``doors``: segments of the cell's border (its soft edges, say); each gets a closed path that
+    starts and ends at the door, for a cell that is entered and left through the same door.
+    """
     positive_number("spacing_m", spacing_m)
-    v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
+    if turn_cost_m is not None and not (isinstance(turn_cost_m, (int, float)) and not isinstance(turn_cost_m, bool)
+                                        and 0.0 <= turn_cost_m < math.inf):
+        raise ParameterError("turn_cost_m", turn_cost_m, "a number of metres, 0 or more")
+    v = _corners(np.asarray(ring, dtype=np.float64).reshape(-1, 2))
     if len(v) < 3:
         pts = clean_path(v)
-        return CellCoverage(cell, pts, pts, 1, (1.0, 0.0))
-    p0, p1, lines, u = _boustrophedon_pair(v, float(spacing_m))
-    return CellCoverage(cell, p0, p1, lines, (float(u[0]), float(u[1])))
+        return CellCoverage(cell, pts, pts, 1, (1.0, 0.0), tuple(np.concatenate([pts, pts[::-1][1:]]) for _ in doors))
+    spacing = float(spacing_m)
+    if turn_cost_m is None:
+        sweep = loop_sweep = _Sweep(v, spacing)
+    else:
+        length, lines, ends = _direction_costs(v, spacing)
+        turns = turn_cost_m * (lines - 1)
+        sweep = _Sweep(v, spacing, int(np.argmin(length + turns)))
+        # A loop costs about the open path, plus its first or last line again when the number of
+        # lines is odd (see _Sweep.loop).
+        k = int(np.argmin(length + turns + np.where(lines % 2 == 1, ends, 0.0))) if doors else -1
+        loop_sweep = sweep if k < 0 or k == sweep.base else _Sweep(v, spacing, k)
+    loops = tuple(_door_loop(loop_sweep, door) for door in doors)
+    u = sweep.u
+    p0 = sweep.boustrophedon(True)
+    return CellCoverage(cell, p0, sweep.boustrophedon(False), sweep.lines, (float(u[0]), float(u[1])), loops)
 
 
 def boustrophedon(

@@ -45,9 +45,17 @@ class PlanOptions:
     """Where the robot starts; ``None``: the map's start, else its first station."""
     sight_m: float = 2.0
     pickup_m: float = 1.0
+    turn_cost_m: float = 0.5
+    """What a turn costs, in metres of path, when each cell's sweep direction is chosen: the
+    direction of the cell edge whose path is shortest counting each turn so. 0: the shortest path,
+    which on the bundled map zigzags across narrow corridors (twice the turns, 0.3 % of the floor
+    missed in the pockets between the line ends); 0.5 keeps those corridors swept along."""
 
     def __post_init__(self) -> None:
         positive_number("robot_radius_m", self.robot_radius_m)
+        t = self.turn_cost_m
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+            raise ParameterError("turn_cost_m", t, "a number of metres, 0 or more")
         positive_number("sight_m", self.sight_m)
         positive_number("pickup_m", self.pickup_m)
         if self.spacing_m is not None:
@@ -175,6 +183,27 @@ def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.boo
     return ok, approach
 
 
+def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, dead_end_loop: bool) -> CellCoverage:
+    """A cell's coverage paths; a cell with a single door (a dead end, not the start) also gets a
+    closed path from that door back to it."""
+    doors = [(e.a, e.b) for _, e in dec.neighbours(c)]
+    return cell_coverage(dec.cells[c].polygon, spacing, cell=c, doors=doors if dead_end_loop and len(doors) == 1 else (),
+                         turn_cost_m=turn_cost_m)
+
+
+def _offered(dec: Decomposition, cov: CellCoverage) -> list[int]:
+    """The variants the visiting order may choose from: a dead end's closed path when it is
+    shorter than the best open path plus the straight way from its door and back, else the four
+    open paths."""
+    if cov.variants == VARIANTS:
+        return list(range(VARIANTS))
+    (_, e), = dec.neighbours(cov.cell)
+    door = shapely.LineString([e.a, e.b])
+    def there_and_back(v: int) -> float:
+        return cov.length_m(v) + door.distance(Point(cov.start(v))) + door.distance(Point(cov.end(v)))
+    return [VARIANTS] if cov.length_m(VARIANTS) <= min(map(there_and_back, range(VARIANTS))) else list(range(VARIANTS))
+
+
 def _straight(start: XY, legs: list[tuple[XY, XY]]) -> float:
     """The straight-line length of the transits: a lower bound of :func:`_transit`'s."""
     total, here = 0.0, start
@@ -218,14 +247,15 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     times["roadmap"] = t3 - t2
     say("coverage")
     spacing = options.spacing
-    coverage = {c: cell_coverage(dec.cells[c].polygon, spacing, cell=c) for c in todo}
+    coverage = {c: _cell_coverage(dec, c, spacing, options.turn_cost_m, c != start_cell) for c in todo}
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3
     say("order")
     dfs = rm.dfs_order(start_cell)
-    entries = {c: [coverage[c].start(v) for v in range(VARIANTS)] for c in todo}
-    exits = {c: [coverage[c].end(v) for v in range(VARIANTS)] for c in todo}
-    order = rm.greedy_order(cs.start_m, entries, exits)
+    offered = {c: _offered(dec, coverage[c]) for c in todo}
+    entries = {c: [coverage[c].start(v) for v in offered[c]] for c in todo}
+    exits = {c: [coverage[c].end(v) for v in offered[c]] for c in todo}
+    order = [(c, offered[c][i]) for c, i in rm.greedy_order(cs.start_m, entries, exits)]
     transit, routes = _transit(rm, cs.start_m, [(coverage[c].start(v), coverage[c].end(v)) for c, v in order])
     order_name = "nearest entry"
     legs_dfs = [(coverage[c].start(0), coverage[c].end(0)) for c in dfs]

@@ -151,6 +151,10 @@ def zenoh_options(args: argparse.Namespace, *, router: bool = False):  # type: i
                         connect_timeout_s=args.connect_timeout)
 
 
+TURN_COST_HELP = ("what one turn of a sweep path is worth in metres when each cell's sweep direction is chosen "
+                  "(>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)")
+
+
 def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> None:
     from planners.pipeline import TASKS
 
@@ -161,6 +165,7 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> 
     p.add_argument("--robot-radius", type=positive_float, default=0.4, metavar="M", help="robot radius, metres (> 0)")
     p.add_argument("--spacing", type=positive_float, default=None, metavar="M", help="sweep line spacing, metres (> 0); default: from --task")
     p.add_argument("--start", type=point, default=None, metavar="X,Y", help="start point, world metres; default: the first station")
+    p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
@@ -179,7 +184,7 @@ def plan_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from planners.pipeline import PlanOptions
 
     return PlanOptions(robot_radius_m=args.robot_radius, task=args.task, spacing_m=args.spacing, start_m=args.start,
-                       sight_m=getattr(args, "sight", 2.0), pickup_m=getattr(args, "pickup", 1.0))
+                       sight_m=getattr(args, "sight", 2.0), pickup_m=getattr(args, "pickup", 1.0), turn_cost_m=args.turn_cost)
 
 
 def mission_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]

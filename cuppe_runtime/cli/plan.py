@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from cuppe_runtime.cli._args import check_output, map_path, point, positive_float
+from cuppe_runtime.cli._args import TURN_COST_HELP, check_output, map_path, nonneg_float, point, positive_float
 from cuppe_runtime.plan_io import plan_to_dict, write_json
 from planners.maps import load_map
 from planners.pipeline import TASKS, PlanOptions, plan
@@ -40,6 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius for cups, metres (> 0)")
     p.add_argument("--start", type=point, default=None, metavar="X,Y",
                    help="start point, world metres; default: the map's start, else its first station")
+    p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
     p.add_argument("--json", default=None, metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--png", default=None, metavar="PLAN.png", help="draw the plan as a PNG")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -56,6 +57,7 @@ def main(args: argparse.Namespace) -> int:
         start_m=args.start,
         sight_m=args.sight,
         pickup_m=args.pickup,
+        turn_cost_m=args.turn_cost,
     )
     # Progress only where a person watches: on a terminal, so that scripts and logs see only the
     # result on stdout and, on failure, the one error line on stderr.

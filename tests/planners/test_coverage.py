@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from planners.coverage import boustrophedon, clean_path, path_length
+from planners.coverage import _corners, _Sweep, _direction_costs, boustrophedon, cell_coverage, clean_path, path_length
 from planners.errors import ParameterError
 
 RECT_4x1 = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (0.0, 1.0)]
@@ -174,3 +174,121 @@ def test_joins_alternate_sides() -> None:
     line = LineString(p.points)
     assert line.distance(Point(4.0, 0.75)) == pytest.approx(0.25)
     assert line.distance(Point(0.0, 0.25)) == pytest.approx(0.25)
+
+
+# --------------------------------------------------------------------------- sweep direction by length
+
+
+class TestShortestDirection:
+    CORRIDOR = [(0.0, 0.0), (20.0, 0.0), (20.0, 1.2), (0.0, 1.2)]
+
+    def test_across_a_corridor_when_turns_are_free(self) -> None:
+        # along: 3 lines of 20 m and 1.2 m of joins (61.2 m); across: ceil(20 / 0.8) + 1 = 26
+        # lines of 1.2 m and 20 m of joins (51.2 m)
+        along = cell_coverage(self.CORRIDOR, 0.8)
+        assert (along.lines, along.length_m(0)) == (3, pytest.approx(61.2))
+        across = cell_coverage(self.CORRIDOR, 0.8, turn_cost_m=0.0)
+        assert (across.lines, across.length_m(0)) == (26, pytest.approx(51.2))
+        assert abs(across.direction[0]) == pytest.approx(0.0)
+
+    def test_along_it_when_25_turns_cost_more_than_10_m(self) -> None:
+        # 51.2 + 25 t against 61.2 + 2 t: along once t > 10 / 23 m
+        assert cell_coverage(self.CORRIDOR, 0.8, turn_cost_m=0.43).lines == 26
+        assert cell_coverage(self.CORRIDOR, 0.8, turn_cost_m=0.44).lines == 3
+
+    @pytest.mark.parametrize("cost", [-0.1, float("nan"), float("inf"), "1", True])
+    def test_bad_turn_cost(self, cost: object) -> None:
+        with pytest.raises(ParameterError, match=re.escape(f"turn_cost_m must be a number of metres, 0 or more, got {cost!r}")):
+            cell_coverage(RECT_4x1, 0.5, turn_cost_m=cost)  # type: ignore[arg-type]
+
+
+@settings(max_examples=60)
+@given(convex_cells(), st.floats(0.1, 2.0))
+def test_property_direction_costs_are_the_paths_lengths(ring: list[tuple[float, float]], spacing: float) -> None:
+    v = _corners(np.asarray(ring))  # as cell_coverage sees it
+    length, lines, ends = _direction_costs(v, spacing)
+    edge = np.hypot(*(np.roll(v, -1, axis=0) - v).T)
+
+    def mean_length(i: int) -> float:
+        sweep = _Sweep(v, spacing, i)
+        return (path_length(sweep.boustrophedon(True)) + path_length(sweep.boustrophedon(False))) / 2
+
+    for i in np.flatnonzero(np.isfinite(length)):
+        sweep = _Sweep(v, spacing, int(i))
+        assert length[i] == pytest.approx(mean_length(int(i)), abs=1e-6)
+        assert lines[i] == sweep.lines
+        assert ends[i] == pytest.approx(min(np.hypot(*(sweep.hi[0] - sweep.lo[0])), np.hypot(*(sweep.hi[-1] - sweep.lo[-1]))), abs=1e-9)
+    # an edge left out is parallel to one that is in, and its paths are as long on average
+    for i in np.flatnonzero(~np.isfinite(length) & (edge > 1e-9)):
+        assert any(length[j] == pytest.approx(mean_length(int(i)), abs=1e-6) for j in np.flatnonzero(np.isfinite(length)))
+
+
+# --------------------------------------------------------------------------- closed paths
+
+
+def unswept(ring: list[tuple[float, float]], points: tuple[tuple[float, float], ...] | np.ndarray, spacing: float) -> float:
+    """Area of the cell farther than spacing / 2 from the path."""
+    return float(Polygon(ring).difference(LineString(points).buffer(spacing / 2, quad_segs=64)).area)
+
+
+class TestLoops:
+    DOOR = ((4.0, 0.4), (4.0, 1.0))
+
+    def test_even_lines(self) -> None:
+        # 4 x 1.5 m at 0.5 m: 4 lines along the 4 m side. The corridor runs back along one short
+        # side; the two middle lines stop 0.25 m short of it, where their join runs: the loop is
+        # the open path's 17.5 m + the 1.5 m corridor - 2 x 0.25 m.
+        ring = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.5), (0.0, 1.5)]
+        c = cell_coverage(ring, 0.5, doors=[((4.0, 0.5), (4.0, 1.0))])
+        assert c.variants == 5 and c.lines == 4
+        assert c.length_m(0) == pytest.approx(17.5)
+        assert c.length_m(4) == pytest.approx(17.5 + 1.5 - 0.5)
+        loop = c.path(4)
+        assert loop.start == loop.end
+        # it starts on the door, on the corridor along the right side
+        assert loop.start[0] == pytest.approx(4.0) and 0.5 <= loop.start[1] <= 1.0
+        assert unswept(ring, loop.points, 0.5) < 1e-9
+
+    def test_odd_lines_run_the_first_there_and_back(self) -> None:
+        # 4 x 1 m at 0.5 m: 3 lines; the first or the last runs twice (3.75 m back, to 0.25 m from
+        # the corridor); 13 + 1 m corridor + 3.75 m - 0.25 m for the middle line
+        c = cell_coverage(RECT_4x1, 0.5, doors=[((0.0, 0.2), (0.0, 0.8))])
+        assert c.length_m(4) == pytest.approx(13.0 + 1.0 + 3.75 - 0.25)
+        assert c.start(4) == c.end(4) and c.start(4)[0] == pytest.approx(0.0)
+        assert unswept(RECT_4x1, c.path(4).points, 0.5) < 1e-9
+
+    def test_one_loop_per_door_each_starting_there(self) -> None:
+        doors = [((0.0, 0.0), (0.0, 1.0)), ((4.0, 0.0), (4.0, 1.0)), ((1.0, 1.0), (2.0, 1.0))]
+        c = cell_coverage(RECT_4x1, 0.5, doors=doors)
+        assert c.variants == 7
+        for k, door in enumerate(doors):
+            assert LineString(door).distance(Point(c.start(4 + k))) < 1e-9
+            assert c.start(4 + k) == c.end(4 + k)
+
+    def test_no_doors_no_loops(self) -> None:
+        assert cell_coverage(RECT_4x1, 0.5).variants == 4
+
+
+@settings(max_examples=80)
+@given(convex_cells(), st.floats(0.1, 2.0), st.booleans(), st.booleans())
+def test_property_loops_are_closed_and_inside(ring: list[tuple[float, float]], spacing: float, side: bool, reverse: bool) -> None:
+    sweep = _Sweep(_corners(np.asarray(ring)), spacing)
+    loop = sweep.loop(side, reverse)
+    assert loop[0].tolist() == loop[-1].tolist()
+    assert Polygon(ring).buffer(1e-7).covers(LineString(loop))
+    assert clean_path(loop[:-1]).tolist() == loop[:-1].tolist()
+    # at most a side chain (the corridor) and the line run twice longer than the open path
+    ln = np.hypot(*(sweep.hi - sweep.lo).T)
+    assert path_length(loop) <= path_length(sweep.boustrophedon(True)) + Polygon(ring).length + max(ln[0], ln[-1]) + 1e-6
+
+
+@settings(max_examples=60)
+@given(st.floats(0.2, 8.0), st.floats(0.2, 8.0), st.floats(0, math.pi), st.floats(0.1, 2.0), st.booleans(), st.booleans())
+def test_property_loops_sweep_every_point_of_a_rectangle(w: float, h: float, angle: float, spacing: float, side: bool, reverse: bool) -> None:
+    # A building's cells are rectangles (689 of the bundled map's 690): there every point of the
+    # cell is within half a spacing of the loop, as of the open path. (In a cell whose far side
+    # slants, a sliver between two line ends that no join connects stays, in both.)
+    c, s = math.cos(angle), math.sin(angle)
+    ring = [(x * c - y * s, x * s + y * c) for x, y in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]]
+    loop = _Sweep(np.asarray(ring), spacing).loop(side, reverse)
+    assert unswept(ring, loop, spacing) <= 1e-6 * w * h

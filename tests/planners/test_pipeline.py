@@ -43,7 +43,14 @@ def check_consistent(p: Plan) -> None:
     assert sorted(p.dfs_order) == list(range(len(d.cells)))
     assert p.dfs_order[0] == p.start_cell
     assert d.cells[p.start_cell].shape().buffer(1e-6).covers(shapely.Point(p.cspace.start_m))
-    assert all(0 <= v < 4 for _, v in p.order)
+    assert all(0 <= v < p.coverage[c].variants for c, v in p.order)
+    # closed paths (variants 4 and up) only for dead ends, entered and left through their door
+    for c, v in p.order:
+        if v >= 4:
+            assert c != p.start_cell and len(d.neighbours(c)) == 1
+            assert p.coverage[c].start(v) == p.coverage[c].end(v)
+            (_, door), = d.neighbours(c)
+            assert LineString([door.a, door.b]).distance(shapely.Point(p.coverage[c].start(v))) <= p.options.spacing
     assert p.coverage_length_m == pytest.approx(sum(path.length_m for path in p.paths()))
     assert [path.cell for path in p.paths()] == cells
     for path in p.paths():
@@ -79,24 +86,32 @@ class TestSharedMaps:
         p = plan(l_shape)
         check_consistent(p)
         assert (p.stats()["cells"], p.stats()["soft_edges"]) == (2, 1)
-        # a 1.2 x 5.2 and a 1.2 x 4 m cell, each three lines 0.6 m apart
-        assert p.coverage_length_m == pytest.approx(3 * 5.2 + 2 * 0.6 + 3 * 4.0 + 2 * 0.6)
+        # the start's 1.2 x 5.2 m cell: three lines along it 0.6 m apart (across, 8 lines and 7
+        # turns would be 14.8 m but count 3.5 m more for the turns); the other, 1.2 x 4 m, a dead
+        # end, by a closed path from its door: 6 lines across it 0.8 m apart, the 4 in the middle
+        # 0.4 m short of the corridor back along its left side, 5 joins of 0.8 m and the corridor
+        assert p.coverage_length_m == pytest.approx(3 * 5.2 + 2 * 0.6 + (1.2 + 4 * 0.8 + 1.2 + 5 * 0.8 + 4.0))
+        (c, v), = [(c, v) for c, v in p.order if c != p.start_cell]
+        assert v == 4 and p.coverage[c].lines == 6
 
     def test_pillar(self, pillar: GridMap) -> None:
         p = plan(pillar)
         check_consistent(p)
         assert (p.stats()["cells"], p.stats()["soft_edges"]) == (4, 4)
-        # the ring is 1.7 m wide all round, so is every piece: 4 lines of total length
-        # 4 * area / 1.7 and 3 joins of 1.7 / 3 m each; summed, 4 * 23.8 / 1.7 + 4 * 1.7, whatever
-        # the cuts
-        assert p.coverage_length_m == pytest.approx(62.8)
+        # the ring is 1.7 m wide all round, so is every piece: each is swept across, by lines of
+        # 1.7 m, ceil(its length / 0.8) + 1 of them, joined along its length (5.2, 3.5, 3.5 and
+        # 1.8 m: 8, 6, 6 and 4 lines); 4 lines along each piece would be 62.8 m in all
+        assert p.coverage_length_m == pytest.approx(1.7 * (8 + 6 + 6 + 4) + 5.2 + 3.5 + 3.5 + 1.8)
 
     def test_two_rooms(self, two_rooms: GridMap) -> None:
         p = plan(two_rooms)
         check_consistent(p)
         assert (p.stats()["cells"], p.stats()["soft_edges"]) == (3, 2)
-        # two rooms of 19.2 m each and the 1.8 x 0.2 m passage: two lines and one join
-        assert p.coverage_length_m == pytest.approx(2 * 19.2 + 2 * 1.8 + 0.2)
+        # the start's room: 5 lines of 3.2 m and 4 joins of 0.8 m; the 1.8 x 0.2 m passage: 4 lines
+        # of 0.2 m across it and 1.8 m of joins (2 lines along it would be 3.8 m); the other room, a
+        # dead end, by a closed path from its door: the corridor along its bottom, its 5 lines of
+        # 3.2 m with the first run there and back, the others 0.4 m short of the corridor, 4 joins
+        assert p.coverage_length_m == pytest.approx(19.2 + (4 * 0.2 + 1.8) + (3.2 + 3.2 + 4 * 2.8 + 4 * 0.8 + 3.2))
         assert p.dfs_order == (0, 1, 2)
     def test_default_order_is_no_worse_than_dfs(self, two_rooms: GridMap) -> None:
         p = plan(two_rooms)
@@ -124,7 +139,7 @@ class TestSharedMaps:
 class TestOptions:
     def test_defaults(self) -> None:
         o = PlanOptions()
-        assert (o.robot_radius_m, o.task, o.spacing_m, o.sight_m, o.pickup_m) == (0.4, "sweep", None, 2.0, 1.0)
+        assert (o.robot_radius_m, o.task, o.spacing_m, o.sight_m, o.pickup_m, o.turn_cost_m) == (0.4, "sweep", None, 2.0, 1.0, 0.5)
         assert o.spacing == 0.8
 
     def test_spacing_from_the_task(self) -> None:
@@ -152,6 +167,23 @@ class TestOptions:
         with pytest.raises(ParameterError, match=re.escape(f"{field} must be a positive number of metres, got {value!r}")) as exc:
             PlanOptions(**{field: value})  # type: ignore[arg-type]
         assert exc.value.name == field
+
+    @pytest.mark.parametrize("value", [-0.5, float("nan"), float("inf"), "1", True, None])
+    def test_bad_turn_cost(self, value: object) -> None:
+        with pytest.raises(ParameterError, match=re.escape(f"turn_cost_m must be a number of metres, 0 or more, got {value!r}")) as exc:
+            PlanOptions(turn_cost_m=value)  # type: ignore[arg-type]
+        assert exc.value.name == "turn_cost_m"
+
+    def test_turn_cost_picks_the_sweep_direction(self, l_shape: GridMap) -> None:
+        # The start's 1.2 x 5.2 m cell: 3 lines along it (16.8 m, 2 turns) or 8 across (14.8 m,
+        # 7 turns): across when 5 turns cost less than 2 m.
+        def start_cell(cost: float) -> tuple[int, float]:
+            p = plan(l_shape, PlanOptions(turn_cost_m=cost))
+            cov = p.coverage[p.start_cell]
+            return cov.lines, cov.length_m(0)
+
+        assert start_cell(0.39) == (8, pytest.approx(14.8))
+        assert start_cell(0.41) == (3, pytest.approx(16.8))
 
     def test_bad_task(self) -> None:
         with pytest.raises(ParameterError, match=re.escape("task must be one of sweep, cups, got 'mop'")):

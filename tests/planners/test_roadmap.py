@@ -185,15 +185,23 @@ class TestGreedyOrder:
         cov = p.coverage
         ent = {c: [cov[c].start(v) for v in range(4)] for c in p.cells_to_cover}
         ex = {c: [cov[c].end(v) for v in range(4)] for c in p.cells_to_cover}
+
+        def transit(order: list[tuple[int, int]]) -> float:
+            legs = [(cov[c].start(v), cov[c].end(v)) for c, v in order]
+            return sum(r.length_m for r in _routes(p.roadmap, p.cspace.start_m, legs))
+
         plain = p.roadmap.greedy_order(p.cspace.start_m, ent, ex, pocket_cells=0)
         assert [c for c, _ in plain] == [2, 3, 1, 0, 4, 5]
-        # The default order covers R through its door before it moves on; B and S, the largest
-        # pocket left, come last and nobody returns from them.
-        assert [c for c, _ in p.order] == [2, 1, 0, 3, 4, 5]
-        legs = [(cov[c].start(v), cov[c].end(v)) for c, v in plain]
-        plain_m = sum(r.length_m for r in _routes(p.roadmap, p.cspace.start_m, legs))
-        assert p.transit_m == pytest.approx(23.22, abs=0.005)
-        assert plain_m == pytest.approx(24.73, abs=0.005)
+        # With pockets, R is covered through its door before the robot moves on; B and S, the
+        # largest pocket left, come last and nobody returns from them.
+        pocketed = p.roadmap.greedy_order(p.cspace.start_m, ent, ex)
+        assert [c for c, _ in pocketed] == [2, 1, 0, 3, 4, 5]
+        assert transit(plain) == pytest.approx(21.497, abs=0.001)
+        assert transit(pocketed) == pytest.approx(19.995, abs=0.001)
+        # The plan goes the same way, but the two rooms (dead ends) are swept by closed paths
+        # from their doors and back, so nothing walks back from a room's far side.
+        assert p.order == ((2, 2), (1, 0), (0, 4), (3, 1), (4, 2), (5, 4))
+        assert p.transit_m == pytest.approx(14.463, abs=0.001)
 
     def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
         with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):
