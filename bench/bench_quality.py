@@ -4,10 +4,11 @@ Per map: the coverage ratio of the planned path (coverage paths and transits in 
 judged as the mission judges it: swept floor over coverable floor on the pixel grid); the sweep
 path against its lower bound (coverable area / spacing: the length of lines that would cover the
 floor with no overlap and no turns); (coverage + transit) against the same bound; the transit of
-the default order against the seed's DFS order; and a floor under the total that no visiting order
-of these coverage paths can beat: a cell with a single soft edge (a room behind its door) is entered
-and left through that edge, so every tour pays at least, per such cell, the distance from the edge
-to its path's start plus from its end back to the edge (the best of its variants).
+the default order against the seed's DFS order; the number of turns of the coverage paths; and a
+floor under the total that no visiting order of these coverage paths can beat: every cell's
+shortest path, where a cell with a single soft edge (a room behind its door, entered and left
+through it) pays also the way from that edge to its path's start and from its end back (its
+closed path, which starts and ends at the door, pays nothing).
 
 With --geodesic, also the transit routes of the default order against the true shortest path
 through the configuration space (planners.roadmap.Geodesics: a visibility graph of its reflex
@@ -15,7 +16,10 @@ vertices) on the bundled map; the road map's routes are pulled straight through 
 (funnel algorithm) but are shortest only within their channel of cells. Building that graph and
 answering the 650 queries takes several minutes, hence an option.
 
-    .venv/bin/python bench/bench_quality.py [--geodesic] [--out bench/results/quality.json]
+    .venv/bin/python bench/bench_quality.py [--geodesic] [--turn-cost M,...] [--out bench/results/quality.json]
+
+--turn-cost plans the bundled map also with these turn costs (PlanOptions.turn_cost_m) and prints
+what each gives: the sweep directions trade path length against turns and coverage.
 """
 
 from __future__ import annotations
@@ -32,7 +36,8 @@ import shapely
 import cuppe_maps
 from planners.maps import load_map
 from planners.mission import CoverageJudge
-from planners.pipeline import plan
+from planners.errors import PlannerError
+from planners.pipeline import PlanOptions, plan
 from planners.roadmap import Geodesics
 
 from _common import maps_to_bench, write_results
@@ -40,16 +45,19 @@ from _common import maps_to_bench, write_results
 SIZES = [(1300, 375, 100), (2600, 750, 200), (5200, 1500, 400)]
 
 
-def dead_end_floor_m(p) -> float:
-    """Sum over cells with one soft edge of the least there-and-back from that edge."""
+def floor_m(p) -> float:
+    """Sum over cells of the shortest of its paths, for a dead end (one soft edge) with the way
+    from that edge to the path's start and from its end back."""
     total = 0.0
     for c in p.cells_to_cover:
         edges = p.decomposition.neighbours(c)
-        if len(edges) != 1:
+        cov = p.coverage[c]
+        if len(edges) != 1 or c == p.start_cell:
+            total += min(cov.length_m(v) for v in range(cov.variants))
             continue
         door = shapely.LineString([edges[0][1].a, edges[0][1].b])
-        cov = p.coverage[c]
-        total += min(door.distance(shapely.Point(cov.start(v))) + door.distance(shapely.Point(cov.end(v))) for v in range(4))
+        total += min(cov.length_m(v) + door.distance(shapely.Point(cov.start(v))) + door.distance(shapely.Point(cov.end(v)))
+                     for v in range(cov.variants))
     return total
 
 
@@ -74,9 +82,9 @@ def against_geodesic(p) -> dict[str, object]:
     }
 
 
-def quality(path: str) -> dict[str, object]:
+def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m) -> dict[str, object]:
     grid = load_map(path)
-    p = plan(grid)
+    p = plan(grid, PlanOptions(turn_cost_m=turn_cost_m))
     judge = CoverageJudge(p.cspace)
     pts: list[tuple[float, float]] = []
     for (c, v), route in zip(p.order, p.transit_routes):
@@ -85,9 +93,10 @@ def quality(path: str) -> dict[str, object]:
     ratio = judge.ratio(pts)
     res = grid.resolution_m_per_px
     bound = judge.total * res * res / p.options.spacing
-    floor = dead_end_floor_m(p)
+    floor = floor_m(p)
     return {
         "map": os.path.basename(path),
+        "turn_cost_m": turn_cost_m,
         "cells": len(p.decomposition.cells),
         "coverage_ratio": round(ratio, 5),
         "coverage_m": round(p.coverage_length_m, 1),
@@ -97,8 +106,10 @@ def quality(path: str) -> dict[str, object]:
         "sweep_over_bound": round(p.coverage_length_m / bound, 3),
         "total_over_bound": round((p.coverage_length_m + p.transit_m) / bound, 3),
         "transit_over_dfs": round(p.transit_m / p.transit_dfs_m, 3) if p.transit_dfs_m > 0 else 1.0,
-        "dead_end_floor_m": round(floor, 1),
-        "floor_over_bound": round((p.coverage_length_m + floor) / bound, 3),
+        "turns": sum(p.coverage[c].lines - 1 for c, _ in p.order),
+        "closed_paths": sum(v >= 4 for _, v in p.order),
+        "floor_m": round(floor, 1),
+        "floor_over_bound": round(floor / bound, 3),
         "order": p.order_name,
     }
 
@@ -107,16 +118,27 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="bench/results/quality.json")
     ap.add_argument("--geodesic", action="store_true", help="also compare the bundled map's routes with the geodesic (minutes)")
+    ap.add_argument("--turn-cost", default="", metavar="M,...", help="also plan the bundled map with these turn costs (metres, >= 0)")
     args = ap.parse_args()
+    try:
+        costs = [float(x) for x in args.turn_cost.split(",") if x.strip()]
+        for x in costs:
+            PlanOptions(turn_cost_m=x)
+    except (ValueError, PlannerError) as exc:
+        ap.error(f"argument --turn-cost: {exc}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for m in maps_to_bench(tmp, SIZES):
             print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
             rows.append(quality(m))
-    cols = ["cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound", "transit_over_dfs", "order"]
-    print(f"{'map':24s} " + " ".join(f"{c:>17s}" for c in cols))
+        bundled = str(cuppe_maps.bundled())
+        for x in costs:
+            print(f"  {os.path.basename(bundled)}, turn cost {x:g} m ...", file=sys.stderr, flush=True)
+            rows.append(quality(bundled, x))
+    cols = ["turn_cost_m", "cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound", "transit_over_dfs", "turns", "closed_paths"]
+    print(f"{'map':24s} " + " ".join(f"{c:>16s}" for c in cols))
     for r in rows:
-        print(f"{r['map']:24s} " + " ".join(f"{r[c]!s:>17s}" for c in cols))
+        print(f"{r['map']:24s} " + " ".join(f"{r[c]!s:>16s}" for c in cols))
     extra: dict[str, object] = {}
     if args.geodesic:
         print("  routes against the geodesic (bundled map) ...", file=sys.stderr, flush=True)

@@ -127,7 +127,10 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     """
     if width <= 1e-9:
         return np.array([0.0])
-    marks = np.unique(np.clip(np.round(depth, 9), 0.0, width))
+    inner = (depth > 1e-9) & (depth < width - 1e-9)
+    if not inner.any():  # a rectangle, a triangle on its base: even lines only
+        return np.linspace(0.0, width, int(math.ceil(width / spacing_m - 1e-9)) + 1)
+    marks = np.unique(np.clip(np.round(depth[inner], 9), 0.0, width))
     marks = marks[(marks > 1e-9) & (marks < width - 1e-9)]
     # A vertex within a hair of an even line would only add a needless line.
     stops = np.concatenate([[0.0], marks, [width]])
@@ -138,7 +141,16 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     return np.concatenate(out)
 
 
-def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Points]:
+def _is_rectangle(v: Points) -> bool:
+    if len(v) != 4:
+        return False
+    e = v[[1, 2, 3, 0]] - v
+    ln = np.hypot(e[:, 0], e[:, 1])
+    dots = np.abs((e * e[[1, 2, 3, 0]]).sum(axis=1))
+    return bool(np.all(ln > 1e-9) and np.all(dots <= 1e-9 * ln * ln[[1, 2, 3, 0]]))
+
+
+def _direction_costs(v: Points, spacing_m: float, rectangle: bool | None = None) -> tuple[Points, Points, Points]:
     """Per edge of a convex ring taken as the sweep lines' direction: the mean length of the two
     open paths (line 0 run forward or back: their joins take turns on the two sides), the number
     of lines, and the shorter of the first and the last line (inf, 0, 0 for an edge parallel to
@@ -152,7 +164,7 @@ def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Point
     e = np.roll(v, -1, axis=0) - v
     ln = np.hypot(e[:, 0], e[:, 1])
     lengths, lines, ends = np.full(n, np.inf), np.zeros(n, np.int64), np.zeros(n)
-    if n == 4 and np.all(np.abs((e * np.roll(e, -1, axis=0)).sum(axis=1)) <= 1e-9 * ln * np.roll(ln, -1)) and np.all(ln > 1e-9):
+    if _is_rectangle(v) if rectangle is None else rectangle:
         # A rectangle (all but a few cells of a building): lines along side a across side b.
         for i in (0, 1):
             a, b = float(ln[i]), float(ln[i + 1])
@@ -245,6 +257,29 @@ class _Sweep:
             True: (pp, np.searchsorted(pd, offsets + 1e-9, side="left"), np.searchsorted(pd, offsets - 1e-9, side="left")),
             False: (mp, np.searchsorted(md, offsets + 1e-9, side="left"), np.searchsorted(md, offsets - 1e-9, side="left")),
         }
+        # Whether any vertex lies strictly between two lines (never, with a line through each
+        # vertex, but for rounding): if none, the paths are built from the lines' ends alone.
+        self.straight = all(not (cut[:-1] < hi[1:]).any() for _, cut, hi in self._chains.values())
+        self.clean = True
+
+    @classmethod
+    def rectangle(cls, v: Points, spacing_m: float, base: int) -> "_Sweep":
+        """The same as ``_Sweep(v, spacing_m, base)`` for a rectangle, without walking its sides."""
+        self = cls.__new__(cls)
+        a, b = v[base], v[(base + 1) % 4]
+        u = b - a
+        u = u / np.hypot(u[0], u[1])
+        nrm = np.array([-u[1], u[0]])
+        width = float((v[(base + 2) % 4] - b) @ nrm)
+        offsets = np.linspace(0.0, width, int(math.ceil(width / spacing_m - 1e-9)) + 1)
+        self.spacing, self.base, self.u, self.lines = spacing_m, base, u, len(offsets)
+        self.lo = a + offsets[:, None] * nrm
+        self.hi = b + offsets[:, None] * nrm
+        none = np.zeros(len(offsets), np.int64)
+        self._chains = {True: (v[:0], none, none), False: (v[:0], none, none)}
+        self.straight = True
+        self.clean = False  # no line of no length, no two joins in a row: nothing to clean
+        return self
 
     def between(self, plus_side: bool, a: int, b: int) -> Points:
         """The vertices of one side strictly between lines ``a`` and ``b = a +- 1``, from a to b."""
@@ -256,6 +291,13 @@ class _Sweep:
     def boustrophedon(self, first_forward: bool) -> Points:
         """The open path: line 0 from its -u end (``first_forward``) or its +u end, each join
         along the side just reached."""
+        if self.straight:
+            fwd = np.ones(self.lines, bool)
+            fwd[1::2] = False
+            if not first_forward:
+                fwd = ~fwd
+            ends = np.where(fwd[:, None, None], np.stack([self.lo, self.hi], axis=1), np.stack([self.hi, self.lo], axis=1))
+            return clean_path(ends.reshape(-1, 2)) if self.clean else ends.reshape(-1, 2)
         out: list[Points] = []
         fwd = first_forward
         for j in range(self.lines):
@@ -287,6 +329,8 @@ class _Sweep:
         d = far - near
         ln = np.hypot(d[:, 0], d[:, 1])
         short = near + d * (np.minimum(self.spacing / 2, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
+        if self.straight:
+            return _closed(np.concatenate([near, far, short])[self._loop_order(n, idx)])
         out: list[Points] = []
         # The corridor, from the last line's end back to the first line's.
         for p in range(n - 1, 0, -1):
@@ -305,11 +349,33 @@ class _Sweep:
             else:
                 out.append(np.stack([short[k], far[k]]))
             on_far = not on_far
-        path = clean_path(np.concatenate(out))
-        if len(path) > 1 and np.hypot(*(path[0] - path[-1])) > 1e-9:
-            path = np.concatenate([path, path[:1]])
-        path[-1] = path[0]  # closed exactly, not within rounding
-        return path
+        return _closed(np.concatenate(out))
+
+    @staticmethod
+    def _loop_order(n: int, idx: list[int]) -> list[int]:
+        """:meth:`loop` without vertices between the lines, as indices into near + far + short."""
+        order = [idx[p] for p in range(n - 1, -1, -1)] + [n + idx[0]]
+        on_far = True
+        if n % 2:
+            order.append(2 * n + idx[0])
+            on_far = False
+        for p in range(1, n):
+            k = idx[p]
+            if on_far:
+                order += [n + k, k if p == n - 1 else 2 * n + k]
+            else:
+                order += [2 * n + k, n + k]
+            on_far = not on_far
+        return order
+
+
+def _closed(points: Points) -> Points:
+    """A cleaned path whose last point is its first, exactly."""
+    path = clean_path(points)
+    if len(path) > 1 and np.hypot(*(path[0] - path[-1])) > 1e-9:
+        path = np.concatenate([path, path[:1]])
+    path[-1] = path[0]
+    return path
 
 
 def _rotate(loop: Points, point: Points) -> Points:
@@ -328,7 +394,8 @@ def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     """Of the sweep's four loops, the one with the least length plus way from the door and back,
     started at its point nearest to the door."""
     d = shapely.LineString(door)
-    loops = [sweep.loop(side, rev) for side in (False, True) for rev in (False, True)]
+    # With an even number of lines, the loop from the far side is the same loop run backwards.
+    loops = [sweep.loop(side, rev) for side in (False, True) for rev in ((False, True) if sweep.lines % 2 else (False,))]
     if len(loops[0]) < 2:
         return loops[0]
     geoms = shapely.linestrings(loops)
@@ -414,7 +481,10 @@ def cell_coverage(
     if turn_cost_m is not None and not (isinstance(turn_cost_m, (int, float)) and not isinstance(turn_cost_m, bool)
                                         and 0.0 <= turn_cost_m < math.inf):
         raise ParameterError("turn_cost_m", turn_cost_m, "a number of metres, 0 or more")
-    v = _corners(np.asarray(ring, dtype=np.float64).reshape(-1, 2))
+    v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
+    rect = _is_rectangle(v)
+    if not rect:
+        v = _corners(v)
     if len(v) < 3:
         pts = clean_path(v)
         return CellCoverage(cell, pts, pts, 1, (1.0, 0.0), tuple(np.concatenate([pts, pts[::-1][1:]]) for _ in doors))
@@ -422,13 +492,14 @@ def cell_coverage(
     if turn_cost_m is None:
         sweep = loop_sweep = _Sweep(v, spacing)
     else:
-        length, lines, ends = _direction_costs(v, spacing)
+        make = _Sweep.rectangle if rect else _Sweep
+        length, lines, ends = _direction_costs(v, spacing, rect)
         turns = turn_cost_m * (lines - 1)
-        sweep = _Sweep(v, spacing, int(np.argmin(length + turns)))
+        sweep = make(v, spacing, int(np.argmin(length + turns)))
         # A loop costs about the open path, plus its first or last line again when the number of
         # lines is odd (see _Sweep.loop).
         k = int(np.argmin(length + turns + np.where(lines % 2 == 1, ends, 0.0))) if doors else -1
-        loop_sweep = sweep if k < 0 or k == sweep.base else _Sweep(v, spacing, k)
+        loop_sweep = sweep if k < 0 or k == sweep.base else make(v, spacing, k)
     loops = tuple(_door_loop(loop_sweep, door) for door in doors)
     u = sweep.u
     p0 = sweep.boustrophedon(True)

@@ -292,3 +292,19 @@ def test_property_loops_sweep_every_point_of_a_rectangle(w: float, h: float, ang
     ring = [(x * c - y * s, x * s + y * c) for x, y in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]]
     loop = _Sweep(np.asarray(ring), spacing).loop(side, reverse)
     assert unswept(ring, loop, spacing) <= 1e-6 * w * h
+
+
+@settings(max_examples=60)
+@given(st.floats(0.05, 8.0), st.floats(0.05, 8.0), st.floats(0, 2 * math.pi), st.floats(0.1, 2.0), st.integers(0, 3))
+def test_property_the_rectangle_shortcut_builds_the_same_sweep(w: float, h: float, angle: float, spacing: float, base: int) -> None:
+    c, s = math.cos(angle), math.sin(angle)
+    v = np.array([(x * c - y * s, x * s + y * c) for x, y in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]])
+    full, fast = _Sweep(v, spacing, base), _Sweep.rectangle(v, spacing, base)
+    assert fast.lines == full.lines and fast.base == full.base
+    np.testing.assert_allclose(fast.lo, full.lo, atol=1e-9)
+    np.testing.assert_allclose(fast.hi, full.hi, atol=1e-9)
+    for first in (True, False):
+        np.testing.assert_allclose(fast.boustrophedon(first), full.boustrophedon(first), atol=1e-9)
+    for side in (False, True):
+        for rev in (False, True):
+            np.testing.assert_allclose(fast.loop(side, rev), full.loop(side, rev), atol=1e-9)
