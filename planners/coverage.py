@@ -308,7 +308,7 @@ class _Sweep:
         return clean_path(np.concatenate(out))
 
     def loop(self, plus_side: bool, reverse: bool) -> Points:
-        """A closed path (first point = last point) that sweeps what the open path sweeps.
+        """A closed path (first point = last point) over the same lines as the open path.
 
         One side of the cell is the way back (the *corridor*, walked from the last line to the
         first); every line between the first and the last stops half a spacing short of it, and
@@ -391,8 +391,8 @@ def _rotate(loop: Points, point: Points) -> Points:
 
 
 def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
-    """Of the sweep's four loops, the one with the least length plus way from the door and back,
-    started at its point nearest to the door."""
+    """Of the sweep's loops (a corridor on either side, from either end), the one with the least
+    length plus way from the door and back, started at its point nearest to the door."""
     d = shapely.LineString(door)
     # With an even number of lines, the loop from the far side is the same loop run backwards.
     loops = [sweep.loop(side, rev) for side in (False, True) for rev in ((False, True) if sweep.lines % 2 else (False,))]
@@ -419,6 +419,9 @@ class CellCoverage:
     lines: int
     direction: XY
     loops: tuple[Points, ...] = ()
+    loop_lines: int = 0
+    loop_direction: XY = (1.0, 0.0)
+    """The loops' lines and their direction, which may differ from the open paths'."""
 
     @property
     def variants(self) -> int:
@@ -443,7 +446,8 @@ class CellCoverage:
 
     def path(self, variant: int) -> CoveragePath:
         pts = self._pts(variant)
-        return CoveragePath(self.cell, tuple(map(tuple, pts.tolist())), path_length(pts), self.lines, self.direction)
+        lines, direction = (self.loop_lines, self.loop_direction) if variant >= 4 else (self.lines, self.direction)
+        return CoveragePath(self.cell, tuple(map(tuple, pts.tolist())), path_length(pts), lines, direction)
 
     def __getitem__(self, variant: int) -> CoveragePath:
         return self.path(variant)
@@ -487,7 +491,7 @@ def cell_coverage(
         v = _corners(v)
     if len(v) < 3:
         pts = clean_path(v)
-        return CellCoverage(cell, pts, pts, 1, (1.0, 0.0), tuple(np.concatenate([pts, pts[::-1][1:]]) for _ in doors))
+        return CellCoverage(cell, pts, pts, 1, (1.0, 0.0), tuple(np.concatenate([pts, pts[::-1][1:]]) for _ in doors), 1)
     spacing = float(spacing_m)
     if turn_cost_m is None:
         sweep = loop_sweep = _Sweep(v, spacing)
@@ -501,9 +505,10 @@ def cell_coverage(
         k = int(np.argmin(length + turns + np.where(lines % 2 == 1, ends, 0.0))) if doors else -1
         loop_sweep = sweep if k < 0 or k == sweep.base else make(v, spacing, k)
     loops = tuple(_door_loop(loop_sweep, door) for door in doors)
-    u = sweep.u
+    u, lu = sweep.u, loop_sweep.u
     p0 = sweep.boustrophedon(True)
-    return CellCoverage(cell, p0, sweep.boustrophedon(False), sweep.lines, (float(u[0]), float(u[1])), loops)
+    return CellCoverage(cell, p0, sweep.boustrophedon(False), sweep.lines, (float(u[0]), float(u[1])), loops,
+                        loop_sweep.lines, (float(lu[0]), float(lu[1])))
 
 
 def boustrophedon(
