@@ -80,6 +80,17 @@ def _zenoh_reason(exc: BaseException) -> str:
     return f"{what} (line:column {where})" if where else what
 
 
+def _mentions(path: str | None, key: str) -> bool:
+    """Whether a config file names ``key`` at all (then its value, whatever it is, stands)."""
+    if path is None:
+        return False
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return key in f.read()
+    except OSError:
+        return False
+
+
 def _endpoints(conf: zenoh.Config, key: str) -> list[str]:
     """The list of endpoints at ``key``; empty when there is none (zenoh's own default endpoints
     are a per-mode object, so a list is what a config file or a flag said)."""
@@ -126,6 +137,13 @@ class ZenohOptions:
             conf.insert_json5("scouting/multicast/enabled", "false")
             # Advanced publishers (a cache for late joiners) need timestamped samples.
             conf.insert_json5("timestamping/enabled", "true")
+            # No shared memory, unless a config file asks for it: zenoh 1.10 puts every payload of
+            # 3 kB or more into shared memory on a local link, and under load its watchdog
+            # invalidates a chunk whose receiver was descheduled for 100 ms, dropping the sample
+            # without a trace (eclipse-zenoh/zenoh#2628). A 10 kB flood of the recorder lost 86-285
+            # of some 0.7 M samples in 5 of 9 runs with it, none in 6 runs without.
+            if not _mentions(self.config_file, "shared_memory"):
+                conf.insert_json5("transport/shared_memory/enabled", "false")
             conf.insert_json5("connect/timeout_ms", json.dumps(int(self.connect_timeout_s * 1000)))
         except Exception as exc:
             raise BusError(f"bad zenoh option: {_zenoh_reason(exc)}") from None

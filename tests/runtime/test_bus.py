@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import struct
 import threading
 
@@ -161,3 +162,18 @@ def test_a_sample_channel_keeps_every_sample_in_order(router_endpoint: str) -> N
     assert [s.attachment.sequence for s in got] == list(range(1, 101))
     assert [s.log_time_ns for s in got] == list(range(10, 110))
     assert {s.schema for s in got} == {"foxglove.PoseInFrame"}
+
+
+def test_shared_memory_is_off_unless_a_config_file_says_otherwise(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # zenoh 1.10 loses large samples in shared memory under load (see ZenohOptions.config)
+    def shm(options: ZenohOptions) -> bool:
+        return bool(json.loads(options.config().get_json("transport/shared_memory/enabled")))
+
+    assert shm(ZenohOptions()) is False
+    assert shm(ZenohOptions(mode="router", listen=("tcp/127.0.0.1:0",))) is False
+    plain = tmp_path / "plain.json5"
+    plain.write_text('{ mode: "client" }')
+    assert shm(ZenohOptions(config_file=str(plain))) is False
+    asks = tmp_path / "shm.json5"
+    asks.write_text('{ mode: "client", transport: { shared_memory: { enabled: true } } }')
+    assert shm(ZenohOptions(config_file=str(asks))) is True
