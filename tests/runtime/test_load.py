@@ -1,6 +1,7 @@
 """The recorder under load, the short version of ``bench/bench_load.py``: three publisher processes
-(the project's publisher) flood `cuppe record` through `cuppe router` for 1 s, once with
-CongestionControl.BLOCK and once with DROP. The benchmark runs the processes and says what every
+(the project's publisher) flood `cuppe record` through `cuppe router` for 1 s, with 100 B and
+10 kB payloads (10 kB ones went through zenoh's shared memory, which lost some under load; see
+``ZenohOptions.config``), once with CongestionControl.BLOCK and once with DROP. The benchmark runs the processes and says what every
 publisher sent; the files are checked here, with the project's replay API.
 
 What must hold, whatever the machine's speed: with BLOCK, every publisher's sequence numbers in the
@@ -33,14 +34,17 @@ BENCH = Path(__file__).parents[2] / "bench" / "bench_load.py"
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[int, str], dict[str, Any]]:
     tmp = tmp_path_factory.mktemp("load")
     proc = subprocess.run(
-        [sys.executable, str(BENCH), "--seconds", "1", "--sizes", "100", "--modes", "block,drop", "--keep", str(tmp), "--out", str(tmp / "load.json")],
+        [sys.executable, str(BENCH), "--seconds", "1", "--sizes", "100,10000", "--modes", "block,drop", "--keep", str(tmp), "--out", str(tmp / "load.json")],
         capture_output=True, text=True, timeout=240,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return {r["congestion_control"]: r for r in json.loads((tmp / "load.json").read_text())["results"]}
+    return {(r["size_b"], r["congestion_control"]): r for r in json.loads((tmp / "load.json").read_text())["results"]}
+
+
+SIZES = pytest.mark.parametrize("size", [100, 10_000])
 
 
 def read(run: dict[str, Any]) -> tuple[str, dict[str, int], dict[str, list[int]], dict[str, str]]:
@@ -55,23 +59,25 @@ def read(run: dict[str, Any]) -> tuple[str, dict[str, int], dict[str, list[int]]
     return run["file"], sent, {k: sorted(v) for k, v in seqs.items()}, metadata(run["file"])["cuppe.recorder"]
 
 
+@SIZES
 @pytest.mark.timeout(300)
-def test_with_block_every_message_of_three_publishers_is_in_the_file(runs: dict[str, dict[str, Any]]) -> None:
-    path, sent, seqs, rec = read(runs["BLOCK"])
+def test_with_block_every_message_of_three_publishers_is_in_the_file(runs: dict[tuple[int, str], dict[str, Any]], size: int) -> None:
+    path, sent, seqs, rec = read(runs[size, "BLOCK"])
     assert len(sent) == 3 and all(n > 0 for n in sent.values())
     assert set(seqs) == set(sent)
     for pid, n in sent.items():
         assert seqs[pid] == list(range(1, n + 1)), pid
     assert rec["gaps_total"] == "0" and set(json.loads(rec["gaps"]).values()) <= {0}
     assert rec["messages"] == str(sum(sent.values())) and rec["publishers"] == "3" and rec["stopped_by"] == "signal"
-    # The payloads decode as what their encoding says (a foxglove.Log of 100 bytes).
+    # The payloads decode as what their encoding says (a foxglove.Log of the size asked for).
     first = [m for _, _, m in islice(messages(path, "cuppe/load/**"), 3)]
-    assert all(isinstance(m, Log) and m.ByteSize() == 100 for m in first)
+    assert all(isinstance(m, Log) and m.ByteSize() == size for m in first)
 
 
+@SIZES
 @pytest.mark.timeout(300)
-def test_with_drop_the_recorder_counts_every_message_missing_between_the_first_and_the_last(runs: dict[str, dict[str, Any]]) -> None:
-    _, sent, seqs, rec = read(runs["DROP"])
+def test_with_drop_the_recorder_counts_every_message_missing_between_the_first_and_the_last(runs: dict[tuple[int, str], dict[str, Any]], size: int) -> None:
+    _, sent, seqs, rec = read(runs[size, "DROP"])
     assert set(seqs) <= set(sent) and seqs, "nothing recorded"
     gaps = json.loads(rec["gaps"])
     for pid, s in seqs.items():
