@@ -22,7 +22,7 @@ linear pass (the seed sorted and then de-duplicated in quadratic time).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -422,6 +422,7 @@ class CellCoverage:
     loop_lines: int = 0
     loop_direction: XY = (1.0, 0.0)
     """The loops' lines and their direction, which may differ from the open paths'."""
+    _lengths: dict[int, float] = field(default_factory=dict, repr=False)
 
     @property
     def variants(self) -> int:
@@ -442,7 +443,11 @@ class CellCoverage:
         return (float(p[0]), float(p[1]))
 
     def length_m(self, variant: int) -> float:
-        return path_length(self._pts(variant))
+        key = variant if variant >= 4 else variant & 1  # a path and its reverse are as long
+        got = self._lengths.get(key)
+        if got is None:
+            got = self._lengths[key] = path_length(self._pts(variant))
+        return got
 
     def path(self, variant: int) -> CoveragePath:
         pts = self._pts(variant)

@@ -198,10 +198,19 @@ def _offered(dec: Decomposition, cov: CellCoverage) -> list[int]:
     if cov.variants == VARIANTS:
         return list(range(VARIANTS))
     (_, e), = dec.neighbours(cov.cell)
-    door = shapely.LineString([e.a, e.b])
+
     def there_and_back(v: int) -> float:
-        return cov.length_m(v) + door.distance(Point(cov.start(v))) + door.distance(Point(cov.end(v)))
+        return cov.length_m(v) + _to_segment(cov.start(v), e.a, e.b) + _to_segment(cov.end(v), e.a, e.b)
+
     return [VARIANTS] if cov.length_m(VARIANTS) <= min(map(there_and_back, range(VARIANTS))) else list(range(VARIANTS))
+
+
+def _to_segment(p: XY, a: XY, b: XY) -> float:
+    """Distance from ``p`` to the segment from ``a`` to ``b``."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    den = dx * dx + dy * dy
+    t = 0.0 if den <= 0 else min(1.0, max(0.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / den))
+    return math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy)
 
 
 def _straight(start: XY, legs: list[tuple[XY, XY]]) -> float:
