@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 
-from planners.errors import ParameterError, positive_number
+from planners.errors import ParameterError, nonnegative_number, positive_number
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sweep_direction", "path_length", "clean_path"]
 
@@ -487,9 +487,8 @@ def cell_coverage(
     starts and ends at the door, for a cell that is entered and left through the same door.
     """
     positive_number("spacing_m", spacing_m)
-    if turn_cost_m is not None and not (isinstance(turn_cost_m, (int, float)) and not isinstance(turn_cost_m, bool)
-                                        and 0.0 <= turn_cost_m < math.inf):
-        raise ParameterError("turn_cost_m", turn_cost_m, "a number of metres, 0 or more")
+    if turn_cost_m is not None:
+        nonnegative_number("turn_cost_m", turn_cost_m)
     v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
     rect = _is_rectangle(v)
     if not rect:

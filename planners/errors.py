@@ -11,6 +11,7 @@ from typing import Any
 
 __all__ = [
     "positive_number",
+    "nonnegative_number",
     "PlannerError",
     "MapError",
     "MapFormatError",
@@ -76,6 +77,19 @@ def positive_number(name: str, value: Any, expected: str = "a positive number of
     import math
 
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ParameterError(name, value, expected)
+    return float(value)
+
+
+def nonnegative_number(name: str, value: Any, expected: str = "a number of metres, 0 or more") -> float:
+    """``value`` as a float if it is a finite real number >= 0, else :class:`ParameterError`.
+
+    >>> nonnegative_number("turn_cost_m", 0)
+    0.0
+    """
+    import math
+
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
         raise ParameterError(name, value, expected)
     return float(value)
 

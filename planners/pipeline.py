@@ -19,7 +19,7 @@ from shapely.geometry import Point
 from planners.cells import Decomposition, decompose
 from planners.coverage import CellCoverage, CoveragePath, cell_coverage
 from planners.cspace import ConfigSpace, build_cspace
-from planners.errors import ParameterError, positive_number
+from planners.errors import ParameterError, nonnegative_number, positive_number
 from planners.maps import GridMap
 from planners.roadmap import RoadMap, Route
 
@@ -48,14 +48,12 @@ class PlanOptions:
     turn_cost_m: float = 0.5
     """What a turn costs, in metres of path, when each cell's sweep direction is chosen: the
     direction of the cell edge whose path is shortest counting each turn so. 0: the shortest path,
-    which on the bundled map zigzags across narrow corridors (twice the turns, 0.3 % of the floor
-    missed in the pockets between the line ends); 0.5 keeps those corridors swept along."""
+    which on the bundled map zigzags across narrow corridors (1.6 times the turns, 0.33 % of the
+    floor missed in the pockets between the line ends); 0.5 keeps those corridors swept along."""
 
     def __post_init__(self) -> None:
         positive_number("robot_radius_m", self.robot_radius_m)
-        t = self.turn_cost_m
-        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
-            raise ParameterError("turn_cost_m", t, "a number of metres, 0 or more")
+        nonnegative_number("turn_cost_m", self.turn_cost_m)
         positive_number("sight_m", self.sight_m)
         positive_number("pickup_m", self.pickup_m)
         if self.spacing_m is not None:
