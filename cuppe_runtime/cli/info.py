@@ -98,7 +98,8 @@ def main(args: argparse.Namespace) -> int:
     for a in d["attachments"]:
         print(f"attachment {a['name']} ({a['bytes']} bytes, {a['media_type']})")
     for name, m in d["metadata"].items():
-        print(f"metadata   {name}: " + ", ".join(f"{k}={v}" for k, v in m.items() if len(v) < 120))
+        # Long values (a record's whole options) are cut, not left out; --json has them whole.
+        print(f"metadata   {name}: " + ", ".join(f"{k}={v if len(v) <= 160 else v[:157] + '...'}" for k, v in m.items()))
     s = d["summary"]
     if s is None:
         print("summary    none (the mission did not end, or this is not a mission log)")
