@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import threading
 import time
 
@@ -53,21 +54,41 @@ def _meta(text: str) -> tuple[str, str]:
     return key, value
 
 
-def _fetch_map(bus: Bus, sink: McapSink, wait_s: float, stop: threading.Event) -> None:
-    """Ask the planner for the map; attach it, or say in the metadata why there is none."""
+class _MapRecord:
+    """The log's ``cuppe.map`` record, written once: the map, or why there is none."""
+
+    def __init__(self, sink: McapSink) -> None:
+        self._sink = sink
+        self._lock = threading.Lock()
+        self._written = False
+
+    def write(self, files: list[tuple[str, bytes]], meta: dict[str, str]) -> bool:
+        with self._lock:
+            if self._written:
+                return False
+            self._written = True
+        self._sink.add_map(files, meta)
+        return True
+
+
+def _fetch_map(bus: Bus, record: _MapRecord, wait_s: float, stop: threading.Event) -> None:
+    """Ask the planner for the map; attach it, or say in the metadata (and on stderr) why there
+    is none."""
     deadline = time.monotonic() + wait_s
     while not stop.is_set():
         try:
             data = bus.query("cuppe/planner/map", b"", timeout_s=2.0, retries=1)
         except CuppeError as exc:
             if time.monotonic() >= deadline:
-                sink.add_map([], {"attached": "false", "reason": f"no planner answered within {wait_s:g} s ({exc})"})
+                reason = f"no planner answered within {wait_s:g} s ({exc})"
+                if record.write([], {"attached": "false", "reason": reason}):
+                    print(f"cuppe record: no map attached: {reason}", file=sys.stderr, flush=True)
                 return
             stop.wait(0.2)
             continue
         m = services_pb2.MapFiles()
         m.ParseFromString(data)
-        sink.add_map([(f.name, f.data) for f in m.files], {
+        record.write([(f.name, f.data) for f in m.files], {
             "attached": "true", "map": m.map, "description": m.description, "plan_options": m.plan_options_json,
             "files": ",".join(f.name for f in m.files),
         })
@@ -101,11 +122,14 @@ def main(args: argparse.Namespace) -> int:
             for k in keys:
                 sink.attach(bus.channel(k, RECORDER_QUEUE, history=True))
             bus.token(f"cuppe/alive/recorder/{os.getpid()}")
+            record = _MapRecord(sink)
             if not args.no_map:
-                threading.Thread(target=_fetch_map, args=(bus, sink, args.map_wait, stop), name="map", daemon=True).start()
+                threading.Thread(target=_fetch_map, args=(bus, record, args.map_wait, stop), name="map", daemon=True).start()
             while not stop.wait(0.2):
                 if sink.error is not None:
                     break
+            if not args.no_map:
+                record.write([], {"attached": "false", "reason": "stopped before a planner answered"})
             stats = sink.close({"stopped_by": "summary" if done.is_set() else ("error" if sink.error else "signal")})
     print(f"recorded {stats.messages} messages to {args.output} ({sum(stats.gaps.values())} lost in gaps)", flush=True)
     return 0

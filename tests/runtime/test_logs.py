@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import select
 import subprocess
 from pathlib import Path
 
@@ -144,19 +145,22 @@ def test_the_pytest_plugin_offers_the_fixtures(tmp_path: Path, small_mission: Sm
 @pytest.mark.timeout(60)
 def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path) -> None:
     import signal
-    import time
 
-    from .netutil import free_endpoint, wait_for
+    from .netutil import free_endpoint
 
     ep = free_endpoint()
     router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         out = tmp_path / "r.mcap"
         rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "--map-wait", "0.5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        wait_for(out.exists, what="the recorder's file")
-        time.sleep(3.0)  # past --map-wait
+        assert rec.stderr is not None
+        # It says on stderr when it gives up on the map (past --map-wait), however long that takes.
+        ready, _, _ = select.select([rec.stderr], [], [], 60)
+        assert ready, "no word from the recorder about the map"
+        line = rec.stderr.readline()
+        assert line.startswith("cuppe record: no map attached: no planner answered within 0.5 s"), line
         rec.send_signal(signal.SIGINT)
-        assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
+        assert rec.wait(timeout=30) == 0, rec.stderr.read()
     finally:
         router.terminate()
         router.wait(timeout=30)
@@ -164,6 +168,27 @@ def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path
     assert meta["cuppe.map"]["attached"] == "false"
     assert meta["cuppe.map"]["reason"].startswith("no planner answered within 0.5 s")
     assert MissionLog.read(str(out)).map() is None
+
+
+@pytest.mark.timeout(90)
+def test_a_recorder_stopped_while_it_waits_for_the_map_says_so(tmp_path: Path) -> None:
+    import signal
+
+    from .netutil import free_endpoint, wait_for
+
+    ep = free_endpoint()
+    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        out = tmp_path / "r.mcap"
+        rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "--map-wait", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        wait_for(out.exists, what="the recorder's file")
+        rec.send_signal(signal.SIGINT)
+        assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
+    finally:
+        router.terminate()
+        router.wait(timeout=30)
+    meta = metadata(str(out))
+    assert meta["cuppe.map"] == {"attached": "false", "reason": "stopped before a planner answered"}
 
 
 @pytest.mark.timeout(90)
