@@ -22,7 +22,7 @@ XY = tuple[float, float]
 
 STATS_KEYS = {
     "cells", "soft_edges", "hard_edges", "reflex_vertices", "cells_unconnected", "cspace_area_m2",
-    "unreachable_regions", "unreachable_area_m2", "spacing_m", "coverage_length_m", "transit_dfs_m",
+    "unreachable_regions", "unreachable_area_m2", "spacing_m", "coverage_length_m", "coverage_turns", "closed_paths", "transit_dfs_m",
     "transit_m", "transit_ratio", "order", "cups_total", "cups_reachable", "cups_unreachable",
 }
 
@@ -61,6 +61,8 @@ def check_consistent(p: Plan) -> None:
     if p.transit_dfs_m > 0:
         assert st["transit_ratio"] == round(p.transit_m / p.transit_dfs_m, 4)
     assert set(st) == STATS_KEYS
+    assert st["closed_paths"] == sum(v >= 4 for _, v in p.order)
+    assert st["coverage_turns"] == sum(path.lines - 1 for path in p.paths())
     assert st["cups_reachable"] + st["cups_unreachable"] == st["cups_total"] == len(p.grid.cups_m)
     assert st["cells"] == len(d.cells) and st["soft_edges"] == len(d.soft_edges)
     assert st["hard_edges"] == len(d.edges) - len(d.soft_edges)
