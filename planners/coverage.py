@@ -1,11 +1,17 @@
 """Boustrophedon coverage of one convex cell.
 
-Sweep lines run parallel to the edge of the cell across which the cell is narrowest (rotating
-calipers: for a convex polygon the narrowest direction is perpendicular to one of its edges), so a
-cell needs the fewest lines and turns. The first line is that edge, the last touches the opposite
-side; one line runs through every vertex of the cell and the others are spread evenly between
-them, at most ``spacing`` apart. Consecutive lines are joined along the boundary, through its
-vertices, on the side where the previous line ended.
+Sweep lines run parallel to one edge of the cell: by default the edge across which the cell is
+narrowest (rotating calipers: for a convex polygon the narrowest direction is perpendicular to one
+of its edges), so that the cell needs the fewest lines and turns; with a turn cost, the edge whose
+path is shortest, each turn counted as that many metres (the planner's choice: rounding the number
+of lines up per cell makes the narrowest direction often the longer one). The first line is that
+edge, the last touches the opposite side; one line runs through every vertex of the cell and the
+others are spread evenly between them, at most ``spacing`` apart. Consecutive lines are joined
+along the boundary, through its vertices, on the side where the previous line ended.
+
+A cell entered and left through one door (a room) can also be swept by a closed path that starts
+and ends at that door (:meth:`_Sweep.loop`): one side is the way back, the lines stop half a
+spacing short of it.
 
 What is swept, with ``spacing`` at most twice the robot radius ``r``: every point of the cell is
 within ``spacing / 2`` of the path (a line through each vertex keeps the cell's sides straight
