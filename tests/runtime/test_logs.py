@@ -145,6 +145,7 @@ def test_the_pytest_plugin_offers_the_fixtures(tmp_path: Path, small_mission: Sm
 @pytest.mark.timeout(60)
 def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path) -> None:
     import signal
+    import time
 
     from .netutil import free_endpoint
 
@@ -155,9 +156,12 @@ def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path
         rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "--map-wait", "0.5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert rec.stderr is not None
         # It says on stderr when it gives up on the map (past --map-wait), however long that takes.
-        ready, _, _ = select.select([rec.stderr], [], [], 60)
-        assert ready, "no word from the recorder about the map"
-        line = rec.stderr.readline()
+        line, deadline = "", time.monotonic() + 60
+        while not line.startswith("cuppe record:"):
+            ready, _, _ = select.select([rec.stderr], [], [], max(0.0, deadline - time.monotonic()))
+            assert ready, "no word from the recorder about the map"
+            line = rec.stderr.readline()
+            assert line, f"the recorder ended (exit status {rec.poll()})"
         assert line.startswith("cuppe record: no map attached: no planner answered within 0.5 s"), line
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read()
