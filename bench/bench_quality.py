@@ -106,7 +106,7 @@ def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m) -> dict[s
         "sweep_over_bound": round(p.coverage_length_m / bound, 3),
         "total_over_bound": round((p.coverage_length_m + p.transit_m) / bound, 3),
         "transit_over_dfs": round(p.transit_m / p.transit_dfs_m, 3) if p.transit_dfs_m > 0 else 1.0,
-        "turns": sum(p.coverage[c].path(v).lines - 1 for c, v in p.order),
+        "turns": sum(p.coverage[c].lines_of(v) - 1 for c, v in p.order),
         "closed_paths": sum(v >= 4 for _, v in p.order),
         "floor_m": round(floor, 1),
         "floor_over_bound": round(floor / bound, 3),

@@ -123,6 +123,11 @@ def _at(depths: Points, pts: Points, o: Points) -> Points:
     return np.column_stack([np.interp(o, depths, pts[:, 0]), np.interp(o, depths, pts[:, 1])])
 
 
+def _even_lines(width: float, spacing_m: float) -> Points:
+    """Depths of the fewest lines from 0 to ``width``, evenly spread, at most ``spacing_m`` apart."""
+    return np.linspace(0.0, width, int(math.ceil(width / spacing_m - 1e-9)) + 1)
+
+
 def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     """Depths of the sweep lines: through every vertex of the cell, and evenly between them so
     that no two neighbours are more than ``spacing_m`` apart.
@@ -135,7 +140,7 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
         return np.array([0.0])
     inner = (depth > 1e-9) & (depth < width - 1e-9)
     if not inner.any():  # a rectangle, a triangle on its base: even lines only
-        return np.linspace(0.0, width, int(math.ceil(width / spacing_m - 1e-9)) + 1)
+        return _even_lines(width, spacing_m)
     marks = np.unique(np.clip(np.round(depth[inner], 9), 0.0, width))
     marks = marks[(marks > 1e-9) & (marks < width - 1e-9)]
     # A vertex within a hair of an even line would only add a needless line.
@@ -174,7 +179,7 @@ def _direction_costs(v: Points, spacing_m: float, rectangle: bool | None = None)
         # A rectangle (all but a few cells of a building): lines along side a across side b.
         for i in (0, 1):
             a, b = float(ln[i]), float(ln[i + 1])
-            k = int(math.ceil(b / spacing_m - 1e-9)) + 1
+            k = len(_even_lines(b, spacing_m))
             lengths[i], lines[i], ends[i] = k * a + b, k, a
         return lengths, lines, ends
     arc_e = np.concatenate([[0.0], np.cumsum(np.concatenate([ln, ln]))])  # arc along the ring, twice round
@@ -277,7 +282,7 @@ class _Sweep:
         u = u / np.hypot(u[0], u[1])
         nrm = np.array([-u[1], u[0]])
         width = float((v[(base + 2) % 4] - b) @ nrm)
-        offsets = np.linspace(0.0, width, int(math.ceil(width / spacing_m - 1e-9)) + 1)
+        offsets = _even_lines(width, spacing_m)
         self.spacing, self.base, self.u, self.lines = spacing_m, base, u, len(offsets)
         self.lo = a + offsets[:, None] * nrm
         self.hi = b + offsets[:, None] * nrm
@@ -455,10 +460,14 @@ class CellCoverage:
             got = self._lengths[key] = path_length(self._pts(variant))
         return got
 
+    def lines_of(self, variant: int) -> int:
+        """The number of sweep lines of variant ``variant`` (a loop's may differ from the open paths')."""
+        return self.loop_lines if variant >= 4 else self.lines
+
     def path(self, variant: int) -> CoveragePath:
         pts = self._pts(variant)
-        lines, direction = (self.loop_lines, self.loop_direction) if variant >= 4 else (self.lines, self.direction)
-        return CoveragePath(self.cell, tuple(map(tuple, pts.tolist())), path_length(pts), lines, direction)
+        direction = self.loop_direction if variant >= 4 else self.direction
+        return CoveragePath(self.cell, tuple(map(tuple, pts.tolist())), self.length_m(variant), self.lines_of(variant), direction)
 
     def __getitem__(self, variant: int) -> CoveragePath:
         return self.path(variant)

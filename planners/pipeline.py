@@ -131,7 +131,7 @@ class Plan:
             "unreachable_area_m2": round(sum(u.area_m2 for u in cs.unreachable), 3),
             "spacing_m": self.options.spacing,
             "coverage_length_m": round(self.coverage_length_m, 3),
-            "coverage_turns": sum(self.coverage[c].path(v).lines - 1 for c, v in self.order),
+            "coverage_turns": sum(self.coverage[c].lines_of(v) - 1 for c, v in self.order),
             "closed_paths": sum(v >= VARIANTS for _, v in self.order),
             "transit_dfs_m": round(self.transit_dfs_m, 3),
             "transit_m": round(self.transit_m, 3),

@@ -3,11 +3,13 @@ the log carries, and the pytest plugin."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import select
 import subprocess
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import pytest
@@ -142,18 +144,28 @@ def test_the_pytest_plugin_offers_the_fixtures(tmp_path: Path, small_mission: Sm
     assert "1 passed" in proc.stdout
 
 
-@pytest.mark.timeout(60)
-def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path) -> None:
-    import signal
-    import time
-
+@contextlib.contextmanager
+def recorder_without_planner(out: Path, map_wait_s: float) -> Iterator[subprocess.Popen[str]]:
+    """A router and ``cuppe record -o out`` on it, with no planner; the router goes at the end."""
     from .netutil import free_endpoint
 
     ep = free_endpoint()
     router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        out = tmp_path / "r.mcap"
-        rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "--map-wait", "0.5"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        yield subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "--map-wait", f"{map_wait_s:g}"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finally:
+        router.terminate()
+        router.wait(timeout=30)
+
+
+@pytest.mark.timeout(60)
+def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    out = tmp_path / "r.mcap"
+    with recorder_without_planner(out, 0.5) as rec:
         assert rec.stderr is not None
         # It says on stderr when it gives up on the map (past --map-wait), however long that takes.
         line, deadline = "", time.monotonic() + 60
@@ -165,9 +177,6 @@ def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path
         assert line.startswith("cuppe record: no map attached: no planner answered within 0.5 s"), line
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read()
-    finally:
-        router.terminate()
-        router.wait(timeout=30)
     meta = metadata(str(out))
     assert meta["cuppe.map"]["attached"] == "false"
     assert meta["cuppe.map"]["reason"].startswith("no planner answered within 0.5 s")
@@ -178,19 +187,13 @@ def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path
 def test_a_recorder_stopped_while_it_waits_for_the_map_says_so(tmp_path: Path) -> None:
     import signal
 
-    from .netutil import free_endpoint, wait_for
+    from .netutil import wait_for
 
-    ep = free_endpoint()
-    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        out = tmp_path / "r.mcap"
-        rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "--map-wait", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    out = tmp_path / "r.mcap"
+    with recorder_without_planner(out, 60) as rec:
         wait_for(out.exists, what="the recorder's file")
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
-    finally:
-        router.terminate()
-        router.wait(timeout=30)
     meta = metadata(str(out))
     assert meta["cuppe.map"] == {"attached": "false", "reason": "stopped before a planner answered"}
 
