@@ -2,8 +2,8 @@
 on loopback (CongestionControl.BLOCK); messages per second held, messages lost (sequence gaps
 and missing messages, counted in the finished file). Beside it, in the same run, the limits of
 the parts: zenoh from one Python process to another (the same publisher, a subscriber that only
-drains a FifoChannel and counts), and the mcap writer alone (pre-serialised bytes, zstd chunks of
-1 MB, as the recorder writes them).
+drains a FifoChannel and counts), and the writers alone (pre-serialised bytes, zstd chunks of 1 MB):
+the ``mcap`` package's and the recorder's own (cuppe_runtime.mcap_writer).
 
     .venv/bin/python bench/bench_recorder.py [--messages 300000] [--size 100] [--runs 5]
 """
@@ -87,7 +87,7 @@ def zenoh_limit(n: int, size: int) -> float:
 
 
 def mcap_limit(n: int, size: int) -> float:
-    """Messages per second of the mcap writer alone, pre-serialised bytes, zstd, 1 MB chunks."""
+    """Messages per second of the mcap package's writer alone, pre-serialised bytes, zstd, 1 MB chunks."""
     import io
 
     from mcap.writer import CompressionType, Writer
@@ -99,6 +99,22 @@ def mcap_limit(n: int, size: int) -> float:
     t0 = time.perf_counter()
     for i in range(n):
         w.add_message(cid, log_time=i, data=data, publish_time=i, sequence=i)
+    w.finish()
+    return n / (time.perf_counter() - t0)
+
+
+def own_writer_limit(n: int, size: int) -> float:
+    """The same for the recorder's own writer (cuppe_runtime.mcap_writer)."""
+    import io
+
+    from cuppe_runtime.mcap_writer import McapWriter
+
+    w = McapWriter(io.BytesIO(), chunk_size=1024 * 1024)
+    cid = w.register_channel("cuppe/bench/flood", "application/octet-stream", 0)
+    data = b"x" * size
+    t0 = time.perf_counter()
+    for i in range(n):
+        w.add_message(cid, i, data, i, i)
     w.finish()
     return n / (time.perf_counter() - t0)
 
@@ -118,15 +134,16 @@ def main() -> int:
             runs = [one_run(cuppe, n, size, tmp) for _ in range(args.runs)]
             zen = [zenoh_limit(n, size) for _ in range(args.runs)]
             mc = [mcap_limit(n, size) for _ in range(args.runs)]
+            own = [own_writer_limit(n, size) for _ in range(args.runs)]
             rows.append({"size_b": size, "messages": n, "runs": args.runs,
                          "msg_s": statistics.median(r["published_msg_s"] for r in runs),
                          "lost_max": max(r["lost"] for r in runs),
-                         "zenoh_py_to_py_msg_s": statistics.median(zen), "mcap_writer_msg_s": statistics.median(mc)})
+                         "zenoh_py_to_py_msg_s": statistics.median(zen), "mcap_writer_msg_s": statistics.median(mc), "own_writer_msg_s": statistics.median(own)})
             print(f"  {size} B: {rows[-1]}", file=sys.stderr, flush=True)
-    print(f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s} {'zenoh py->py':>13s} {'mcap writer':>12s}")
+    print(f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s} {'zenoh py->py':>13s} {'mcap writer':>12s} {'own writer':>11s}")
     for r in rows:
         print(f"{r['size_b']:>7d} {r['messages']:>9d} {r['runs']:>4d} {r['msg_s']:>11.0f} {r['lost_max']:>10d} "
-              f"{r['zenoh_py_to_py_msg_s']:>13.0f} {r['mcap_writer_msg_s']:>12.0f}")
+              f"{r['zenoh_py_to_py_msg_s']:>13.0f} {r['mcap_writer_msg_s']:>12.0f} {r['own_writer_msg_s']:>11.0f}")
     write_results(args.out, {"results": rows})
     return 0
 

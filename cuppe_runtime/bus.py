@@ -44,6 +44,7 @@ __all__ = [
     "NoReply",
     "open_bus",
     "ATTACHMENT",
+    "RawSample",
     "DEFAULT_CONNECT",
     "DEFAULT_LISTEN",
     "encoding_of",
@@ -167,6 +168,10 @@ class Attachment:
         return cls(pub, seq, t)
 
 
+RawSample = tuple[str, bytes, str, "bytes | None", int]
+"""A sample as the recorder takes it: key, payload, encoding, raw attachment, receive time (ns)."""
+
+
 class Received:
     """A sample as received: key, payload bytes, encoding, the raw attachment, receive time."""
 
@@ -183,6 +188,9 @@ class Received:
     def of(cls, sample: Any) -> "Received":
         att = sample.attachment
         return cls(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), att.to_bytes() if att is not None else None, time.time_ns())
+
+    def raw(self) -> RawSample:
+        return (self.key, self.payload, self.encoding, self.raw_attachment, self.receive_time_ns)
 
     @property
     def attachment(self) -> Attachment | None:
@@ -217,6 +225,22 @@ class SampleChannel:
         except Exception:  # undeclared: nothing more will come
             return None
         return None if s is None else Received.of(s)
+
+    def take(self, n: int) -> list[RawSample]:
+        """Up to ``n`` of the samples waiting, as :data:`RawSample` tuples (the recorder's fast
+        path: no object per sample beyond the tuple)."""
+        out: list[RawSample] = []
+        recv, now, append = self._sub.try_recv, time.time_ns, out.append
+        try:
+            for _ in range(n):
+                s = recv()
+                if s is None:
+                    break
+                att = s.attachment
+                append((str(s.key_expr), s.payload.to_bytes(), str(s.encoding), None if att is None else att.to_bytes(), now()))
+        except Exception:  # undeclared: nothing more will come
+            pass
+        return out
 
 
 def check_keyexpr(keyexpr: str) -> str:

@@ -6,8 +6,9 @@ registered as its FileDescriptorSet; anything else is recorded with its encoding
 message encoding and no schema). Payload bytes are written as received: no decode, no re-encode.
 Samples are queued by zenoh itself (each key expression is a FIFO channel, :meth:`McapSink.attach`;
 no Python runs per sample until the writer takes it), or by :meth:`McapSink.put` from a callback,
-which only appends. One writer thread drains both, writes zstd chunks and ends a chunk at least
-every second, so a recorder that is killed loses at most the last second. The per-publisher
+which only appends. One writer thread drains both, writes zstd chunks (the project's own
+:class:`~cuppe_runtime.mcap_writer.McapWriter`, three times the ``mcap`` package's writer) and ends
+a chunk at least every second, so a recorder that is killed loses at most the last second. The per-publisher
 sequence numbers go into the MCAP message's ``sequence`` field (modulo 2**32, the field's size);
 the gaps seen per publisher are written into the log's metadata (``cuppe.recorder``) at the end.
 
@@ -21,36 +22,49 @@ from __future__ import annotations
 import json
 import threading
 import time
-from collections import defaultdict, deque
+from collections import deque
 from dataclasses import dataclass, field
 from typing import BinaryIO, Callable
 
-from mcap.writer import CompressionType, Writer
-
 from cuppe_runtime import __version__, codec
-from cuppe_runtime.bus import ATTACHMENT, Received, SampleChannel
+from cuppe_runtime.bus import ATTACHMENT, PROTOBUF, RawSample, Received
 from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.mcap_writer import McapWriter
 
-__all__ = ["McapSink", "RecorderStats"]
+__all__ = ["McapSink", "RecorderStats", "SampleSource"]
 
 _BATCH = 4096
 """Samples taken from one channel before the writer looks at the next."""
+_LATEST = 1 << 63
 
 
 @dataclass
 class RecorderStats:
     messages: int = 0
-    by_key: dict[str, int] = field(default_factory=lambda: defaultdict(int))
-    gaps: dict[str, int] = field(default_factory=lambda: defaultdict(int))
-    last_seq: dict[bytes, int] = field(default_factory=dict)
+    gaps: dict[str, int] = field(default_factory=dict)
+    """Publisher id (hex) -> samples missed between two it sent; a publisher that joined (or was
+    joined) late is listed with 0."""
+    publishers: int = 0
     without_attachment: int = 0
     bad_log_time: int = 0
     """Samples whose attachment had an impossible log time (recorded at their receive time)."""
     unwritten: int = 0
 
 
+class SampleSource:
+    """What :meth:`McapSink.attach` drains: :class:`cuppe_runtime.bus.SampleChannel` is one."""
+
+    def take(self, n: int) -> list[RawSample]:  # pragma: no cover - an interface
+        raise NotImplementedError
+
+
 class McapSink:
-    """Writes :class:`Received` samples to an MCAP stream from its own thread."""
+    """Writes samples to an MCAP stream from its own thread.
+
+    ``watch``: a test of a key; after each sample on a key that passes it is written,
+    ``on_watched(key)`` runs (in the writer thread). The test runs once per channel, not per
+    sample.
+    """
 
     def __init__(
         self,
@@ -59,31 +73,35 @@ class McapSink:
         metadata: dict[str, str] | None = None,
         flush_every_s: float = 1.0,
         drain_s: float = 2.0,
-        on_written: Callable[[Received], None] | None = None,
+        watch: Callable[[str], bool] | None = None,
+        on_watched: Callable[[str], None] | None = None,
     ) -> None:
         self.stream = stream
-        self.writer = Writer(stream, compression=CompressionType.ZSTD, chunk_size=1024 * 1024)
-        self.writer.start(profile="", library=f"cuppe {__version__}")
+        self.writer = McapWriter(stream, library=f"cuppe {__version__}", chunk_size=1024 * 1024)
         if metadata:
             self.writer.add_metadata("cuppe.mission", metadata)
         self.flush_every_s = flush_every_s
         self.drain_s = drain_s
         """How long :meth:`close` goes on taking samples that keep arriving."""
-        self.on_written = on_written
+        self._watch = watch
+        self._on_watched = on_watched
+        self._watched: set[int] = set()
         self.stats = RecorderStats()
-        self._queue: deque[Received | Callable[[], None]] = deque()
-        self._sources: list[SampleChannel] = []
+        self._queue: deque[RawSample | Callable[[], None]] = deque()
+        self._sources: list[SampleSource] = []
         self._stopping = threading.Event()
         self._schemas: dict[str, int] = {}
         self._channels: dict[tuple[str, str, bytes | None], int] = {}
         """(key, encoding, publisher id) -> MCAP channel id."""
+        self._last_seq: dict[bytes, int] = {}
+        self._gaps: dict[bytes, int] = {}
         self.error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
         self._thread.start()
 
     def put(self, sample: Received) -> None:
         """For a callback: only enqueue."""
-        self._queue.append(sample)
+        self._queue.append(sample.raw())
 
     def add_map(self, files: list[tuple[str, bytes]], meta: dict[str, str]) -> None:
         """Attach the map's files and write its metadata record ``cuppe.map`` (from the writer
@@ -96,78 +114,82 @@ class McapSink:
                 self.writer.add_attachment(now, now, name, media, data)
             self.writer.add_metadata("cuppe.map", meta)
 
-        self._queue.append(write)  # type: ignore[arg-type]
+        self._queue.append(write)
 
-    def attach(self, channel: SampleChannel) -> None:
+    def attach(self, channel: SampleSource) -> None:
         """Record what arrives in ``channel`` (drained by the writer thread)."""
         self._sources.append(channel)
 
-    def _channel(self, s: Received, publisher: bytes | None) -> int:
-        key = (s.key, s.encoding, publisher)
-        cid = self._channels.get(key)
-        if cid is not None:
-            return cid
-        name = s.schema
+    def _channel(self, key: str, encoding: str, publisher: bytes | None) -> int:
+        name = encoding.split(";", 1)[1] if encoding.startswith(PROTOBUF + ";") else None
         schema_id = 0
-        encoding = s.encoding or "application/octet-stream"
+        message_encoding = encoding or "application/octet-stream"
         if name is not None and codec.message_class(name) is not None:
             schema_id = self._schemas.get(name, 0)
             if not schema_id:
                 schema_id = self.writer.register_schema(name, "protobuf", codec.file_descriptor_set(name))
                 self._schemas[name] = schema_id
-            encoding = "protobuf"
+            message_encoding = "protobuf"
         # What a replay needs to put the sample back as it came: its zenoh encoding and its publisher.
-        meta = {"zenoh_encoding": s.encoding}
+        meta = {"zenoh_encoding": encoding}
         if publisher is not None:
             meta["publisher_id"] = publisher.hex()
-        cid = self.writer.register_channel(s.key, encoding, schema_id, meta)
-        self._channels[key] = cid
+        cid = self.writer.register_channel(key, message_encoding, schema_id, meta)
+        self._channels[(key, encoding, publisher)] = cid
+        if self._watch is not None and self._watch(key):
+            self._watched.add(cid)
         return cid
 
-    def _write(self, s: Received) -> None:
+    def _write(self, batch: list[RawSample]) -> None:
+        """The hot loop: every sample of ``batch`` into the open chunk, its publisher's gaps counted."""
         st = self.stats
-        seq = 0
-        log_time = s.receive_time_ns
-        raw = s.raw_attachment
-        pub = None
-        if raw is not None and len(raw) == ATTACHMENT.size:
-            pub, seq, log_time = ATTACHMENT.unpack(raw)
-            last = st.last_seq.get(pub)
-            if last is not None and seq > last + 1:
-                st.gaps[pub.hex()] += seq - last - 1
-            elif last is None and seq > 1:
-                st.gaps[pub.hex()] += 0  # joined late: earlier samples were not ours to miss
-            st.last_seq[pub] = max(seq, last or 0)
-        else:
-            st.without_attachment += 1
-        if not 0 <= log_time < 1 << 63:  # a foreign attachment that only looks like ours
-            log_time = s.receive_time_ns
-            st.bad_log_time += 1
-        self.writer.add_message(
-            self._channel(s, pub), log_time=log_time, data=s.payload, publish_time=s.receive_time_ns, sequence=seq % (1 << 32)
-        )
-        st.messages += 1
-        st.by_key[s.key] += 1
-        if self.on_written is not None:
-            self.on_written(s)
+        channels, last_seq, gaps, watched = self._channels, self._last_seq, self._gaps, self._watched
+        add, unpack, size = self.writer.add_message, ATTACHMENT.unpack, ATTACHMENT.size
+        for key, payload, encoding, raw, receive_time in batch:
+            if raw is not None and len(raw) == size:
+                pub, seq, log_time = unpack(raw)
+                last = last_seq.get(pub)
+                if last is None:
+                    last_seq[pub] = seq
+                    if seq > 1:  # joined late: earlier samples were not ours to miss
+                        gaps.setdefault(pub, 0)
+                elif seq > last:
+                    if seq > last + 1:
+                        gaps[pub] = gaps.get(pub, 0) + seq - last - 1
+                    last_seq[pub] = seq
+                if not 0 <= log_time < _LATEST:  # a foreign attachment that only looks like ours
+                    log_time = receive_time
+                    st.bad_log_time += 1
+            else:
+                pub, seq, log_time = None, 0, receive_time
+                st.without_attachment += 1
+            cid = channels.get((key, encoding, pub))
+            if cid is None:
+                cid = self._channel(key, encoding, pub)
+            add(cid, log_time, payload, receive_time, seq & 0xFFFFFFFF)
+            if watched and cid in watched:
+                self._on_watched(key)  # type: ignore[misc]
+        st.messages += len(batch)
 
     def _drain(self) -> int:
         n = 0
-        q, write = self._queue, self._write
+        q = self._queue
+        batch: list[RawSample] = []
         while q:
             item = q.popleft()
             if callable(item):  # a job for the writer thread (the map's attachments)
+                self._write(batch)
+                n += len(batch)
+                batch = []
                 item()
             else:
-                write(item)
-                n += 1
+                batch.append(item)
+        self._write(batch)
+        n += len(batch)
         for ch in self._sources:
-            for _ in range(_BATCH):
-                s = ch.try_recv()
-                if s is None:
-                    break
-                write(s)
-                n += 1
+            batch = ch.take(_BATCH)
+            self._write(batch)
+            n += len(batch)
         return n
 
     def _run(self) -> None:
@@ -201,10 +223,12 @@ class McapSink:
         self._thread.join()
         st = self.stats
         st.unwritten = len(self._queue)
+        st.gaps = {pub.hex(): n for pub, n in self._gaps.items()}
+        st.publishers = len(self._last_seq)
         meta = {
             "messages": str(st.messages),
-            "publishers": str(len(st.last_seq)),
-            "gaps": json.dumps(dict(st.gaps), sort_keys=True),
+            "publishers": str(st.publishers),
+            "gaps": json.dumps(st.gaps, sort_keys=True),
             "gaps_total": str(sum(st.gaps.values())),
             "without_attachment": str(st.without_attachment),
             "version": __version__,

@@ -101,10 +101,9 @@ def main(args: argparse.Namespace) -> int:
     keys = args.key or ["cuppe/**"]
     done = threading.Event()
 
-    def written(sample) -> None:  # type: ignore[no-untyped-def]
-        if args.until_summary and sample.key.endswith("/summary"):
-            done.set()
-            stop.set()
+    def summary_written(key: str) -> None:
+        done.set()
+        stop.set()
 
     for k in keys:
         check_keyexpr(k)
@@ -118,7 +117,7 @@ def main(args: argparse.Namespace) -> int:
             raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
         with f:
             meta = {"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **dict(args.meta)}
-            sink = McapSink(f, metadata=meta, on_written=written)
+            sink = McapSink(f, metadata=meta, watch=(lambda key: key.endswith("/summary")) if args.until_summary else None, on_watched=summary_written)
             for k in keys:
                 sink.attach(bus.channel(k, RECORDER_QUEUE, history=True))
             bus.token(f"cuppe/alive/recorder/{os.getpid()}")

@@ -7,7 +7,7 @@ import json
 
 from mcap.reader import make_reader
 
-from cuppe_runtime.bus import Attachment, Received
+from cuppe_runtime.bus import Attachment, RawSample, Received
 from cuppe_runtime.recorder import McapSink
 from schemas.cuppe.v1 import mission_pb2
 
@@ -78,11 +78,12 @@ class FakeChannel:
     def __init__(self, n: int | None) -> None:
         self.n, self.i = n, 0
 
-    def try_recv(self) -> Received | None:
-        if self.n is not None and self.i >= self.n:
-            return None
-        self.i += 1
-        return sample("cuppe/r1/pose", b"x", "application/protobuf;foxglove.PoseInFrame", Attachment(b"c" * 16, self.i, self.i), 0)
+    def take(self, n: int) -> list[RawSample]:
+        out = []
+        while len(out) < n and (self.n is None or self.i < self.n):
+            self.i += 1
+            out.append(sample("cuppe/r1/pose", b"x", "application/protobuf;foxglove.PoseInFrame", Attachment(b"c" * 16, self.i, self.i), 0).raw())
+        return out
 
 
 def test_channels_are_drained_by_the_writer_until_empty() -> None:
