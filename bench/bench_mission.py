@@ -24,7 +24,7 @@ from _common import write_results
 
 INPROC = r'''
 import os, sys, time
-from mcap.writer import Writer, CompressionType
+from cuppe_runtime.mcap_writer import McapWriter
 from cuppe_runtime import codec
 from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.maps import load_map
@@ -37,14 +37,14 @@ p = plan(grid)
 mp = MissionPlan.from_plan(p)
 stream = MissionMessages(mp, robot="r1", tray=20, radius_m=0.4, map_name=os.path.basename(path), task="sweep", start_ns=start)
 with open(out, "wb") as f:
-    w = Writer(f, compression=CompressionType.ZSTD); w.start()
+    w = McapWriter(f)  # the recorder's writer, so that only zenoh and the processes differ
     chans = {}
     def put(topic, msg, t):
         if topic not in chans:
             name = msg.DESCRIPTOR.full_name
             sid = w.register_schema(name, "protobuf", codec.file_descriptor_set(name))
             chans[topic] = w.register_channel(topic, "protobuf", sid)
-        w.add_message(chans[topic], log_time=t, data=msg.SerializeToString(), publish_time=t)
+        w.add_message(chans[topic], t, msg.SerializeToString(), t)
     def put_all(msgs):
         for topic, msg, t, _ in msgs:
             put(f"cuppe/{topic}" if "/" in topic else f"cuppe/r1/{topic}", msg, t)
