@@ -87,9 +87,9 @@ def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m) -> dict[s
     p = plan(grid, PlanOptions(turn_cost_m=turn_cost_m))
     judge = CoverageJudge(p.cspace)
     pts: list[tuple[float, float]] = []
-    for (c, v), route in zip(p.order, p.transit_routes):
+    for visit, route in zip(p.visits, p.transit_routes):
         pts.extend(route.points)
-        pts.extend(p.coverage[c].path(v).points)
+        pts.extend(visit.points)
     ratio = judge.ratio(pts)
     res = grid.resolution_m_per_px
     bound = judge.total * res * res / p.options.spacing

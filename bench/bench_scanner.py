@@ -103,8 +103,8 @@ def seed_cups_between(img: npt.NDArray[np.uint8], grid: GridMap, a: tuple[float,
 def mission_segments(p) -> npt.NDArray[np.float64]:  # type: ignore[no-untyped-def]
     """(N, 2, 2): every straight segment of the transit routes and coverage paths, in order."""
     segs = []
-    for (cell, v), route in zip(p.order, p.transit_routes):
-        for poly in (route.points, p.coverage[cell].path(v).points):
+    for visit, route in zip(p.visits, p.transit_routes):
+        for poly in (route.points, visit.points):
             pts = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
             if len(pts) >= 2:
                 segs.append(np.stack([pts[:-1], pts[1:]], axis=1))

@@ -50,6 +50,8 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None) -> dict[str, Any]:
         "visit_order": [c for c, _ in plan.order],
         "visit_order_dfs": list(plan.dfs_order),
         "coverage": [{"cell": c, "path": [_pt(p) for p in plan.coverage[c].path(v).points]} for c, v in plan.order],
+        "visits": [{"cell": v.cell, "path": [_pt(p) for p in v.points], "transit": [_pt(p) for p in r.points]}
+                   for v, r in zip(plan.visits, plan.transit_routes)],
         "stations": [_pt(p) for p in grid.stations_m],
         "start": _pt(plan.cspace.start_m),
         "cups": {"total": int(len(grid.cups_m)), "reachable": int(np.sum(plan.cups_reachable)), "unreachable": unreachable},

@@ -74,14 +74,10 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
     for e in dec.soft_edges:
         a, b = px([e.a, e.b])
         cv2.line(img, tuple(a), tuple(b), _SOFT, s, cv2.LINE_AA, _SHIFT)
-    # The visiting order: the transit routes from each cell's exit to the next cell's entry.
-    here = plan.cspace.start_m
-    for c, v in plan.order:
-        path = plan.coverage[c].path(v)
-        r = plan.roadmap.route(here, path.start)
+    # The visiting order: the transit routes from each visit's end to the next one's start.
+    for r in plan.transit_routes:
         if len(r.points) > 1:
             cv2.polylines(img, [px(r.points)], False, _TRANSIT, s, cv2.LINE_AA, _SHIFT)
-        here = path.end
     rad = 3 * s
     for xy, ok in zip(grid.cups_m, plan.cups_reachable):
         p = px([xy])[0]

@@ -252,7 +252,7 @@ class MissionMessages:
 
     def start(self) -> list[tuple[str, Message, int, int]]:
         t = self.start_ns
-        text = f"mission on {self.map_name}: {len(self.plan.order)} cells, {len(self.plan.cups)} cups"
+        text = f"mission on {self.map_name}: {len({c for c, _ in self.plan.order})} cells, {len(self.plan.cups)} cups"
         return [("log", log_msg(text, t), t, 0), self._cups(t)]
 
     def stopped(self, t_s: float) -> list[tuple[str, Message, int, int]]:

@@ -103,7 +103,8 @@ class MissionPlan:
     """What the stepper needs of the offline plan (world metres)."""
 
     order: tuple[tuple[int, tuple[XY, ...]], ...]
-    """The visiting order: (cell id, its coverage path)."""
+    """The visits: (cell id, the piece of its coverage path driven). A cell with pockets hanging
+    off it comes once per piece (:mod:`planners.tour`); it counts as covered after its last."""
     stations: tuple[XY, ...]
     start: XY
     cups: tuple[XY, ...]
@@ -132,7 +133,7 @@ class MissionPlan:
                 approach.append(None)
                 cells.append(-1)
         return cls(
-            order=tuple((c, plan.coverage[c].path(v).points) for c, v in plan.order),
+            order=tuple((v.cell, v.points) for v in plan.visits),
             stations=tuple((float(x), float(y)) for x, y in plan.grid.stations_m),
             start=plan.cspace.start_m,
             cups=tuple((float(x), float(y)) for x, y in plan.grid.cups_m),
@@ -327,6 +328,7 @@ class _Stepper:
         self.behaviour = "select_destination"
         self.cell = -1
         self.cells_done = 0
+        self.cells_total = len({c for c, _ in plan.order})
         self.covered: set[int] = set()
         self.path: list[XY] = [plan.start]
         self._paths: dict[str, tuple[XY, ...]] = {}
@@ -347,7 +349,7 @@ class _Stepper:
             path = self._paths.get(behaviour, ())
         self._paths[behaviour] = tuple(path)
         return StateChange(
-            self.t, behaviour, self.cell, self.cells_done, len(self.plan.order), len(self.tray),
+            self.t, behaviour, self.cell, self.cells_done, self.cells_total, len(self.tray),
             len(self.collected), self.unloaded, dict(self.dist), tuple(path),
         )
 
@@ -538,6 +540,7 @@ class _Stepper:
                 yield self._cup("unreachable", cup)
         planned = len(plan.transits) == len(plan.order)
         pending = self.look_ahead(0, self.pos) if planned else None
+        last_visit = {cell: i for i, (cell, _) in enumerate(plan.order)}
         for i, (cell, path) in enumerate(plan.order):
             self.cell = cell
             if pending is not None and i % LOOK_AHEAD == 0:
@@ -555,8 +558,9 @@ class _Stepper:
             yield from self.walk(transit, "transit")
             yield self.state("cover_cell", path)
             yield from self.walk(path, "coverage")
-            self.covered.add(cell)
-            self.cells_done += 1
+            if last_visit[cell] == i:
+                self.covered.add(cell)
+                self.cells_done += 1
             yield from self.detours(final=False)
         self.cell = -1
         # Cups seen on the way to a detour are fetched too; at the very end, a pickable cup that
@@ -602,7 +606,7 @@ def run_mission(
         sim_duration_s=s.t,
         coverage_ratio=ratio,
         cells_covered=s.cells_done,
-        cells_total=len(plan.order),
+        cells_total=s.cells_total,
     )
 
 

@@ -16,12 +16,13 @@ import numpy.typing as npt
 import shapely
 from shapely.geometry import Point
 
-from planners.cells import Decomposition, decompose
+from planners.cells import Decomposition, Edge, decompose
 from planners.coverage import CellCoverage, CoveragePath, cell_coverage
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError, nonnegative_number, positive_number
 from planners.maps import GridMap
 from planners.roadmap import RoadMap, Route
+from planners.tour import Pockets, Visit, spliced_tour
 
 __all__ = ["PlanOptions", "Plan", "plan", "cup_access", "TASKS"]
 
@@ -81,11 +82,12 @@ class Plan:
     coverage: dict[int, CellCoverage]
     """Per cell, its coverage paths (``coverage[c].path(v)`` for variant ``v``)."""
     dfs_order: tuple[int, ...]
-    order: tuple[tuple[int, int], ...]
-    """The default visiting order: ``(cell, variant of its coverage path)``."""
+    visits: tuple[Visit, ...]
+    """The default tour: each visit drives a piece of a cell's coverage path; a cell that pockets
+    hang off is visited once per piece (:mod:`planners.tour`), every other cell once."""
     transit_m: float
     transit_routes: tuple[Route, ...]
-    """Per entry of :attr:`order`, the route to its entry from the previous exit (the first from the start)."""
+    """Per visit, the route to its start from the previous visit's end (the first from the start)."""
     order_name: str
     """Which order is the default: ``nearest entry`` or, where it is shorter, ``seed DFS``."""
     cups_reachable: npt.NDArray[np.bool_]
@@ -111,11 +113,17 @@ class Plan:
         return self._dfs_m[0] if self._dfs_m else None
 
     @property
+    def order(self) -> tuple[tuple[int, int], ...]:
+        """Every cell once, as ``(cell, variant of its coverage path)``, in the order its first
+        visit comes."""
+        return tuple(dict.fromkeys((v.cell, v.variant) for v in self.visits))
+
+    @property
     def coverage_length_m(self) -> float:
         return float(sum(self.coverage[c].length_m(v) for c, v in self.order))
 
     def paths(self) -> list[CoveragePath]:
-        """Coverage paths in visiting order."""
+        """Coverage paths, every cell's once, in the order of :attr:`order`."""
         return [self.coverage[c].path(v) for c, v in self.order]
 
     def stats(self) -> dict[str, float | int]:
@@ -183,24 +191,22 @@ def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.boo
     return ok, approach
 
 
-def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, dead_end_loop: bool) -> CellCoverage:
-    """A cell's coverage paths; a cell with a single door (a dead end, not the start) also gets a
-    closed path from that door back to it."""
-    doors = [(e.a, e.b) for _, e in dec.neighbours(c)]
-    return cell_coverage(dec.cells[c].polygon, spacing, cell=c, doors=doors if dead_end_loop and len(doors) == 1 else (),
+def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, door: Edge | None) -> CellCoverage:
+    """A cell's coverage paths; a dead end (``door``: the one way in and out of it and of all
+    that hangs off it) also gets a closed path from that door back to it."""
+    return cell_coverage(dec.cells[c].polygon, spacing, cell=c, doors=[(door.a, door.b)] if door is not None else (),
                          turn_cost_m=turn_cost_m)
 
 
-def _offered(dec: Decomposition, cov: CellCoverage) -> list[int]:
+def _offered(cov: CellCoverage, door: Edge | None) -> list[int]:
     """The variants the visiting order may choose from: a dead end's closed path when it is
     shorter than the best open path plus the straight way from its door and back, else the four
     open paths."""
-    if cov.variants == VARIANTS:
+    if cov.variants == VARIANTS or door is None:
         return list(range(VARIANTS))
-    (_, e), = dec.neighbours(cov.cell)
 
     def there_and_back(v: int) -> float:
-        return cov.length_m(v) + _to_segment(cov.start(v), e.a, e.b) + _to_segment(cov.end(v), e.a, e.b)
+        return cov.length_m(v) + _to_segment(cov.start(v), door.a, door.b) + _to_segment(cov.end(v), door.a, door.b)
 
     return [VARIANTS] if cov.length_m(VARIANTS) <= min(map(there_and_back, range(VARIANTS))) else list(range(VARIANTS))
 
@@ -256,17 +262,18 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     times["roadmap"] = t3 - t2
     say("coverage")
     spacing = options.spacing
-    coverage = {c: _cell_coverage(dec, c, spacing, options.turn_cost_m, c != start_cell) for c in todo}
+    pockets = Pockets.of(dec, todo, start_cell)
+    doors = {c: pockets.dead_end_door(c) for c in todo}
+    coverage = {c: _cell_coverage(dec, c, spacing, options.turn_cost_m, doors[c]) for c in todo}
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3
     say("order")
     dfs = rm.dfs_order(start_cell)
-    offered = {c: _offered(dec, coverage[c]) for c in todo}
-    entries = {c: [coverage[c].start(v) for v in offered[c]] for c in todo}
-    exits = {c: [coverage[c].end(v) for v in offered[c]] for c in todo}
-    order = [(c, offered[c][i]) for c, i in rm.greedy_order(cs.start_m, entries, exits)]
-    transit, routes = _transit(rm, cs.start_m, [(coverage[c].start(v), coverage[c].end(v)) for c, v in order])
-    order_name = "nearest entry"
+    offered = {c: _offered(coverage[c], doors[c]) for c in todo}
+    paths = {c: [coverage[c].path(v).points for v in offered[c]] for c in todo}
+    visits = spliced_tour(rm, cs.start_m, pockets, paths, offered)
+    transit, routes = _transit(rm, cs.start_m, [(v.points[0], v.points[-1]) for v in visits])
+    order_name = "nearest entry, pockets spliced"
     legs_dfs = [(coverage[c].start(0), coverage[c].end(0)) for c in dfs]
     dfs_m: list[float] = []
     # Every route is at least the straight line: when even that sum is longer, the DFS cannot win.
@@ -274,7 +281,8 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         transit_dfs, routes_dfs = _transit(rm, cs.start_m, legs_dfs)
         dfs_m.append(transit_dfs)
         if transit_dfs < transit:  # on a few cells nearest-first can lose: keep the better order
-            order, transit, routes, order_name = [(c, 0) for c in dfs], transit_dfs, routes_dfs, "seed DFS"
+            visits = [Visit(c, 0, coverage[c].path(0).points) for c in dfs]
+            transit, routes, order_name = transit_dfs, routes_dfs, "seed DFS"
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("cups")
@@ -290,7 +298,7 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         cells_to_cover=todo,
         coverage=coverage,
         dfs_order=tuple(dfs),
-        order=tuple(order),
+        visits=tuple(visits),
         transit_m=transit,
         transit_routes=routes,
         order_name=order_name,

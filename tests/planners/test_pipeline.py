@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from planners.cells import is_convex
 from planners.errors import ParameterError, StationError
 from planners.maps import GridMap, grid_from_image
+from planners.tour import Pockets
 from planners.pipeline import Plan, PlanOptions, plan
 from tests.planners.random_maps import Case, rectilinear_maps
 
@@ -40,22 +41,37 @@ def check_consistent(p: Plan) -> None:
     d = p.decomposition
     cells = [c for c, _ in p.order]
     assert sorted(cells) == sorted(p.cells_to_cover) == list(range(len(d.cells)))
+    assert list(dict.fromkeys(v.cell for v in p.visits)) == cells
     assert sorted(p.dfs_order) == list(range(len(d.cells)))
     assert p.dfs_order[0] == p.start_cell
     assert d.cells[p.start_cell].shape().buffer(1e-6).covers(shapely.Point(p.cspace.start_m))
     assert all(0 <= v < p.coverage[c].variants for c, v in p.order)
     # closed paths (variants 4 and up) only for dead ends, entered and left through their door
+    pockets = Pockets.of(d, p.cells_to_cover, p.start_cell)
     for c, v in p.order:
         if v >= 4:
-            assert c != p.start_cell and len(d.neighbours(c)) == 1
+            door = pockets.dead_end_door(c)
+            assert c != p.start_cell and door is not None
             assert p.coverage[c].start(v) == p.coverage[c].end(v)
-            (_, door), = d.neighbours(c)
             assert LineString([door.a, door.b]).distance(shapely.Point(p.coverage[c].start(v))) <= p.options.spacing
     assert p.coverage_length_m == pytest.approx(sum(path.length_m for path in p.paths()))
     assert [path.cell for path in p.paths()] == cells
     for path in p.paths():
         assert d.cells[path.cell].shape().buffer(1e-7).covers(LineString(path.points))
-    assert p.transit_m == pytest.approx(route_length(p, [(path.start, path.end) for path in p.paths()]))
+    # A cell's visits drive its whole path, piece after piece, each piece inside the cell
+    pieces: dict[int, list[tuple[XY, ...]]] = {}
+    for visit in p.visits:
+        assert visit.variant == dict(p.order)[visit.cell]
+        pieces.setdefault(visit.cell, []).append(visit.points)
+    for c, v in p.order:
+        path = p.coverage[c].path(v)
+        run = pieces[c]
+        assert run[0][0] == path.start and run[-1][-1] == path.end
+        assert all(a[-1] == b[0] for a, b in zip(run, run[1:]))
+        assert sum(LineString(x).length if len(x) > 1 else 0.0 for x in run) == pytest.approx(path.length_m)
+        if len(run) > 1:
+            assert LineString([q for x in run for q in x]).buffer(1e-7).covers(LineString(path.points))
+    assert p.transit_m == pytest.approx(route_length(p, [(v.points[0], v.points[-1]) for v in p.visits]))
     st = p.stats()
     assert st["transit_m"] == round(p.transit_m, 3) and st["transit_dfs_m"] == round(p.transit_dfs_m, 3)
     if p.transit_dfs_m > 0:
@@ -109,12 +125,19 @@ class TestSharedMaps:
         p = plan(two_rooms)
         check_consistent(p)
         assert (p.stats()["cells"], p.stats()["soft_edges"]) == (3, 2)
-        # the start's room: 5 lines of 3.2 m and 4 joins of 0.8 m; the 1.8 x 0.2 m passage: 4 lines
-        # of 0.2 m across it and 1.8 m of joins (2 lines along it would be 3.8 m); the other room, a
-        # dead end, by a closed path from its door: the corridor along its bottom, its 5 lines of
-        # 3.2 m with the first run there and back, the others 0.4 m short of the corridor, 4 joins
-        assert p.coverage_length_m == pytest.approx(19.2 + (4 * 0.2 + 1.8) + (3.2 + 3.2 + 4 * 2.8 + 4 * 0.8 + 3.2))
+        # the start's room: 5 lines of 3.2 m and 4 joins of 0.8 m; the 1.8 x 0.2 m passage, a dead
+        # end with the other room behind it, by a closed path from its door: its 2 lines along it,
+        # out and back; the other room, a dead end, by a closed path from its door: the corridor
+        # along its bottom, its 5 lines of 3.2 m with the first run there and back, the others
+        # 0.4 m short of the corridor, 4 joins
+        assert p.coverage_length_m == pytest.approx(19.2 + 2 * (1.8 + 0.2) + (3.2 + 3.2 + 4 * 2.8 + 4 * 0.8 + 3.2))
         assert p.dfs_order == (0, 1, 2)
+        # each room is spliced in where the path it hangs off passes its door: the tour goes out of
+        # the start's room, through the passage into the other room and back the same way
+        assert [v.cell for v in p.visits] == [0, 1, 2, 1, 0]
+        assert [v for _, v in p.order][1:] == [4, 4]
+        assert p.visits[1].points[-1] == p.visits[3].points[0]
+        assert p.visits[0].points[-1] == p.visits[4].points[0]
     def test_default_order_is_no_worse_than_dfs(self, two_rooms: GridMap) -> None:
         p = plan(two_rooms)
         assert p.transit_m <= p.transit_dfs_m + 1e-9

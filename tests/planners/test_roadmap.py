@@ -198,10 +198,14 @@ class TestGreedyOrder:
         assert [c for c, _ in pocketed] == [2, 1, 0, 3, 4, 5]
         assert transit(plain) == pytest.approx(21.497, abs=0.001)
         assert transit(pocketed) == pytest.approx(19.995, abs=0.001)
-        # The plan goes the same way, but the two rooms (dead ends) are swept by closed paths
-        # from their doors and back, so nothing walks back from a room's far side.
-        assert p.order == ((2, 2), (1, 0), (0, 4), (3, 1), (4, 2), (5, 4))
-        assert p.transit_m == pytest.approx(14.463, abs=0.001)
+        # The plan does better: everything is a pocket of A here (the cell graph is a tree), so
+        # A's path is cut where it passes B's door and where it passes R's door, and each pocket
+        # goes in there, swept by closed paths from its doors (B with S spliced into its own
+        # path), so nothing walks back along a corridor or from a room's far side.
+        assert p.order == ((2, 2), (3, 1), (4, 4), (5, 4), (1, 4), (0, 4))
+        assert [v.cell for v in p.visits] == [2, 3, 4, 5, 4, 3, 2, 1, 0, 1, 2]
+        assert p.transit_m == pytest.approx(3.851, abs=0.001)
+        assert p.coverage_length_m + p.transit_m == pytest.approx(114.451, abs=0.001)  # 122.263 by the order above
 
     def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
         with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):

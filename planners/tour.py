@@ -1,0 +1,209 @@
+"""The visiting tour: dead-end pockets spliced into the path of the cell they hang off.
+
+A *pocket* is what lies behind a bridge of the cell graph, seen from the start: a room behind its
+door, a closet behind the room, a wing behind its one entrance. Every tour enters a pocket and
+leaves it through that door, so the only choice is where. The nearest-entry order
+(:meth:`planners.roadmap.RoadMap.greedy_order`) visits the rooms along a corridor one after the
+other and walks the corridor between their doors once more: on the bundled map that walk was 956 m
+of its 1,566 m of transit. The corridor's own coverage path passes every one of those doors, so
+here the corridor is cut where its path passes a door, and the room's tour goes in between: out of
+the corridor's path, through the door, the room, back to the same point, on along the path.
+
+Algorithm:
+
+1. A depth-first search from the start cell finds the bridges (an edge is a bridge when no back
+   edge from below it reaches above it; two soft edges between the same cells are two edges, so
+   never a bridge). Each bridge's lower cell roots a *block*: the cells reached from it without
+   crossing another bridge downwards. The start cell roots the top block.
+2. ``block_tour(block, here)``: the nearest-entry order over the block's cells from ``here``;
+   each cell's path is cut at the points nearest to the doors of the blocks hanging off it (in
+   order along the path), and each of those blocks' tours, recursively, goes in at its cut.
+
+The result is a list of :class:`Visit` s: a cell, its path's variant, and the piece of that path
+driven on this visit. A cell with no pocket is one visit with its whole path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterator, Mapping, Sequence
+
+from planners.cells import Decomposition, Edge
+from planners.roadmap import RoadMap
+
+__all__ = ["Visit", "Pockets", "spliced_tour", "cut_at"]
+
+XY = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Visit:
+    cell: int
+    variant: int
+    points: tuple[XY, ...]
+    """The piece of the cell's coverage path (variant ``variant``) driven on this visit."""
+
+
+@dataclass(frozen=True)
+class Pockets:
+    """The blocks of a set of cells, seen from the start cell (see the module's docstring)."""
+
+    decomposition: Decomposition
+    start_cell: int
+    block_of: Mapping[int, int]
+    """Cell -> the cell that roots its block."""
+    hangs: Mapping[int, tuple[int, int]]
+    """Root of every block but the top one -> (the cell it hangs off, the id of its door: the soft
+    edge between them)."""
+    members: Mapping[int, tuple[int, ...]]
+    """Root -> the cells of its block, in the order given."""
+    children: Mapping[int, tuple[int, ...]]
+    """Cell -> the roots of the blocks that hang off it."""
+
+    @classmethod
+    def of(cls, dec: Decomposition, cells: Sequence[int], start_cell: int) -> "Pockets":
+        """The blocks of ``cells`` (connected, containing ``start_cell``). Iterative (Tarjan's
+        bridges), so that deep chains of cells do not hit Python's recursion limit."""
+        inside = set(cells)
+        adj = {c: [(n, e.id) for n, e in dec.neighbours(c) if n in inside] for c in inside}
+        disc: dict[int, int] = {start_cell: 0}
+        low: dict[int, int] = {start_cell: 0}
+        parent: dict[int, tuple[int, int]] = {}
+        order = [start_cell]
+        stack: list[tuple[int, int, int]] = [(start_cell, -1, 0)]  # (cell, edge it was reached by, next neighbour)
+        while stack:
+            c, via, i = stack[-1]
+            if i < len(adj[c]):
+                stack[-1] = (c, via, i + 1)
+                n, e = adj[c][i]
+                if e == via:
+                    continue
+                if n in disc:
+                    low[c] = min(low[c], disc[n])
+                else:
+                    disc[n] = low[n] = len(disc)
+                    parent[n] = (c, e)
+                    order.append(n)
+                    stack.append((n, e, 0))
+            else:
+                stack.pop()
+                if c in parent:
+                    p = parent[c][0]
+                    low[p] = min(low[p], low[c])
+        block_of: dict[int, int] = {}
+        hangs: dict[int, tuple[int, int]] = {}
+        for c in order:  # parents come before their children
+            p, e = parent.get(c, (-1, -1))
+            if c == start_cell or low[c] > disc[p]:  # (p, c) is a bridge: c roots a block
+                block_of[c] = c
+                if c != start_cell:
+                    hangs[c] = (p, e)
+            else:
+                block_of[c] = block_of[p]
+        members: dict[int, list[int]] = {}
+        for c in cells:
+            members.setdefault(block_of[c], []).append(c)
+        children: dict[int, list[int]] = {}
+        for root in sorted(hangs):
+            children.setdefault(hangs[root][0], []).append(root)
+        return cls(dec, start_cell, block_of, hangs, {k: tuple(v) for k, v in members.items()},
+                   {k: tuple(v) for k, v in children.items()})
+
+    def door(self, root: int) -> Edge:
+        """The door of the block rooted at ``root`` (not the top block)."""
+        return self.decomposition.edges[self.hangs[root][1]]
+
+    def dead_end_door(self, cell: int) -> Edge | None:
+        """The door of ``cell`` when it is a block of its own: a dead end, whose only way out is
+        that door, whatever hangs off it."""
+        if cell in self.hangs and len(self.members[cell]) == 1:
+            return self.door(cell)
+        return None
+
+
+def cut_at(points: Sequence[XY], target: XY) -> tuple[int, float, XY]:
+    """Where the polyline ``points`` comes nearest to ``target``: (index of the segment, distance
+    along the polyline, the point). The first of equally near points."""
+    best = (math.inf, 0, 0.0, points[0])
+    along = 0.0
+    tx, ty = target
+    for i in range(len(points) - 1):
+        (ax, ay), (bx, by) = points[i], points[i + 1]
+        dx, dy = bx - ax, by - ay
+        den = dx * dx + dy * dy
+        t = 0.0 if den <= 0 else min(1.0, max(0.0, ((tx - ax) * dx + (ty - ay) * dy) / den))
+        px, py = ax + t * dx, ay + t * dy
+        d = math.hypot(tx - px, ty - py)
+        seg = math.sqrt(den)
+        if d < best[0] - 1e-12:
+            best = (d, i, along + t * seg, (px, py))
+        along += seg
+    return best[1], best[2], best[3]
+
+
+def _extend(piece: list[XY], points: Sequence[XY]) -> None:
+    for p in points:
+        if p != piece[-1]:
+            piece.append(p)
+
+
+def spliced_tour(
+    rm: RoadMap,
+    start: XY,
+    pockets: Pockets,
+    paths: Mapping[int, Sequence[Sequence[XY]]],
+    offered: Mapping[int, Sequence[int]],
+) -> list[Visit]:
+    """The tour of the cells of ``pockets`` from ``start`` (in its start cell): see the module's
+    docstring. ``paths[c][k]`` is the polyline of variant ``offered[c][k]`` of cell ``c``'s
+    coverage path.
+
+    A block of one cell (a room, a dead-end corridor) is left where it was entered, so of its
+    variants the one with the least straight way from there to its start and from its end back is
+    taken; a larger block's cells go in nearest-entry order.
+    """
+    out: list[Visit] = []
+
+    def block_tour(root: int, here: XY) -> Iterator[tuple[int, XY]]:
+        """Appends the block's visits to ``out``; yields (child block, where its tour starts)
+        where a child's tour goes in, and goes on once it is done."""
+        cs = pockets.members[root]
+        if len(cs) == 1 and root != pockets.start_cell:
+            c = root
+            ways = [math.dist(here, p[0]) + math.dist(p[-1], here) for p in paths[c]]
+            order = [(c, ways.index(min(ways)))]
+        else:
+            order = rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cs}, {c: [p[-1] for p in paths[c]] for c in cs})
+        for c, k in order:
+            pts = [(float(x), float(y)) for x, y in paths[c][k]]
+            v = offered[c][k]
+            cuts = []
+            for child in pockets.children.get(c, ()):
+                i, along, q = cut_at(pts, pockets.door(child).midpoint)
+                cuts.append((along, i, q, child))
+            cuts.sort()
+            piece: list[XY] = [pts[0]]
+            seg, visits = 0, 0
+            for _, i, q, child in cuts:
+                _extend(piece, pts[seg + 1:i + 1] + [q])
+                seg = i
+                if len(piece) > 1:  # a cut at the very start leaves nothing before it
+                    out.append(Visit(c, v, tuple(piece)))
+                    visits += 1
+                yield child, q
+                piece = [q]
+            _extend(piece, pts[seg + 1:])
+            if len(piece) > 1 or not visits:  # a one-point path is still a visit
+                out.append(Visit(c, v, tuple(piece)))
+
+    # Depth first over the blocks with a stack of its own: pockets nest as deep as the map makes
+    # them (a chain of rooms, each behind the last), deeper than Python's recursion limit.
+    stack = [block_tour(pockets.start_cell, start)]
+    while stack:
+        step = next(stack[-1], None)
+        if step is None:
+            stack.pop()
+        else:
+            stack.append(block_tour(*step))
+    return out

@@ -1,0 +1,91 @@
+"""The tour splices every dead-end pocket into the path of the cell it hangs off."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from planners.maps import GridMap, grid_from_image
+from planners.pipeline import plan
+from planners.tour import Pockets, cut_at
+from tests.planners.test_roadmap import TestGreedyOrder
+
+
+def test_the_pockets_of_a_tree_of_cells_are_every_cell_but_the_start() -> None:
+    p = plan(TestGreedyOrder.corridor_with_rooms())  # 0 R, 1 R's door, 2 A (start), 3 B, 4 S's door, 5 S
+    d = p.decomposition
+    pk = Pockets.of(d, p.cells_to_cover, p.start_cell)
+    assert p.start_cell == 2
+    assert {root: carrier for root, (carrier, _) in pk.hangs.items()} == {1: 2, 0: 1, 3: 2, 4: 3, 5: 4}
+    for root, (carrier, e) in pk.hangs.items():
+        assert set(d.edges[e].cells) == {root, carrier}
+    assert pk.children == {2: (1, 3), 1: (0,), 3: (4,), 4: (5,)}
+    assert all(pk.members[c] == (c,) for c in range(6))
+    assert pk.dead_end_door(2) is None  # the start is no dead end
+    assert [pk.dead_end_door(c) == pk.door(c) for c in (0, 1, 3, 4, 5)] == [True] * 5
+
+
+def test_a_ring_of_cells_has_no_pocket(pillar: GridMap) -> None:
+    p = plan(pillar)  # four cells round a pillar: every one has two ways out
+    pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
+    assert pk.hangs == {} and pk.children == {}
+    assert pk.members == {p.start_cell: tuple(p.cells_to_cover)}
+    assert [pk.dead_end_door(c) for c in p.cells_to_cover] == [None] * 4
+    assert len(p.visits) == 4  # nothing to splice: each cell once, whole
+
+
+def test_a_room_on_a_ring_is_a_pocket_of_its_cell_and_the_ring_one_block() -> None:
+    img = np.zeros((100, 100), np.uint8)
+    img[10:70, 10:70] = 255
+    img[35:45, 35:45] = 0  # the pillar
+    img[80:95, 30:50] = 255  # a room below the ring
+    img[70:80, 34:46] = 255  # its door, 1.2 m wide
+    img[20, 20] = 100
+    p = plan(grid_from_image(img))
+    pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
+    (top,) = [r for r in pk.members if r not in pk.hangs]
+    assert top == p.start_cell and len(pk.members[top]) == len(p.cells_to_cover) - 2
+    (door,) = [r for r in pk.hangs if pk.hangs[r][0] in pk.members[top]]
+    (room,) = pk.children[door]
+    assert pk.members[door] == (door,) and pk.members[room] == (room,)
+    seq = [v.cell for v in p.visits]
+    i = seq.index(door)
+    carrier = pk.hangs[door][0]
+    assert seq[i - 1] == carrier and seq[i:i + 3] == [door, room, door] and seq[i + 3] == carrier
+
+
+def test_cut_at_the_nearest_point_of_a_polyline() -> None:
+    pts = [(0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (0.0, 2.0)]
+    assert cut_at(pts, (1.0, -1.0)) == (0, 1.0, (1.0, 0.0))
+    assert cut_at(pts, (5.0, 1.5)) == (1, 5.5, (4.0, 1.5))
+    assert cut_at(pts, (3.0, 1.0)) == (0, 3.0, (3.0, 0.0))  # 1 m from three segments: the first
+    assert cut_at(pts, (-1.0, 1.0)) == (0, 0.0, (0.0, 0.0))  # as near to both ends: the first
+    assert cut_at([(2.0, 2.0)], (0.0, 0.0)) == (0, 0.0, (2.0, 2.0))
+
+
+def test_pockets_nested_deeper_than_the_recursion_limit() -> None:
+    # A chain of 40 rooms, each behind the last: 80 blocks nested in each other (room, door, ...).
+    rooms = 40
+    img = np.zeros((40, 20 + rooms * 24), np.uint8)
+    for k in range(rooms):
+        x = 10 + k * 24
+        img[10:30, x:x + 20] = 255  # 2 x 2 m
+        if k:
+            img[15:25, x - 4:x] = 255  # the door from the room before, 1 m wide
+    img[20, 15] = 100
+    g = grid_from_image(img)
+    depth = len(__import__("inspect").stack())
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(depth + 60)  # fewer frames than the chain is deep
+    try:
+        p = plan(g)
+    finally:
+        sys.setrecursionlimit(limit)
+    pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
+    assert len(pk.hangs) == len(p.cells_to_cover) - 1 == 2 * rooms - 2
+    seq = [v.cell for v in p.visits]
+    # out to the last room, then back through every door and room: each but the last twice
+    assert len(seq) == 2 * len(p.cells_to_cover) - 1 and seq == seq[::-1]
+    assert p.transit_m == pytest.approx(sum(r.length_m for r in p.transit_routes))
