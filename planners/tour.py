@@ -142,6 +142,19 @@ def cut_at(points: Sequence[XY], target: XY) -> tuple[int, float, XY]:
     return best[1], best[2], best[3]
 
 
+def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
+    """Of a cell's paths, the one with the least straight way from ``here`` to its start and
+    from its end to ``back``."""
+    ways = [math.dist(here, p[0]) + math.dist(p[-1], back) for p in paths]
+    return ways.index(min(ways))
+
+
+Order = list[tuple[int, int]]
+"""Cells with the index of their path: ``(c, k)`` drives ``paths[c][k]``."""
+Inner = dict[int, tuple[XY, Order]]
+"""Cell -> (a point, the cells to visit from where the cell's path comes nearest to it, back to there)."""
+
+
 def _extend(piece: list[XY], points: Sequence[XY]) -> None:
     for p in points:
         if p != piece[-1]:
@@ -161,41 +174,83 @@ def spliced_tour(
 
     A block of one cell (a room, a dead-end corridor) is left where it was entered, so of its
     variants the one with the least straight way from there to its start and from its end back is
-    taken; a larger block's cells go in nearest-entry order.
+    taken. A larger block (a wing) is left where it was entered too, so of three orders the one
+    with the least transit there and back is taken: its cells in nearest-entry order; its root
+    (the cell at its door: the corridor into the wing, say) last; or its root with the other cells
+    in between, where the root's path comes nearest to the first of them (the corridor swept on
+    the way in and on the way out). The top block needs no way back: nearest-entry order.
     """
     out: list[Visit] = []
 
-    def block_tour(root: int, here: XY) -> Iterator[tuple[int, XY]]:
-        """Appends the block's visits to ``out``; yields (child block, where its tour starts)
-        where a child's tour goes in, and goes on once it is done."""
+    def greedy(here: XY, cells: Sequence[int]) -> Order:
+        return rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells})
+
+    def transit(here: XY, order: Order, inner: Inner, back: XY) -> float:
+        total, at = 0.0, here
+        for c, k in order:
+            pts = paths[c][k]
+            total += rm.route(at, pts[0]).length_m
+            if c in inner:
+                target, sub = inner[c]
+                q = cut_at(pts, target)[2]
+                total += transit(q, sub, {}, q)
+            at = pts[-1]
+        return total + rm.route(at, back).length_m
+
+    def wing_order(root: int, here: XY) -> tuple[Order, Inner]:
         cs = pockets.members[root]
-        if len(cs) == 1 and root != pockets.start_cell:
-            c = root
-            ways = [math.dist(here, p[0]) + math.dist(p[-1], here) for p in paths[c]]
-            order = [(c, ways.index(min(ways)))]
-        else:
-            order = rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cs}, {c: [p[-1] for p in paths[c]] for c in cs})
+        rest = [c for c in cs if c != root]
+        nearest = greedy(here, cs)
+        last = greedy(here, rest)
+        c, k = last[-1]
+        last.append((root, _nearest_there_and_back(paths[c][k][-1], here, paths[root])))
+        k_root = _nearest_there_and_back(here, here, paths[root])
+        first = last[0]
+        target = paths[first[0]][first[1]][0]
+        q = cut_at(paths[root][k_root], target)[2]
+        inside = greedy(q, rest)
+        candidates: list[tuple[Order, Inner]] = [(nearest, {}), (last, {}), ([(root, k_root)], {root: (target, inside)})]
+        costs = [transit(here, o, inner, here) for o, inner in candidates]
+        return candidates[costs.index(min(costs))]
+
+    def cells_tour(order: Order, inner: Inner) -> Iterator[tuple[int, XY]]:
+        """Appends the visits of ``order`` to ``out``; yields (child block, where its tour starts)
+        where a pocket's tour goes in, and goes on once it is done."""
         for c, k in order:
             pts = [(float(x), float(y)) for x, y in paths[c][k]]
             v = offered[c][k]
-            cuts = []
+            cuts: list[tuple[float, int, XY, int, Order]] = []
             for child in pockets.children.get(c, ()):
                 i, along, q = cut_at(pts, pockets.door(child).midpoint)
-                cuts.append((along, i, q, child))
-            cuts.sort()
+                cuts.append((along, i, q, child, []))
+            if c in inner:
+                target, sub = inner[c]
+                i, along, q = cut_at(pts, target)
+                cuts.append((along, i, q, -1, sub))
+            cuts.sort(key=lambda x: x[:2])
             piece: list[XY] = [pts[0]]
             seg, visits = 0, 0
-            for _, i, q, child in cuts:
+            for _, i, q, child, sub in cuts:
                 _extend(piece, pts[seg + 1:i + 1] + [q])
                 seg = i
                 if len(piece) > 1:  # a cut at the very start leaves nothing before it
                     out.append(Visit(c, v, tuple(piece)))
                     visits += 1
-                yield child, q
+                if child >= 0:
+                    yield child, q
+                else:
+                    yield from cells_tour(sub, {})
                 piece = [q]
             _extend(piece, pts[seg + 1:])
             if len(piece) > 1 or not visits:  # a one-point path is still a visit
                 out.append(Visit(c, v, tuple(piece)))
+
+    def block_tour(root: int, here: XY) -> Iterator[tuple[int, XY]]:
+        if root == pockets.start_cell:
+            return cells_tour(greedy(here, pockets.members[root]), {})
+        if len(pockets.members[root]) == 1:
+            return cells_tour([(root, _nearest_there_and_back(here, here, paths[root]))], {})
+        return cells_tour(*wing_order(root, here))
 
     # Depth first over the blocks with a stack of its own: pockets nest as deep as the map makes
     # them (a chain of rooms, each behind the last), deeper than Python's recursion limit.

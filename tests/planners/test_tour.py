@@ -9,7 +9,7 @@ import pytest
 
 from planners.maps import GridMap, grid_from_image
 from planners.pipeline import plan
-from planners.tour import Pockets, cut_at
+from planners.tour import Pockets, cut_at, spliced_tour
 from tests.planners.test_roadmap import TestGreedyOrder
 
 
@@ -89,3 +89,29 @@ def test_pockets_nested_deeper_than_the_recursion_limit() -> None:
     # out to the last room, then back through every door and room: each but the last twice
     assert len(seq) == 2 * len(p.cells_to_cover) - 1 and seq == seq[::-1]
     assert p.transit_m == pytest.approx(sum(r.length_m for r in p.transit_routes))
+
+
+def test_a_wing_is_left_where_it_was_entered_with_its_corridor_swept_on_the_way_out() -> None:
+    img = np.zeros((60, 200), np.uint8)
+    img[10:40, 5:35] = 255  # the start room, 3 x 3 m
+    img[20:30, 35:40] = 255  # its door
+    img[5:45, 40:150] = 255  # a corridor, 4 x 11 m
+    img[0:50, 150:190] = 255  # a hall at its end
+    img[15:35, 150:180] = 0  # with a pillar against the corridor's end: two ways round it
+    img[25, 15] = 100
+    p = plan(grid_from_image(img))
+    pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
+    (wing,) = [r for r, m in pk.members.items() if len(m) > 1]
+    corridor = wing  # the cell at the wing's door
+    assert p.decomposition.cells[corridor].area_m2 == pytest.approx(10.2 * 3.2)
+    offered = {c: list(range(4)) for c in p.cells_to_cover}
+    paths = {c: [p.coverage[c].path(v).points for v in range(4)] for c in p.cells_to_cover}
+    visits = spliced_tour(p.roadmap, p.cspace.start_m, pk, paths, offered)
+    cells = [v.cell for v in visits]
+    # the corridor's 5 lines end at its far end: the hall first, then the corridor back to the door
+    stub = pk.hangs[wing][0]  # the start room's door, the wing's way in and out
+    i, j = cells.index(stub), len(cells) - 1 - cells[::-1].index(stub)
+    inside = cells[i + 1:j]
+    assert inside[-1] == corridor and corridor not in inside[:-1]
+    assert set(inside) == set(pk.members[wing])
+    assert visits[j - 1].points[-1][0] == pytest.approx(pk.door(wing).a[0])  # back at the corridor's end by the door
