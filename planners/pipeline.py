@@ -230,11 +230,8 @@ def _straight(start: XY, legs: list[tuple[XY, XY]]) -> float:
 
 def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> tuple[float, tuple[Route, ...]]:
     """Total length and the routes from ``start`` to the first entry and from each exit to the next entry."""
-    routes = []
-    here = start
-    for entry, exit_ in legs:
-        routes.append(roadmap.route(here, entry))
-        here = exit_
+    ends = [start] + [exit_ for _, exit_ in legs[:-1]]
+    routes = roadmap.routes([(here, entry) for here, (entry, _) in zip(ends, legs)])
     return sum(r.length_m for r in routes), tuple(routes)
 
 

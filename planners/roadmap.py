@@ -238,8 +238,22 @@ class RoadMap:
         """The shortest route from ``a`` to ``b`` through the cells (both inside them)."""
         a = (float(a[0]), float(a[1]))
         b = (float(b[0]), float(b[1]))
-        start_cells = self._cells_at(a)
-        goal_cells = self._cells_at(b)
+        return self._route(a, b, self._cells_at(a), self._cells_at(b))
+
+    def routes(self, legs: Sequence[tuple[XY, XY]]) -> list[Route]:
+        """:meth:`route` for every ``(a, b)`` of ``legs``, the cells of all their points found
+        in one query."""
+        pts = [(float(p[0]), float(p[1])) for leg in legs for p in leg]
+        if not pts:
+            return []
+        tree = self.decomposition._tree  # type: ignore[attr-defined]
+        hit_pt, hit_cell = tree.query(shapely.points(np.asarray(pts)), predicate="dwithin", distance=1e-6)
+        cells: list[list[int]] = [[] for _ in pts]
+        for i, c in sorted(zip(hit_pt.tolist(), hit_cell.tolist())):
+            cells[i].append(c)
+        return [self._route(pts[2 * i], pts[2 * i + 1], cells[2 * i], cells[2 * i + 1]) for i in range(len(legs))]
+
+    def _route(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route:
         if not start_cells:
             self.locate(a, what="route start")
         if not goal_cells:

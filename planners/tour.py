@@ -29,6 +29,8 @@ import math
 from dataclasses import dataclass
 from typing import Iterator, Mapping, Sequence
 
+import numpy as np
+
 from planners.cells import Decomposition, Edge
 from planners.roadmap import RoadMap
 
@@ -125,21 +127,17 @@ class Pockets:
 def cut_at(points: Sequence[XY], target: XY) -> tuple[int, float, XY]:
     """Where the polyline ``points`` comes nearest to ``target``: (index of the segment, distance
     along the polyline, the point). The first of equally near points."""
-    best = (math.inf, 0, 0.0, points[0])
-    along = 0.0
-    tx, ty = target
-    for i in range(len(points) - 1):
-        (ax, ay), (bx, by) = points[i], points[i + 1]
-        dx, dy = bx - ax, by - ay
-        den = dx * dx + dy * dy
-        t = 0.0 if den <= 0 else min(1.0, max(0.0, ((tx - ax) * dx + (ty - ay) * dy) / den))
-        px, py = ax + t * dx, ay + t * dy
-        d = math.hypot(tx - px, ty - py)
-        seg = math.sqrt(den)
-        if d < best[0] - 1e-12:
-            best = (d, i, along + t * seg, (px, py))
-        along += seg
-    return best[1], best[2], best[3]
+    if len(points) < 2:
+        return 0, 0.0, (float(points[0][0]), float(points[0][1]))
+    pts = np.asarray(points, dtype=np.float64)
+    a, ab = pts[:-1], np.diff(pts, axis=0)
+    den = (ab * ab).sum(axis=1)
+    t = np.clip(((np.asarray(target) - a) * ab).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
+    foot = a + ab * t[:, None]
+    d = np.hypot(*(foot - target).T)
+    i = int(np.argmax(d <= d.min() + 1e-12))
+    seg = np.sqrt(den)
+    return i, float(seg[:i].sum() + t[i] * seg[i]), (float(foot[i, 0]), float(foot[i, 1]))
 
 
 def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
