@@ -176,6 +176,13 @@ def test_plan_json_and_png(map_pgm: Path, tmp_path: Path, capsys: pytest.Capture
     for entry in doc["coverage"]:
         assert len(entry["path"]) >= 2
         assert shapes[entry["cell"]].buffer(1e-5).covers(LineString(entry["path"]))
+    # the tour: out of the start's room through the passage into the other room, back the same way
+    assert [v["cell"] for v in doc["visits"]] == [0, 1, 2, 1, 0]
+    here = doc["start"]
+    for v in doc["visits"]:
+        assert v["transit"][0] == here and v["transit"][-1] == v["path"][0]
+        assert shapes[v["cell"]].buffer(1e-5).covers(LineString(v["path"]))
+        here = v["path"][-1]
 
     assert doc["stations"] == [[3.05, 2.95]]
     assert doc["start"] == [3.05, 2.95]
