@@ -318,7 +318,7 @@ class _Sweep:
             fwd = not fwd
         return clean_path(np.concatenate(out))
 
-    def loop(self, plus_side: bool, reverse: bool) -> Points:
+    def loop(self, plus_side: bool, reverse: bool, *, clean: bool = True) -> Points:
         """A closed path (first point = last point) over the same lines as the open path.
 
         One side of the cell is the way back (the *corridor*, walked from the last line to the
@@ -329,7 +329,8 @@ class _Sweep:
         grid with an even side, but leave a pocket of the cell unswept between every other pair of
         line ends and the corridor; reaching into each costs as much as the half spacing.) With an
         odd number of lines the first one is run there and back. ``reverse`` takes the lines from
-        the far side.
+        the far side. ``clean=False``: the same polyline with its repeated and collinear points
+        (the same length and shape, for comparing loops before one is kept).
         """
         n = self.lines
         near, far = (self.hi, self.lo) if plus_side else (self.lo, self.hi)
@@ -341,7 +342,8 @@ class _Sweep:
         ln = np.hypot(d[:, 0], d[:, 1])
         short = near + d * (np.minimum(self.spacing / 2, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
         if self.straight:
-            return _closed(np.concatenate([near, far, short])[self._loop_order(n, idx)])
+            raw = np.concatenate([near, far, short])[self._loop_order(n, idx)]
+            return _closed(raw) if clean else raw
         out: list[Points] = []
         # The corridor, from the last line's end back to the first line's.
         for p in range(n - 1, 0, -1):
@@ -360,7 +362,8 @@ class _Sweep:
             else:
                 out.append(np.stack([short[k], far[k]]))
             on_far = not on_far
-        return _closed(np.concatenate(out))
+        raw = np.concatenate(out)
+        return _closed(raw) if clean else raw
 
     @staticmethod
     def _loop_order(n: int, idx: list[int]) -> list[int]:
@@ -406,14 +409,15 @@ def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     length plus way from the door and back, started at its point nearest to the door."""
     d = shapely.LineString(door)
     # With an even number of lines, the loop from the far side is the same loop run backwards.
-    loops = [sweep.loop(side, rev) for side in (False, True) for rev in ((False, True) if sweep.lines % 2 else (False,))]
-    if len(loops[0]) < 2:
-        return loops[0]
+    sides = [(side, rev) for side in (False, True) for rev in ((False, True) if sweep.lines % 2 else (False,))]
+    loops = [sweep.loop(side, rev, clean=False) for side, rev in sides]
+    if len(loops[0]) < 2 or sweep.lines < 2:
+        return sweep.loop(*sides[0])
     geoms = shapely.linestrings(loops)
     cost = [path_length(lp) + 2.0 * g for lp, g in zip(loops, shapely.distance(d, geoms).tolist())]
-    best = int(np.argmin(cost))
+    best = int(np.argmin(np.round(cost, 9)))  # equal loops: the first, whatever the rounding of their sums
     near = shapely.get_coordinates(shapely.shortest_line(d, geoms[best]))[1]
-    return _rotate(loops[best], near)
+    return _rotate(_closed(loops[best]), near)
 
 
 @dataclass(frozen=True, eq=False)
