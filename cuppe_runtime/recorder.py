@@ -7,8 +7,8 @@ message encoding and no schema). Payload bytes are written as received: no decod
 Samples are queued by zenoh itself (each key expression is a FIFO channel, :meth:`McapSink.attach`;
 no Python runs per sample until the writer takes it), or by :meth:`McapSink.put` from a callback,
 which only appends. One writer thread drains both, writes zstd chunks (the project's own
-:class:`~cuppe_runtime.mcap_writer.McapWriter`, three times the ``mcap`` package's writer) and ends
-a chunk at least every second, so a recorder that is killed loses at most the last second. The per-publisher
+:class:`~cuppe_runtime.mcap_writer.McapWriter`, five to six times as fast as the ``mcap``
+package's writer) and ends a chunk at least every second, so a recorder that is killed loses at most the last second. The per-publisher
 sequence numbers go into the MCAP message's ``sequence`` field (modulo 2**32, the field's size);
 the gaps seen per publisher are written into the log's metadata (``cuppe.recorder``) at the end.
 
