@@ -110,12 +110,18 @@ class McapWriter:
         return cid
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
+        """Raises :class:`ValueError` for a channel never registered and ``struct.error`` for a
+        time or sequence outside its field (both before anything is written)."""
         chunk = self._chunk
+        head = _MESSAGE_HEAD.pack(_MESSAGE, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time, publish_time)
+        entry = _ENTRY.pack(log_time, len(chunk))
         index = self._index.get(channel_id)
         if index is None:
+            if channel_id not in self._channel_counts:
+                raise ValueError(f"channel {channel_id} was never registered")
             index = self._index[channel_id] = bytearray()
-        index += _ENTRY.pack(log_time, len(chunk))
-        chunk += _MESSAGE_HEAD.pack(_MESSAGE, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time, publish_time)
+        index += entry
+        chunk += head
         chunk += data
         if len(chunk) >= self.chunk_size:
             self.flush()

@@ -84,7 +84,7 @@ class McapSink:
         self.drain_s = drain_s
         """How long :meth:`close` goes on taking samples that keep arriving."""
         self._watch = watch
-        self._on_watched = on_watched
+        self._on_watched: Callable[[str], None] = on_watched or (lambda key: None)
         self._watched: set[int] = set()
         self.stats = RecorderStats()
         self._queue: deque[RawSample | Callable[[], None]] = deque()
@@ -141,35 +141,41 @@ class McapSink:
         return cid
 
     def _write(self, batch: list[RawSample]) -> None:
-        """The hot loop: every sample of ``batch`` into the open chunk, its publisher's gaps counted."""
+        """The hot loop: every sample of ``batch`` into the open chunk, its publisher's gaps
+        counted. When the writer fails, the samples not written count as unwritten."""
         st = self.stats
         channels, last_seq, gaps, watched = self._channels, self._last_seq, self._gaps, self._watched
         add, unpack, size = self.writer.add_message, ATTACHMENT.unpack, ATTACHMENT.size
-        for key, payload, encoding, raw, receive_time in batch:
-            if raw is not None and len(raw) == size:
-                pub, seq, log_time = unpack(raw)
-                last = last_seq.get(pub)
-                if last is None:
-                    last_seq[pub] = seq
-                    if seq > 1:  # joined late: earlier samples were not ours to miss
-                        gaps.setdefault(pub, 0)
-                elif seq > last:
-                    if seq > last + 1:
-                        gaps[pub] = gaps.get(pub, 0) + seq - last - 1
-                    last_seq[pub] = seq
-                if not 0 <= log_time < _LATEST:  # a foreign attachment that only looks like ours
-                    log_time = receive_time
-                    st.bad_log_time += 1
-            else:
-                pub, seq, log_time = None, 0, receive_time
-                st.without_attachment += 1
-            cid = channels.get((key, encoding, pub))
-            if cid is None:
-                cid = self._channel(key, encoding, pub)
-            add(cid, log_time, payload, receive_time, seq & 0xFFFFFFFF)
-            if watched and cid in watched:
-                self._on_watched(key)  # type: ignore[misc]
-        st.messages += len(batch)
+        n = 0
+        try:
+            for key, payload, encoding, raw, receive_time in batch:
+                if raw is not None and len(raw) == size:
+                    pub, seq, log_time = unpack(raw)
+                    last = last_seq.get(pub)
+                    if last is None:
+                        last_seq[pub] = seq
+                        if seq > 1:  # joined late: earlier samples were not ours to miss
+                            gaps.setdefault(pub, 0)
+                    elif seq > last:
+                        if seq > last + 1:
+                            gaps[pub] = gaps.get(pub, 0) + seq - last - 1
+                        last_seq[pub] = seq
+                    if not 0 <= log_time < _LATEST:  # a foreign attachment that only looks like ours
+                        log_time = receive_time
+                        st.bad_log_time += 1
+                else:
+                    pub, seq, log_time = None, 0, receive_time
+                    st.without_attachment += 1
+                cid = channels.get((key, encoding, pub))
+                if cid is None:
+                    cid = self._channel(key, encoding, pub)
+                add(cid, log_time, payload, receive_time, seq & 0xFFFFFFFF)
+                n += 1
+                if watched and cid in watched:
+                    self._on_watched(key)
+        finally:
+            st.messages += n
+            st.unwritten += len(batch) - n
 
     def _drain(self) -> int:
         n = 0
@@ -222,7 +228,7 @@ class McapSink:
         self._stopping.set()
         self._thread.join()
         st = self.stats
-        st.unwritten = len(self._queue)
+        st.unwritten += sum(not callable(item) for item in self._queue)
         st.gaps = {pub.hex(): n for pub, n in self._gaps.items()}
         st.publishers = len(self._last_seq)
         meta = {
@@ -234,6 +240,8 @@ class McapSink:
             "version": __version__,
         }
         meta["bad_log_time"] = str(st.bad_log_time)
+        if st.unwritten:
+            meta["unwritten"] = str(st.unwritten)
         if extra:
             meta.update(extra)
         if self.error is not None:

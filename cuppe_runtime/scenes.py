@@ -12,7 +12,8 @@ key                       content                                               
 ``cuppe/map/cups``        every cup still on the floor (``cup/<id>``); a pickup deletes   at start and
                           that entity and sends the remaining ones again                  each pickup
 ``cuppe/<robot>/scene``   the body (frame ``<robot>/base_link``), the current route, the  each change of
-                          swath of the cell being covered (``swath/<cell>``)              behaviour
+                          swath of the cell being covered (``swath/<cell>``, later        behaviour
+                          pieces of it ``swath/<cell>/<piece>``)
 ``cuppe/<robot>/tf``      map -> ``<robot>/base_link``                                    where the motion
                                                                                           changes (or each
                                                                                           pose, live)
@@ -181,9 +182,11 @@ def cups_scene_msg(cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequ
     return up
 
 
-def robot_scene_msg(robot: str, radius_m: float, behaviour: str, path: Sequence[XY], t_ns: int, cell: int = -1) -> SceneUpdate:
+def robot_scene_msg(robot: str, radius_m: float, behaviour: str, path: Sequence[XY], t_ns: int, cell: int = -1, piece: int = 0) -> SceneUpdate:
     """The body (in the robot's frame), the route of the current behaviour and, while a cell is
-    covered, its swath (the coverage path as a band of the robot's width)."""
+    covered, its swath (the coverage path as a band of the robot's width): ``swath/<cell>``, and
+    ``swath/<cell>/<piece>`` for the later pieces of a cell covered in several visits, so that
+    each piece's band stays beside the others."""
     up = SceneUpdate()
     body = _entity("body", t_ns, frame=base_frame(robot), robot=robot)
     cyl = body.cylinders.add()
@@ -205,7 +208,7 @@ def robot_scene_msg(robot: str, radius_m: float, behaviour: str, path: Sequence[
         line.color.CopyFrom(_color(_ROUTE.get(behaviour, _ROUTE["go_to_destination"])))
     up.entities.append(route)
     if behaviour == "cover_cell" and len(path) >= 2:
-        swath = _entity(f"swath/{cell}", t_ns, cell=str(cell))
+        swath = _entity(f"swath/{cell}" if piece == 0 else f"swath/{cell}/{piece}", t_ns, cell=str(cell))
         band = swath.lines.add(type=LinePrimitive.LINE_STRIP, thickness=2 * radius_m, scale_invariant=False)
         _pose_at(band, 0, 0, 0.04)
         band.points.extend(_p(x, y) for x, y in path)
@@ -243,6 +246,8 @@ class MissionMessages:
         self.on_floor = list(range(len(plan.cups)))
         self._last: tuple[Pose, int, float | None] | None = None
         """The last pose, its log time, the speed of the step that reached it; its transform not sent yet."""
+        self._pieces: dict[int, int] = {}
+        """Cell -> how many of its pieces have been covered (or begun)."""
 
     def t_ns(self, t_s: float) -> int:
         return self.start_ns + int(round(t_s * 1e9))
@@ -277,7 +282,11 @@ class MissionMessages:
         if isinstance(ev, StateChange):
             out = [("state", state_msg(ev, t, robot, self.tray), t, 0)]
             if ev.behaviour != "select_destination":  # the destination follows at the same time
-                out.append(("scene", robot_scene_msg(robot, self.radius_m, ev.behaviour, ev.path, t, ev.cell), t, 1))
+                piece = 0
+                if ev.behaviour == "cover_cell":
+                    piece = self._pieces.get(ev.cell, 0)
+                    self._pieces[ev.cell] = piece + 1
+                out.append(("scene", robot_scene_msg(robot, self.radius_m, ev.behaviour, ev.path, t, ev.cell, piece), t, 1))
             out.append(("log", log_msg(f"{ev.behaviour} cell {ev.cell}", t), t, 0))
             return out
         if isinstance(ev, Summary):

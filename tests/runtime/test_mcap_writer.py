@@ -147,3 +147,23 @@ def test_more_channels_than_mcap_can_number_is_an_error_naming_the_topic() -> No
         w.register_channel(f"t/{i}", "x")
     with pytest.raises(ValueError, match="more than 65,536 channels.*'t/overflow'"):
         w.register_channel("t/overflow", "x")
+
+
+def test_a_bad_message_is_refused_before_anything_is_written() -> None:
+    buf = io.BytesIO()
+    w = McapWriter(buf)
+    c = w.register_channel("t", "x")
+    w.add_message(c, 5, b"ok", 5, 1)
+    with pytest.raises(struct.error):
+        w.add_message(c, 6, b"too far", 6, 1 << 32)  # the sequence field has 32 bits
+    with pytest.raises(struct.error):
+        w.add_message(c, -1, b"before 1970", 6, 2)
+    with pytest.raises(ValueError, match="channel 7 was never registered"):
+        w.add_message(7, 7, b"nowhere", 7, 3)
+    w.finish()
+    r = make_reader(io.BytesIO(buf.getvalue()))
+    assert [(m.log_time, m.data) for _, _, m in r.iter_messages()] == [(5, b"ok")]
+    summary = r.get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert (summary.statistics.message_count, summary.statistics.message_end_time) == (1, 5)
+    list(StreamReader(io.BytesIO(buf.getvalue()), validate_crcs=True).records)

@@ -105,3 +105,32 @@ def test_close_under_a_flood_stops_after_the_drain_time() -> None:
     assert stats.messages == flood.i > 0
     buf.seek(0)
     assert sum(1 for _ in make_reader(buf).iter_messages()) == stats.messages
+
+
+def test_when_the_writer_fails_in_a_batch_the_rest_counts_as_unwritten() -> None:
+    import pytest
+
+    from cuppe_runtime.errors import CuppeError
+
+    buf = io.BytesIO()
+    sink = McapSink(buf, flush_every_s=3600.0)
+    calls = []
+    add = sink.writer.add_message
+
+    def failing(*args):  # type: ignore[no-untyped-def]
+        calls.append(args)
+        if len(calls) == 4:
+            raise OSError(5, "Input/output error")
+        add(*args)
+
+    sink.writer.add_message = failing  # type: ignore[method-assign]
+    for i in range(10):  # in one batch or several: the writer thread dies at the fourth sample
+        sink.put(sample("cuppe/r1/log", b"x", "application/protobuf;foxglove.Log", Attachment(b"p" * 16, i + 1, i), i))
+    with pytest.raises(CuppeError, match="Input/output error"):
+        sink.close()
+    assert (sink.stats.messages, sink.stats.unwritten) == (3, 7)
+    buf.seek(0)
+    r = make_reader(buf)
+    assert [m.sequence for _, _, m in r.iter_messages()] == [1, 2, 3]
+    meta = {m.name: m.metadata for m in r.iter_metadata()}["cuppe.recorder"]
+    assert (meta["messages"], meta["unwritten"]) == ("3", "7")

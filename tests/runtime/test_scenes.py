@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import collections
+
 import signal
 import subprocess
 import time
@@ -137,11 +139,13 @@ def test_the_robot_frame_follows_the_poses_and_the_scene_follows_the_behaviour(b
     states = [(t, m) for t, m in by_key["cuppe/r1/state"] if m.behaviour != m.SELECT_DESTINATION]
     scenes = by_key["cuppe/r1/scene"]
     assert [t for t, _ in scenes] == [t for t, _ in states]
+    pieces: dict[int, int] = {}
     for (_, st), (_, sc) in zip(states, scenes):
         ids = [e.id for e in sc.entities]
         assert ids[:2] == ["body", "route"] and sc.entities[0].frame_id == "r1/base_link"
         if st.behaviour == st.COVER_CELL:
-            assert ids[2:] == [f"swath/{st.cell}"] and len(sc.entities[2].lines[0].points) >= 2
+            k = pieces[st.cell] = pieces.get(st.cell, -1) + 1  # a cell covered in pieces: one band each
+            assert ids[2:] == [f"swath/{st.cell}" if k == 0 else f"swath/{st.cell}/{k}"] and len(sc.entities[2].lines[0].points) >= 2
             assert sc.entities[2].lines[0].thickness == pytest.approx(0.8)
         else:
             assert ids[2:] == []
@@ -189,8 +193,13 @@ def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: Smal
     end = read_snapshot(log)
     unreachable = {m.cup_id for _, m in by_key["cuppe/r1/cups"] if m.kind == m.UNREACHABLE}
     assert {eid for key, eid in end.entities if key == "cuppe/map/cups"} == {f"cup/{c}" for c in unreachable}
-    covered = {m.cell for _, m in by_key["cuppe/r1/state"] if m.behaviour == m.COVER_CELL}
-    assert {eid for key, eid in end.entities if eid.startswith("swath/")} == {f"swath/{c}" for c in covered}
+    covers = [m for _, m in by_key["cuppe/r1/state"] if m.behaviour == m.COVER_CELL]
+    expected, seen = set(), collections.Counter()
+    for m in covers:
+        expected.add(f"swath/{m.cell}" if seen[m.cell] == 0 else f"swath/{m.cell}/{seen[m.cell]}")
+        seen[m.cell] += 1
+    assert any(n > 1 for n in seen.values())  # some cell is covered in pieces (a room spliced in)
+    assert {eid for key, eid in end.entities if eid.startswith("swath/")} == expected
     last = by_key["cuppe/r1/pose"][-1][1].pose.position
     assert end.base is not None and end.base[:2] == (last.x, last.y)
     start = read_snapshot(log, at_s=0.0)
