@@ -417,7 +417,10 @@ def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     cost = [path_length(lp) + 2.0 * g for lp, g in zip(loops, shapely.distance(d, geoms).tolist())]
     best = int(np.argmin(np.round(cost, 9)))  # equal loops: the first, whatever the rounding of their sums
     near = shapely.get_coordinates(shapely.shortest_line(d, geoms[best]))[1]
-    return _rotate(_closed(loops[best]), near)
+    loop = loops[best]
+    if not np.array_equal(loop[0], loop[-1]):
+        loop = _closed(loop)
+    return _rotate(loop, near)  # which cleans it
 
 
 @dataclass(frozen=True, eq=False)
