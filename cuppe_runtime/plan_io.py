@@ -19,7 +19,10 @@ def _pt(p: Any) -> list[float]:
     return [round(float(p[0]), _DIGITS), round(float(p[1]), _DIGITS)]
 
 
-def plan_to_dict(plan: Plan, *, load_s: float | None = None) -> dict[str, Any]:
+def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = True) -> dict[str, Any]:
+    """The plan as JSON-ready dicts; ``geometry=False`` leaves out the cells, edges, paths and
+    visits (what printing the stats needs is only the rest, and rounding every point of a
+    full-size building's paths took about a second)."""
     grid, opt, dec = plan.grid, plan.options, plan.decomposition
     unreachable = [_pt(p) for p, ok in zip(grid.cups_m, plan.cups_reachable) if not ok]
     stats: dict[str, Any] = dict(plan.stats())
@@ -27,7 +30,7 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None) -> dict[str, Any]:
     if load_s is not None:
         stage = {"load": load_s, **stage}
     stats["stage_s"] = {k: round(v, 4) for k, v in stage.items()}
-    return {
+    doc: dict[str, Any] = {
         "map": {
             "source": grid.source,
             "width_px": grid.width_px,
@@ -45,19 +48,21 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None) -> dict[str, Any]:
             "pickup_m": opt.pickup_m,
             "turn_cost_m": opt.turn_cost_m,
         },
-        "cells": [{"id": c.id, "polygon": [_pt(p) for p in c.polygon]} for c in dec.cells],
-        "edges": [{"kind": e.kind.value, "a": _pt(e.a), "b": _pt(e.b), "cells": list(e.cells)} for e in dec.edges],
         "visit_order": [c for c, _ in plan.order],
         "visit_order_dfs": list(plan.dfs_order),
-        "coverage": [{"cell": c, "path": [_pt(p) for p in plan.coverage[c].path(v).points]} for c, v in plan.order],
-        "visits": [{"cell": v.cell, "path": [_pt(p) for p in v.points], "transit": [_pt(p) for p in r.points]}
-                   for v, r in zip(plan.visits, plan.transit_routes)],
         "stations": [_pt(p) for p in grid.stations_m],
         "start": _pt(plan.cspace.start_m),
         "cups": {"total": int(len(grid.cups_m)), "reachable": int(np.sum(plan.cups_reachable)), "unreachable": unreachable},
         "unreachable_regions": [{"centroid": _pt(u.centroid_m), "area_m2": round(u.area_m2, 3)} for u in plan.cspace.unreachable],
         "stats": stats,
     }
+    if geometry:
+        doc["cells"] = [{"id": c.id, "polygon": [_pt(p) for p in c.polygon]} for c in dec.cells]
+        doc["edges"] = [{"kind": e.kind.value, "a": _pt(e.a), "b": _pt(e.b), "cells": list(e.cells)} for e in dec.edges]
+        doc["coverage"] = [{"cell": c, "path": [_pt(p) for p in plan.coverage[c].path(v).points]} for c, v in plan.order]
+        doc["visits"] = [{"cell": v.cell, "path": [_pt(p) for p in v.points], "transit": [_pt(p) for p in r.points]}
+                         for v, r in zip(plan.visits, plan.transit_routes)]
+    return doc
 
 
 def write_json(path: str | os.PathLike[str], doc: dict[str, Any]) -> None:

@@ -68,7 +68,7 @@ def main(args: argparse.Namespace) -> int:
     grid = load_map(args.map)
     load_s = time.perf_counter() - t0
     result = plan(grid, options, on_stage=progress)
-    doc = plan_to_dict(result, load_s=load_s)
+    doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json))
     _print_stats(doc)
     if args.json:
         write_json(args.json, doc)
