@@ -1,8 +1,9 @@
 """Benchmark of reading logs back: messages per second of the replay API
 (``cuppe_runtime.replay.messages``, every message decoded into its class) and of ``cuppe replay
 --rate 0`` (every message put back on the bus through a router, counted by a subscriber process
-that drains a FifoChannel), on the log of a mission on the bundled map. Beside them, the raw mcap
-reader (``iter_messages`` without decoding) in the same run. Medians of --runs runs after a warm-up.
+that drains a FifoChannel), on the log of a mission on the bundled map. Beside them, in the same
+run, the raw readers without decoding: the mcap package's (``iter_messages``) and the project's
+(``cuppe_runtime.mcap_reader.in_log_order``, which the API uses). Medians of --runs runs after a warm-up.
 
     .venv/bin/python bench/bench_replay.py [--runs 5] [--out bench/results/replay.json]
 """
@@ -19,6 +20,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
+from cuppe_runtime.mcap_reader import in_log_order
 from cuppe_runtime.replay import messages
 
 from _common import COUNTER, free_port, write_results
@@ -53,7 +55,7 @@ def main() -> int:
         with open(log, "rb") as f:
             n = sum(1 for _ in make_reader(f).iter_messages())
         print(f"log of the bundled map's mission: {n} messages", file=sys.stderr)
-        api, raw, bus = [], [], []
+        api, raw, own, bus = [], [], [], []
         for i in range(args.runs + 1):
             t0 = time.perf_counter()
             k = sum(1 for _ in messages(log, "**"))
@@ -62,17 +64,23 @@ def main() -> int:
             with open(log, "rb") as f:
                 k_raw = sum(1 for _ in make_reader(f).iter_messages(log_time_order=True))
             dt_raw = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            with open(log, "rb") as f:
+                k_own = sum(1 for _ in in_log_order(f))
+            dt_own = time.perf_counter() - t0
             got, rate = replay_rate(cuppe, log, n)
-            assert k == k_raw == n, (k, k_raw, n)
+            assert k == k_raw == k_own == n, (k, k_raw, k_own, n)
             if i:  # the first run warms up
                 api.append(n / dt)
                 raw.append(n / dt_raw)
+                own.append(n / dt_own)
                 bus.append(rate)
-            print(f"  run {i}: api {n / dt:.0f}, raw reader {n / dt_raw:.0f}, cuppe replay {rate:.0f} msg/s ({got} of {n} received)", file=sys.stderr)
+            print(f"  run {i}: api {n / dt:.0f}, mcap reader {n / dt_raw:.0f}, project's reader {n / dt_own:.0f}, "
+                  f"cuppe replay {rate:.0f} msg/s ({got} of {n} received)", file=sys.stderr)
     row = {"messages": n, "runs": args.runs, "api_msg_s": statistics.median(api), "raw_reader_msg_s": statistics.median(raw),
-           "cuppe_replay_msg_s": statistics.median(bus)}
-    print(f"{'messages':>9s} {'runs':>4s} {'replay.messages':>16s} {'mcap reader (raw)':>18s} {'cuppe replay --rate 0':>22s}")
-    print(f"{n:>9d} {args.runs:>4d} {row['api_msg_s']:>16.0f} {row['raw_reader_msg_s']:>18.0f} {row['cuppe_replay_msg_s']:>22.0f}")
+           "own_reader_msg_s": statistics.median(own), "cuppe_replay_msg_s": statistics.median(bus)}
+    print(f"{'messages':>9s} {'runs':>4s} {'replay.messages':>16s} {'mcap reader (raw)':>18s} {'own reader (raw)':>17s} {'cuppe replay --rate 0':>22s}")
+    print(f"{n:>9d} {args.runs:>4d} {row['api_msg_s']:>16.0f} {row['raw_reader_msg_s']:>18.0f} {row['own_reader_msg_s']:>17.0f} {row['cuppe_replay_msg_s']:>22.0f}")
     write_results(args.out, {"results": [row]})
     return 0
 

@@ -33,6 +33,7 @@ from mcap.reader import make_reader
 from cuppe_runtime import codec
 from cuppe_runtime.bus import ATTACHMENT, key_matcher
 from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.mcap_reader import in_log_order
 from planners.errors import PlannerError
 from planners.maps import GridMap, load_map
 
@@ -158,8 +159,7 @@ def _messages(path: str, keys: str | Sequence[str]) -> Iterator[tuple[str, int, 
     publisher: dict[int, bytes | None] = {}
     with open_log(path) as f:
         try:
-            reader = make_reader(f)
-            for schema, channel, msg in reader.iter_messages(log_time_order=True):
+            for schema, channel, log_time, sequence, data in in_log_order(f):
                 ok = wanted.get(channel.id)
                 if ok is None:
                     ok = wanted[channel.id] = match(channel.topic)
@@ -172,13 +172,13 @@ def _messages(path: str, keys: str | Sequence[str]) -> Iterator[tuple[str, int, 
                     decoders[channel.id] = (codec.message_class(schema.name) or _classes_from_file(schema.name, schema.data)) if protobuf else None
                 cls = decoders[channel.id]
                 pid = publisher[channel.id]
-                ident = (pid, msg.sequence) if pid is not None else None
+                ident = (pid, sequence) if pid is not None else None
                 if cls is None:
-                    yield channel.topic, msg.log_time, msg.data, ident
+                    yield channel.topic, log_time, data, ident
                     continue
                 m = cls()
-                m.ParseFromString(msg.data)
-                yield channel.topic, msg.log_time, m, ident
+                m.ParseFromString(data)
+                yield channel.topic, log_time, m, ident
         except READ_ERRORS as exc:
             raise unreadable(path, exc) from None
 
@@ -212,15 +212,15 @@ def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
     pack = ATTACHMENT.pack
     with open_log(path) as f:
         try:
-            for schema, channel, msg in make_reader(f).iter_messages(log_time_order=True):
+            for schema, channel, log_time, sequence, data in in_log_order(f):
                 if channel.id not in how:
                     pub = channel.metadata.get("publisher_id")
                     how[channel.id] = (_zenoh_encoding(schema, channel), bytes.fromhex(pub) if pub else None) if match(channel.topic) else None
                 h = how[channel.id]
                 if h is None:
                     continue
-                att = pack(h[1], msg.sequence, msg.log_time) if h[1] is not None else None
-                yield Recorded(channel.topic, h[0], att, msg.log_time, bytes(msg.data))
+                att = pack(h[1], sequence, log_time) if h[1] is not None else None
+                yield Recorded(channel.topic, h[0], att, log_time, bytes(data))
         except READ_ERRORS as exc:
             raise unreadable(path, exc) from None
 

@@ -246,7 +246,8 @@ ATTACHMENT_DATA = len(b"image/x-portable-graymap")
     [
         (attachments, "attachment data", 2**40, "EndOfFile"),  # was a MemoryError: read(2**40) allocates first
         (attachments, "attachment data", 2**64 - 1, "EndOfFile"),  # was an OverflowError, from the file
-        (lambda p: list(messages(p)), "message", 2**64 - 1, "OverflowError"),  # was one from mcap's BytesIO
+        # was an OverflowError from mcap's BytesIO; the project's reader of chunks names the chunk
+        (lambda p: list(messages(p)), "message", 2**64 - 1, "McapError: a record in the chunk at"),
     ],
 )
 def test_a_huge_length_is_a_log_error(
