@@ -15,9 +15,15 @@ Algorithm:
    edge from below it reaches above it; two soft edges between the same cells are two edges, so
    never a bridge). Each bridge's lower cell roots a *block*: the cells reached from it without
    crossing another bridge downwards. The start cell roots the top block.
-2. ``block_tour(block, here)``: the nearest-entry order over the block's cells from ``here``;
-   each cell's path is cut at the points nearest to the doors of the blocks hanging off it (in
-   order along the path), and each of those blocks' tours, recursively, goes in at its cut.
+2. The tour of a block, from where it is entered: the top block in nearest-entry order; a block of
+   one cell by the path with the least way there and back; a wing (a block of several cells) by
+   the cheapest of three orders there and back (see :func:`spliced_tour`). Each cell's path is cut
+   at the points nearest to the doors of the blocks hanging off it (in order along the path), and
+   each of those blocks' tours goes in at its cut, depth first, to any depth.
+
+The pipeline gives every dead end (a block of one cell, whatever hangs off it) a closed path from
+its door as well, so that a room, the passage to it, or a corridor with rooms along it is left
+where it was entered. On the bundled map the transit fell from 1,566 m to 610 m.
 
 The result is a list of :class:`Visit` s: a cell, its path's variant, and the piece of that path
 driven on this visit. A cell with no pocket is one visit with its whole path.
