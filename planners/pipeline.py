@@ -89,7 +89,8 @@ class Plan:
     transit_routes: tuple[Route, ...]
     """Per visit, the route to its start from the previous visit's end (the first from the start)."""
     order_name: str
-    """Which order is the default: ``nearest entry`` or, where it is shorter, ``seed DFS``."""
+    """Which order is the default: ``nearest entry, pockets spliced`` (:mod:`planners.tour`) or,
+    where it is shorter, ``seed DFS``."""
     cups_reachable: npt.NDArray[np.bool_]
     cup_approach_m: npt.NDArray[np.float64]
     """Per cup, a point of the reachable space within the pickup radius that sees it (nan: none)."""
