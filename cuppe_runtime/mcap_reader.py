@@ -23,15 +23,12 @@ import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from cuppe_runtime.mcap_writer import _CHUNK, _CHUNK_HEAD, _MESSAGE, _RECORD, _U32, _U64
+
 __all__ = ["in_log_order"]
 
-_MESSAGE = 5
-_CHUNK = 6
-_RECORD = struct.Struct("<BQ")
-_CHUNK_HEAD = struct.Struct("<QQQI")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")
-_U32 = struct.Struct("<I")
-_U64 = struct.Struct("<Q")
+"""A message's fields before its payload: channel, sequence, log time, publish time."""
 _MAX_CHUNK = 1 << 31
 """The largest uncompressed chunk read (a corrupted size field must not allocate gigabytes)."""
 

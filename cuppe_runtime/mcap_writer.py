@@ -38,6 +38,8 @@ _RECORD = struct.Struct("<BQ")
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 """Opcode, content length, channel id, sequence, log time, publish time: the payload follows."""
 _MESSAGE_FIXED = 2 + 4 + 8 + 8
+_CHUNK_HEAD = struct.Struct("<QQQI")
+"""A chunk's first fields: message start and end time, uncompressed size, uncompressed CRC."""
 _ENTRY = struct.Struct("<QQ")
 _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 _COMPRESSION = "zstd"
@@ -155,7 +157,7 @@ class McapWriter:
             self._start = start if self._start is None else min(self._start, start)
             self._end = max(self._end, end)
         compressed = self._zstd.compress(records)
-        chunk = _record(_CHUNK, struct.pack("<QQQI", start, end, len(records), zlib.crc32(records)) + _str(_COMPRESSION) + _U64.pack(len(compressed)) + compressed)
+        chunk = _record(_CHUNK, _CHUNK_HEAD.pack(start, end, len(records), zlib.crc32(records)) + _str(_COMPRESSION) + _U64.pack(len(compressed)) + compressed)
         chunk_offset = self._pos
         self._out(chunk)
         offsets = bytearray()

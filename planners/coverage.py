@@ -392,16 +392,21 @@ def _closed(points: Points) -> Points:
     return path
 
 
+def nearest_on_polyline(points: Points, target: Points) -> tuple[int, float, Points]:
+    """Where the polyline ``points`` (two points or more) comes nearest to ``target``: the index
+    of the segment (the first of equally near ones), how far along it (0 to 1), and the point."""
+    a, ab = points[:-1], np.diff(points, axis=0)
+    den = np.maximum((ab * ab).sum(axis=1), 1e-24)
+    t = np.clip(((target - a) * ab).sum(axis=1) / den, 0.0, 1.0)
+    foot = a + ab * t[:, None]
+    j = int(np.argmin(np.hypot(*(foot - target).T)))
+    return j, float(t[j]), foot[j]
+
+
 def _rotate(loop: Points, point: Points) -> Points:
     """A closed path started (and ended) at its point nearest to ``point``."""
-    a, b = loop[:-1], loop[1:]
-    ab = b - a
-    den = np.maximum((ab * ab).sum(axis=1), 1e-24)
-    t = np.clip(((point - a) * ab).sum(axis=1) / den, 0.0, 1.0)
-    foot = a + ab * t[:, None]
-    j = int(np.argmin(np.hypot(*(foot - point).T)))
-    split = foot[j][None, :]
-    return clean_path(np.concatenate([split, loop[j + 1 :], loop[1 : j + 1], split]))
+    j, _, split = nearest_on_polyline(loop, point)
+    return clean_path(np.concatenate([split[None, :], loop[j + 1 :], loop[1 : j + 1], split[None, :]]))
 
 
 def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:

@@ -38,6 +38,7 @@ from typing import Iterator, Mapping, Sequence
 import numpy as np
 
 from planners.cells import Decomposition, Edge
+from planners.coverage import nearest_on_polyline
 from planners.roadmap import RoadMap
 
 __all__ = ["Visit", "Pockets", "spliced_tour", "cut_at"]
@@ -136,14 +137,9 @@ def cut_at(points: Sequence[XY], target: XY) -> tuple[int, float, XY]:
     if len(points) < 2:
         return 0, 0.0, (float(points[0][0]), float(points[0][1]))
     pts = np.asarray(points, dtype=np.float64)
-    a, ab = pts[:-1], np.diff(pts, axis=0)
-    den = (ab * ab).sum(axis=1)
-    t = np.clip(((np.asarray(target) - a) * ab).sum(axis=1) / np.where(den > 0, den, 1.0), 0.0, 1.0)
-    foot = a + ab * t[:, None]
-    d = np.hypot(*(foot - target).T)
-    i = int(np.argmax(d <= d.min() + 1e-12))
-    seg = np.sqrt(den)
-    return i, float(seg[:i].sum() + t[i] * seg[i]), (float(foot[i, 0]), float(foot[i, 1]))
+    i, t, foot = nearest_on_polyline(pts, np.asarray(target, dtype=np.float64))
+    seg = np.hypot(*np.diff(pts[: i + 2], axis=0).T)
+    return i, float(seg[:i].sum() + t * seg[i]), (float(foot[0]), float(foot[1]))
 
 
 def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
