@@ -37,7 +37,8 @@ import shapely
 
 from planners.errors import ParameterError, nonnegative_number, positive_number
 
-__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sweep_direction", "path_length", "clean_path"]
+__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sweep_direction", "path_length", "clean_path",
+           "nearest_on_polyline", "nearest_on_points"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -152,16 +153,17 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     return np.concatenate(out)
 
 
-def _is_rectangle(v: Points) -> bool:
+def _is_rectangle(v: Points | Sequence[XY]) -> bool:
     if len(v) != 4:
         return False
-    e = v[[1, 2, 3, 0]] - v
-    ln = np.hypot(e[:, 0], e[:, 1])
-    dots = np.abs((e * e[[1, 2, 3, 0]]).sum(axis=1))
-    return bool(np.all(ln > 1e-9) and np.all(dots <= 1e-9 * ln * ln[[1, 2, 3, 0]]))
+    p = [(float(x), float(y)) for x, y in v]
+    e = [(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
+    ln = [math.hypot(x, y) for x, y in e]
+    return all(ln[i] > 1e-9 and abs(e[i][0] * e[(i + 1) % 4][0] + e[i][1] * e[(i + 1) % 4][1]) <= 1e-9 * ln[i] * ln[(i + 1) % 4]
+               for i in range(4))
 
 
-def _direction_costs(v: Points, spacing_m: float, rectangle: bool | None = None) -> tuple[Points, Points, Points]:
+def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Points]:
     """Per edge of a convex ring taken as the sweep lines' direction: the mean length of the two
     open paths (line 0 run forward or back: their joins take turns on the two sides), the number
     of lines, and the shorter of the first and the last line (inf, 0, 0 for an edge parallel to
@@ -175,13 +177,6 @@ def _direction_costs(v: Points, spacing_m: float, rectangle: bool | None = None)
     e = np.roll(v, -1, axis=0) - v
     ln = np.hypot(e[:, 0], e[:, 1])
     lengths, lines, ends = np.full(n, np.inf), np.zeros(n, np.int64), np.zeros(n)
-    if _is_rectangle(v) if rectangle is None else rectangle:
-        # A rectangle (all but a few cells of a building): lines along side a across side b.
-        for i in (0, 1):
-            a, b = float(ln[i]), float(ln[i + 1])
-            k = len(_even_lines(b, spacing_m))
-            lengths[i], lines[i], ends[i] = k * a + b, k, a
-        return lengths, lines, ends
     arc_e = np.concatenate([[0.0], np.cumsum(np.concatenate([ln, ln]))])  # arc along the ring, twice round
     # Parallel edges (a rectangle's opposite sides) give the same lines from the other side: one each.
     ang = np.round(np.mod(np.arctan2(e[:, 1], e[:, 0]), np.pi), 9)
@@ -271,26 +266,6 @@ class _Sweep:
         # Whether any vertex lies strictly between two lines (never, with a line through each
         # vertex, but for rounding): if none, the paths are built from the lines' ends alone.
         self.straight = all(not (cut[:-1] < hi[1:]).any() for _, cut, hi in self._chains.values())
-        self.clean = True
-
-    @classmethod
-    def rectangle(cls, v: Points, spacing_m: float, base: int) -> "_Sweep":
-        """The same as ``_Sweep(v, spacing_m, base)`` for a rectangle, without walking its sides."""
-        self = cls.__new__(cls)
-        a, b = v[base], v[(base + 1) % 4]
-        u = b - a
-        u = u / np.hypot(u[0], u[1])
-        nrm = np.array([-u[1], u[0]])
-        width = float((v[(base + 2) % 4] - b) @ nrm)
-        offsets = _even_lines(width, spacing_m)
-        self.spacing, self.base, self.u, self.lines = spacing_m, base, u, len(offsets)
-        self.lo = a + offsets[:, None] * nrm
-        self.hi = b + offsets[:, None] * nrm
-        none = np.zeros(len(offsets), np.int64)
-        self._chains = {True: (v[:0], none, none), False: (v[:0], none, none)}
-        self.straight = True
-        self.clean = False  # no line of no length, no two joins in a row: nothing to clean
-        return self
 
     def between(self, plus_side: bool, a: int, b: int) -> Points:
         """The vertices of one side strictly between lines ``a`` and ``b = a +- 1``, from a to b."""
@@ -308,7 +283,7 @@ class _Sweep:
             if not first_forward:
                 fwd = ~fwd
             ends = np.where(fwd[:, None, None], np.stack([self.lo, self.hi], axis=1), np.stack([self.hi, self.lo], axis=1))
-            return clean_path(ends.reshape(-1, 2)) if self.clean else ends.reshape(-1, 2)
+            return clean_path(ends.reshape(-1, 2))
         out: list[Points] = []
         fwd = first_forward
         for j in range(self.lines):
@@ -411,21 +386,122 @@ def _rotate(loop: Points, point: Points) -> Points:
 
 def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     """Of the sweep's loops (a corridor on either side, from either end), the one with the least
-    length plus way from the door and back, started at its point nearest to the door."""
-    d = shapely.LineString(door)
+    length plus way from the door's middle and back, started at its point nearest to there."""
+    mid = np.array([(door[0][0] + door[1][0]) / 2, (door[0][1] + door[1][1]) / 2])
     # With an even number of lines, the loop from the far side is the same loop run backwards.
     sides = [(side, rev) for side in (False, True) for rev in ((False, True) if sweep.lines % 2 else (False,))]
     loops = [sweep.loop(side, rev, clean=False) for side, rev in sides]
     if len(loops[0]) < 2 or sweep.lines < 2:
         return sweep.loop(*sides[0])
-    geoms = shapely.linestrings(loops)
-    cost = [path_length(lp) + 2.0 * g for lp, g in zip(loops, shapely.distance(d, geoms).tolist())]
+    near = [nearest_on_polyline(lp, mid) for lp in loops]
+    cost = [path_length(lp) + 2.0 * float(np.hypot(*(q - mid))) for lp, (_, _, q) in zip(loops, near)]
     best = int(np.argmin(np.round(cost, 9)))  # equal loops: the first, whatever the rounding of their sums
-    near = shapely.get_coordinates(shapely.shortest_line(d, geoms[best]))[1]
-    loop = loops[best]
-    if not np.array_equal(loop[0], loop[-1]):
-        loop = _closed(loop)
-    return _rotate(loop, near)  # which cleans it
+    loop, (j, _, q) = loops[best], near[best]
+    return _closed(np.concatenate([q[None, :], loop[j + 1 :], loop[1 : j + 1], q[None, :]]))
+
+
+def nearest_on_points(pts: Sequence[XY], px: float, py: float) -> tuple[int, float, XY, float]:
+    """:func:`nearest_on_polyline` in plain floats, for short polylines of tuples: the segment,
+    how far along it (0 to 1), the point and its distance from ``(px, py)``."""
+    best, out = math.inf, (0, 0.0, (float(pts[0][0]), float(pts[0][1])))
+    for j in range(len(pts) - 1):
+        (ax, ay), (bx, by) = pts[j], pts[j + 1]
+        dx, dy = bx - ax, by - ay
+        t = ((px - ax) * dx + (py - ay) * dy) / max(dx * dx + dy * dy, 1e-24)
+        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+        fx, fy = ax + dx * t, ay + dy * t
+        d = math.hypot(fx - px, fy - py)
+        if d < best:
+            best, out = d, (j, t, (fx, fy))
+    return out[0], out[1], out[2], best
+
+
+def _length_xy(pts: list[XY]) -> float:
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:]))
+
+
+def _clean_xy(pts: list[XY], tol: float = 1e-9) -> list[XY]:
+    """:func:`clean_path` in plain floats."""
+    p = [pts[0]] + [b for a, b in zip(pts, pts[1:]) if math.hypot(b[0] - a[0], b[1] - a[1]) > tol]
+    out = [p[0]]
+    for a, b, c in zip(p, p[1:], p[2:]):
+        abx, aby, bcx, bcy = b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1]
+        scale = math.hypot(abx, aby) * math.hypot(bcx, bcy)
+        if not (abs(abx * bcy - aby * bcx) <= tol * max(scale, tol) and abx * bcx + aby * bcy > 0):
+            out.append(b)
+    if len(p) > 1:
+        out.append(p[-1])
+    return out
+
+
+def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int) -> CellCoverage:
+    """:func:`cell_coverage` of a rectangle (all but a few cells of a building) in plain floats:
+    the same lines, paths and loops as :class:`_Sweep` builds, without a numpy call per handful
+    of points (a few times faster: every cell of a building is one)."""
+    p = [(float(x), float(y)) for x, y in v]
+    ln = [math.hypot(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
+    # Lines along side i across side i + 1, for i = 0, 1 (the other two give the same lines).
+    count = [int(math.ceil(ln[i + 1] / spacing - 1e-9)) + 1 for i in (0, 1)]
+    cost = [count[i] * ln[i] + ln[i + 1] + turn_cost_m * (count[i] - 1) for i in (0, 1)]
+    base = 0 if cost[0] <= cost[1] else 1
+    # A loop costs about the open path, plus its first or last line again when the number of
+    # lines is odd (see _Sweep.loop).
+    odd = [cost[i] + (ln[i] if count[i] % 2 else 0.0) for i in (0, 1)]
+    loop_base = 0 if odd[0] <= odd[1] else 1
+
+    def lines(i: int) -> tuple[list[XY], list[XY], XY]:
+        (ax, ay), (bx, by), (cx, cy) = p[i], p[i + 1], p[(i + 2) % 4]
+        ux, uy = (bx - ax) / ln[i], (by - ay) / ln[i]
+        nx, ny = -uy, ux
+        width = (cx - bx) * nx + (cy - by) * ny
+        n = int(math.ceil(width / spacing - 1e-9)) + 1
+        step = width / (n - 1) if n > 1 else 0.0
+        offsets = [j * step for j in range(n - 1)] + [width if n > 1 else 0.0]
+        return [(ax + o * nx, ay + o * ny) for o in offsets], [(bx + o * nx, by + o * ny) for o in offsets], (ux, uy)
+
+    lo, hi, u = lines(base)
+    p0: list[XY] = []
+    for j, (a, b) in enumerate(zip(lo, hi)):
+        p0 += (a, b) if j % 2 == 0 else (b, a)
+    p1 = [x for j in range(len(lo)) for x in ((hi[j], lo[j]) if j % 2 == 0 else (lo[j], hi[j]))]
+    length = _length_xy(p0)
+    loops: list[list[XY]] = []
+    loop_u = u
+    if doors:
+        if loop_base != base:
+            lo, hi, loop_u = lines(loop_base)
+        loops = [_rectangle_loop(lo, hi, spacing, door) for door in doors]
+    lengths = {0: length, 1: length}
+    lengths.update({4 + k: _length_xy(lp) for k, lp in enumerate(loops)})
+    return CellCoverage(cell, np.array(p0), np.array(p1), len(p0) // 2, u, tuple(np.array(lp) for lp in loops),
+                        len(lo), loop_u, lengths)
+
+
+def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, XY]) -> list[XY]:
+    """:func:`_door_loop` over the lines from ``lo`` to ``hi`` of a rectangle."""
+    n = len(lo)
+    if n < 2:
+        return [lo[0], hi[0], lo[0]]
+    mx, my = (door[0][0] + door[1][0]) / 2, (door[0][1] + door[1][1]) / 2
+    best: tuple[float, list[XY], int, XY] | None = None
+    for plus_side in (False, True):
+        near, far = (hi, lo) if plus_side else (lo, hi)
+        dx, dy = far[0][0] - near[0][0], far[0][1] - near[0][1]
+        d = math.hypot(dx, dy)
+        f = min(spacing / 2, d) / (d if d > 1e-12 else 1.0)
+        short = [(x + dx * f, y + dy * f) for x, y in near]
+        for rev in (False, True) if n % 2 else (False,):
+            pts = near + far + short
+            raw = [pts[k] for k in _Sweep._loop_order(n, list(range(n))[::-1] if rev else list(range(n)))]
+            j, _, q, dist = nearest_on_points(raw, mx, my)
+            cost = round(_length_xy(raw) + 2.0 * dist, 9)
+            if best is None or cost < best[0]:
+                best = (cost, raw, j, q)
+    assert best is not None
+    _, raw, j, q = best
+    out = _clean_xy([q, *raw[j + 1 :], *raw[1 : j + 1], q])
+    out[-1] = q  # closed exactly, whatever the cleaning dropped at its end
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -516,25 +592,29 @@ def cell_coverage(
     positive_number("spacing_m", spacing_m)
     if turn_cost_m is not None:
         nonnegative_number("turn_cost_m", turn_cost_m)
+    if turn_cost_m is not None and _is_rectangle(ring):
+        return _rectangle_coverage(ring, float(spacing_m), float(turn_cost_m), doors, cell)
     v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
-    rect = _is_rectangle(v)
-    if not rect:
+    if not _is_rectangle(v):
         v = _corners(v)
     if len(v) < 3:
         pts = clean_path(v)
         return CellCoverage(cell, pts, pts, 1, (1.0, 0.0), tuple(np.concatenate([pts, pts[::-1][1:]]) for _ in doors), 1)
-    spacing = float(spacing_m)
+    return _polygon_coverage(v, float(spacing_m), turn_cost_m, doors, cell)
+
+
+def _polygon_coverage(v: Points, spacing: float, turn_cost_m: float | None, doors: Sequence[tuple[XY, XY]], cell: int) -> CellCoverage:
+    """:func:`cell_coverage` of any convex ring of three corners or more."""
     if turn_cost_m is None:
         sweep = loop_sweep = _Sweep(v, spacing)
     else:
-        make = _Sweep.rectangle if rect else _Sweep
-        length, lines, ends = _direction_costs(v, spacing, rect)
+        length, lines, ends = _direction_costs(v, spacing)
         turns = turn_cost_m * (lines - 1)
-        sweep = make(v, spacing, int(np.argmin(length + turns)))
+        sweep = _Sweep(v, spacing, int(np.argmin(length + turns)))
         # A loop costs about the open path, plus its first or last line again when the number of
         # lines is odd (see _Sweep.loop).
         k = int(np.argmin(length + turns + np.where(lines % 2 == 1, ends, 0.0))) if doors else -1
-        loop_sweep = sweep if k < 0 or k == sweep.base else make(v, spacing, k)
+        loop_sweep = sweep if k < 0 or k == sweep.base else _Sweep(v, spacing, k)
     loops = tuple(_door_loop(loop_sweep, door) for door in doors)
     u, lu = sweep.u, loop_sweep.u
     p0 = sweep.boustrophedon(True)

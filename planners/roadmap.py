@@ -19,7 +19,7 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Container, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -177,12 +177,14 @@ class RoadMap:
         goal_cost: Callable[[int], float | None],
         target: XY | None,
         bound: float = math.inf,
+        within: Container[int] | None = None,
     ) -> tuple[float, int, dict[int, int]]:
         """A* (``target`` given) or Dijkstra over soft-edge points from ``start``.
 
         ``goal_cost(k)`` is the cost from point ``k`` to the goal, or None where the goal is not
-        next to ``k``. Returns the best total, the last point before the goal (-1: none cheaper
-        than ``bound``) and the parents.
+        next to ``k``. ``within``: the cells the search may pass (besides the start cells; default
+        all). Returns the best total, the last point before the goal (-1: none cheaper than
+        ``bound``) and the parents.
         """
         xs, ys, node_edge, cell_nodes, edge_cells = self._x, self._y, self._edge, self._cell_nodes, self._edge_cells
         tx, ty = target if target is not None else (0.0, 0.0)
@@ -195,6 +197,11 @@ class RoadMap:
         # again. A corridor with a hundred doors is then relaxed once, not once per door.
         via: dict[int, int] = {}
         heap: list[tuple[float, float, int]] = []
+        # The goal is checked where a point is reached, not where it is taken from the heap: the
+        # best total is known early, and no point reached at that cost or more is pushed at all.
+        # Each point's cost to the goal is found once (None where the goal is not next to it).
+        gcache: dict[int, float | None] = {}
+        best, best_k = bound, -1
         sx, sy = start
         for c in start_cells:
             for k in cell_nodes[c]:
@@ -204,11 +211,14 @@ class RoadMap:
                     parent[k] = -1
                     via[k] = c
                     heap.append((dk + (math.hypot(xs[k] - tx, ys[k] - ty) if astar else 0.0), dk, k))
+                    gc = gcache[k] = goal_cost(k)
+                    if gc is not None and dk + gc < best:
+                        best, best_k = dk + gc, k
         starts = set(start_cells)
         heapq.heapify(heap)
         done: set[int] = set()
-        best, best_k = bound, -1
         pop, push, hypot = heapq.heappop, heapq.heappush, math.hypot
+        missing = -1.0
         while heap:
             f, gk, k = pop(heap)
             if f >= best:
@@ -216,22 +226,24 @@ class RoadMap:
             if k in done:
                 continue
             done.add(k)
-            gc = goal_cost(k)
-            if gc is not None and gk + gc < best:
-                best, best_k = gk + gc, k
             kx, ky, ke, came = xs[k], ys[k], node_edge[k], via[k]
             for c in edge_cells[ke]:
-                if c == came or (parent[k] == -1 and c in starts):
+                if c == came or (parent[k] == -1 and c in starts) or (within is not None and c not in within and c not in starts):
                     continue
                 for j in cell_nodes[c]:
                     if node_edge[j] == ke or j in done:
                         continue
                     dj = gk + hypot(xs[j] - kx, ys[j] - ky)
-                    if dj < g.get(j, math.inf):
+                    if dj < best and dj < g.get(j, math.inf):
                         g[j] = dj
                         parent[j] = k
                         via[j] = c
                         push(heap, (dj + (hypot(xs[j] - tx, ys[j] - ty) if astar else 0.0), dj, j))
+                        gc = gcache.get(j, missing)
+                        if gc == missing:
+                            gc = gcache[j] = goal_cost(j)
+                        if gc is not None and dj + gc < best:
+                            best, best_k = dj + gc, j
         return best, best_k, parent
 
     def route(self, a: XY, b: XY) -> Route:
@@ -329,6 +341,7 @@ class RoadMap:
         exits: Mapping[int, Sequence[XY]],
         *,
         pocket_cells: int = 8,
+        within: Container[int] | None = None,
     ) -> list[tuple[int, int]]:
         """Nearest-entry-first order over the cells of ``entries``, as ``(cell, variant)`` pairs,
         that leaves no pocket behind.
@@ -344,6 +357,10 @@ class RoadMap:
         left, the largest of them waits until the others are done. On the bundled map this cuts the
         transit by 28 % (4,086 m to 2,960 m) against plain nearest-entry-first, whose long jumps
         back to forgotten rooms were half of it.
+
+        ``within``: the cells the searches may pass through besides the one they start in (default:
+        all). The cells of a block between bridges, say: a shortest way between two of them never
+        leaves it, and the rooms hanging off it need not be searched.
         """
         if pocket_cells < 0:
             raise ParameterError("pocket_cells", pocket_cells, "0 or more")
@@ -378,7 +395,7 @@ class RoadMap:
                 # Nothing else is left: the largest pocket goes last, and nobody comes back from it.
                 groups.remove(max(groups, key=len))
             pool = set().union(*groups)
-            c, v, _ = self.nearest_entry(here, cells_here, pool or todo, ent)
+            c, v, _ = self.nearest_entry(here, cells_here, pool or todo, ent, within=within)
             out.append((c, v))
             todo.discard(c)
             ex = exits[c][v]
@@ -386,9 +403,11 @@ class RoadMap:
         return out
 
     def nearest_entry(
-        self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]]
+        self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]],
+        *, within: Container[int] | None = None,
     ) -> tuple[int, int, float]:
-        """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost)."""
+        """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost),
+        searching ``within`` those cells (default: all; see :meth:`greedy_order`)."""
 
         def nearest(c: int, x: float, y: float) -> tuple[float, int]:
             best_d, best_v = math.inf, -1
@@ -418,7 +437,7 @@ class RoadMap:
             via[k] = (out[1], out[2])
             return out[0]
 
-        cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0])
+        cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0], within=within)
         if k >= 0 and cost < found[0]:
             found = (cost, *via[k])
         if found[1] < 0:

@@ -35,10 +35,8 @@ import math
 from dataclasses import dataclass
 from typing import Iterator, Mapping, Sequence
 
-import numpy as np
-
 from planners.cells import Decomposition, Edge
-from planners.coverage import nearest_on_polyline
+from planners.coverage import nearest_on_points
 from planners.roadmap import RoadMap
 
 __all__ = ["Visit", "Pockets", "spliced_tour", "cut_at"]
@@ -136,10 +134,9 @@ def cut_at(points: Sequence[XY], target: XY) -> tuple[int, float, XY]:
     along the polyline, the point). The first of equally near points."""
     if len(points) < 2:
         return 0, 0.0, (float(points[0][0]), float(points[0][1]))
-    pts = np.asarray(points, dtype=np.float64)
-    i, t, foot = nearest_on_polyline(pts, np.asarray(target, dtype=np.float64))
-    seg = np.hypot(*np.diff(pts[: i + 2], axis=0).T)
-    return i, float(seg[:i].sum() + t * seg[i]), (float(foot[0]), float(foot[1]))
+    i, t, foot, _ = nearest_on_points(points, float(target[0]), float(target[1]))
+    along = sum(math.dist(points[k], points[k + 1]) for k in range(i))
+    return i, along + t * math.dist(points[i], points[i + 1]), foot
 
 
 def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
@@ -183,7 +180,9 @@ def spliced_tour(
     out: list[Visit] = []
 
     def greedy(here: XY, cells: Sequence[int]) -> Order:
-        return rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells})
+        # A block is bounded by bridges: the shortest way between two of its cells stays inside.
+        return rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells},
+                               within=set(pockets.members[pockets.block_of[cells[0]]]))
 
     def transit(here: XY, order: Order, inner: Inner, back: XY) -> float:
         total, at = 0.0, here

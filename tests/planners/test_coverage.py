@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from planners.coverage import _corners, _Sweep, _direction_costs, boustrophedon, cell_coverage, clean_path, path_length
+from planners.coverage import _corners, _polygon_coverage, _rectangle_coverage, _Sweep, _direction_costs, boustrophedon, cell_coverage, clean_path, path_length
 from planners.errors import ParameterError
 
 RECT_4x1 = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (0.0, 1.0)]
@@ -294,17 +294,25 @@ def test_property_loops_sweep_every_point_of_a_rectangle(w: float, h: float, ang
     assert unswept(ring, loop, spacing) <= 1e-6 * w * h
 
 
-@settings(max_examples=60)
-@given(st.floats(0.05, 8.0), st.floats(0.05, 8.0), st.floats(0, 2 * math.pi), st.floats(0.1, 2.0), st.integers(0, 3))
-def test_property_the_rectangle_shortcut_builds_the_same_sweep(w: float, h: float, angle: float, spacing: float, base: int) -> None:
+@settings(max_examples=80)
+@given(st.floats(0.05, 8.0), st.floats(0.05, 8.0), st.floats(0, 2 * math.pi), st.floats(0.1, 2.0), st.floats(0.0, 2.0),
+       st.integers(0, 3), st.floats(0.0, 1.0))
+def test_property_the_rectangle_shortcut_builds_the_same_paths(w: float, h: float, angle: float, spacing: float, turn: float,
+                                                               side: int, at: float) -> None:
+    # The plain-float shortcut for rectangles gives what the general sweep gives, loops included.
     c, s = math.cos(angle), math.sin(angle)
     v = np.array([(x * c - y * s, x * s + y * c) for x, y in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]])
-    full, fast = _Sweep(v, spacing, base), _Sweep.rectangle(v, spacing, base)
-    assert fast.lines == full.lines and fast.base == full.base
-    np.testing.assert_allclose(fast.lo, full.lo, atol=1e-9)
-    np.testing.assert_allclose(fast.hi, full.hi, atol=1e-9)
-    for first in (True, False):
-        np.testing.assert_allclose(fast.boustrophedon(first), full.boustrophedon(first), atol=1e-9)
-    for side in (False, True):
-        for rev in (False, True):
-            np.testing.assert_allclose(fast.loop(side, rev), full.loop(side, rev), atol=1e-9)
+    a, b = v[side], v[(side + 1) % 4]
+    door = (tuple(a + (b - a) * at * 0.5), tuple(a + (b - a) * (0.5 + at * 0.5)))
+    # Where both directions cost the same (a square, say) either is right, and rounding picks one.
+    length, lines, ends = _direction_costs(v, spacing)
+    for cost in (length + turn * (lines - 1), length + turn * (lines - 1) + np.where(lines % 2 == 1, ends, 0.0)):
+        assume(abs(np.diff(np.sort(cost)[:2])[0]) > 1e-6)
+    fast = _rectangle_coverage(v, spacing, turn, [door], 7)
+    full = _polygon_coverage(v, spacing, turn, [door], 7)
+    assert (fast.cell, fast.lines, fast.loop_lines, fast.variants) == (full.cell, full.lines, full.loop_lines, full.variants)
+    np.testing.assert_allclose(fast.direction, full.direction, atol=1e-12)
+    np.testing.assert_allclose(fast.loop_direction, full.loop_direction, atol=1e-12)
+    for variant in range(5):
+        np.testing.assert_allclose(fast.path(variant).points, full.path(variant).points, atol=1e-9)
+        assert fast.length_m(variant) == pytest.approx(full.length_m(variant), abs=1e-9)

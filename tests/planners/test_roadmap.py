@@ -204,8 +204,11 @@ class TestGreedyOrder:
         # path), so nothing walks back along a corridor or from a room's far side.
         assert p.order == ((2, 2), (3, 1), (4, 4), (5, 4), (1, 4), (0, 4))
         assert [v.cell for v in p.visits] == [2, 3, 4, 5, 4, 3, 2, 1, 0, 1, 2]
-        assert p.transit_m == pytest.approx(3.851, abs=0.001)
-        assert p.coverage_length_m + p.transit_m == pytest.approx(114.451, abs=0.001)  # 122.263 by the order above
+        # Each closed path starts at the middle of its door, where the path it hangs off is cut:
+        # the only transit left is to A's start, into B, and from A's sweep back to R's door.
+        assert [round(r.length_m, 3) for r in p.transit_routes] == [0.851, 0.6, 0, 0, 0, 0, 1.6, 0, 0, 0, 0]
+        assert p.transit_m == pytest.approx(3.051, abs=0.001)
+        assert p.coverage_length_m + p.transit_m == pytest.approx(113.651, abs=0.001)  # 122.263 by the order above
 
     def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
         with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):
