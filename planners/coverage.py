@@ -478,7 +478,12 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
 
 
 def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, XY]) -> list[XY]:
-    """:func:`_door_loop` over the lines from ``lo`` to ``hi`` of a rectangle."""
+    """:func:`_door_loop` over the lines from ``lo`` to ``hi`` of a rectangle.
+
+    In a rectangle every line is as long, so all the loops are (the corridor is the side's length,
+    the line run twice is as long from either end): the one nearest to the door wins, the first of
+    those on the door itself at once.
+    """
     n = len(lo)
     if n < 2:
         return [lo[0], hi[0], lo[0]]
@@ -490,13 +495,17 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
         d = math.hypot(dx, dy)
         f = min(spacing / 2, d) / (d if d > 1e-12 else 1.0)
         short = [(x + dx * f, y + dy * f) for x, y in near]
+        pts = near + far + short
         for rev in (False, True) if n % 2 else (False,):
-            pts = near + far + short
             raw = [pts[k] for k in _Sweep._loop_order(n, list(range(n))[::-1] if rev else list(range(n)))]
             j, _, q, dist = nearest_on_points(raw, mx, my)
-            cost = round(_length_xy(raw) + 2.0 * dist, 9)
-            if best is None or cost < best[0]:
-                best = (cost, raw, j, q)
+            dist = round(dist, 9)
+            if best is None or dist < best[0]:
+                best = (dist, raw, j, q)
+            if dist == 0.0:
+                break
+        if best is not None and best[0] == 0.0:
+            break
     assert best is not None
     _, raw, j, q = best
     out = _clean_xy([q, *raw[j + 1 :], *raw[1 : j + 1], q])

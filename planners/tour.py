@@ -35,8 +35,10 @@ import math
 from dataclasses import dataclass
 from typing import Iterator, Mapping, Sequence
 
+import numpy as np
+
 from planners.cells import Decomposition, Edge
-from planners.coverage import nearest_on_points
+from planners.coverage import nearest_on_points, nearest_on_polyline
 from planners.roadmap import RoadMap
 
 __all__ = ["Visit", "Pockets", "spliced_tour", "cut_at"]
@@ -134,9 +136,18 @@ def cut_at(points: Sequence[XY], target: XY) -> tuple[int, float, XY]:
     along the polyline, the point). The first of equally near points."""
     if len(points) < 2:
         return 0, 0.0, (float(points[0][0]), float(points[0][1]))
-    i, t, foot, _ = nearest_on_points(points, float(target[0]), float(target[1]))
-    along = sum(math.dist(points[k], points[k + 1]) for k in range(i))
-    return i, along + t * math.dist(points[i], points[i + 1]), foot
+    if len(points) <= _SHORT:
+        i, t, foot, _ = nearest_on_points(points, float(target[0]), float(target[1]))
+        along = sum(math.dist(points[k], points[k + 1]) for k in range(i))
+        return i, along + t * math.dist(points[i], points[i + 1]), foot
+    pts = np.asarray(points, dtype=np.float64)
+    i, t, at = nearest_on_polyline(pts, np.asarray(target, dtype=np.float64))
+    seg = np.hypot(*np.diff(pts[: i + 2], axis=0).T)
+    return i, float(seg[:i].sum() + t * seg[i]), (float(at[0]), float(at[1]))
+
+
+_SHORT = 64
+"""Points up to which a polyline is searched in plain floats (a few numpy calls cost as much)."""
 
 
 def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
