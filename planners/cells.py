@@ -94,7 +94,12 @@ class Decomposition:
     """Faces before merging."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_tree", STRtree([c.shape() for c in self.cells]))
+        # Every cell's polygon built in one call (a Polygon apiece costs a tenth of a second on a
+        # whole building).
+        sizes = [len(c.polygon) for c in self.cells]
+        coords = np.asarray([p for c in self.cells for p in c.polygon], dtype=np.float64).reshape(-1, 2)
+        shapes = shapely.polygons(shapely.linearrings(coords, indices=np.repeat(np.arange(len(sizes)), sizes))) if sizes else []
+        object.__setattr__(self, "_tree", STRtree(shapes))
 
     @property
     def soft_edges(self) -> tuple[Edge, ...]:
@@ -186,9 +191,9 @@ def _first_hits(
     return out
 
 
-def _ccw_angle(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> float:
+def _ccw_angle(ax: float, ay: float, bx: float, by: float) -> float:
     """Counter-clockwise angle from direction ``a`` to direction ``b`` in [0, 2 pi)."""
-    ang = math.atan2(float(_cross(a, b)), float(np.dot(a, b)))
+    ang = math.atan2(ax * by - ay * bx, ax * bx + ay * by)
     return ang if ang >= 0 else ang + 2 * math.pi
 
 
@@ -245,20 +250,20 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
 
     order = np.lexsort((np.arange(nv), np.minimum(tb[:nv], tb[nv:])))
 
-    def key(pt: npt.NDArray[np.float64]) -> tuple[int, int]:
-        return (round(float(pt[0]) * 1e7), round(float(pt[1]) * 1e7))
-
-    index = {key(v[i]): i for i in range(nv)}
-    incident: dict[int, list[npt.NDArray[np.float64]]] = defaultdict(list)
-    chosen_len = np.full(2 * nv, -np.inf)  # length of the cut made from a candidate, -inf: not made
-    lines: list[LineString] = []
+    # The sequential pass in plain floats: a numpy call per vertex costs more than its arithmetic.
+    vl, ul, wl, cdl = v.tolist(), u.tolist(), w.tolist(), cd.tolist()
+    tbl, starts_l, ib_l, ta_l, tba_l = tb.tolist(), starts.tolist(), ib.tolist(), ta.tolist(), tb_along.tolist()
+    index = {_key(x, y): i for i, (x, y) in enumerate(vl)}
+    incident: dict[int, list[tuple[float, float]]] = defaultdict(list)
+    chosen_len = [-math.inf] * (2 * nv)  # length of the cut made from a candidate, -inf: not made
+    ends_out: list[tuple[float, float, float, float]] = []
     for i in order.tolist():
-        vi = v[i]
-        a_out = w[i] - vi
-        theta = _ccw_angle(a_out, u[i] - vi)
+        vx, vy = vl[i]
+        ox, oy = wl[i][0] - vx, wl[i][1] - vy
+        theta = _ccw_angle(ox, oy, ul[i][0] - vx, ul[i][1] - vy)
         resolved = False
-        for c in incident.get(i, ()):
-            phi = _ccw_angle(a_out, c)
+        for cx, cy in incident.get(i, ()):
+            phi = _ccw_angle(ox, oy, cx, cy)
             if 1e-9 < phi <= math.pi + 1e-9 and theta - phi <= math.pi + 1e-9:
                 resolved = True
                 break
@@ -266,24 +271,23 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
             continue
         best_t, best_k = math.inf, -1
         for k in (i, nv + i):
-            t = float(tb[k])
-            lo, hi = starts[k], starts[k + 1]
-            if hi > lo:
-                valid = chosen_len[ib[lo:hi]] >= tb_along[lo:hi] - 1e-9
-                if valid.any():
-                    t = min(t, float(ta[lo:hi][valid].min()))
+            t = tbl[k]
+            for m in range(starts_l[k], starts_l[k + 1]):
+                if chosen_len[ib_l[m]] >= tba_l[m] - 1e-9 and ta_l[m] < t:
+                    t = ta_l[m]
             if t > 1e-7 and t < best_t:
                 best_t, best_k = t, k
         if best_k < 0:
             continue
         chosen_len[best_k] = best_t
-        d = cd[best_k]
-        end = vi + d * best_t
-        j = index.get(key(end))
+        dx, dy = cdl[best_k]
+        ex, ey = vx + dx * best_t, vy + dy * best_t
+        j = index.get(_key(ex, ey))
         if j is not None:
-            incident[j].append(vi - end)
+            incident[j].append((vx - ex, vy - ey))
         # Overshoot by a hair so that noding always finds the crossing.
-        lines.append(LineString([vi, vi + d * (best_t + 1e-6)]))
+        ends_out.append((vx, vy, vx + dx * (best_t + 1e-6), vy + dy * (best_t + 1e-6)))
+    lines = list(shapely.linestrings(np.asarray(ends_out, dtype=np.float64).reshape(-1, 2, 2))) if ends_out else []
     return lines, nv
 
 
