@@ -309,15 +309,18 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
     faces = [f for f in shapely.get_parts(shapely.polygonize(noded)) if f.area > 1e-10]
     if not faces:
         return [], segs, True
-    pts = shapely.point_on_surface(faces)
+    arr = np.array(faces, dtype=object)
+    pts = shapely.point_on_surface(arr)
     shapely.prepare(polygon)
     inside = shapely.covers(polygon, pts)
+    hull, area = shapely.area(shapely.convex_hull(arr)), shapely.area(arr)
+    convex = (shapely.get_num_interior_rings(arr) == 0) & (hull - area <= 1e-9 * np.maximum(hull, 1.0) + 1e-12)  # is_convex, at once
     out: list[Polygon] = []
     exact = True
-    for f, ok in zip(faces, inside):
+    for f, ok, cvx in zip(faces, inside.tolist(), convex.tolist()):
         if not ok:
             continue
-        if is_convex(f):
+        if cvx:
             out.append(f)
         else:  # numerical leftovers: triangulate, the merge puts them together again
             exact = False
@@ -329,7 +332,7 @@ def _face_sides(faces: list[Polygon], segs: npt.NDArray[np.float64]) -> tuple[np
     """For every noded segment ``p -> q``, the face on its left and on its right (-1: none).
 
     Face rings are made of the noded segments themselves, so a directed segment of a
-    counter-clockwise ring has that face on its left. Matched by sorting integer keys (1e-7 m).
+    counter-clockwise ring has that face on its left. Matched by integer keys (1e-7 m).
     """
     if not faces or len(segs) == 0:
         return np.full(len(segs), -1, np.int64), np.full(len(segs), -1, np.int64)
@@ -338,17 +341,29 @@ def _face_sides(faces: list[Polygon], segs: npt.NDArray[np.float64]) -> tuple[np
     same = idx[1:] == idx[:-1]
     k = np.round(coords * 1e7).astype(np.int64)
     f_rows = np.concatenate([k[:-1][same], k[1:][same]], axis=1)
-    f_face = idx[:-1][same]
-    ks = np.round(segs.reshape(-1, 4) * 1e7).astype(np.int64)
-    fwd = ks
-    rev = ks[:, [2, 3, 0, 1]]
-    rows = np.concatenate([f_rows, fwd, rev])
-    _, inv = np.unique(rows, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
-    nf, ns = len(f_rows), len(ks)
-    face_of = np.full(int(inv.max()) + 1, -1, np.int64)
-    face_of[inv[:nf]] = f_face
-    return face_of[inv[nf : nf + ns]], face_of[inv[nf + ns :]]
+    face_by_side = dict(zip(map(tuple, f_rows.tolist()), idx[:-1][same].tolist()))
+    ks = np.round(segs.reshape(-1, 4) * 1e7).astype(np.int64).tolist()
+    left = [face_by_side.get((a, b, c, d), -1) for a, b, c, d in ks]
+    right = [face_by_side.get((c, d, a, b), -1) for a, b, c, d in ks]
+    return np.asarray(left, dtype=np.int64), np.asarray(right, dtype=np.int64)
+
+
+def _hull_area(points: list[tuple[float, float]]) -> float:
+    """Area of the convex hull of ``points`` (Andrew's monotone chain)."""
+    pts = sorted(set(points))
+    if len(pts) < 3:
+        return 0.0
+
+    def half(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        out: list[tuple[float, float]] = []
+        for p in seq:
+            while len(out) >= 2 and (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0]) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    ring = half(pts)[:-1] + half(pts[::-1])[:-1]
+    return abs(sum(ring[i - 1][0] * p[1] - p[0] * ring[i - 1][1] for i, p in enumerate(ring))) / 2
 
 
 def _merge(
@@ -361,6 +376,15 @@ def _merge(
     """
     cells: dict[int, Polygon] = dict(enumerate(faces))
     members: dict[int, list[int]] = {i: [i] for i in range(len(faces))}
+    # Most pairs do not make a convex union (two rooms' faces across a wall's cut, say). The hull
+    # of their corners tells so without a union: the union is convex only if that hull is no
+    # larger than the two faces together.
+    face_arr = np.array(faces, dtype=object)
+    coords, idx = shapely.get_coordinates(shapely.convex_hull(face_arr), return_index=True)  # no straight-run vertices
+    corners: dict[int, list[tuple[float, float]]] = defaultdict(list)
+    for i, xy in zip(idx.tolist(), coords.tolist()):
+        corners[i].append((xy[0], xy[1]))
+    area: dict[int, float] = dict(enumerate(shapely.area(face_arr).tolist()))
     both = (left >= 0) & (right >= 0) & (left != right)
     shared: dict[int, dict[int, float]] = defaultdict(dict)
     for a, b, ln in zip(left[both].tolist(), right[both].tolist(), length[both].tolist()):
@@ -373,12 +397,17 @@ def _merge(
         _, a, b = heapq.heappop(heap)
         if a not in cells or b not in cells:
             continue
+        hull = _hull_area(corners[a] + corners[b])
+        if hull - (area[a] + area[b]) > 1e-9 * max(hull, 1.0) + 1e-9:
+            continue
         union = shapely.union(cells[a], cells[b])
         if not isinstance(union, Polygon) or not is_convex(union):
             continue
         new = next_id
         next_id += 1
         cells[new] = union
+        corners[new] = [(x, y) for x, y in union.convex_hull.exterior.coords]
+        area[new] = union.area
         members[new] = members.pop(a) + members.pop(b)
         del cells[a], cells[b]
         sa, sb = shared.pop(a, {}), shared.pop(b, {})
