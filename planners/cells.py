@@ -100,14 +100,18 @@ class Decomposition:
         coords = np.asarray([p for c in self.cells for p in c.polygon], dtype=np.float64).reshape(-1, 2)
         shapes = shapely.polygons(shapely.linearrings(coords, indices=np.repeat(np.arange(len(sizes)), sizes))) if sizes else []
         object.__setattr__(self, "_tree", STRtree(shapes))
+        nbrs: list[list[tuple[int, Edge]]] = [[] for _ in self.cells]
+        for cell in self.cells:
+            nbrs[cell.id] = [(self.edges[e].other(cell.id), self.edges[e]) for e in cell.edges if self.edges[e].kind is EdgeKind.SOFT]
+        object.__setattr__(self, "_neighbours", nbrs)
 
     @property
     def soft_edges(self) -> tuple[Edge, ...]:
         return tuple(e for e in self.edges if e.kind is EdgeKind.SOFT)
 
     def neighbours(self, cell: int) -> list[tuple[int, Edge]]:
-        """``(neighbour id, soft edge)`` pairs of a cell, in edge order."""
-        return [(self.edges[e].other(cell), self.edges[e]) for e in self.cells[cell].edges if self.edges[e].kind is EdgeKind.SOFT]
+        """``(neighbour id, soft edge)`` pairs of a cell, in edge order (a new list)."""
+        return list(self._neighbours[cell])  # type: ignore[attr-defined]
 
     def locate(self, point: XY, tolerance_m: float = 1e-6) -> int | None:
         """The id of the cell that covers ``point`` (the lowest id on a shared border), or None."""

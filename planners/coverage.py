@@ -497,7 +497,9 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
         short = [(x + dx * f, y + dy * f) for x, y in near]
         pts = near + far + short
         for rev in (False, True) if n % 2 else (False,):
-            raw = [pts[k] for k in _Sweep._loop_order(n, list(range(n))[::-1] if rev else list(range(n)))]
+            order = _Sweep._loop_order(n, list(range(n))[::-1] if rev else list(range(n)))
+            # The loop opens with the corridor, every line's near end in a row: one straight run.
+            raw = [pts[order[0]]] + [pts[k] for k in order[n - 1 :]]
             j, _, q, dist = nearest_on_points(raw, mx, my)
             dist = round(dist, 9)
             if best is None or dist < best[0]:

@@ -342,6 +342,7 @@ class RoadMap:
         *,
         pocket_cells: int = 8,
         within: Container[int] | None = None,
+        limit: int | None = None,
     ) -> list[tuple[int, int]]:
         """Nearest-entry-first order over the cells of ``entries``, as ``(cell, variant)`` pairs,
         that leaves no pocket behind.
@@ -360,7 +361,9 @@ class RoadMap:
 
         ``within``: the cells the searches may pass through besides the one they start in (default:
         all). The cells of a block between bridges, say: a shortest way between two of them never
-        leaves it, and the rooms hanging off it need not be searched.
+        leaves it, and the rooms hanging off it need not be searched. ``limit``: stop after that many
+        cells (the order's first cells; every step depends only on where the last one ended and
+        what is left).
         """
         if pocket_cells < 0:
             raise ParameterError("pocket_cells", pocket_cells, "0 or more")
@@ -383,7 +386,7 @@ class RoadMap:
             return group
 
         out: list[tuple[int, int]] = []
-        while todo:
+        while todo and (limit is None or len(out) < limit):
             groups: list[set[int]] = []
             near = {n for c in cells_here for n, _ in self.decomposition.neighbours(c)} if pocket_cells else set()
             for n in sorted(near & todo):

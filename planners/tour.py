@@ -190,10 +190,10 @@ def spliced_tour(
     """
     out: list[Visit] = []
 
-    def greedy(here: XY, cells: Sequence[int]) -> Order:
+    def greedy(here: XY, cells: Sequence[int], limit: int | None = None) -> Order:
         # A block is bounded by bridges: the shortest way between two of its cells stays inside.
         return rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells},
-                               within=set(pockets.members[pockets.block_of[cells[0]]]))
+                               within=set(pockets.members[pockets.block_of[cells[0]]]), limit=limit)
 
     def transit(here: XY, order: Order, inner: Inner, back: XY) -> float:
         total, at = 0.0, here
@@ -218,7 +218,8 @@ def spliced_tour(
         first = last[0]
         target = paths[first[0]][first[1]][0]
         q = cut_at(paths[root][k_root], target)[2]
-        inside = greedy(q, rest)
+        # From there the same first cell as from the door means the same order after it.
+        inside = last[:-1] if greedy(q, rest, limit=1) == last[:1] else greedy(q, rest)
         candidates: list[tuple[Order, Inner]] = [(nearest, {}), (last, {}), ([(root, k_root)], {root: (target, inside)})]
         costs = [transit(here, o, inner, here) for o, inner in candidates]
         return candidates[costs.index(min(costs))]
