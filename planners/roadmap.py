@@ -186,7 +186,11 @@ class RoadMap:
         all). Returns the best total, the last point before the goal (-1: none cheaper than
         ``bound``) and the parents.
         """
-        xs, ys, node_edge, cell_nodes, edge_cells = self._x, self._y, self._edge, self._cell_nodes, self._edge_cells
+        xs, ys, node_edge, edge_cells = self._x, self._y, self._edge, self._edge_cells
+        cell_nodes: Sequence[list[int]] | _Region = self._cell_nodes
+        if within is not None:
+            region = within if isinstance(within, _Region) else _Region(self, within)
+            cell_nodes, within = region, region.cells  # only the points that lead into the region
         tx, ty = target if target is not None else (0.0, 0.0)
         astar = target is not None
         g: dict[int, float] = {}
@@ -360,8 +364,9 @@ class RoadMap:
         back to forgotten rooms were half of it.
 
         ``within``: the cells the searches may pass through besides the one they start in (default:
-        all). The cells of a block between bridges, say: a shortest way between two of them never
-        leaves it, and the rooms hanging off it need not be searched. ``limit``: stop after that many
+        all; the cells of ``entries`` are added). The cells of a block between bridges, say: a
+        shortest way between two of them never leaves it, and the rooms hanging off it need not be
+        searched (nor the points of their doors). ``limit``: stop after that many
         cells (the order's first cells; every step depends only on where the last one ended and
         what is left).
         """
@@ -369,6 +374,7 @@ class RoadMap:
             raise ParameterError("pocket_cells", pocket_cells, "0 or more")
         ent = {c: [(float(p[0]), float(p[1])) for p in pts] for c, pts in entries.items()}
         todo = set(ent)
+        region = None if within is None else _Region(self, {*within, *todo})
         nbrs = {c: sorted({n for n, _ in self.decomposition.neighbours(c)}) for c in todo}
         here = (float(start[0]), float(start[1]))
         cells_here = self._cells_at(here) or [self.locate(here, what="start")]
@@ -398,7 +404,7 @@ class RoadMap:
                 # Nothing else is left: the largest pocket goes last, and nobody comes back from it.
                 groups.remove(max(groups, key=len))
             pool = set().union(*groups)
-            c, v, _ = self.nearest_entry(here, cells_here, pool or todo, ent, within=within)
+            c, v, _ = self.nearest_entry(here, cells_here, pool or todo, ent, within=region)
             out.append((c, v))
             todo.discard(c)
             ex = exits[c][v]
@@ -446,6 +452,27 @@ class RoadMap:
         if found[1] < 0:
             raise RouteError("no cell left to visit is reachable from here", here)
         return found[1], found[2], found[0]
+
+
+class _Region:
+    """A set of cells for a search that stays inside it: per cell, the road-map points on its
+    soft edges into the region (a point on a door out of it is a dead end there), found when
+    first asked for."""
+
+    def __init__(self, roadmap: RoadMap, cells: Container[int]) -> None:
+        self.cells: Container[int] = cells
+        self._rm = roadmap
+        self._nodes: dict[int, list[int]] = {}
+
+    def __contains__(self, cell: object) -> bool:
+        return cell in self.cells
+
+    def __getitem__(self, cell: int) -> list[int]:
+        got = self._nodes.get(cell)
+        if got is None:
+            rm, cells = self._rm, self.cells
+            got = self._nodes[cell] = [j for j in rm._cell_nodes[cell] if any(x != cell and x in cells for x in rm._edge_cells[rm._edge[j]])]
+        return got
 
 
 def geodesic_length(polygon: Polygon, a: XY, b: XY) -> float:

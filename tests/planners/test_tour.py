@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from planners.maps import GridMap, grid_from_image
-from planners.pipeline import plan
+from planners.pipeline import Plan, plan
 from planners.tour import Pockets, cut_at, spliced_tour
 from tests.planners.test_roadmap import TestGreedyOrder
 
@@ -115,3 +115,21 @@ def test_a_wing_is_left_where_it_was_entered_with_its_corridor_swept_on_the_way_
     assert inside[-1] == corridor and corridor not in inside[:-1]
     assert set(inside) == set(pk.members[wing])
     assert visits[j - 1].points[-1][0] == pytest.approx(pk.door(wing).a[0])  # back at the corridor's end by the door
+
+
+def test_a_search_that_stays_in_its_block_finds_what_a_search_of_everything_finds(institute_plan: Plan) -> None:
+    # The nearest-entry order of a block searched only through the block's cells (and not the
+    # rooms hanging off it, nor the points of their doors) is the order searched through all.
+    p = institute_plan
+    pockets = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
+    blocks = sorted((root for root, cells in pockets.members.items() if len(cells) >= 2), key=lambda r: -len(pockets.members[r]))
+    assert len(blocks) == 8 and len(pockets.members[blocks[0]]) == 84
+    for root in blocks[:4]:
+        cells = pockets.members[root]
+        cov = p.coverage
+        ent = {c: [cov[c].start(v) for v in range(4)] for c in cells}
+        ex = {c: [cov[c].end(v) for v in range(4)] for c in cells}
+        here = p.cspace.start_m if root == p.start_cell else pockets.door(root).midpoint
+        everywhere = p.roadmap.greedy_order(here, ent, ex)
+        assert p.roadmap.greedy_order(here, ent, ex, within=set(cells)) == everywhere
+        assert p.roadmap.greedy_order(here, ent, ex, within=set(cells), limit=3) == everywhere[:3]
