@@ -33,7 +33,6 @@ from typing import Sequence
 
 import numpy as np
 import numpy.typing as npt
-import shapely
 
 from planners.errors import ParameterError, nonnegative_number, positive_number
 
@@ -378,12 +377,6 @@ def nearest_on_polyline(points: Points, target: Points) -> tuple[int, float, Poi
     return j, float(t[j]), foot[j]
 
 
-def _rotate(loop: Points, point: Points) -> Points:
-    """A closed path started (and ended) at its point nearest to ``point``."""
-    j, _, split = nearest_on_polyline(loop, point)
-    return clean_path(np.concatenate([split[None, :], loop[j + 1 :], loop[1 : j + 1], split[None, :]]))
-
-
 def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     """Of the sweep's loops (a corridor on either side, from either end), the one with the least
     length plus way from the door's middle and back, started at its point nearest to there."""
@@ -463,7 +456,9 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
     p0: list[XY] = []
     for j, (a, b) in enumerate(zip(lo, hi)):
         p0 += (a, b) if j % 2 == 0 else (b, a)
-    p1 = [x for j in range(len(lo)) for x in ((hi[j], lo[j]) if j % 2 == 0 else (lo[j], hi[j]))]
+    p1: list[XY] = []  # line 0 from its other end
+    for j, (a, b) in enumerate(zip(lo, hi)):
+        p1 += (b, a) if j % 2 == 0 else (a, b)
     length = _length_xy(p0)
     loops: list[list[XY]] = []
     loop_u = u

@@ -209,7 +209,8 @@ def _offered(cov: CellCoverage, door: Edge | None) -> list[int]:
     def there_and_back(v: int) -> float:
         return cov.length_m(v) + _to_segment(cov.start(v), door.a, door.b) + _to_segment(cov.end(v), door.a, door.b)
 
-    return [VARIANTS] if cov.length_m(VARIANTS) <= min(map(there_and_back, range(VARIANTS))) else list(range(VARIANTS))
+    # Variants 2 and 3 are 0 and 1 run backwards: the same way there and back.
+    return [VARIANTS] if cov.length_m(VARIANTS) <= min(there_and_back(0), there_and_back(1)) else list(range(VARIANTS))
 
 
 def _to_segment(p: XY, a: XY, b: XY) -> float:
