@@ -152,11 +152,13 @@ class Plan:
         }
 
 
-def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
+def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None = None) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
     """Which cups the robot can pick up, and from where.
 
     A cup is pickable when a point of the reachable space within ``pickup_m`` sees it (no wall
     pixel on the line between them); that point is its approach point ((nan, nan) for the others).
+    ``cells``: the decomposition of the reachable space, whose search tree finds the nearest point
+    of it without measuring against every vertex of the building's outline.
     """
     grid = cspace.grid
     cups = grid.cups_m
@@ -167,12 +169,20 @@ def cup_access(cspace: ConfigSpace, pickup_m: float) -> tuple[npt.NDArray[np.boo
     poly = cspace.polygon
     shapely.prepare(poly)
     pts = shapely.points(cups)
-    dist = shapely.distance(poly, pts)
-    near = dist <= pickup_m + 1e-9
-    idx = np.nonzero(near)[0]
+    if cells is not None and cells.cells:
+        tree = cells._tree  # type: ignore[attr-defined]
+        hit, cell = tree.query_nearest(pts, max_distance=pickup_m + 1e-9, all_matches=False)
+        near = np.zeros(len(cups), bool)
+        near[hit] = True
+        idx = hit
+        lines = shapely.shortest_line(tree.geometries[cell], pts[idx])
+    else:
+        near = shapely.distance(poly, pts) <= pickup_m + 1e-9
+        idx = np.nonzero(near)[0]
+        lines = shapely.shortest_line(poly, pts[idx])
     if len(idx) == 0:
         return ok, approach
-    nearest = shapely.get_coordinates(shapely.shortest_line(poly, pts[idx])).reshape(-1, 2, 2)[:, 0, :]
+    nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0, :]
     seen = grid.line_of_sight(nearest, cups[idx])
     ok[idx] = seen
     approach[idx[seen]] = nearest[seen]
@@ -285,7 +295,7 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("cups")
-    cups, approach = cup_access(cs, options.pickup_m)
+    cups, approach = cup_access(cs, options.pickup_m, dec)
     times["cups"] = time.perf_counter() - t5
     return Plan(
         grid=grid,

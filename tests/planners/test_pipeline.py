@@ -16,7 +16,7 @@ from planners.cells import is_convex
 from planners.errors import ParameterError, StationError
 from planners.maps import GridMap, grid_from_image
 from planners.tour import Pockets
-from planners.pipeline import Plan, PlanOptions, plan
+from planners.pipeline import Plan, PlanOptions, cup_access, plan
 from tests.planners.random_maps import Case, rectilinear_maps
 
 XY = tuple[float, float]
@@ -311,3 +311,17 @@ class TestInstitute:
     def test_default_order_cuts_the_transit(self, institute_plan: Plan) -> None:
         st = institute_plan.stats()
         assert st["transit_m"] <= 0.75 * st["transit_dfs_m"]  # the issue's goal
+
+
+def test_cup_access_through_the_cells_tree_is_cup_access_through_the_outline(institute_plan: Plan) -> None:
+    # The plan finds each cup's nearest reachable point through the cells' search tree; measuring
+    # against the whole outline gives the same cups and the same approach points.
+    p = institute_plan
+    ok, approach = cup_access(p.cspace, p.options.pickup_m)
+    assert ok.sum() == 145 and len(ok) == len(p.grid.cups_m) > ok.sum()
+    assert ok.tolist() == p.cups_reachable.tolist()
+    np.testing.assert_allclose(approach, p.cup_approach_m, atol=1e-9)
+    fast_ok, fast = cup_access(p.cspace, 0.3, p.decomposition)
+    slow_ok, slow = cup_access(p.cspace, 0.3)
+    assert fast_ok.tolist() == slow_ok.tolist() and fast_ok.sum() < ok.sum()
+    np.testing.assert_allclose(fast, slow, atol=1e-9)
