@@ -202,8 +202,9 @@ class RoadMap:
         via: dict[int, int] = {}
         heap: list[tuple[float, float, int]] = []
         # The goal is checked where a point is reached, not where it is taken from the heap: the
-        # best total is known early, and no point reached at that cost or more is pushed at all.
-        # Each point's cost to the goal is found once (None where the goal is not next to it).
+        # best total is known early, and no point that cannot beat it (its cost so far plus the
+        # straight line to the target) is pushed at all. Each point's cost to the goal is found
+        # once (None where the goal is not next to it).
         gcache: dict[int, float | None] = {}
         best, best_k = bound, -1
         sx, sy = start
@@ -214,10 +215,14 @@ class RoadMap:
                     g[k] = dk
                     parent[k] = -1
                     via[k] = c
-                    heap.append((dk + (math.hypot(xs[k] - tx, ys[k] - ty) if astar else 0.0), dk, k))
-                    gc = gcache[k] = goal_cost(k)
-                    if gc is not None and dk + gc < best:
-                        best, best_k = dk + gc, k
+        for k, dk in g.items():
+            gc = gcache[k] = goal_cost(k)
+            if gc is not None and dk + gc < best:
+                best, best_k = dk + gc, k
+        for k, dk in g.items():
+            fk = dk + math.hypot(xs[k] - tx, ys[k] - ty) if astar else dk
+            if fk < best:
+                heap.append((fk, dk, k))
         starts = set(start_cells)
         heapq.heapify(heap)
         done: set[int] = set()
@@ -238,11 +243,14 @@ class RoadMap:
                     if node_edge[j] == ke or j in done:
                         continue
                     dj = gk + hypot(xs[j] - kx, ys[j] - ky)
-                    if dj < best and dj < g.get(j, math.inf):
+                    if dj >= best or dj >= g.get(j, math.inf):
+                        continue
+                    fj = dj + hypot(xs[j] - tx, ys[j] - ty) if astar else dj
+                    if fj < best:
                         g[j] = dj
                         parent[j] = k
                         via[j] = c
-                        push(heap, (dj + (hypot(xs[j] - tx, ys[j] - ty) if astar else 0.0), dj, j))
+                        push(heap, (fj, dj, j))
                         gc = gcache.get(j, missing)
                         if gc == missing:
                             gc = gcache[j] = goal_cost(j)

@@ -195,17 +195,19 @@ def spliced_tour(
         return rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells},
                                within=set(pockets.members[pockets.block_of[cells[0]]]), limit=limit)
 
-    def transit(here: XY, order: Order, inner: Inner, back: XY) -> float:
-        total, at = 0.0, here
+    def legs(here: XY, order: Order, inner: Inner, back: XY) -> list[tuple[XY, XY]]:
+        """The transits of ``order`` from ``here`` and back, as (from, to) pairs."""
+        out, at = [], here
         for c, k in order:
             pts = paths[c][k]
-            total += rm.route(at, pts[0]).length_m
+            out.append((at, pts[0]))
             if c in inner:
                 target, sub = inner[c]
                 q = cut_at(pts, target)[2]
-                total += transit(q, sub, {}, q)
+                out += legs(q, sub, {}, q)
             at = pts[-1]
-        return total + rm.route(at, back).length_m
+        out.append((at, back))
+        return out
 
     def wing_order(root: int, here: XY) -> tuple[Order, Inner]:
         cs = pockets.members[root]
@@ -221,7 +223,9 @@ def spliced_tour(
         # From there the same first cell as from the door means the same order after it.
         inside = last[:-1] if greedy(q, rest, limit=1) == last[:1] else greedy(q, rest)
         candidates: list[tuple[Order, Inner]] = [(nearest, {}), (last, {}), ([(root, k_root)], {root: (target, inside)})]
-        costs = [transit(here, o, inner, here) for o, inner in candidates]
+        ways = [legs(here, o, inner, here) for o, inner in candidates]
+        routes = iter(rm.routes([leg for w in ways for leg in w]))  # all three in one batch
+        costs = [sum(next(routes).length_m for _ in w) for w in ways]
         return candidates[costs.index(min(costs))]
 
     def cells_tour(order: Order, inner: Inner) -> Iterator[tuple[int, XY]]:
