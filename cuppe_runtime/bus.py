@@ -31,6 +31,7 @@ from typing import Any, Callable, Iterator
 import zenoh
 import zenoh.ext
 
+from cuppe_runtime.bus_defaults import DEFAULT_CONNECT, DEFAULT_LISTEN
 from cuppe_runtime.errors import CuppeError
 
 __all__ = [
@@ -52,8 +53,6 @@ __all__ = [
     "key_matcher",
 ]
 
-DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
-DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
 ATTACHMENT = struct.Struct("<16sQq")
 _pack = ATTACHMENT.pack
 PROTOBUF = "application/protobuf"

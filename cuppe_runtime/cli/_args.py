@@ -128,7 +128,7 @@ def map_path(text: str) -> str:
 
 def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False) -> None:
     """The zenoh flags of zenoh-python's examples, with the project's safe defaults."""
-    from cuppe_runtime.bus import DEFAULT_CONNECT, DEFAULT_LISTEN
+    from cuppe_runtime.bus_defaults import DEFAULT_CONNECT, DEFAULT_LISTEN  # not cuppe_runtime.bus: no zenoh for --help
 
     g = p.add_argument_group("zenoh")
     g.add_argument("--mode", choices=("client", "peer", "router"), default="router" if router else "client",

@@ -5,14 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from typing import TYPE_CHECKING
 
-from google.protobuf import json_format
-from google.protobuf.message import DecodeError
-
-from cuppe_runtime import codec
-from cuppe_runtime.bus import Received, check_keyexpr, open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, nonneg_int, zenoh_options
-from cuppe_runtime.workers import stop_on_signals
+
+if TYPE_CHECKING:
+    from cuppe_runtime.bus import Received
 
 SUMMARY = "print each sample on a key expression as one JSON line"
 DESCRIPTION = """\
@@ -34,6 +32,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def line(s: Received) -> str:
+    from google.protobuf import json_format
+    from google.protobuf.message import DecodeError
+
+    from cuppe_runtime import codec
+
     out: dict[str, object] = {"key": s.key, "log_time_ns": s.log_time_ns, "encoding": s.encoding}
     name = s.schema
     cls = codec.message_class(name) if name else None
@@ -51,6 +54,9 @@ def line(s: Received) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import check_keyexpr, open_bus
+    from cuppe_runtime.workers import stop_on_signals
+
     check_keyexpr(args.key)
     stop = stop_on_signals()
     n = 0

@@ -7,9 +7,7 @@ import os
 import sys
 import time
 
-from cuppe_runtime.bus import check_keyexpr, open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, zenoh_options
-from cuppe_runtime.workers import stop_on_signals
 
 SUMMARY = "serve what is on the bus to the Foxglove app (WebSocket, loopback)"
 DESCRIPTION = """\
@@ -51,7 +49,9 @@ def _port(text: str) -> int:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import check_keyexpr, open_bus
     from cuppe_runtime.live import FoxgloveBridge
+    from cuppe_runtime.workers import stop_on_signals
 
     keys = args.key or ["cuppe/**"]
     for k in keys:

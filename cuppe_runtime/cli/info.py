@@ -8,8 +8,6 @@ import os
 import sys
 from typing import Any
 
-from google.protobuf import json_format
-
 SUMMARY = "what a log holds: channels, schemas, counts, time span, the mission summary"
 DESCRIPTION = """\
 Read an MCAP log and print its channels (key, schema, message count), its time span in log time
@@ -28,6 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def describe(path: str) -> dict[str, Any]:
+    from google.protobuf import json_format
     from mcap.reader import make_reader
 
     from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log, parts, unreadable

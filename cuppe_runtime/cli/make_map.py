@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 
 from cuppe_runtime.cli._args import check_output, nonneg_int
-from planners.buildings import MIN_HEIGHT_PX, MIN_WIDTH_PX, generate_building
-from planners.maps import write_pgm
+from planners.buildings import MIN_HEIGHT_PX, MIN_WIDTH_PX
 
 SUMMARY = "draw a synthetic building map (PGM, seeded)"
 DESCRIPTION = """\
@@ -42,6 +41,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from planners.buildings import generate_building
+    from planners.maps import write_pgm
+
     check_output(args.output, args.force)
     img = generate_building(args.width_px, args.height_px, cups=args.cups, seed=args.seed)
     comment = (

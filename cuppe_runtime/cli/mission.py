@@ -24,11 +24,8 @@ from pathlib import Path
 from typing import IO
 
 from cuppe_runtime import __version__
-from cuppe_runtime.bus import ZenohOptions, open_bus
 from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options, positive_float
 from cuppe_runtime.errors import CuppeError
-from cuppe_runtime.workers import PARENT_ENV
-from planners.maps import load_map
 
 SUMMARY = "run the whole mission: workers over zenoh, recorded to MCAP"
 DESCRIPTION = """\
@@ -112,6 +109,10 @@ def _flags(args: argparse.Namespace) -> list[str]:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import ZenohOptions, open_bus
+    from cuppe_runtime.workers import PARENT_ENV
+    from planners.maps import load_map
+
     check_output(args.json, args.force)
     if not args.foxglove and (args.port != 8765 or args.host != "127.0.0.1"):
         raise CuppeError("--port and --host are the live view's: add --foxglove")

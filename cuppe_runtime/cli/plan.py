@@ -7,9 +7,7 @@ import sys
 import time
 
 from cuppe_runtime.cli._args import TURN_COST_HELP, check_output, map_path, nonneg_float, point, positive_float
-from cuppe_runtime.plan_io import plan_to_dict, write_json
-from planners.maps import load_map
-from planners.pipeline import TASKS, PlanOptions, plan
+from planners.pipeline import TASKS
 
 SUMMARY = "plan a map offline: cells, routes, coverage, order"
 DESCRIPTION = """\
@@ -48,6 +46,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.plan_io import plan_to_dict, write_json
+    from planners.maps import load_map
+    from planners.pipeline import PlanOptions, plan
+
     check_output(args.json, args.force)
     check_output(args.png, args.force)
     options = PlanOptions(

@@ -7,13 +7,14 @@ import os
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING
 
-from cuppe_runtime.bus import Bus, check_keyexpr, open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, keyexpr, nonneg_float, zenoh_options
 from cuppe_runtime.errors import CuppeError, OutputExistsError
-from cuppe_runtime.recorder import McapSink
-from cuppe_runtime.workers import stop_on_signals
-from schemas.cuppe.v1 import services_pb2
+
+if TYPE_CHECKING:
+    from cuppe_runtime.bus import Bus
+    from cuppe_runtime.recorder import McapSink
 
 SUMMARY = "record key expressions to an MCAP file"
 DESCRIPTION = """\
@@ -74,6 +75,8 @@ class _MapRecord:
 def _fetch_map(bus: Bus, record: _MapRecord, wait_s: float, stop: threading.Event) -> None:
     """Ask the planner for the map; attach it, or say in the metadata (and on stderr) why there
     is none."""
+    from schemas.cuppe.v1 import services_pb2
+
     deadline = time.monotonic() + wait_s
     while not stop.is_set():
         try:
@@ -96,6 +99,10 @@ def _fetch_map(bus: Bus, record: _MapRecord, wait_s: float, stop: threading.Even
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import check_keyexpr, open_bus
+    from cuppe_runtime.recorder import McapSink
+    from cuppe_runtime.workers import stop_on_signals
+
     check_output(args.output, args.force)
     stop = stop_on_signals()
     keys = args.key or ["cuppe/**"]

@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from typing import TYPE_CHECKING
 
-from cuppe_runtime.bus import RawPublisher, check_keyexpr, open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, nonneg_float, zenoh_options
-from cuppe_runtime.workers import stop_on_signals
+
+if TYPE_CHECKING:
+    from cuppe_runtime.bus import RawPublisher
 
 SUMMARY = "republish a log's messages on their keys, paced by log time"
 DESCRIPTION = """\
@@ -42,7 +44,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import check_keyexpr, open_bus
     from cuppe_runtime.replay import first_log_time, map_files, recorded
+    from cuppe_runtime.workers import stop_on_signals
 
     keys = args.key or ["**"]
     for k in keys:

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.bus import open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, zenoh_options
-from cuppe_runtime.workers import stop_on_signals
 
 SUMMARY = "a zenoh router for the workers (loopback by default)"
 DESCRIPTION = ("Run a zenoh router until SIGINT or SIGTERM. It listens on tcp/127.0.0.1:7447 unless --listen or the "
@@ -23,6 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import open_bus
+    from cuppe_runtime.workers import stop_on_signals
+
     stop = stop_on_signals()
     opts = zenoh_options(args, router=True)
     with open_bus(opts, "router"):

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.bus import open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, map_path, zenoh_options
-from cuppe_runtime.workers import ScannerConfig, scanner_main, stop_on_signals
-from planners.maps import load_map
 
 SUMMARY = "worker: answers cuppe/scanner/scan (cups in a swath)"
 DESCRIPTION = "Load a map and answer cup scans (cuppe/scanner/scan: the cups within a radius of a segment, with line of sight) until SIGINT or SIGTERM."
@@ -23,6 +20,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import open_bus
+    from cuppe_runtime.workers import ScannerConfig, scanner_main, stop_on_signals
+    from planners.maps import load_map
+
     load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
     with open_bus(zenoh_options(args), "scanner") as bus:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 
-from cuppe_runtime.bus import open_bus
 from cuppe_runtime.cli._args import add_zenoh_arguments, positive_float, zenoh_options
 
 SUMMARY = "the workers alive now (liveliness tokens), with their kind and id"
@@ -24,6 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import open_bus
+
     with open_bus(zenoh_options(args), "status") as bus:
         keys = bus.alive("cuppe/alive/**", timeout_s=args.wait)
     workers = [{"kind": k.split("/")[2], "id": "/".join(k.split("/")[3:]), "key": k} for k in keys if k.count("/") >= 3]

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.bus import open_bus
 from cuppe_runtime.cli._args import add_mission_arguments, add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, mission_options, plan_options, zenoh_options
-from cuppe_runtime.workers import StepperConfig, stepper_main, stop_on_signals
-from planners.maps import load_map
 
 SUMMARY = "worker: runs the mission, publishes poses, states, cups"
 DESCRIPTION = """\
@@ -29,6 +26,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.bus import open_bus
+    from cuppe_runtime.workers import StepperConfig, stepper_main, stop_on_signals
+    from planners.maps import load_map
+
     load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
     config = StepperConfig(args.map, robot=args.robot, plan=plan_options(args), mission=mission_options(args), realtime=args.realtime,
