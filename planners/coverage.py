@@ -468,8 +468,10 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
         loops = [_rectangle_loop(lo, hi, spacing, door) for door in doors]
     lengths = {0: length, 1: length}
     lengths.update({4 + k: _length_xy(lp) for k, lp in enumerate(loops)})
+    points = {0: tuple(p0), 1: tuple(p1)}
+    points.update({4 + k: tuple(lp) for k, lp in enumerate(loops)})
     return CellCoverage(cell, np.array(p0), np.array(p1), len(p0) // 2, u, tuple(np.array(lp) for lp in loops),
-                        len(lo), loop_u, lengths)
+                        len(lo), loop_u, lengths, points)
 
 
 def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, XY]) -> list[XY]:
@@ -528,10 +530,21 @@ class CellCoverage:
     loop_direction: XY = (1.0, 0.0)
     """The loops' lines and their direction, which may differ from the open paths'."""
     _lengths: dict[int, float] = field(default_factory=dict, repr=False)
+    _points: dict[int, tuple[XY, ...]] = field(default_factory=dict, repr=False)
+    """Variants 0, 1, 4, ... as tuples of points, once built."""
 
     @property
     def variants(self) -> int:
         return 4 + len(self.loops)
+
+    def points(self, variant: int) -> tuple[XY, ...]:
+        """The points of variant ``variant`` as a tuple of ``(x, y)`` floats."""
+        key = variant if variant >= 4 else variant & 1
+        got = self._points.get(key)
+        if got is None:
+            arr = self.loops[key - 4] if key >= 4 else (self.p1 if key else self.p0)
+            got = self._points[key] = tuple(map(tuple, arr.tolist()))
+        return got[::-1] if variant in (2, 3) else got
 
     def _pts(self, variant: int) -> Points:
         if variant >= 4:
@@ -540,12 +553,10 @@ class CellCoverage:
         return p[::-1] if variant & 2 else p
 
     def start(self, variant: int) -> XY:
-        p = self._pts(variant)[0]
-        return (float(p[0]), float(p[1]))
+        return self.points(variant)[0]
 
     def end(self, variant: int) -> XY:
-        p = self._pts(variant)[-1]
-        return (float(p[0]), float(p[1]))
+        return self.points(variant)[-1]
 
     def length_m(self, variant: int) -> float:
         key = variant if variant >= 4 else variant & 1  # a path and its reverse are as long
@@ -559,9 +570,8 @@ class CellCoverage:
         return self.loop_lines if variant >= 4 else self.lines
 
     def path(self, variant: int) -> CoveragePath:
-        pts = self._pts(variant)
         direction = self.loop_direction if variant >= 4 else self.direction
-        return CoveragePath(self.cell, tuple(map(tuple, pts.tolist())), self.length_m(variant), self.lines_of(variant), direction)
+        return CoveragePath(self.cell, self.points(variant), self.length_m(variant), self.lines_of(variant), direction)
 
     def __getitem__(self, variant: int) -> CoveragePath:
         return self.path(variant)
