@@ -129,6 +129,8 @@ class RoadMap:
             for c in d.edges[eid].cells:
                 cell_nodes[c].append(k)
         self._cell_nodes = cell_nodes
+        # The same as (point, x, y, its edge) tuples: the search's inner loop unpacks them at once.
+        self._cell_pts = [[(k, xs[k], ys[k], node_edge[k]) for k in nodes] for nodes in cell_nodes]
         self._edge_cells = [e.cells for e in d.edges]
         self._components = self._label_components()
 
@@ -187,10 +189,10 @@ class RoadMap:
         ``bound``) and the parents.
         """
         xs, ys, node_edge, edge_cells = self._x, self._y, self._edge, self._edge_cells
-        cell_nodes: Sequence[list[int]] | _Region = self._cell_nodes
+        cell_pts: Sequence[list[tuple[int, float, float, int]]] | _Region = self._cell_pts
         if within is not None:
             region = within if isinstance(within, _Region) else _Region(self, within)
-            cell_nodes, within = region, region.cells  # only the points that lead into the region
+            cell_pts, within = region, region.cells  # only the points that lead into the region
         tx, ty = target if target is not None else (0.0, 0.0)
         astar = target is not None
         g: dict[int, float] = {}
@@ -209,8 +211,8 @@ class RoadMap:
         best, best_k = bound, -1
         sx, sy = start
         for c in start_cells:
-            for k in cell_nodes[c]:
-                dk = math.hypot(xs[k] - sx, ys[k] - sy)
+            for k, xk, yk, _ in cell_pts[c]:
+                dk = math.hypot(xk - sx, yk - sy)
                 if dk < g.get(k, math.inf):
                     g[k] = dk
                     parent[k] = -1
@@ -239,13 +241,13 @@ class RoadMap:
             for c in edge_cells[ke]:
                 if c == came or (parent[k] == -1 and c in starts) or (within is not None and c not in within and c not in starts):
                     continue
-                for j in cell_nodes[c]:
-                    if node_edge[j] == ke or j in done:
+                for j, xj, yj, ej in cell_pts[c]:
+                    if ej == ke or j in done:
                         continue
-                    dj = gk + hypot(xs[j] - kx, ys[j] - ky)
+                    dj = gk + hypot(xj - kx, yj - ky)
                     if dj >= best or dj >= g.get(j, math.inf):
                         continue
-                    fj = dj + hypot(xs[j] - tx, ys[j] - ty) if astar else dj
+                    fj = dj + hypot(xj - tx, yj - ty) if astar else dj
                     if fj < best:
                         g[j] = dj
                         parent[j] = k
@@ -287,17 +289,11 @@ class RoadMap:
             return Route((a, b) if a != b else (a,), math.hypot(b[0] - a[0], b[1] - a[1]), (c,))
         if not self.connected(start_cells[0], goal_cells[0]):
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b))
-        goal_set = set(goal_cells)
-        xs, ys, node_edge, edge_cells = self._x, self._y, self._edge, self._edge_cells
+        xs, ys, node_edge = self._x, self._y, self._edge
         bx, by = b
-
-        def goal_cost(k: int) -> float | None:
-            for c in edge_cells[node_edge[k]]:
-                if c in goal_set:
-                    return math.hypot(xs[k] - bx, ys[k] - by)
-            return None
-
-        _, k, parent = self._search(a, start_cells, goal_cost, b)
+        # The points next to the goal: on the soft edges of the cells that hold it.
+        to_goal = {k: math.hypot(x - bx, y - by) for c in goal_cells for k, x, y, _ in self._cell_pts[c]}
+        _, k, parent = self._search(a, start_cells, to_goal.get, b)
         if k < 0:
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m", (a, b))
         chain = []
@@ -470,16 +466,16 @@ class _Region:
     def __init__(self, roadmap: RoadMap, cells: Container[int]) -> None:
         self.cells: Container[int] = cells
         self._rm = roadmap
-        self._nodes: dict[int, list[int]] = {}
+        self._nodes: dict[int, list[tuple[int, float, float, int]]] = {}
 
     def __contains__(self, cell: object) -> bool:
         return cell in self.cells
 
-    def __getitem__(self, cell: int) -> list[int]:
+    def __getitem__(self, cell: int) -> list[tuple[int, float, float, int]]:
         got = self._nodes.get(cell)
         if got is None:
             rm, cells = self._rm, self.cells
-            got = self._nodes[cell] = [j for j in rm._cell_nodes[cell] if any(x != cell and x in cells for x in rm._edge_cells[rm._edge[j]])]
+            got = self._nodes[cell] = [p for p in rm._cell_pts[cell] if any(x != cell and x in cells for x in rm._edge_cells[p[3]])]
         return got
 
 
