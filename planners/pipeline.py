@@ -6,6 +6,7 @@ visiting order -> cup reachability and keeps the time each stage took.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from dataclasses import dataclass, field
@@ -251,7 +252,22 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     """Plan the coverage of every cell reachable from the start.
 
     ``on_stage(name)`` is called as each stage begins (for progress reports).
+
+    Python's cyclic garbage collector is paused meanwhile (and restored after): the plan builds
+    hundreds of thousands of small tuples and lists that live until it returns, and the collector
+    would scan them again and again to free next to nothing (13 % of the time of a full-size
+    building's plan, A/B).
     """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _plan(grid, options, on_stage)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] | None) -> Plan:
     times: dict[str, float] = {}
     say = on_stage or (lambda name: None)
     say("cspace")

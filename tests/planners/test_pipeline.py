@@ -325,3 +325,21 @@ def test_cup_access_through_the_cells_tree_is_cup_access_through_the_outline(ins
     slow_ok, slow = cup_access(p.cspace, 0.3)
     assert fast_ok.tolist() == slow_ok.tolist() and fast_ok.sum() < ok.sum()
     np.testing.assert_allclose(fast, slow, atol=1e-9)
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_the_garbage_collector_is_paused_while_planning_and_restored_after(two_rooms: GridMap, enabled: bool) -> None:
+    import gc
+
+    seen: list[bool] = []
+    was = gc.isenabled()
+    (gc.enable if enabled else gc.disable)()
+    try:
+        plan(two_rooms, on_stage=lambda stage: seen.append(gc.isenabled()))
+        assert gc.isenabled() is enabled
+        with pytest.raises(StationError):  # and after a failure too
+            plan(two_rooms, PlanOptions(start_m=(-50.0, -50.0)))
+        assert gc.isenabled() is enabled
+    finally:
+        (gc.enable if was else gc.disable)()
+    assert seen == [False] * 6
