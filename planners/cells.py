@@ -352,6 +352,12 @@ def _face_sides(faces: list[Polygon], segs: npt.NDArray[np.float64]) -> tuple[np
     return np.asarray(left, dtype=np.int64), np.asarray(right, dtype=np.int64)
 
 
+def _fills(box: tuple[float, float, float, float], area: float) -> bool:
+    """Whether a convex polygon of ``area`` fills its bounding ``box`` (an upright rectangle)."""
+    full = (box[2] - box[0]) * (box[3] - box[1])
+    return area >= full * (1 - 1e-9) - 1e-12
+
+
 def _hull_area(points: list[tuple[float, float]]) -> float:
     """Area of the convex hull of ``points`` (Andrew's monotone chain)."""
     pts = sorted(set(points))
@@ -389,6 +395,10 @@ def _merge(
     for i, xy in zip(idx.tolist(), coords.tolist()):
         corners[i].append((xy[0], xy[1]))
     area: dict[int, float] = dict(enumerate(shapely.area(face_arr).tolist()))
+    # Two upright rectangles (most faces of a building) make a convex union only when it fills
+    # their bounding box: that box is the test for them, a few float operations.
+    box: dict[int, tuple[float, float, float, float]] = {i: tuple(b) for i, b in enumerate(shapely.bounds(face_arr).tolist())}  # type: ignore[misc]
+    upright = {i: _fills(box[i], area[i]) for i in box}
     both = (left >= 0) & (right >= 0) & (left != right)
     shared: dict[int, dict[int, float]] = defaultdict(dict)
     for a, b, ln in zip(left[both].tolist(), right[both].tolist(), length[both].tolist()):
@@ -401,7 +411,11 @@ def _merge(
         _, a, b = heapq.heappop(heap)
         if a not in cells or b not in cells:
             continue
-        hull = _hull_area(corners[a] + corners[b])
+        if upright[a] and upright[b]:
+            ba, bb = box[a], box[b]
+            hull = (max(ba[2], bb[2]) - min(ba[0], bb[0])) * (max(ba[3], bb[3]) - min(ba[1], bb[1]))
+        else:
+            hull = _hull_area(corners[a] + corners[b])
         if hull - (area[a] + area[b]) > 1e-9 * max(hull, 1.0) + 1e-9:
             continue
         union = shapely.union(cells[a], cells[b])
@@ -412,6 +426,8 @@ def _merge(
         cells[new] = union
         corners[new] = [(x, y) for x, y in union.convex_hull.exterior.coords]
         area[new] = union.area
+        box[new] = union.bounds
+        upright[new] = _fills(box[new], area[new])
         members[new] = members.pop(a) + members.pop(b)
         del cells[a], cells[b]
         sa, sb = shared.pop(a, {}), shared.pop(b, {})
