@@ -43,11 +43,17 @@ def bench_map(path: str, runs: int) -> dict[str, object]:
         stages.setdefault("total", []).append(load + sum(p.stage_s.values()))
     cuppe = str(Path(sys.executable).with_name("cuppe"))
     proc: list[float] = []
-    for i in range(runs + 1):
-        t0 = time.perf_counter()
-        subprocess.run([cuppe, "plan", path, "-q"], check=True, stdout=subprocess.DEVNULL)
-        if i:
-            proc.append(time.perf_counter() - t0)
+    # As installed on a user's machine: Python keeps the compiled bytecode (this sandbox sets
+    # PYTHONDONTWRITEBYTECODE, which would recompile the project's modules in every run, about
+    # 0.1 s here); the warm-up run writes it.
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    with tempfile.TemporaryDirectory() as cache:
+        env["PYTHONPYCACHEPREFIX"] = cache
+        for i in range(runs + 1):
+            t0 = time.perf_counter()
+            subprocess.run([cuppe, "plan", path, "-q"], check=True, stdout=subprocess.DEVNULL, env=env)
+            if i:
+                proc.append(time.perf_counter() - t0)
     g = load_map(path)
     return {
         "map": os.path.basename(path),
