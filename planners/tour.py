@@ -41,7 +41,7 @@ from planners.cells import Decomposition, Edge
 from planners.coverage import nearest_on_points, nearest_on_polyline
 from planners.roadmap import RoadMap
 
-__all__ = ["Visit", "Pockets", "spliced_tour", "cut_at"]
+__all__ = ["Visit", "Pockets", "spliced_tour", "cut_at", "cuts_at"]
 
 XY = tuple[float, float]
 
@@ -150,6 +150,27 @@ _SHORT = 64
 """Points up to which a polyline is searched in plain floats (a few numpy calls cost as much)."""
 
 
+def cuts_at(points: Sequence[XY], targets: Sequence[XY]) -> list[tuple[int, float, XY]]:
+    """:func:`cut_at` for every one of ``targets`` (a corridor's path and the doors along it: all
+    of them in one numpy pass)."""
+    if len(targets) < 2 or len(points) < 2:
+        return [cut_at(points, q) for q in targets]
+    pts = np.asarray(points, dtype=np.float64)
+    tg = np.asarray(targets, dtype=np.float64)
+    a, ab = pts[:-1], np.diff(pts, axis=0)
+    den = np.maximum((ab * ab).sum(axis=1), 1e-24)
+    # (segments, targets): where on each segment each target's foot is, and how far.
+    t = np.clip(((tg[None, :, 0] - a[:, None, 0]) * ab[:, None, 0] + (tg[None, :, 1] - a[:, None, 1]) * ab[:, None, 1]) / den[:, None], 0.0, 1.0)
+    fx, fy = a[:, None, 0] + ab[:, None, 0] * t, a[:, None, 1] + ab[:, None, 1] * t
+    j = np.argmin(np.hypot(fx - tg[None, :, 0], fy - tg[None, :, 1]), axis=0)  # the first of equally near
+    seg = np.hypot(ab[:, 0], ab[:, 1])
+    before = np.concatenate([[0.0], np.cumsum(seg)])
+    k = np.arange(len(tg))
+    tj = t[j, k]
+    return [(int(i), float(before[i] + s * seg[i]), (float(x), float(y)))
+            for i, s, x, y in zip(j.tolist(), tj.tolist(), fx[j, k].tolist(), fy[j, k].tolist())]
+
+
 def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
     """Of a cell's paths, the one with the least straight way from ``here`` to its start and
     from its end to ``back``."""
@@ -235,8 +256,8 @@ def spliced_tour(
             pts = [(float(x), float(y)) for x, y in paths[c][k]]
             v = offered[c][k]
             cuts: list[tuple[float, int, XY, int, Order]] = []
-            for child in pockets.children.get(c, ()):
-                i, along, q = cut_at(pts, pockets.door(child).midpoint)
+            children = pockets.children.get(c, ())
+            for child, (i, along, q) in zip(children, cuts_at(pts, [pockets.door(ch).midpoint for ch in children])):
                 cuts.append((along, i, q, child, []))
             if c in inner:
                 target, sub = inner[c]

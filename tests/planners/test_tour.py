@@ -9,7 +9,7 @@ import pytest
 
 from planners.maps import GridMap, grid_from_image
 from planners.pipeline import Plan, plan
-from planners.tour import Pockets, cut_at, spliced_tour
+from planners.tour import Pockets, cut_at, cuts_at, spliced_tour
 from tests.planners.test_roadmap import TestGreedyOrder
 
 
@@ -63,6 +63,17 @@ def test_cut_at_the_nearest_point_of_a_polyline() -> None:
     assert cut_at(pts, (3.0, 1.0)) == (0, 3.0, (3.0, 0.0))  # 1 m from three segments: the first
     assert cut_at(pts, (-1.0, 1.0)) == (0, 0.0, (0.0, 0.0))  # as near to both ends: the first
     assert cut_at([(2.0, 2.0)], (0.0, 0.0)) == (0, 0.0, (2.0, 2.0))
+    targets = [(1.0, -1.0), (5.0, 1.5), (3.0, 1.0), (-1.0, 1.0)]
+    assert cuts_at(pts, targets) == [cut_at(pts, q) for q in targets]  # all at once, the same ties
+
+
+def test_cuts_at_many_targets_are_cut_at_each() -> None:
+    rng = np.random.default_rng(5)
+    for n in (2, 5, 80, 200):  # plain floats up to 64 points in cut_at, numpy beyond
+        pts = [tuple(p) for p in np.round(rng.uniform(0, 10, (n, 2)), 1).tolist()]
+        targets = [tuple(p) for p in np.round(rng.uniform(-1, 11, (30, 2)), 1).tolist()]
+        for (i, along, q), (i2, along2, q2) in zip(cuts_at(pts, targets), [cut_at(pts, x) for x in targets]):
+            assert i == i2 and along == pytest.approx(along2, abs=1e-9) and q == pytest.approx(q2, abs=1e-12)
 
 
 def test_pockets_nested_deeper_than_the_recursion_limit() -> None:
