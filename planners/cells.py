@@ -497,10 +497,8 @@ def _edges(segs: npt.NDArray[np.float64], o0: npt.NDArray[np.int64], o1: npt.NDA
     first = np.nonzero(start)[0]
     last = np.append(first[1:], len(segs)) - 1
     out = []
-    for f, l_ in zip(first.tolist(), last.tolist()):
-        a, b = segs[f, 0], segs[l_, 1]
-        own = (int(lo[f]),) if hi[f] < 0 else (int(lo[f]), int(hi[f]))
-        out.append(((float(a[0]), float(a[1])), (float(b[0]), float(b[1])), own))
+    for (ax, ay), (bx, by), c0, c1 in zip(segs[first, 0].tolist(), segs[last, 1].tolist(), lo[first].tolist(), hi[first].tolist()):
+        out.append(((ax, ay), (bx, by), (c0,) if c1 < 0 else (c0, c1)))
     return out
 
 
