@@ -289,7 +289,7 @@ class RoadMap:
             return Route((a, b) if a != b else (a,), math.hypot(b[0] - a[0], b[1] - a[1]), (c,))
         if not self.connected(start_cells[0], goal_cells[0]):
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b))
-        xs, ys, node_edge = self._x, self._y, self._edge
+        node_edge = self._edge
         bx, by = b
         # The points next to the goal: on the soft edges of the cells that hold it.
         to_goal = {k: math.hypot(x - bx, y - by) for c in goal_cells for k, x, y, _ in self._cell_pts[c]}
@@ -467,9 +467,6 @@ class _Region:
         self.cells: Container[int] = cells
         self._rm = roadmap
         self._nodes: dict[int, list[tuple[int, float, float, int]]] = {}
-
-    def __contains__(self, cell: object) -> bool:
-        return cell in self.cells
 
     def __getitem__(self, cell: int) -> list[tuple[int, float, float, int]]:
         got = self._nodes.get(cell)
