@@ -485,12 +485,12 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
     if n < 2:
         return [lo[0], hi[0], lo[0]]
     mx, my = (door[0][0] + door[1][0]) / 2, (door[0][1] + door[1][1]) / 2
+    d = math.hypot(hi[0][0] - lo[0][0], hi[0][1] - lo[0][1])  # every line's length
+    f = min(spacing / 2, d) / (d if d > 1e-12 else 1.0)
     best: tuple[float, list[XY], int, XY] | None = None
     for plus_side in (False, True):
         near, far = (hi, lo) if plus_side else (lo, hi)
         dx, dy = far[0][0] - near[0][0], far[0][1] - near[0][1]
-        d = math.hypot(dx, dy)
-        f = min(spacing / 2, d) / (d if d > 1e-12 else 1.0)
         short = [(x + dx * f, y + dy * f) for x, y in near]
         pts = near + far + short
         for rev in (False, True) if n % 2 else (False,):
@@ -507,7 +507,15 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
             break
     assert best is not None
     _, raw, j, q = best
-    out = _clean_xy([q, *raw[j + 1 :], *raw[1 : j + 1], q])
+    qx, qy = q
+    out = [q, *raw[j + 1 :], *raw[1 : j + 1], q]
+    if d <= spacing / 2 + 1e-9:  # lines no longer than half a spacing: their short ends are their far ends
+        out = _clean_xy(out)
+    else:  # every other vertex is a corner: only the start may fall on a neighbour
+        if math.hypot(out[1][0] - qx, out[1][1] - qy) <= 1e-9:
+            del out[1]
+        if len(out) > 2 and math.hypot(out[-2][0] - qx, out[-2][1] - qy) <= 1e-9:
+            del out[-2]
     out[-1] = q  # closed exactly, whatever the cleaning dropped at its end
     return out
 

@@ -295,7 +295,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     say("order")
     dfs = rm.dfs_order(start_cell)
     offered = {c: _offered(coverage[c], doors[c]) for c in todo}
-    paths = {c: [coverage[c].path(v).points for v in offered[c]] for c in todo}
+    paths = {c: [coverage[c].points(v) for v in offered[c]] for c in todo}
     visits = spliced_tour(rm, cs.start_m, pockets, paths, offered)
     transit, routes = _transit(rm, cs.start_m, [(v.points[0], v.points[-1]) for v in visits])
     order_name = "nearest entry, pockets spliced"
@@ -306,7 +306,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
         transit_dfs, routes_dfs = _transit(rm, cs.start_m, legs_dfs)
         dfs_m.append(transit_dfs)
         if transit_dfs < transit:  # on a few cells nearest-first can lose: keep the better order
-            visits = [Visit(c, 0, coverage[c].path(0).points) for c in dfs]
+            visits = [Visit(c, 0, coverage[c].points(0)) for c in dfs]
             transit, routes, order_name = transit_dfs, routes_dfs, "seed DFS"
     t5 = time.perf_counter()
     times["order"] = t5 - t4
