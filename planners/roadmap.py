@@ -222,9 +222,10 @@ class RoadMap:
             if gc is not None and dk + gc < best:
                 best, best_k = dk + gc, k
         for k, dk in g.items():
-            fk = dk + math.hypot(xs[k] - tx, ys[k] - ty) if astar else dk
-            if fk < best:
-                heap.append((fk, dk, k))
+            if dk < best:
+                fk = dk + math.hypot(xs[k] - tx, ys[k] - ty) if astar else dk
+                if fk < best:
+                    heap.append((fk, dk, k))
         starts = set(start_cells)
         heapq.heapify(heap)
         done: set[int] = set()
