@@ -3,11 +3,8 @@
 
 from __future__ import annotations
 
-from importlib import metadata
-
-try:
-    __version__ = metadata.version("cuppe")
-except metadata.PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0+unknown"
+__version__ = "0.1.0"
+"""The version in ``pyproject.toml``, written here too (a test keeps them equal): asking
+``importlib.metadata`` would cost every command and every worker 40 ms of start-up."""
 
 __all__ = ["__version__"]

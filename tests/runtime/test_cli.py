@@ -77,6 +77,16 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     assert out == f"cuppe {VERSION}\n"
 
 
+def test_the_version_written_in_the_package_is_the_installed_one_and_pyproject_s() -> None:
+    import tomllib
+
+    import cuppe_runtime
+
+    with open(Path(__file__).parents[2] / "pyproject.toml", "rb") as f:
+        declared = tomllib.load(f)["project"]["version"]
+    assert cuppe_runtime.__version__ == VERSION == declared
+
+
 def test_version_of_the_installed_script() -> None:
     script = Path(sys.executable).with_name("cuppe")
     assert script.exists(), script
