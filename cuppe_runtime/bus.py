@@ -49,6 +49,7 @@ __all__ = [
     "DEFAULT_CONNECT",
     "DEFAULT_LISTEN",
     "encoding_of",
+    "schema_of",
     "check_keyexpr",
     "key_matcher",
 ]
@@ -199,9 +200,7 @@ class Received:
     @property
     def schema(self) -> str | None:
         """The protobuf full name from the encoding, if it is ``application/protobuf;<name>``."""
-        if self.encoding.startswith(PROTOBUF + ";"):
-            return self.encoding.split(";", 1)[1]
-        return None
+        return schema_of(self.encoding)
 
     @property
     def log_time_ns(self) -> int:
@@ -269,6 +268,11 @@ def key_matcher(keyexprs: list[str]) -> Callable[[str], bool]:
 
 def encoding_of(full_name: str) -> str:
     return f"{PROTOBUF};{full_name}"
+
+
+def schema_of(encoding: str) -> str | None:
+    """The protobuf full name of an ``application/protobuf;<name>`` encoding, else None."""
+    return encoding.split(";", 1)[1] if encoding.startswith(PROTOBUF + ";") else None
 
 
 class Publisher:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import BinaryIO, Callable
 
 from cuppe_runtime import __version__, codec
-from cuppe_runtime.bus import ATTACHMENT, PROTOBUF, RawSample, Received
+from cuppe_runtime.bus import ATTACHMENT, RawSample, Received, schema_of
 from cuppe_runtime.errors import CuppeError
 from cuppe_runtime.mcap_writer import McapWriter
 
@@ -121,7 +121,7 @@ class McapSink:
         self._sources.append(channel)
 
     def _channel(self, key: str, encoding: str, publisher: bytes | None) -> int:
-        name = encoding.split(";", 1)[1] if encoding.startswith(PROTOBUF + ";") else None
+        name = schema_of(encoding)
         schema_id = 0
         message_encoding = encoding or "application/octet-stream"
         if name is not None and codec.message_class(name) is not None:

@@ -37,7 +37,7 @@ import numpy.typing as npt
 from planners.errors import ParameterError, nonnegative_number, positive_number
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sweep_direction", "path_length", "clean_path",
-           "nearest_on_polyline", "nearest_on_points"]
+           "nearest_on_polyline", "nearest_on_points", "polyline_length"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -409,8 +409,9 @@ def nearest_on_points(pts: Sequence[XY], px: float, py: float) -> tuple[int, flo
     return out[0], out[1], out[2], best
 
 
-def _length_xy(pts: list[XY]) -> float:
-    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:]))
+def polyline_length(points: Sequence[XY]) -> float:
+    """:func:`path_length` in plain floats, for polylines of tuples."""
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:]))
 
 
 def _clean_xy(pts: list[XY], tol: float = 1e-9) -> list[XY]:
@@ -459,7 +460,7 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
     p1: list[XY] = []  # line 0 from its other end
     for j, (a, b) in enumerate(zip(lo, hi)):
         p1 += (b, a) if j % 2 == 0 else (a, b)
-    length = _length_xy(p0)
+    length = polyline_length(p0)
     loops: list[list[XY]] = []
     loop_u = u
     if doors:
@@ -467,7 +468,7 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
             lo, hi, loop_u = lines(loop_base)
         loops = [_rectangle_loop(lo, hi, spacing, door) for door in doors]
     lengths = {0: length, 1: length}
-    lengths.update({4 + k: _length_xy(lp) for k, lp in enumerate(loops)})
+    lengths.update({4 + k: polyline_length(lp) for k, lp in enumerate(loops)})
     points = {0: tuple(p0), 1: tuple(p1)}
     points.update({4 + k: tuple(lp) for k, lp in enumerate(loops)})
     return CellCoverage(cell, np.array(p0), np.array(p1), len(p0) // 2, u, tuple(np.array(lp) for lp in loops),

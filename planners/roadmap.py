@@ -27,6 +27,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from planners.cells import Decomposition, EdgeKind
+from planners.coverage import polyline_length
 from planners.errors import ParameterError, RouteError
 
 __all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel"]
@@ -92,10 +93,6 @@ def funnel(start: XY, goal: XY, portals: Sequence[tuple[XY, XY]]) -> list[XY]:
         if p != out[-1]:
             out.append(p)
     return out
-
-
-def _length(points: Sequence[XY]) -> float:
-    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:]))
 
 
 class RoadMap:
@@ -322,7 +319,7 @@ class RoadMap:
             seq.append(nxt)
             prev = nxt
         pts = funnel(a, b, portals)
-        return Route(tuple(pts), _length(pts), tuple(seq))
+        return Route(tuple(pts), polyline_length(pts), tuple(seq))
 
     # ------------------------------------------------------------------ visiting orders
 

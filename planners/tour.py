@@ -38,7 +38,7 @@ from typing import Iterator, Mapping, Sequence
 import numpy as np
 
 from planners.cells import Decomposition, Edge
-from planners.coverage import nearest_on_points, nearest_on_polyline
+from planners.coverage import nearest_on_points
 from planners.roadmap import RoadMap
 
 __all__ = ["Visit", "Pockets", "spliced_tour", "cut_at", "cuts_at"]
@@ -140,10 +140,7 @@ def cut_at(points: Sequence[XY], target: XY) -> tuple[int, float, XY]:
         i, t, foot, _ = nearest_on_points(points, float(target[0]), float(target[1]))
         along = sum(math.dist(points[k], points[k + 1]) for k in range(i))
         return i, along + t * math.dist(points[i], points[i + 1]), foot
-    pts = np.asarray(points, dtype=np.float64)
-    i, t, at = nearest_on_polyline(pts, np.asarray(target, dtype=np.float64))
-    seg = np.hypot(*np.diff(pts[: i + 2], axis=0).T)
-    return i, float(seg[:i].sum() + t * seg[i]), (float(at[0]), float(at[1]))
+    return _cuts(points, [target])[0]
 
 
 _SHORT = 64
@@ -155,6 +152,11 @@ def cuts_at(points: Sequence[XY], targets: Sequence[XY]) -> list[tuple[int, floa
     of them in one numpy pass)."""
     if len(targets) < 2 or len(points) < 2:
         return [cut_at(points, q) for q in targets]
+    return _cuts(points, targets)
+
+
+def _cuts(points: Sequence[XY], targets: Sequence[XY]) -> list[tuple[int, float, XY]]:
+    """:func:`cuts_at` in one numpy pass (a polyline of two points or more)."""
     pts = np.asarray(points, dtype=np.float64)
     tg = np.asarray(targets, dtype=np.float64)
     a, ab = pts[:-1], np.diff(pts, axis=0)
