@@ -19,13 +19,14 @@ def _pt(p: Any) -> list[float]:
     return [round(float(p[0]), _DIGITS), round(float(p[1]), _DIGITS)]
 
 
-def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = True) -> dict[str, Any]:
+def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = True, dfs: bool = True) -> dict[str, Any]:
     """The plan as JSON-ready dicts; ``geometry=False`` leaves out the cells, edges, paths and
     visits (what printing the stats needs is only the rest, and rounding every point of a
-    full-size building's paths took about a second)."""
+    full-size building's paths took about a second). ``dfs=False``: the seed's DFS transit only
+    if the planner already has it, else null (see :meth:`Plan.stats`)."""
     grid, opt, dec = plan.grid, plan.options, plan.decomposition
     unreachable = [_pt(p) for p, ok in zip(grid.cups_m, plan.cups_reachable) if not ok]
-    stats: dict[str, Any] = dict(plan.stats())
+    stats: dict[str, Any] = dict(plan.stats(dfs=dfs))
     stage = dict(plan.stage_s)
     if load_s is not None:
         stage = {"load": load_s, **stage}

@@ -96,7 +96,7 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
 
 
 def _legend(img: npt.NDArray[np.uint8], plan: Plan, s: int) -> npt.NDArray[np.uint8]:
-    st = plan.stats()
+    st = plan.stats(dfs=False)  # the seed's DFS transit where known (cuppe plan --compare-dfs)
     rows = [
         (_PATH, "coverage paths", "line"),
         (_TRANSIT, "transit in visiting order", "line"),
@@ -109,7 +109,7 @@ def _legend(img: npt.NDArray[np.uint8], plan: Plan, s: int) -> npt.NDArray[np.ui
     ]
     text = (
         f"{st['cells']} cells, {st['soft_edges']} soft edges | coverage {st['coverage_length_m']:.0f} m | "
-        f"transit {st['transit_m']:.0f} m (seed DFS {st['transit_dfs_m']:.0f} m) | "
+        f"transit {st['transit_m']:.0f} m" + ("" if st["transit_dfs_m"] is None else f" (seed DFS {st['transit_dfs_m']:.0f} m)") + " | "
         f"cups {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable"
     )
     font = cv2.FONT_HERSHEY_SIMPLEX

@@ -90,6 +90,12 @@ def erode_free(free: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
     return opened
 
 
+def _pinched(mask: npt.NDArray[np.uint8]) -> bool:
+    """Whether some 2 x 2 block of ``mask`` holds two pixels that meet only at a corner."""
+    a, b, c, d = mask[:-1, :-1], mask[:-1, 1:], mask[1:, :-1], mask[1:, 1:]
+    return bool(((a == d) & (b == c) & (a != b)).any())
+
+
 def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: float = SIMPLIFY_PX) -> MultiPolygon:
     """The union of the pixel squares of ``mask`` as polygons in world metres.
 
@@ -137,10 +143,19 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
                 holes.append(r)
             child = hier[child][0]
         polys.append(Polygon(shell, holes))
-    geom = shapely.union_all([shapely.make_valid(p) for p in polys]) if len(polys) > 1 else shapely.make_valid(polys[0])
+    # Traced rings can only touch themselves or each other where two pixels of the mask meet at a
+    # corner alone (a pinch). Without one, the single traced polygon is valid as it is, and GEOS's
+    # validity pass (50 ms on a full-size building, twice) is skipped.
+    pinched = _pinched(m)
+    if pinched or len(polys) > 1:
+        geom = shapely.union_all([shapely.make_valid(p) for p in polys]) if len(polys) > 1 else shapely.make_valid(polys[0])
+    else:
+        geom = polys[0]
     if simplify_px > 0:
-        geom = shapely.simplify(geom, simplify_px * res, preserve_topology=True)
-    geom = shapely.make_valid(geom)
+        simple = shapely.simplify(geom, simplify_px * res, preserve_topology=True)
+        if pinched or len(polys) > 1 or shapely.get_num_coordinates(simple) != shapely.get_num_coordinates(geom):
+            simple = shapely.make_valid(simple)
+        geom = simple
     parts = [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and g.area > 0]
     return MultiPolygon(parts)
 

@@ -128,8 +128,12 @@ class Plan:
         """Coverage paths, every cell's once, in the order of :attr:`order`."""
         return [self.coverage[c].path(v) for c, v in self.order]
 
-    def stats(self) -> dict[str, float | int]:
+    def stats(self, *, dfs: bool = True) -> dict[str, float | int | str | None]:
+        """The plan's figures. ``dfs=False``: the seed's DFS transit (``transit_dfs_m``,
+        ``transit_ratio``) only if already known, else None; routing that order costs about as
+        much as the default order's own searches on a large map."""
         cs, d = self.cspace, self.decomposition
+        dfs_m = self.transit_dfs_m if dfs else self.transit_dfs_known
         return {
             "cells": len(d.cells),
             "soft_edges": len(d.soft_edges),
@@ -143,9 +147,9 @@ class Plan:
             "coverage_length_m": round(self.coverage_length_m, 3),
             "coverage_turns": sum(self.coverage[c].lines_of(v) - 1 for c, v in self.order),
             "closed_paths": sum(v >= VARIANTS for _, v in self.order),
-            "transit_dfs_m": round(self.transit_dfs_m, 3),
+            "transit_dfs_m": None if dfs_m is None else round(dfs_m, 3),
             "transit_m": round(self.transit_m, 3),
-            "transit_ratio": round(self.transit_m / self.transit_dfs_m, 4) if self.transit_dfs_m > 0 else 1.0,
+            "transit_ratio": None if dfs_m is None else round(self.transit_m / dfs_m, 4) if dfs_m > 0 else 1.0,
             "order": self.order_name,
             "cups_total": int(len(self.grid.cups_m)),
             "cups_reachable": int(self.cups_reachable.sum()),

@@ -13,14 +13,15 @@ SUMMARY = "plan a map offline: cells, routes, coverage, order"
 DESCRIPTION = """\
 Plan the whole coverage of a building map offline: the configuration space of the robot, its
 convex cells with hard and soft edges, the road map, a boustrophedon path per cell and the order
-the cells are visited in (the seed's DFS is reported beside the default order). Prints the
-statistics and the time of every stage. Coordinates in the outputs are world metres: x right,
+the cells are visited in. Prints the statistics and the time of every stage; with
+--compare-dfs also the transit of the seed's depth-first order, for comparison. Coordinates in the outputs are world metres: x right,
 y up, origin at the image's lower-left corner (plus the YAML origin)."""
 EPILOG = """\
 examples:
   cuppe plan                                   the bundled institute map
   cuppe plan maps/institute.yaml --png plan.png --json plan.json
   cuppe plan building.pgm --task cups --start 12.5,40
+  cuppe plan building.pgm --compare-dfs        also route the seed's DFS order
   cuppe plan building.pgm --robot-radius 0.3 --spacing 0.5
 """
 
@@ -39,6 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start", type=point, default=None, metavar="X,Y",
                    help="start point, world metres; default: the map's start, else its first station")
     p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
+    p.add_argument("--compare-dfs", action="store_true",
+                   help="also route the seed's depth-first visiting order and print its transit beside the default "
+                        "order's (on a large building about 20 %% more time; the JSON's transit_dfs_m is null without it)")
     p.add_argument("--json", default=None, metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--png", default=None, metavar="PLAN.png", help="draw the plan as a PNG")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -70,7 +74,7 @@ def main(args: argparse.Namespace) -> int:
     grid = load_map(args.map)
     load_s = time.perf_counter() - t0
     result = plan(grid, options, on_stage=progress)
-    doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json))
+    doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json), dfs=args.compare_dfs)
     _print_stats(doc)
     if args.json:
         write_json(args.json, doc)
@@ -93,7 +97,8 @@ def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
         f"cells          {st['cells']} convex cells ({st['reflex_vertices']} reflex vertices), {st['soft_edges']} soft and {st['hard_edges']} hard edges",
         f"reachable      {st['cspace_area_m2']:.1f} m2 of configuration space; {st['unreachable_regions']} unreachable regions ({st['unreachable_area_m2']:.1f} m2)",
         f"coverage       {st['coverage_length_m']:.1f} m of sweep paths, {st['coverage_turns']} turns; {st['closed_paths']} dead ends by a loop from their door",
-        f"transit        {st['transit_m']:.1f} m in the default order ({st['order']}), {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)",
+        f"transit        {st['transit_m']:.1f} m in the default order ({st['order']})"
+        + ("" if st["transit_dfs_m"] is None else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"),
         f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable",
         "time per stage " + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items()) + f"  (total {sum(st['stage_s'].values()):.3f} s)",
     ]

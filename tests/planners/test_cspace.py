@@ -8,8 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from planners.cspace import build_cspace
+from planners.cspace import _pinched, build_cspace, mask_to_polygons
 from planners.errors import MapContentError, ParameterError, PlannerError, StationError
 from planners.maps import GridMap, grid_from_image, load_map, write_pgm
 
@@ -181,3 +183,21 @@ def test_bad_robot_radius(square: GridMap, radius: object) -> None:
         build_cspace(square, robot_radius_m=radius)  # type: ignore[arg-type]
     assert exc.value.name == "robot_radius_m"
     assert isinstance(exc.value, PlannerError)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.2, 0.8))
+def test_traced_outline_is_valid_and_exact(seed: int, density: float) -> None:
+    """The traced polygons are valid (with or without pinches, where two pixels meet only at a
+    corner: only then does the tracer need GEOS's repair) and cover exactly the mask's pixels."""
+    rng = np.random.default_rng(seed)
+    mask = rng.random((9, 11)) < density
+    g = grid_from_image(np.where(mask, 255, 0).astype(np.uint8))
+    geom = mask_to_polygons(g, mask, simplify_px=0)
+    assert _pinched(mask.astype(np.uint8)) == bool(
+        ((mask[:-1, :-1] & mask[1:, 1:] & ~mask[:-1, 1:] & ~mask[1:, :-1]) | (mask[:-1, 1:] & mask[1:, :-1] & ~mask[:-1, :-1] & ~mask[1:, 1:])).any())
+    assert shapely.is_valid(geom)
+    assert geom.area == pytest.approx(mask.sum() * 0.01)
+    rows, cols = np.indices(mask.shape)
+    centres = shapely.points(g.pixel_to_world(cols.ravel(), rows.ravel()))
+    assert (shapely.covers(geom, centres) == mask.ravel()).all()

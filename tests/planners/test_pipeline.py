@@ -142,6 +142,17 @@ class TestSharedMaps:
         p = plan(two_rooms)
         assert p.transit_m <= p.transit_dfs_m + 1e-9
 
+    def test_stats_route_the_dfs_order_only_when_asked(self, two_rooms: GridMap) -> None:
+        p = plan(two_rooms)
+        assert p.transit_dfs_known is None  # the straight-line bound already ruled the DFS out
+        lean = p.stats(dfs=False)
+        assert lean["transit_dfs_m"] is None and lean["transit_ratio"] is None and p.transit_dfs_known is None
+        full = p.stats()
+        assert full["transit_dfs_m"] == round(p.transit_dfs_m, 3) and full["transit_dfs_m"] > 0
+        assert p.stats(dfs=False) == full  # once routed, it is known
+        assert {k: v for k, v in lean.items() if not k.startswith("transit_") or k == "transit_m"} == {
+            k: v for k, v in full.items() if not k.startswith("transit_") or k == "transit_m"}
+
     def test_square_room_unswept_floor_is_the_wall_pockets(self, square: GridMap) -> None:
         # The floor the disc can reach is the configuration space grown by r. Lines 2 r apart
         # that end on a wall, joined on alternate sides, leave one pocket of (2 - pi/2) r^2 between

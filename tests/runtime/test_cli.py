@@ -213,8 +213,23 @@ def test_plan_prints_the_statistics(square_pgm: Path, capsys: pytest.CaptureFixt
     assert code == 0
     assert "1 convex cells" in out
     assert "19.2 m of sweep paths" in out
-    assert "seed's DFS order" in out
+    assert "seed's DFS order" not in out  # routed only with --compare-dfs
     assert "time per stage" in out
+
+
+def test_plan_compares_with_the_seeds_dfs_when_asked(map_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out_json = tmp_path / "p.json"
+    code, out, err = run(["plan", str(map_pgm), "-q", "--json", str(out_json)], capsys)
+    assert code == 0, err
+    transit = next(line for line in out.splitlines() if line.startswith("transit"))
+    assert transit.endswith("in the default order (nearest entry, pockets spliced)")
+    stats = json.loads(out_json.read_text())["stats"]
+    assert stats["transit_dfs_m"] is None and stats["transit_ratio"] is None
+    code, out, err = run(["plan", str(map_pgm), "-q", "--json", str(out_json), "--force", "--compare-dfs"], capsys)
+    assert code == 0, err
+    stats = json.loads(out_json.read_text())["stats"]
+    assert stats["transit_dfs_m"] > stats["transit_m"] > 0
+    assert f"{stats['transit_dfs_m']:.1f} m in the seed's DFS order ({stats['transit_ratio']:.3f} x)" in out
 
 
 def test_plan_options_reach_the_plan(square_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
