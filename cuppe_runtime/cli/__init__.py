@@ -17,7 +17,7 @@ from cuppe_runtime.cli import echo, foxglove, info, make_map, mission, plan, pla
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 
-__all__ = ["main", "build_parser", "COMMANDS"]
+__all__ = ["main", "script", "build_parser", "COMMANDS"]
 
 COMMANDS: dict[str, ModuleType] = {
     "mission": mission,
@@ -70,11 +70,40 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    return _main(argv)[0]
+
+
+def script() -> None:
+    """The ``cuppe`` console script: :func:`main`, then exit.
+
+    A command whose module sets ``EXIT_AT_ONCE`` (``cuppe plan``) leaves the process with
+    ``os._exit`` once its output is flushed: tearing down the plan of a full-size building, a few
+    hundred thousand objects, took 0.1-0.15 s after the work was done. Everything it writes is
+    closed before it returns.
+    """
+    code, module = _main(None)
+    if getattr(module, "EXIT_AT_ONCE", False):
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:
+            code = 141
+        try:
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
+    sys.exit(code)
+
+
+def _main(argv: Sequence[str] | None) -> tuple[int, ModuleType | None]:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
-        return 2
+        return 2, None
+    return _run(args), args._module
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args._module.main(args))
     except (PlannerError, CuppeError) as exc:
@@ -89,4 +118,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    script()

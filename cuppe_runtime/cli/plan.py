@@ -9,6 +9,8 @@ import time
 from cuppe_runtime.cli._args import TURN_COST_HELP, check_output, map_path, nonneg_float, point, positive_float
 from planners.pipeline import TASKS
 
+EXIT_AT_ONCE = True
+"""Leave without tearing down the plan (see :func:`cuppe_runtime.cli.script`)."""
 SUMMARY = "plan a map offline: cells, routes, coverage, order"
 DESCRIPTION = """\
 Plan the whole coverage of a building map offline: the configuration space of the robot, its

@@ -95,6 +95,23 @@ def test_version_of_the_installed_script() -> None:
     assert done.stdout.strip() == f"cuppe {VERSION}"
 
 
+def test_the_installed_script_plans_and_leaves_at_once(map_pgm: Path, tmp_path: Path) -> None:
+    """`cuppe plan` leaves by os._exit once its output is flushed: everything is still there, in a
+    pipe too, and errors still exit 2 with their one line."""
+    script = str(Path(sys.executable).with_name("cuppe"))
+    out_json = tmp_path / "p.json"
+    done = subprocess.run([script, "plan", str(map_pgm), "--json", str(out_json)], capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert [ln.split()[0] for ln in lines] == ["map", "robot", "start", "cells", "reachable", "coverage", "transit", "cups", "time", "wrote"]
+    assert lines[-1] == f"wrote {out_json}" and json.loads(out_json.read_text())["stats"]["cells"] > 1
+    done = subprocess.run([script, "plan", str(tmp_path / "none.pgm")], capture_output=True, text=True, timeout=120, check=False)
+    assert (done.returncode, done.stdout) == (2, "")
+    assert done.stderr.splitlines() == [f"cuppe plan: error: {tmp_path / 'none.pgm'}: no such file"]
+    done = subprocess.run([sys.executable, "-m", "cuppe_runtime.cli", "make-map", "--help"], capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0 and done.stdout.startswith("usage: cuppe make-map")
+
+
 def test_help_lists_each_command(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run(["--help"], capsys)
     assert code == 0
