@@ -40,6 +40,7 @@ __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sw
            "nearest_on_polyline", "nearest_on_points", "polyline_length"]
 
 XY = tuple[float, float]
+
 Points = npt.NDArray[np.float64]
 
 
@@ -218,11 +219,26 @@ def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Point
     return lengths, lines, ends
 
 
+def _loop_cut(spacing: float, gap: float) -> float:
+    """How far short of a loop's corridor two neighbouring lines ``gap`` apart may stop.
+
+    The corridor (the way back, walked along the boundary there) sweeps a band of half a spacing
+    ``h``. Where the boundary runs square to the lines, their ends, not joined on that side, still
+    reach every point beyond the band when they stop ``h + sqrt(h**2 - (gap / 2)**2)`` short of
+    the boundary: half a spacing for lines a whole spacing apart, up to a whole one for lines
+    close together (the worst point is on the band's edge, halfway between the two ends).
+    """
+    h = spacing / 2
+    half = gap / 2
+    return h + math.sqrt((h - half) * (h + half)) if half < h - 1e-9 else h
+
+
 class _Sweep:
     """The sweep lines of one convex cell and the two side chains that join them."""
 
-    def __init__(self, v: Points, spacing_m: float, base: int | None = None) -> None:
-        """``base``: the edge the lines run parallel to (default: the narrowest direction's)."""
+    def __init__(self, v: Points, spacing_m: float, base: int | None = None, extra: int = 0) -> None:
+        """``base``: the edge the lines run parallel to (default: the narrowest direction's);
+        ``extra``: lines more than the fewest, each splitting the widest stretch between two."""
         n = len(v)
         if base is None:
             i, width = sweep_direction(v)
@@ -236,6 +252,12 @@ class _Sweep:
         if base is not None:
             width = float(depth.max())
         offsets = _offsets(depth, width, spacing_m)
+        for _ in range(extra if len(offsets) > 1 else 0):
+            stops = np.unique(np.concatenate([[0.0], np.round(depth[(depth > 1e-9) & (depth < width - 1e-9)], 9), [width]]))
+            pieces = np.searchsorted(offsets, stops[1:] - 1e-9) - np.searchsorted(offsets, stops[:-1] - 1e-9)
+            j = int(np.argmax((stops[1:] - stops[:-1]) / np.maximum(pieces, 1)))
+            a, b, k = stops[j], stops[j + 1], int(pieces[j]) + 1
+            offsets = np.sort(np.concatenate([offsets[(offsets < a - 1e-9) | (offsets > b - 1e-9)], np.linspace(a, b, k + 1)[:-1]]))
         self.spacing = spacing_m
         self.base = i
         self.u = u
@@ -296,7 +318,8 @@ class _Sweep:
         """A closed path (first point = last point) over the same lines as the open path.
 
         One side of the cell is the way back (the *corridor*, walked from the last line to the
-        first); every line between the first and the last stops half a spacing short of it, and
+        first); every line between the first and the last stops short of it (:func:`_loop_cut`:
+        half a spacing for lines a whole spacing apart, up to a whole one for closer lines), and
         the joins on that side run there. The loop is the open path plus about half the corridor's
         length: the lines' ends are half a spacing shorter, the corridor is walked once more. (Lines
         a whole spacing short would make the loop as long as the open path, a Hamiltonian cycle of a
@@ -314,7 +337,15 @@ class _Sweep:
             return np.stack([near[k], far[k], near[k]])
         d = far - near
         ln = np.hypot(d[:, 0], d[:, 1])
-        short = near + d * (np.minimum(self.spacing / 2, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
+        # Per pair of neighbouring lines, how far short they may stop (half a spacing where the
+        # boundary between their near ends is not square to them); per line the lesser of its two.
+        u = self.u
+        step = np.diff(near, axis=0)
+        along = np.hypot(step[:, 0], step[:, 1])
+        square = np.abs(step @ u) <= 1e-9 * np.maximum(along, 1.0)
+        pair = [_loop_cut(self.spacing, g) if sq else self.spacing / 2 for g, sq in zip(along.tolist(), square.tolist())]
+        cut = np.minimum([pair[0], *pair], [*pair, pair[-1]])
+        short = near + d * (np.minimum(cut, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
         if self.straight:
             raw = np.concatenate([near, far, short])[self._loop_order(n, idx)]
             return _closed(raw) if clean else raw
@@ -443,12 +474,12 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
     odd = [cost[i] + (ln[i] if count[i] % 2 else 0.0) for i in (0, 1)]
     loop_base = 0 if odd[0] <= odd[1] else 1
 
-    def lines(i: int) -> tuple[list[XY], list[XY], XY]:
+    def lines(i: int, extra: int = 0) -> tuple[list[XY], list[XY], XY]:
         (ax, ay), (bx, by), (cx, cy) = p[i], p[i + 1], p[(i + 2) % 4]
         ux, uy = (bx - ax) / ln[i], (by - ay) / ln[i]
         nx, ny = -uy, ux
         width = (cx - bx) * nx + (cy - by) * ny
-        n = int(math.ceil(width / spacing - 1e-9)) + 1
+        n = int(math.ceil(width / spacing - 1e-9)) + 1 + extra
         step = width / (n - 1) if n > 1 else 0.0
         offsets = [j * step for j in range(n - 1)] + [width if n > 1 else 0.0]
         return [(ax + o * nx, ay + o * ny) for o in offsets], [(bx + o * nx, by + o * ny) for o in offsets], (ux, uy)
@@ -464,8 +495,15 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
     loops: list[list[XY]] = []
     loop_u = u
     if doors:
-        if loop_base != base:
-            lo, hi, loop_u = lines(loop_base)
+        # With one line more than the fewest, closer lines stop further short of the corridor
+        # (:func:`_loop_cut`), which can pay for the extra line. In a rectangle every loop over
+        # the same lines is as long, and one of them passes the door's middle (on a side along
+        # the lines, or on the corridor's side): the length, from the line count alone, decides.
+        n0 = count[loop_base]
+        extra = 1 if n0 >= 2 and _rectangle_loop_cost(n0 + 1, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) < \
+            _rectangle_loop_cost(n0, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) - 1e-9 else 0
+        if loop_base != base or extra:
+            lo, hi, loop_u = lines(loop_base, extra)
         loops = [_rectangle_loop(lo, hi, spacing, door) for door in doors]
     lengths = {0: length, 1: length}
     lengths.update({4 + k: polyline_length(lp) for k, lp in enumerate(loops)})
@@ -473,6 +511,16 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
     points.update({4 + k: tuple(lp) for k, lp in enumerate(loops)})
     return CellCoverage(cell, np.array(p0), np.array(p1), len(p0) // 2, u, tuple(np.array(lp) for lp in loops),
                         len(lo), loop_u, lengths, points)
+
+
+def _rectangle_loop_cost(n: int, d: float, width: float, spacing: float, turn_cost_m: float) -> float:
+    """The length of a rectangle's loop over ``n >= 2`` lines of length ``d`` spread over
+    ``width`` (see :meth:`_Sweep.loop`), plus its turns: the corridor and the joins, ``2 (n - 1)``
+    gaps; the first and last lines whole; the others, and the first once more when ``n`` is odd,
+    stopped short of the corridor."""
+    gap = width / (n - 1)
+    short = d - min(_loop_cut(spacing, gap), d)
+    return 2 * (n - 1) * gap + 2 * d + (n - 2 + n % 2) * short + turn_cost_m * (n - 1)
 
 
 def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, XY]) -> list[XY]:
@@ -487,7 +535,8 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
         return [lo[0], hi[0], lo[0]]
     mx, my = (door[0][0] + door[1][0]) / 2, (door[0][1] + door[1][1]) / 2
     d = math.hypot(hi[0][0] - lo[0][0], hi[0][1] - lo[0][1])  # every line's length
-    f = min(spacing / 2, d) / (d if d > 1e-12 else 1.0)
+    cut = _loop_cut(spacing, math.hypot(lo[1][0] - lo[0][0], lo[1][1] - lo[0][1]))  # all lines equally apart
+    f = min(cut, d) / (d if d > 1e-12 else 1.0)
     best: tuple[float, list[XY], int, XY] | None = None
     for plus_side in (False, True):
         near, far = (hi, lo) if plus_side else (lo, hi)
@@ -510,7 +559,7 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
     _, raw, j, q = best
     qx, qy = q
     out = [q, *raw[j + 1 :], *raw[1 : j + 1], q]
-    if d <= spacing / 2 + 1e-9:  # lines no longer than half a spacing: their short ends are their far ends
+    if d <= cut + 1e-9:  # lines no longer than the cut: their short ends are their far ends
         out = _clean_xy(out)
     else:  # every other vertex is a corner: only the start may fall on a neighbour
         if math.hypot(out[1][0] - qx, out[1][1] - qy) <= 1e-9:
@@ -641,6 +690,18 @@ def _polygon_coverage(v: Points, spacing: float, turn_cost_m: float | None, door
         k = int(np.argmin(length + turns + np.where(lines % 2 == 1, ends, 0.0))) if doors else -1
         loop_sweep = sweep if k < 0 or k == sweep.base else _Sweep(v, spacing, k)
     loops = tuple(_door_loop(loop_sweep, door) for door in doors)
+    if doors and turn_cost_m is not None:
+        # With one line more, closer lines may stop further short of the corridor
+        # (:func:`_loop_cut`), which can pay for the extra line: the least length plus way from
+        # the door's middle and back, plus turns (as :func:`_rectangle_coverage`).
+        def cost(sw: _Sweep, lps: Sequence[Points]) -> float:
+            return turn_cost_m * (sw.lines - 1) + sum(
+                path_length(lp) + 2.0 * math.hypot(lp[0][0] - (a[0] + b[0]) / 2, lp[0][1] - (a[1] + b[1]) / 2) for lp, (a, b) in zip(lps, doors))
+
+        more = _Sweep(v, spacing, loop_sweep.base, extra=1)
+        more_loops = tuple(_door_loop(more, door) for door in doors)
+        if cost(more, more_loops) < cost(loop_sweep, loops) - 1e-9:
+            loop_sweep, loops = more, more_loops
     u, lu = sweep.u, loop_sweep.u
     p0 = sweep.boustrophedon(True)
     return CellCoverage(cell, p0, sweep.boustrophedon(False), sweep.lines, (float(u[0]), float(u[1])), loops,

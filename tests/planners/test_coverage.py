@@ -227,8 +227,11 @@ def test_property_direction_costs_are_the_paths_lengths(ring: list[tuple[float, 
 
 
 def unswept(ring: list[tuple[float, float]], points: tuple[tuple[float, float], ...] | np.ndarray, spacing: float) -> float:
-    """Area of the cell farther than spacing / 2 from the path."""
-    return float(Polygon(ring).difference(LineString(points).buffer(spacing / 2, quad_segs=64)).area)
+    """Area of the cell farther than spacing / 2 from the path. Segment by segment: GEOS's buffer of
+    a whole polyline that turns back on itself by a hair can lose part of its area."""
+    pts = np.asarray(points, dtype=np.float64)
+    segs = shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1)) if len(pts) > 1 else [shapely.Point(pts[0])]
+    return float(Polygon(ring).difference(shapely.union_all(shapely.buffer(segs, spacing / 2, quad_segs=64))).area)
 
 
 class TestLoops:
@@ -282,15 +285,18 @@ def test_property_loops_are_closed_and_inside(ring: list[tuple[float, float]], s
     assert path_length(loop) <= path_length(sweep.boustrophedon(True)) + Polygon(ring).length + max(ln[0], ln[-1]) + 1e-6
 
 
-@settings(max_examples=60)
-@given(st.floats(0.2, 8.0), st.floats(0.2, 8.0), st.floats(0, math.pi), st.floats(0.1, 2.0), st.booleans(), st.booleans())
-def test_property_loops_sweep_every_point_of_a_rectangle(w: float, h: float, angle: float, spacing: float, side: bool, reverse: bool) -> None:
+@settings(max_examples=100)
+@given(st.floats(0.2, 8.0), st.floats(0.2, 8.0), st.floats(0, math.pi), st.floats(0.1, 2.0), st.booleans(), st.booleans(), st.integers(0, 3))
+def test_property_loops_sweep_every_point_of_a_rectangle(w: float, h: float, angle: float, spacing: float, side: bool, reverse: bool,
+                                                         extra: int) -> None:
     # A building's cells are rectangles (689 of the bundled map's 690): there every point of the
-    # cell is within half a spacing of the loop, as of the open path. (In a cell whose far side
-    # slants, a sliver between two line ends that no join connects stays, in both.)
+    # cell is within half a spacing of the loop, as of the open path, however far short of the
+    # corridor the inner lines stop (further, the closer they are: ``extra`` lines more than the
+    # fewest). (In a cell whose far side slants, a sliver between two line ends that no join
+    # connects stays, in both.)
     c, s = math.cos(angle), math.sin(angle)
     ring = [(x * c - y * s, x * s + y * c) for x, y in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]]
-    loop = _Sweep(np.asarray(ring), spacing).loop(side, reverse)
+    loop = _Sweep(np.asarray(ring), spacing, extra=extra).loop(side, reverse)
     assert unswept(ring, loop, spacing) <= 1e-6 * w * h
 
 

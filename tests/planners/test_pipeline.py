@@ -128,9 +128,11 @@ class TestSharedMaps:
         # the start's room: 5 lines of 3.2 m and 4 joins of 0.8 m; the 1.8 x 0.2 m passage, a dead
         # end with the other room behind it, by a closed path from its door: its 2 lines along it,
         # out and back; the other room, a dead end, by a closed path from its door: the corridor
-        # along its bottom, its 5 lines of 3.2 m with the first run there and back, the others
-        # 0.4 m short of the corridor, 4 joins
-        assert p.coverage_length_m == pytest.approx(19.2 + 2 * (1.8 + 0.2) + (3.2 + 3.2 + 4 * 2.8 + 4 * 0.8 + 3.2))
+        # along its bottom (3.2 m), the first and last of 6 lines 0.64 m apart whole, the 4 others
+        # 0.64 m short of the corridor (0.4 + sqrt(0.4^2 - 0.32^2): their ends, not joined there,
+        # still reach the corridor's band), 5 joins. With the fewest lines, 5, 0.8 m apart (0.4 m
+        # short, the first run there and back: 24.0 m and 4 turns) it would cost more.
+        assert p.coverage_length_m == pytest.approx(19.2 + 2 * (1.8 + 0.2) + (3.2 + 2 * 3.2 + 4 * 2.56 + 5 * 0.64))
         assert p.dfs_order == (0, 1, 2)
         # each room is spliced in where the path it hangs off passes its door: the tour goes out of
         # the start's room, through the passage into the other room and back the same way

@@ -208,7 +208,7 @@ class TestGreedyOrder:
         # the only transit left is to A's start, into B, and from A's sweep back to R's door.
         assert [round(r.length_m, 3) for r in p.transit_routes] == [0.851, 0.6, 0, 0, 0, 0, 1.6, 0, 0, 0, 0]
         assert p.transit_m == pytest.approx(3.051, abs=0.001)
-        assert p.coverage_length_m + p.transit_m == pytest.approx(113.651, abs=0.001)  # 122.263 by the order above
+        assert p.coverage_length_m + p.transit_m == pytest.approx(112.372, abs=0.001)  # 123.595 by the order above
 
     def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
         with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):
