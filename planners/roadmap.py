@@ -48,6 +48,15 @@ def _tri(a: XY, b: XY, c: XY) -> float:
     return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
 
 
+def _crosses(a: XY, b: XY, c: XY, d: XY) -> bool:
+    """Whether the segments ``a b`` and ``c d`` meet (touching counts; not both on one line)."""
+    d1, d2 = _tri(c, d, a), _tri(c, d, b)
+    d3, d4 = _tri(a, b, c), _tri(a, b, d)
+    if d1 == d2 == 0.0:
+        return False  # on the border's line: left to the search
+    return d1 * d2 <= 0.0 and d3 * d4 <= 0.0
+
+
 def funnel(start: XY, goal: XY, portals: Sequence[tuple[XY, XY]]) -> list[XY]:
     """Shortest path from ``start`` to ``goal`` through ``(left, right)`` portals in order.
 
@@ -277,14 +286,27 @@ class RoadMap:
             cells[i].append(c)
         return [self._route(pts[2 * i], pts[2 * i + 1], cells[2 * i], cells[2 * i + 1]) for i in range(len(legs))]
 
+    def _direct(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route | None:
+        """The straight route, where it is seen to be the shortest without a search; else None."""
+        if set(start_cells) & set(goal_cells):
+            c = min(set(start_cells) & set(goal_cells))
+            return Route((a, b) if a != b else (a,), math.hypot(b[0] - a[0], b[1] - a[1]), (c,))
+        # Neighbouring cells, the straight line crossing their shared border: that line, which
+        # lies in the two convex cells, is the shortest route (most legs of a tour are such).
+        for ca in start_cells:
+            for cb, edge in self.decomposition._neighbours[ca]:  # type: ignore[attr-defined]
+                if cb in goal_cells and _crosses(a, b, edge.a, edge.b):
+                    return Route((a, b), math.hypot(b[0] - a[0], b[1] - a[1]), (ca, cb))
+        return None
+
     def _route(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route:
         if not start_cells:
             self.locate(a, what="route start")
         if not goal_cells:
             self.locate(b, what="route goal")
-        if set(start_cells) & set(goal_cells):
-            c = min(set(start_cells) & set(goal_cells))
-            return Route((a, b) if a != b else (a,), math.hypot(b[0] - a[0], b[1] - a[1]), (c,))
+        direct = self._direct(a, b, start_cells, goal_cells)
+        if direct is not None:
+            return direct
         if not self.connected(start_cells[0], goal_cells[0]):
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b))
         node_edge = self._edge

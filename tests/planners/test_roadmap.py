@@ -49,6 +49,16 @@ class TestRoute:
         assert r.length_m == pytest.approx(math.hypot(2.6, 0.9) + math.hypot(1.8, 0.2) + math.hypot(1.6, 0.9))
         assert r.cells == (0, 1, 2)
 
+    def test_into_the_neighbour_straight_across_the_border(self, two_rooms: GridMap) -> None:
+        # into the passage (cell 1) through its door: the line, no search (and no point on the door)
+        r = roadmap(two_rooms).route((2.0, 3.0), (5.0, 3.02))
+        assert (r.points, r.cells) == (((2.0, 3.0), (5.0, 3.02)), (0, 1))
+        assert r.length_m == pytest.approx(math.hypot(3.0, 0.02))
+        # the line would pass below the door (y = 2.87 at its jamb, x = 4.6): around the jamb
+        r = roadmap(two_rooms).route((2.0, 2.0), (5.0, 3.0))
+        np.testing.assert_allclose(r.points, [(2.0, 2.0), (4.6, 2.9), (5.0, 3.0)], atol=1e-9)
+        assert r.cells == (0, 1)
+
     def test_backwards_is_the_same_length(self, two_rooms: GridMap) -> None:
         rm = roadmap(two_rooms)
         assert rm.route((8.0, 4.0), (2.0, 2.0)).length_m == pytest.approx(rm.route((2.0, 2.0), (8.0, 4.0)).length_m)
