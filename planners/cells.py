@@ -135,18 +135,26 @@ def is_convex(poly: Polygon, tol: float = 1e-9) -> bool:
 # --------------------------------------------------------------------------- cuts
 
 
-def _rings(polygon: Polygon) -> list[npt.NDArray[np.float64]]:
-    """Rings with the interior on their left (exterior CCW, holes CW), no repeated point."""
+def _rings(polygon: Polygon) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """The rings with the interior on their left (exterior CCW, holes CW), no repeated point, those
+    of three points or more, all in one array: the points, and for each point the index of the
+    one before and after it on its ring."""
     p = orient(polygon, sign=1.0)
-    out = []
-    for ring in [p.exterior, *p.interiors]:
-        c = np.asarray(ring.coords, dtype=np.float64)[:-1]
-        keep = np.ones(len(c), bool)
-        keep[1:] = np.any(np.abs(np.diff(c, axis=0)) > _EPS, axis=1)
-        c = c[keep]
-        if len(c) >= 3:
-            out.append(c)
-    return out
+    coords, ring = shapely.get_coordinates(shapely.get_rings(p), return_index=True)
+    last = np.append(ring[1:] != ring[:-1], True)  # each ring's closing point
+    coords, ring = coords[~last], ring[~last]
+    keep = np.ones(len(coords), bool)
+    keep[1:] = (ring[1:] != ring[:-1]) | np.any(np.abs(np.diff(coords, axis=0)) > _EPS, axis=1)
+    coords, ring = coords[keep], ring[keep]
+    start = np.flatnonzero(np.append(True, ring[1:] != ring[:-1]))
+    size = np.diff(np.append(start, len(ring)))
+    big = np.repeat(size >= 3, size)
+    coords, ring = coords[big], ring[big]
+    size = size[size >= 3]
+    first = np.repeat(np.cumsum(size) - size, size)  # each point's ring's first point
+    n = np.repeat(size, size)
+    at = np.arange(len(coords)) - first
+    return coords, first + (at - 1) % n, first + (at + 1) % n
 
 
 def _cross(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -176,13 +184,15 @@ def _first_hits(
     """Distance along each unit ray to the first of the segments it meets (inf: none).
 
     Batch queries of an STR-tree of the segments' boxes with every ray clipped, first at a short
-    reach (most cuts cross a corridor or a room) and then, for the rays that met nothing, at
-    ``reach``; the exact crossing is computed in numpy.
+    reach (most cuts cross a corridor or a room), then four times as far for the rays that met
+    nothing, and so on up to ``reach``; the exact crossing is computed in numpy. (A ray's box
+    meets more segments the longer it is: with one first reach of 30 m, the full-size building's
+    rays met 410,000 segments' boxes; with 3, 12 and 48 m, 113,000.)
     """
     tree = STRtree(shapely.linestrings(np.stack([p, q], axis=1)))
     out = np.full(len(o), np.inf)
     todo = np.arange(len(o))
-    for r in (min(reach, 30.0), reach):
+    for r in (*(x for x in (3.0, 12.0, 48.0) if x < reach), reach):
         if len(todo) == 0:
             break
         rays = shapely.linestrings(np.stack([o[todo], o[todo] + d[todo] * r], axis=1))
@@ -208,22 +218,13 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     the crossings between candidates are found in a second batch query. The sequential pass then
     only looks up, for each candidate, the earlier chosen cuts that it crosses.
     """
-    rings = _rings(polygon)
-    seg_p = np.concatenate(rings)
-    seg_q = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
-    verts, prev, nxt = [], [], []
-    for r in rings:
-        u = np.roll(r, 1, axis=0)
-        w = np.roll(r, -1, axis=0)
-        turn = _cross(r - u, w - r)
-        scale = np.linalg.norm(r - u, axis=1) * np.linalg.norm(w - r, axis=1)
-        reflex = turn < -1e-9 * np.maximum(scale, 1e-12)
-        verts.append(r[reflex])
-        prev.append(u[reflex])
-        nxt.append(w[reflex])
-    v = np.concatenate(verts)
-    u = np.concatenate(prev)
-    w = np.concatenate(nxt)
+    r, before, after = _rings(polygon)
+    seg_p, seg_q = r, r[after]
+    u, w = r[before], r[after]
+    turn = _cross(r - u, w - r)
+    scale = np.linalg.norm(r - u, axis=1) * np.linalg.norm(w - r, axis=1)
+    reflex = turn < -1e-9 * np.maximum(scale, 1e-12)
+    v, u, w = r[reflex], u[reflex], w[reflex]
     nv = len(v)
     if nv == 0:
         return [], 0
@@ -257,7 +258,7 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     # The sequential pass in plain floats: a numpy call per vertex costs more than its arithmetic.
     vl, ul, wl, cdl = v.tolist(), u.tolist(), w.tolist(), cd.tolist()
     tbl, starts_l, ib_l, ta_l, tba_l = tb.tolist(), starts.tolist(), ib.tolist(), ta.tolist(), tb_along.tolist()
-    index = {_key(x, y): i for i, (x, y) in enumerate(vl)}
+    index = dict(zip(map(tuple, np.round(v * 1e7).astype(np.int64).tolist()), range(nv)))  # as _key, at once
     incident: dict[int, list[tuple[float, float]]] = defaultdict(list)
     chosen_len = [-math.inf] * (2 * nv)  # length of the cut made from a candidate, -inf: not made
     ends_out: list[tuple[float, float, float, float]] = []
@@ -314,14 +315,20 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
     if not faces:
         return [], segs, True
     arr = np.array(faces, dtype=object)
-    pts = shapely.point_on_surface(arr)
-    shapely.prepare(polygon)
-    inside = shapely.covers(polygon, pts)
     hull, area = shapely.area(shapely.convex_hull(arr)), shapely.area(arr)
+    # The faces outside the polygon are its holes (no cut enters a hole; a cut that ends on one
+    # only adds a vertex on its border): the faces with a hole's box (the same floats: its
+    # extreme vertices) and area.
+    holes = shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors))))
+    hole_area: dict[tuple[float, ...], list[float]] = defaultdict(list)
+    for box, ha in zip(map(tuple, shapely.bounds(holes).tolist()), shapely.area(holes).tolist()):
+        hole_area[box].append(ha)
+    inside = [not any(abs(fa - ha) <= 1e-9 * max(fa, 1.0) for ha in hole_area.get(tuple(box), ()))
+              for box, fa in zip(shapely.bounds(arr).tolist(), area.tolist())]
     convex = (shapely.get_num_interior_rings(arr) == 0) & (hull - area <= 1e-9 * np.maximum(hull, 1.0) + 1e-12)  # is_convex, at once
     out: list[Polygon] = []
     exact = True
-    for f, ok, cvx in zip(faces, inside.tolist(), convex.tolist()):
+    for f, ok, cvx in zip(faces, inside, convex.tolist()):
         if not ok:
             continue
         if cvx:
@@ -344,12 +351,25 @@ def _face_sides(faces: list[Polygon], segs: npt.NDArray[np.float64]) -> tuple[np
     coords, idx = shapely.get_coordinates(rings, return_index=True)
     same = idx[1:] == idx[:-1]
     k = np.round(coords * 1e7).astype(np.int64)
-    f_rows = np.concatenate([k[:-1][same], k[1:][same]], axis=1)
-    face_by_side = dict(zip(map(tuple, f_rows.tolist()), idx[:-1][same].tolist()))
-    ks = np.round(segs.reshape(-1, 4) * 1e7).astype(np.int64).tolist()
-    left = [face_by_side.get((a, b, c, d), -1) for a, b, c, d in ks]
-    right = [face_by_side.get((c, d, a, b), -1) for a, b, c, d in ks]
-    return np.asarray(left, dtype=np.int64), np.asarray(right, dtype=np.int64)
+    f_keys = _rows(np.concatenate([k[:-1][same], k[1:][same]], axis=1))
+    f_face = idx[:-1][same]
+    # Looked up by sorting: each key (4 integers) as one opaque row, compared byte by byte.
+    order = np.argsort(f_keys, kind="stable")
+    f_sorted = f_keys[order]
+    ks = np.round(segs.reshape(-1, 4) * 1e7).astype(np.int64)
+
+    def face_of(q: npt.NDArray[np.void]) -> npt.NDArray[np.int64]:
+        pos = np.searchsorted(f_sorted, q, side="right") - 1  # the last of equal keys
+        hit = (pos >= 0) & (f_sorted[np.maximum(pos, 0)] == q)
+        return np.where(hit, f_face[order[np.maximum(pos, 0)]], -1).astype(np.int64)
+
+    return face_of(_rows(ks)), face_of(_rows(ks[:, [2, 3, 0, 1]]))
+
+
+def _rows(a: npt.NDArray[np.int64]) -> npt.NDArray[np.void]:
+    """Each row of a 2-D integer array as one opaque value (for sorting and matching whole rows)."""
+    a = np.ascontiguousarray(a)
+    return a.view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).ravel()
 
 
 def _fills(box: tuple[float, float, float, float], area: float) -> bool:
