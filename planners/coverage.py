@@ -509,7 +509,8 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
     lengths.update({4 + k: polyline_length(lp) for k, lp in enumerate(loops)})
     points = {0: tuple(p0), 1: tuple(p1)}
     points.update({4 + k: tuple(lp) for k, lp in enumerate(loops)})
-    return CellCoverage(cell, np.array(p0), np.array(p1), len(p0) // 2, u, tuple(np.array(lp) for lp in loops),
+    # The tuples serve as the paths too: no arrays unless a path is asked for.
+    return CellCoverage(cell, points[0], points[1], len(p0) // 2, u, tuple(points[4 + k] for k in range(len(loops))),
                         len(lo), loop_u, lengths, points)
 
 
@@ -579,11 +580,13 @@ class CellCoverage:
     """
 
     cell: int
-    p0: Points
-    p1: Points
+    p0: Points | tuple[XY, ...]
+    """The points of variant 0: an array, or the tuple that :meth:`points` gives (a rectangle's,
+    built in plain floats: 15,000 small arrays fewer on a full-size building)."""
+    p1: Points | tuple[XY, ...]
     lines: int
     direction: XY
-    loops: tuple[Points, ...] = ()
+    loops: tuple[Points | tuple[XY, ...], ...] = ()
     loop_lines: int = 0
     loop_direction: XY = (1.0, 0.0)
     """The loops' lines and their direction, which may differ from the open paths'."""
@@ -600,14 +603,14 @@ class CellCoverage:
         key = variant if variant >= 4 else variant & 1
         got = self._points.get(key)
         if got is None:
-            arr = self.loops[key - 4] if key >= 4 else (self.p1 if key else self.p0)
+            arr = np.asarray(self.loops[key - 4] if key >= 4 else (self.p1 if key else self.p0), dtype=np.float64)
             got = self._points[key] = tuple(map(tuple, arr.tolist()))
         return got[::-1] if variant in (2, 3) else got
 
     def _pts(self, variant: int) -> Points:
         if variant >= 4:
-            return self.loops[variant - 4]
-        p = self.p1 if variant & 1 else self.p0
+            return np.asarray(self.loops[variant - 4], dtype=np.float64)
+        p = np.asarray(self.p1 if variant & 1 else self.p0, dtype=np.float64)
         return p[::-1] if variant & 2 else p
 
     def start(self, variant: int) -> XY:
