@@ -40,7 +40,6 @@ __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sw
            "nearest_on_polyline", "nearest_on_points", "polyline_length"]
 
 XY = tuple[float, float]
-
 Points = npt.NDArray[np.float64]
 
 
@@ -696,7 +695,8 @@ def _polygon_coverage(v: Points, spacing: float, turn_cost_m: float | None, door
     if doors and turn_cost_m is not None:
         # With one line more, closer lines may stop further short of the corridor
         # (:func:`_loop_cut`), which can pay for the extra line: the least length plus way from
-        # the door's middle and back, plus turns (as :func:`_rectangle_coverage`).
+        # the door's middle and back, plus turns (for a rectangle, where that way is nil, the
+        # length alone decides: :func:`_rectangle_loop_cost`).
         def cost(sw: _Sweep, lps: Sequence[Points]) -> float:
             return turn_cost_m * (sw.lines - 1) + sum(
                 path_length(lp) + 2.0 * math.hypot(lp[0][0] - (a[0] + b[0]) / 2, lp[0][1] - (a[1] + b[1]) / 2) for lp, (a, b) in zip(lps, doors))

@@ -16,8 +16,9 @@ DESCRIPTION = """\
 Plan the whole coverage of a building map offline: the configuration space of the robot, its
 convex cells with hard and soft edges, the road map, a boustrophedon path per cell and the order
 the cells are visited in. Prints the statistics and the time of every stage; with
---compare-dfs also the transit of the seed's depth-first order, for comparison. Coordinates in the outputs are world metres: x right,
-y up, origin at the image's lower-left corner (plus the YAML origin)."""
+--compare-dfs also the transit of the seed's depth-first order, for comparison. Coordinates in
+the outputs are world metres: x right, y up, origin at the image's lower-left corner (plus the
+YAML origin)."""
 EPILOG = """\
 examples:
   cuppe plan                                   the bundled institute map
