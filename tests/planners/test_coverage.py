@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from planners.coverage import _corners, _polygon_coverage, _rectangle_coverage, _Sweep, _direction_costs, boustrophedon, cell_coverage, clean_path, path_length
+from planners.coverage import (_corners, _direction_costs, _loop_cut, _polygon_coverage, _rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
+                               clean_path, path_length)
 from planners.errors import ParameterError
 
 RECT_4x1 = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (0.0, 1.0)]
@@ -251,6 +252,28 @@ class TestLoops:
         # it starts on the door, on the corridor along the right side
         assert loop.start[0] == pytest.approx(4.0) and 0.5 <= loop.start[1] <= 1.0
         assert unswept(ring, loop.points, 0.5) < 1e-9
+
+    def test_how_far_short_the_lines_stop(self) -> None:
+        # h + sqrt(h^2 - (g/2)^2) with h = 0.4: lines a whole spacing apart stop half a spacing
+        # short; 0.64 m apart, 0.64 m short; close together, up to a whole spacing
+        assert _loop_cut(0.8, 0.8) == pytest.approx(0.4)
+        assert _loop_cut(0.8, 0.64) == pytest.approx(0.64)
+        assert _loop_cut(0.8, 1e-6) == pytest.approx(0.8)
+        assert _loop_cut(0.8, 0.8 + 1e-12) == pytest.approx(0.4)  # rounding past a whole spacing
+
+    def test_lines_stop_half_a_spacing_short_where_the_corridor_slants(self) -> None:
+        # A parallelogram whose sides across the lines slant at 45 degrees: 3 lines 0.5 m apart,
+        # their near ends 0.71 m apart along the slanted corridor. Square to it, the middle line
+        # could stop 0.4 + sqrt(0.4^2 - 0.25^2) = 0.71 m short; slanted, it stops half a spacing
+        # short (measured along the line), as before.
+        ring = [(0.0, 0.0), (4.0, 0.0), (5.0, 1.0), (1.0, 1.0)]
+        sweep = _Sweep(np.asarray(ring), 0.8, 0)
+        assert sweep.lines == 3
+        loop = [tuple(p) for p in sweep.loop(False, False).tolist()]
+        near = tuple(sweep.lo[1].tolist())
+        assert near == pytest.approx((0.5, 0.5))
+        on_line = [p for p in loop if abs(p[1] - 0.5) < 1e-9 and p[0] > near[0] + 1e-9]
+        assert min(p[0] for p in on_line) == pytest.approx(near[0] + 0.4)
 
     def test_odd_lines_run_the_first_there_and_back(self) -> None:
         # 4 x 1 m at 0.5 m: 3 lines; the first or the last runs twice (3.75 m back, to 0.25 m from
