@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Collection, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -458,32 +458,78 @@ def _clean_xy(pts: list[XY], tol: float = 1e-9) -> list[XY]:
     return out
 
 
-def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int) -> CellCoverage:
+def _span(width: float, spacing: float, lo_shared: bool = False, hi_shared: bool = False) -> tuple[float, float, int]:
+    """The first and last depth and the number of :func:`_spread`'s lines."""
+    a = spacing if lo_shared else 0.0
+    b = width - spacing if hi_shared else width
+    if a > b:
+        a = b = width / 2 if lo_shared and hi_shared else (width if lo_shared else 0.0)
+    return a, b, int(math.ceil((b - a) / spacing - 1e-9)) + 1
+
+
+def _spread(width: float, spacing: float, lo_shared: bool = False, hi_shared: bool = False, extra: int = 0) -> list[float]:
+    """Depths of the fewest sweep lines across a strip ``width`` wide, evenly spread, at most
+    ``spacing`` apart (``extra`` lines more): from one side to the other, or from a spacing inside
+    a side that is *shared* (a neighbour's line runs along it and sweeps half a spacing into the
+    cell; the line a spacing in sweeps the rest). Where the shared sides leave no room, one line:
+    on the far side, or in the middle when both sides are shared.
+
+    >>> _spread(2.0, 0.8), _spread(2.0, 0.8, lo_shared=True), _spread(1.2, 0.8, True, True)
+    ([0.0, 0.6666666666666666, 1.3333333333333333, 2.0], [0.8, 1.4, 2.0], [0.6])
+    """
+    a, b, n = _span(width, spacing, lo_shared, hi_shared)
+    n += extra
+    if n < 2:
+        return [a]
+    step = (b - a) / (n - 1)
+    return [a + j * step for j in range(n - 1)] + [b]
+
+
+def _rectangle_bases(p: Sequence[XY], ln: Sequence[float], spacing: float, turn_cost_m: float, shared: Collection[int]) -> tuple[int, int]:
+    """The sides of a rectangle (0 or 1) that its open paths' and its loops' lines run along:
+    the shortest path, each turn counted as ``turn_cost_m`` metres."""
+    # Lines along side i across side i + 1, for i = 0, 1 (the other two give the same lines):
+    # from side i to side i + 2, the open paths a spacing inside those of them that are shared.
+    cost = []
+    for i in (0, 1):
+        a, b, n = _span(ln[i + 1], spacing, i in shared, i + 2 in shared)
+        cost.append(n * ln[i] + b - a + turn_cost_m * (n - 1))
+    # A loop costs about the open path, plus its first or last line again when the number of
+    # lines is odd (see _Sweep.loop). Loops run a line along every side (they share none).
+    odd = []
+    for i in (0, 1):
+        n = int(math.ceil(ln[i + 1] / spacing - 1e-9)) + 1
+        odd.append(n * ln[i] + ln[i + 1] + turn_cost_m * (n - 1) + (ln[i] if n % 2 else 0.0))
+    return (0 if cost[0] <= cost[1] else 1), (0 if odd[0] <= odd[1] else 1)
+
+
+def rectangle_directions(ring: Sequence[XY], spacing_m: float, turn_cost_m: float, shared: Collection[int] = ()) -> tuple[XY, XY]:
+    """The direction of the lines of a rectangle's open paths and of its closed paths, as
+    :func:`cell_coverage` with ``turn_cost_m`` and ``shared`` chooses them (without the paths)."""
+    p = [(float(x), float(y)) for x, y in ring]
+    ln = [math.hypot(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
+    bases = _rectangle_bases(p, ln, spacing_m, turn_cost_m, shared)
+    return tuple((((p[i + 1][0] - p[i][0]) / ln[i], (p[i + 1][1] - p[i][1]) / ln[i])) for i in bases)  # type: ignore[return-value]
+
+
+def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int,
+                        shared: Collection[int] = ()) -> CellCoverage:
     """:func:`cell_coverage` of a rectangle (all but a few cells of a building) in plain floats:
     the same lines, paths and loops as :class:`_Sweep` builds, without a numpy call per handful
     of points (a few times faster: every cell of a building is one)."""
     p = [(float(x), float(y)) for x, y in v]
     ln = [math.hypot(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
-    # Lines along side i across side i + 1, for i = 0, 1 (the other two give the same lines).
-    count = [int(math.ceil(ln[i + 1] / spacing - 1e-9)) + 1 for i in (0, 1)]
-    cost = [count[i] * ln[i] + ln[i + 1] + turn_cost_m * (count[i] - 1) for i in (0, 1)]
-    base = 0 if cost[0] <= cost[1] else 1
-    # A loop costs about the open path, plus its first or last line again when the number of
-    # lines is odd (see _Sweep.loop).
-    odd = [cost[i] + (ln[i] if count[i] % 2 else 0.0) for i in (0, 1)]
-    loop_base = 0 if odd[0] <= odd[1] else 1
+    base, loop_base = _rectangle_bases(p, ln, spacing, turn_cost_m, shared)
 
-    def lines(i: int, extra: int = 0) -> tuple[list[XY], list[XY], XY]:
+    def lines(i: int, extra: int = 0, shares: bool = False) -> tuple[list[XY], list[XY], XY]:
         (ax, ay), (bx, by), (cx, cy) = p[i], p[i + 1], p[(i + 2) % 4]
         ux, uy = (bx - ax) / ln[i], (by - ay) / ln[i]
         nx, ny = -uy, ux
         width = (cx - bx) * nx + (cy - by) * ny
-        n = int(math.ceil(width / spacing - 1e-9)) + 1 + extra
-        step = width / (n - 1) if n > 1 else 0.0
-        offsets = [j * step for j in range(n - 1)] + [width if n > 1 else 0.0]
+        offsets = _spread(width, spacing, i in shared, i + 2 in shared, extra) if shares else _spread(width, spacing, extra=extra)
         return [(ax + o * nx, ay + o * ny) for o in offsets], [(bx + o * nx, by + o * ny) for o in offsets], (ux, uy)
 
-    lo, hi, u = lines(base)
+    lo, hi, u = lines(base, shares=True)
     p0: list[XY] = []
     for j, (a, b) in enumerate(zip(lo, hi)):
         p0 += (a, b) if j % 2 == 0 else (b, a)
@@ -493,24 +539,25 @@ def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: f
     length = polyline_length(p0)
     loops: list[list[XY]] = []
     loop_u = u
+    loop_lines = len(lo)
     if doors:
         # With one line more than the fewest, closer lines stop further short of the corridor
         # (:func:`_loop_cut`), which can pay for the extra line. In a rectangle every loop over
         # the same lines is as long, and one of them passes the door's middle (on a side along
         # the lines, or on the corridor's side): the length, from the line count alone, decides.
-        n0 = count[loop_base]
+        n0 = int(math.ceil(ln[loop_base + 1] / spacing - 1e-9)) + 1
         extra = 1 if n0 >= 2 and _rectangle_loop_cost(n0 + 1, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) < \
             _rectangle_loop_cost(n0, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) - 1e-9 else 0
-        if loop_base != base or extra:
-            lo, hi, loop_u = lines(loop_base, extra)
-        loops = [_rectangle_loop(lo, hi, spacing, door) for door in doors]
+        llo, lhi, loop_u = lines(loop_base, extra)
+        loops = [_rectangle_loop(llo, lhi, spacing, door) for door in doors]
+        loop_lines = len(llo)
     lengths = {0: length, 1: length}
     lengths.update({4 + k: polyline_length(lp) for k, lp in enumerate(loops)})
     points = {0: tuple(p0), 1: tuple(p1)}
     points.update({4 + k: tuple(lp) for k, lp in enumerate(loops)})
     # The tuples serve as the paths too: no arrays unless a path is asked for.
     return CellCoverage(cell, points[0], points[1], len(p0) // 2, u, tuple(points[4 + k] for k in range(len(loops))),
-                        len(lo), loop_u, lengths, points)
+                        loop_lines, loop_u, lengths, points)
 
 
 def _rectangle_loop_cost(n: int, d: float, width: float, spacing: float, turn_cost_m: float) -> float:
@@ -653,6 +700,7 @@ def cell_coverage(
     cell: int = 0,
     doors: Sequence[tuple[XY, XY]] = (),
     turn_cost_m: float | None = None,
+    shared: Collection[int] = (),
 ) -> CellCoverage:
     """Boustrophedon paths of a convex cell (counter-clockwise ring, metres), all variants.
 
@@ -664,14 +712,25 @@ def cell_coverage(
 
     ``doors``: segments of the cell's border (its soft edges, say); each gets a closed path that
     starts and ends at the door, for a cell that is entered and left through the same door.
+
+    ``shared``: sides of a rectangle (side ``i`` runs from ``ring[i]`` to ``ring[i + 1]``) along
+    which a neighbour's path runs a whole line of its own: the neighbour's line sweeps half a
+    spacing into this cell, so the open paths, where their lines run along such a side, start a
+    spacing inside it (one line fewer; see :func:`_spread`). The closed paths keep their lines on
+    every side. Only with a turn cost (the rectangle's own direction choice counts the lines saved).
     """
     positive_number("spacing_m", spacing_m)
     if turn_cost_m is not None:
         nonnegative_number("turn_cost_m", turn_cost_m)
-    if turn_cost_m is not None and _is_rectangle(ring):
-        return _rectangle_coverage(ring, float(spacing_m), float(turn_cost_m), doors, cell)
+    rectangle = _is_rectangle(ring)
+    if shared:
+        bad = sorted(i for i in shared if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < 4)
+        if bad or not rectangle or turn_cost_m is None:
+            raise ParameterError("shared", tuple(shared), "sides 0-3 of a rectangle swept with a turn cost")
+    if turn_cost_m is not None and rectangle:
+        return _rectangle_coverage(ring, float(spacing_m), float(turn_cost_m), doors, cell, frozenset(shared))
     v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
-    if not _is_rectangle(v):
+    if not rectangle:
         v = _corners(v)
     if len(v) < 3:
         pts = clean_path(v)

@@ -10,7 +10,7 @@ import gc
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Literal
+from typing import Callable, Collection, Container, Literal, Mapping
 
 import numpy as np
 import numpy.typing as npt
@@ -18,7 +18,7 @@ import shapely
 from shapely.geometry import Point
 
 from planners.cells import Decomposition, Edge, decompose
-from planners.coverage import CellCoverage, CoveragePath, cell_coverage
+from planners.coverage import CellCoverage, CoveragePath, _is_rectangle, _rectangle_coverage, cell_coverage, rectangle_directions
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError, nonnegative_number, positive_number
 from planners.maps import GridMap
@@ -96,6 +96,8 @@ class Plan:
     cup_approach_m: npt.NDArray[np.float64]
     """Per cup, a point of the reachable space within the pickup radius that sees it (nan: none)."""
     stage_s: dict[str, float] = field(default_factory=dict)
+    shared_sides: dict[int, frozenset[int]] = field(default_factory=dict)
+    """Per rectangle, the sides whose line it leaves to the neighbour across (:func:`share_lines`)."""
     _dfs_m: list[float] = field(default_factory=list, repr=False)
     """The seed's DFS transit, once computed (see :attr:`transit_dfs_m`)."""
 
@@ -147,6 +149,7 @@ class Plan:
             "coverage_length_m": round(self.coverage_length_m, 3),
             "coverage_turns": sum(self.coverage[c].lines_of(v) - 1 for c, v in self.order),
             "closed_paths": sum(v >= VARIANTS for _, v in self.order),
+            "lines_shared": sum(len(self.shared_sides.get(c, ())) for c, v in self.order if v < VARIANTS),
             "transit_dfs_m": None if dfs_m is None else round(dfs_m, 3),
             "transit_m": round(self.transit_m, 3),
             "transit_ratio": None if dfs_m is None else round(self.transit_m / dfs_m, 4) if dfs_m > 0 else 1.0,
@@ -207,11 +210,89 @@ def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None
     return ok, approach
 
 
-def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, door: Edge | None) -> CellCoverage:
+def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, door: Edge | None,
+                   shared: frozenset[int] = frozenset()) -> CellCoverage:
     """A cell's coverage paths; a dead end (``door``: the one way in and out of it and of all
     that hangs off it) also gets a closed path from that door back to it."""
     return cell_coverage(dec.cells[c].polygon, spacing, cell=c, doors=[(door.a, door.b)] if door is not None else (),
-                         turn_cost_m=turn_cost_m)
+                         turn_cost_m=turn_cost_m, shared=shared)
+
+
+def _along(u: XY, a: XY, b: XY) -> bool:
+    """Whether the segment from ``a`` to ``b`` runs along the unit vector ``u``."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return abs(u[0] * dy - u[1] * dx) <= 1e-9 * max(math.hypot(dx, dy), 1.0)
+
+
+def _on_line(a: XY, b: XY, p: XY) -> bool:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return abs((p[0] - a[0]) * dy - (p[1] - a[1]) * dx) <= 1e-7 * math.hypot(dx, dy)
+
+
+Lines = tuple[XY, "XY | None"]
+"""The direction of a cell's open paths' lines and of its closed paths' (None: it has none)."""
+
+
+def share_lines(dec: Decomposition, cells: Collection[int], rectangles: Container[int], spacing: float,
+                lines: Callable[[int], Lines], turned: Callable[[int, frozenset[int]], XY]) -> dict[int, frozenset[int]]:
+    """The sides along which rectangles leave the sweep line to the neighbour across (``shared``
+    of :func:`planners.coverage.cell_coverage`), per cell of ``cells``. ``lines(cell)``: a cell's
+    directions with no side shared (asked for only where needed); ``turned(cell, sides)``: the
+    direction of a rectangle's open paths with those sides shared
+    (:func:`planners.coverage.rectangle_directions`).
+
+    Two cells on either side of a soft edge both sweep a line along it, each half a spacing into
+    the other; one of them is enough (on the bundled map 711 m of the 796 m of soft edges were
+    swept twice). A side can be left when it is soft from end to end, at least a spacing long, and
+    every neighbour across runs a whole line along that edge in each of its paths (its lines, open
+    and closed, run along it: the edge is on its first or last line) and keeps it. Cells are taken
+    in id order; a cell that leaves a side makes the neighbours across keep their lines there. A
+    cell no neighbour relies on yet may also turn its lines to run along such sides, where that
+    makes its path shorter. A line shorter than a spacing stays: it saves less than the way it
+    adds between the two cells (a spacing), and the pockets at its ends cost floor (measured: the
+    same length, 0.015 % less floor swept on the bundled map when those go too).
+    """
+    now: dict[int, Lines] = {}
+
+    def of(c: int) -> Lines:
+        got = now.get(c)
+        if got is None:
+            got = now[c] = lines(c)
+        return got
+
+    out: dict[int, frozenset[int]] = {}
+    keep: set[tuple[int, int]] = set()  # (cell, soft edge id): a neighbour leaves its line there to this cell
+    for c in sorted(cells):
+        if c not in rectangles:
+            continue
+        nbrs = dec.neighbours(c)
+        if sum(e.length_m for _, e in nbrs) < spacing - 1e-9:
+            continue  # a room behind its door, a door's passage: no side is soft from end to end
+        ring = dec.cells[c].polygon
+        free = not any((c, e.id) in keep for _, e in nbrs)  # may turn its lines
+        sides: dict[int, list[Edge]] = {}
+        for i in range(4):
+            a, b = ring[i], ring[(i + 1) % 4]
+            side = math.hypot(b[0] - a[0], b[1] - a[1])
+            if side < spacing or not (free or _along(of(c)[0], a, b)):
+                continue
+            across = [(n, e) for n, e in nbrs if _on_line(a, b, e.a) and _on_line(a, b, e.b)]
+            if abs(sum(e.length_m for _, e in across) - side) > 1e-6:
+                continue  # partly a wall
+            if all(n in cells and (c, e.id) not in keep and _along(of(n)[0], e.a, e.b)
+                   and (of(n)[1] is None or _along(of(n)[1], e.a, e.b)) for n, e in across):  # type: ignore[arg-type]
+                sides[i] = [e for _, e in across]
+        if not sides:
+            continue
+        u = turned(c, frozenset(sides))
+        left = frozenset(i for i in sides if _along(u, ring[i], ring[(i + 1) % 4]))
+        if not left:
+            continue
+        now[c] = (u, of(c)[1])
+        out[c] = left
+        for i in left:
+            keep.update((e.other(c), e.id) for e in sides[i])
+    return out
 
 
 def _offered(cov: CellCoverage, door: Edge | None) -> list[int]:
@@ -293,7 +374,25 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     spacing = options.spacing
     pockets = Pockets.of(dec, todo, start_cell)
     doors = {c: pockets.dead_end_door(c) for c in todo}
-    coverage = {c: _cell_coverage(dec, c, spacing, options.turn_cost_m, doors[c]) for c in todo}
+    # Rectangles (all but a few cells) are built once their neighbours' lines are known.
+    turn = float(options.turn_cost_m)
+    rects = {c for c in todo if _is_rectangle(dec.cells[c].polygon)}
+    built = {c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects}
+
+    def lines(c: int) -> Lines:
+        if c in built:
+            cov = built[c]
+            return cov.direction, cov.loop_direction if cov.loops else None
+        u, lu = rectangle_directions(dec.cells[c].polygon, spacing, turn)
+        return u, lu if doors[c] is not None else None
+
+    shared = share_lines(dec, set(todo), rects, spacing, lines,
+                         lambda c, sides: rectangle_directions(dec.cells[c].polygon, spacing, turn, sides)[0])
+    for c in rects:
+        door = doors[c]
+        built[c] = _rectangle_coverage(dec.cells[c].polygon, spacing, turn, [(door.a, door.b)] if door is not None else (), c,
+                                       shared.get(c, frozenset()))
+    coverage = {c: built[c] for c in todo}
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3
     say("order")
@@ -334,5 +433,6 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
         cups_reachable=cups,
         cup_approach_m=approach,
         stage_s=times,
+        shared_sides=shared,
         _dfs_m=dfs_m,
     )

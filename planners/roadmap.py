@@ -139,6 +139,10 @@ class RoadMap:
         self._cell_pts = [[(k, xs[k], ys[k], node_edge[k]) for k in nodes] for nodes in cell_nodes]
         self._edge_cells = [e.cells for e in d.edges]
         self._components = self._label_components()
+        self._searched: dict[tuple[XY, XY], Route] = {}
+        self.box_cells = 32
+        """:meth:`nearest_entry` searches towards the box of the entries (A*) when at most this many
+        cells are left to choose from, else in all directions (Dijkstra); the same answer."""
 
     # ------------------------------------------------------------------ graph basics
 
@@ -186,13 +190,15 @@ class RoadMap:
         target: XY | None,
         bound: float = math.inf,
         within: Container[int] | None = None,
+        box: tuple[float, float, float, float] | None = None,
     ) -> tuple[float, int, dict[int, int]]:
         """A* (``target`` given) or Dijkstra over soft-edge points from ``start``.
 
         ``goal_cost(k)`` is the cost from point ``k`` to the goal, or None where the goal is not
         next to ``k``. ``within``: the cells the search may pass (besides the start cells; default
-        all). Returns the best total, the last point before the goal (-1: none cheaper than
-        ``bound``) and the parents.
+        all). ``box`` (without ``target``): A* towards several goals, all in the box ``(x0, y0, x1,
+        y1)``: a goal is at least as far from a point as the box. Returns the best total, the last
+        point before the goal (-1: none cheaper than ``bound``) and the parents.
         """
         xs, ys, node_edge, edge_cells = self._x, self._y, self._edge, self._edge_cells
         cell_pts: Sequence[list[tuple[int, float, float, int]]] | _Region = self._cell_pts
@@ -201,6 +207,11 @@ class RoadMap:
             cell_pts, within = region, region.cells  # only the points that lead into the region
         tx, ty = target if target is not None else (0.0, 0.0)
         astar = target is not None
+        many = not astar and box is not None
+        x0, y0, x1, y1 = box if box is not None else (0.0, 0.0, 0.0, 0.0)
+
+        def to_box(x: float, y: float) -> float:
+            return math.hypot(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
         g: dict[int, float] = {}
         parent: dict[int, int] = {}
         # The cell through which each point was reached. Points of one convex cell are all joined
@@ -224,12 +235,13 @@ class RoadMap:
                     parent[k] = -1
                     via[k] = c
         for k, dk in g.items():
-            gc = gcache[k] = goal_cost(k)
-            if gc is not None and dk + gc < best:
-                best, best_k = dk + gc, k
+            if dk < best:  # else no goal through k can beat the bound
+                gc = gcache[k] = goal_cost(k)
+                if gc is not None and dk + gc < best:
+                    best, best_k = dk + gc, k
         for k, dk in g.items():
             if dk < best:
-                fk = dk + math.hypot(xs[k] - tx, ys[k] - ty) if astar else dk
+                fk = dk + math.hypot(xs[k] - tx, ys[k] - ty) if astar else dk + to_box(xs[k], ys[k]) if many else dk
                 if fk < best:
                     heap.append((fk, dk, k))
         starts = set(start_cells)
@@ -254,7 +266,12 @@ class RoadMap:
                     dj = gk + hypot(xj - kx, yj - ky)
                     if dj >= best or dj >= g.get(j, math.inf):
                         continue
-                    fj = dj + hypot(xj - tx, yj - ty) if astar else dj
+                    if astar:
+                        fj = dj + hypot(xj - tx, yj - ty)
+                    elif many:
+                        fj = dj + hypot(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
+                    else:
+                        fj = dj
                     if fj < best:
                         g[j] = dj
                         parent[j] = k
@@ -309,6 +326,13 @@ class RoadMap:
             return direct
         if not self.connected(start_cells[0], goal_cells[0]):
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b))
+        known = self._searched.get((a, b))
+        if known is not None:  # a tour's legs are asked for more than once (a wing's candidate orders)
+            return known
+        route = self._searched[(a, b)] = self._search_route(a, b, start_cells, goal_cells)
+        return route
+
+    def _search_route(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route:
         node_edge = self._edge
         bx, by = b
         # The points next to the goal: on the soft edges of the cells that hold it.
@@ -470,7 +494,12 @@ class RoadMap:
             via[k] = (out[1], out[2])
             return out[0]
 
-        cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0], within=within)
+        # Few cells left (the last of a block, often far away): A* towards the box of their entries.
+        box = None
+        if len(todo) <= self.box_cells and todo:
+            ex, ey = [e[0] for c in todo for e in entries[c]], [e[1] for c in todo for e in entries[c]]
+            box = (min(ex), min(ey), max(ex), max(ey))
+        cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0], within=within, box=box)
         if k >= 0 and cost < found[0]:
             found = (cost, *via[k])
         if found[1] < 0:

@@ -14,6 +14,7 @@ from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
 from planners.coverage import (_corners, _direction_costs, _loop_cut, _polygon_coverage, _rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
+                               rectangle_directions,
                                clean_path, path_length)
 from planners.errors import ParameterError
 
@@ -345,3 +346,108 @@ def test_property_the_rectangle_shortcut_builds_the_same_paths(w: float, h: floa
     for variant in range(5):
         np.testing.assert_allclose(fast.path(variant).points, full.path(variant).points, atol=1e-9)
         assert fast.length_m(variant) == pytest.approx(full.length_m(variant), abs=1e-9)
+
+
+# --------------------------------------------------------------------------- sides shared with a neighbour
+
+
+def close(points: object, expected: list[tuple[float, float]]) -> None:
+    np.testing.assert_allclose(np.asarray(points, dtype=np.float64), np.asarray(expected), atol=1e-9)
+
+
+class TestSharedSides:
+    # A 5 x 1.6 m rectangle at 0.8 m: three lines along it, 0, 0.8 and 1.6 m up (15 m of lines,
+    # 1.6 m of joins). Its side 0 (y = 0) shared: two lines, 0.8 and 1.6 m up (10 m, 0.8 m).
+    RING = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.6), (0.0, 1.6)]
+
+    def test_a_shared_side_takes_one_line_off(self) -> None:
+        own = cell_coverage(self.RING, 0.8, turn_cost_m=0.5)
+        assert (own.lines, own.length_m(0)) == (3, pytest.approx(16.6))
+        c = cell_coverage(self.RING, 0.8, turn_cost_m=0.5, shared=[0])
+        assert (c.lines, c.direction) == (2, (1.0, 0.0))
+        close(c.points(0), [(0.0, 0.8), (5.0, 0.8), (5.0, 1.6), (0.0, 1.6)])
+        assert c.length_m(0) == pytest.approx(10.8) and c.length_m(1) == pytest.approx(10.8)
+
+    def test_both_sides_shared(self) -> None:
+        # 2.4 m wide: from 0.8 m in on either side, two lines
+        wide = [(0.0, 0.0), (5.0, 0.0), (5.0, 2.4), (0.0, 2.4)]
+        close(cell_coverage(wide, 0.8, turn_cost_m=0.5, shared=[0, 2]).points(0), [(0.0, 0.8), (5.0, 0.8), (5.0, 1.6), (0.0, 1.6)])
+        # 1.2 m wide: one line down the middle (each neighbour sweeps 0.4 m in)
+        narrow = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.2), (0.0, 1.2)]
+        close(cell_coverage(narrow, 0.8, turn_cost_m=0.5, shared=[0, 2]).points(0), [(0.0, 0.6), (5.0, 0.6)])
+        # 0.6 m wide, one side shared: one line, on the other side
+        thin = [(0.0, 0.0), (5.0, 0.0), (5.0, 0.6), (0.0, 0.6)]
+        close(cell_coverage(thin, 0.8, turn_cost_m=0.5, shared=[2]).points(0), [(0.0, 0.0), (5.0, 0.0)])
+
+    def test_the_closed_paths_keep_every_line(self) -> None:
+        door = ((0.0, 0.5), (0.0, 1.1))
+        own = cell_coverage(self.RING, 0.8, turn_cost_m=0.5, doors=[door])
+        c = cell_coverage(self.RING, 0.8, turn_cost_m=0.5, doors=[door], shared=[0])
+        assert (c.lines, own.lines) == (2, 3) and c.loop_lines == own.loop_lines
+        assert c.points(4) == own.points(4)
+
+    def test_a_shared_side_across_the_lines_changes_nothing(self) -> None:
+        # side 1 (x = 5) is across the lines: sharing it would need 7 lines across (18.4 m with
+        # the turns) against three along (17.6 m)
+        assert cell_coverage(self.RING, 0.8, turn_cost_m=0.5, shared=[1]).points(0) == cell_coverage(self.RING, 0.8, turn_cost_m=0.5).points(0)
+
+    def test_the_shared_sides_can_turn_the_lines(self) -> None:
+        # 2 x 2.4 m: along x, 4 lines of 2 m (8 + 2.4 m and 3 turns: 11.9 m); along y, 4 lines of
+        # 2.4 m (13.1 m). With both x sides shared, 2 lines along y, 0.8 m in from either side
+        # (4.8 + 0.4 m and 1 turn: 5.7 m).
+        ring = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.4), (0.0, 2.4)]
+        assert cell_coverage(ring, 0.8, turn_cost_m=0.5).direction == (1.0, 0.0)
+        c = cell_coverage(ring, 0.8, turn_cost_m=0.5, shared=[1, 3])
+        assert c.direction == (0.0, 1.0)
+        close(c.points(0), [(1.2, 0.0), (1.2, 2.4), (0.8, 2.4), (0.8, 0.0)])
+        assert rectangle_directions(ring, 0.8, 0.5, [1, 3])[0] == (0.0, 1.0)
+        assert rectangle_directions(ring, 0.8, 0.5) == ((1.0, 0.0), (1.0, 0.0))
+
+    @pytest.mark.parametrize(("kwargs", "bad"), [
+        ({"shared": [4]}, (4,)),
+        ({"shared": [-1]}, (-1,)),
+        ({"shared": ["0"]}, ("0",)),
+        ({"shared": [True]}, (True,)),
+    ])
+    def test_bad_sides(self, kwargs: dict[str, object], bad: tuple[object, ...]) -> None:
+        with pytest.raises(ParameterError, match="shared must be sides 0-3") as e:
+            cell_coverage(self.RING, 0.8, turn_cost_m=0.5, **kwargs)  # type: ignore[arg-type]
+        assert e.value.value == bad
+
+    def test_only_rectangles_swept_with_a_turn_cost(self) -> None:
+        with pytest.raises(ParameterError, match="shared must be .* rectangle swept with a turn cost"):
+            cell_coverage(self.RING, 0.8, shared=[0])
+        with pytest.raises(ParameterError, match="shared"):
+            cell_coverage([(0.0, 0.0), (4.0, 0.0), (2.0, 2.0)], 0.8, turn_cost_m=0.5, shared=[0])
+
+
+@settings(max_examples=100)
+@given(st.floats(0.8, 8.0), st.floats(0.05, 4.0), st.floats(0.05, 4.0), st.floats(0.05, 4.0), st.floats(0, math.pi),
+       st.floats(0.2, 1.5), st.booleans())
+def test_property_a_neighbours_line_sweeps_the_shared_strip(length: float, below: float, middle: float, above: float, angle: float,
+                                                             spacing: float, turn_middle: bool) -> None:
+    # Three rectangles stacked across their long sides; the middle one leaves the lines on both
+    # of its sides to the others, which keep theirs: every point of the three is still within
+    # half a spacing of the three open paths together.
+    c, s = math.cos(angle), math.sin(angle)
+
+    def ring(y0: float, y1: float) -> list[tuple[float, float]]:
+        return [(x * c - y * s, x * s + y * c) for x, y in [(0.0, y0), (length, y0), (length, y1), (0.0, y1)]]
+
+    lo, mid, hi = ring(0.0, below), ring(below, below + middle), ring(below + middle, below + middle + above)
+    # their lines must run along the shared sides: a long rectangle with a high turn cost
+    turn = 100.0
+    assume(min(below, above) < length and middle < length)
+    outer = [cell_coverage(r, spacing, turn_cost_m=turn) for r in (lo, hi)]
+    inner = cell_coverage(mid, spacing, turn_cost_m=0.0 if turn_middle else turn, shared=[0, 2])
+    assume(all(abs(cov.direction[0] * c + cov.direction[1] * s) > 1 - 1e-9 for cov in outer))
+    pts: list[tuple[float, float]] = []
+    for cov in (*outer, inner):
+        pts += [*cov.points(0), (math.nan, math.nan)]
+    whole = [lo[0], lo[1], hi[2], hi[3]]
+    arr = np.asarray(pts)
+    segs = [seg for seg in np.stack([arr[:-1], arr[1:]], axis=1) if np.isfinite(seg).all()]
+    lines = shapely.linestrings(segs) if segs else []
+    singles = [shapely.Point(cov.points(0)[0]) for cov in (*outer, inner) if len(cov.points(0)) == 1]
+    cover = shapely.union_all(shapely.buffer([*lines, *singles], spacing / 2 + 1e-9, quad_segs=64))
+    assert Polygon(whole).difference(cover).area <= 1e-6 * length * (below + middle + above)

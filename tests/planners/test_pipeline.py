@@ -24,7 +24,7 @@ XY = tuple[float, float]
 STATS_KEYS = {
     "cells", "soft_edges", "hard_edges", "reflex_vertices", "cells_unconnected", "cspace_area_m2",
     "unreachable_regions", "unreachable_area_m2", "spacing_m", "coverage_length_m", "coverage_turns", "closed_paths", "transit_dfs_m",
-    "transit_m", "transit_ratio", "order", "cups_total", "cups_reachable", "cups_unreachable",
+    "transit_m", "transit_ratio", "order", "cups_total", "cups_reachable", "cups_unreachable", "lines_shared",
 }
 
 
@@ -35,6 +35,31 @@ def route_length(p: Plan, legs: list[tuple[XY, XY]]) -> float:
         total += p.roadmap.route(here, entry).length_m
         here = exit_
     return total
+
+
+def check_shared_lines_swept(p: Plan) -> None:
+    """Every point of a cell that leaves a line to a neighbour, and of those neighbours, is within
+    half a spacing of the paths of the cell and its neighbours."""
+    d = p.decomposition
+    h = p.options.spacing / 2
+    pieces: dict[int, list[tuple[XY, ...]]] = {}
+    for visit in p.visits:
+        pieces.setdefault(visit.cell, []).append(visit.points)
+    swept: dict[int, shapely.Geometry] = {}
+
+    def of(c: int) -> shapely.Geometry:
+        if c not in swept:
+            segs: list[shapely.Geometry] = []
+            for pts in pieces[c]:
+                arr = np.asarray(pts)
+                segs += list(shapely.linestrings(np.stack([arr[:-1], arr[1:]], axis=1))) if len(arr) > 1 else [shapely.Point(arr[0])]
+            swept[c] = shapely.union_all(shapely.buffer(segs, h + 1e-6, quad_segs=32))
+        return swept[c]
+
+    cells = set(p.shared_sides) | {n for c in p.shared_sides for n, _ in d.neighbours(c)}
+    for c in sorted(cells):
+        near = shapely.union_all([of(c), *(of(n) for n, _ in d.neighbours(c))])
+        assert d.cells[c].shape().difference(near).area <= 1e-6, c
 
 
 def check_consistent(p: Plan) -> None:
@@ -110,7 +135,7 @@ class TestSharedMaps:
         # 0.4 m short of the corridor back along its left side, 5 joins of 0.8 m and the corridor
         assert p.coverage_length_m == pytest.approx(3 * 5.2 + 2 * 0.6 + (1.2 + 4 * 0.8 + 1.2 + 5 * 0.8 + 4.0))
         (c, v), = [(c, v) for c, v in p.order if c != p.start_cell]
-        assert v == 4 and p.coverage[c].lines == 6
+        assert v == 4 and p.coverage[c].lines_of(v) == 6
 
     def test_pillar(self, pillar: GridMap) -> None:
         p = plan(pillar)
@@ -120,6 +145,29 @@ class TestSharedMaps:
         # 1.7 m, ceil(its length / 0.8) + 1 of them, joined along its length (5.2, 3.5, 3.5 and
         # 1.8 m: 8, 6, 6 and 4 lines); 4 lines along each piece would be 62.8 m in all
         assert p.coverage_length_m == pytest.approx(1.7 * (8 + 6 + 6 + 4) + 5.2 + 3.5 + 3.5 + 1.8)
+
+    def test_a_hall_with_pillars_leaves_lines_to_neighbours(self) -> None:
+        # A 13 x 5 m hall with three pillars in a row, cut into columns: beside each pillar a
+        # column 4.2 m high, above and below it a 1.8 x 1.2 m cell between two columns.
+        img = np.zeros((70, 150), np.uint8)
+        img[10:60, 10:140] = 255
+        for x in (40, 75, 110):
+            img[30:40, x : x + 10] = 0
+        img[15, 15] = 100
+        p = plan(grid_from_image(img))
+        check_consistent(p)
+        check_shared_lines_swept(p)
+        cells = p.decomposition.cells
+        assert len(cells) == 10
+        # The cell above the first pillar, 1.8 m wide, 1.2 m high, has the first column's line
+        # (along y, on their shared border) beside it: its own lines turn to run along y too, and
+        # 3 of them, from 0.8 m in (0.8, 1.3 and 1.8 m): 4.6 m, where 3 lines along x took 6.6 m.
+        c = next(c.id for c in cells if c.polygon[0] == pytest.approx((3.6, 5.6)))
+        assert p.shared_sides[c] == {0}
+        cov = p.coverage[c]
+        assert (cov.lines, cov.direction) == (3, (0.0, -1.0))
+        assert cov.length_m(0) == pytest.approx(3 * 1.2 + 1.0)
+        assert p.stats()["lines_shared"] == 4
 
     def test_two_rooms(self, two_rooms: GridMap) -> None:
         p = plan(two_rooms)
@@ -286,6 +334,7 @@ def test_property_plan(case: Case) -> None:
     except StationError:
         return  # a pillar or a one-pixel wall landed on the station
     check_consistent(p)
+    check_shared_lines_swept(p)
     inside = p.cspace.polygon.buffer(1e-6)
     here = p.cspace.start_m
     for path in p.paths():
@@ -300,6 +349,11 @@ def test_property_plan(case: Case) -> None:
 class TestInstitute:
     def test_consistent(self, institute_plan: Plan) -> None:
         check_consistent(institute_plan)
+
+    def test_lines_left_to_a_neighbour_leave_no_floor_unswept(self, institute_plan: Plan) -> None:
+        p = institute_plan
+        assert p.stats()["lines_shared"] > 100
+        check_shared_lines_swept(p)
 
     def test_cells(self, institute_plan: Plan) -> None:
         p = institute_plan

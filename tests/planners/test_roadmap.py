@@ -15,7 +15,7 @@ from planners.cells import Decomposition, decompose
 from planners.cspace import build_cspace
 from planners.errors import ParameterError, PlannerError, RouteError
 from planners.maps import GridMap, grid_from_image
-from planners.pipeline import plan
+from planners.pipeline import Plan, plan
 from planners.roadmap import Geodesics, RoadMap, geodesic_length
 from tests.planners.random_maps import Case, random_cspace, rectilinear_maps
 
@@ -276,3 +276,40 @@ def test_geodesics_around_a_pillar_and_the_corner_of_an_l() -> None:
     assert el.nodes.tolist() == [[2.0, 2.0]]  # the inner corner, the only reflex vertex
     assert el.length((1, 7), (7, 1)) == pytest.approx(2 * math.hypot(1, 5))
     assert el.length((1, 1), (1, 7)) == pytest.approx(6.0)
+
+
+# --------------------------------------------------------------------------- shortcuts that must not change the answer
+
+
+def test_nearest_entry_towards_the_box_of_few_cells_is_the_plain_search(institute_plan: Plan) -> None:
+    # With few cells left, the search heads for the box around their entries (A*); the nearest
+    # entry, its variant and its cost are the ones a search in all directions finds.
+    p = institute_plan
+    rm = p.roadmap
+    entries = {c: [p.coverage[c].start(v) for v in range(4)] for c in p.cells_to_cover}
+    rng = np.random.default_rng(5)
+    cells = np.asarray(p.cells_to_cover)
+    checked = 0
+    for _ in range(60):
+        todo = set(rng.choice(cells, size=int(rng.integers(1, 20)), replace=False).tolist())
+        here_cell = int(rng.choice(cells))
+        here = p.decomposition.cells[here_cell].centroid
+        got = []
+        for box_cells in (32, 0):
+            rm.box_cells = box_cells
+            try:
+                got.append(rm.nearest_entry(here, [here_cell], todo, entries))
+            finally:
+                rm.box_cells = 32
+        assert got[0][:2] == got[1][:2] and got[0][2] == pytest.approx(got[1][2], abs=1e-9)
+        checked += 1
+    assert checked == 60
+
+
+def test_a_searched_route_is_remembered(pillar: GridMap) -> None:
+    # A tour asks for some legs more than once (a wing's candidate orders, then the tour): a route
+    # that needed a search is kept, and the same object comes back.
+    rm = roadmap(pillar)
+    a, b = (2.0, 4.0), (6.0, 4.0)  # either side of the pillar
+    first = rm.route(a, b)
+    assert len(first.cells) > 2 and rm.route(a, b) is first
