@@ -249,8 +249,8 @@ def share_lines(dec: Decomposition, cells: Collection[int], rectangles: Containe
     in id order; a cell that leaves a side makes the neighbours across keep their lines there. A
     cell no neighbour relies on yet may also turn its lines to run along such sides, where that
     makes its path shorter. A line shorter than a spacing stays: it saves less than the way it
-    adds between the two cells (a spacing), and the pockets at its ends cost floor (measured: the
-    same length, 0.015 % less floor swept on the bundled map when those go too).
+    adds between the two cells (a spacing); leaving those too, the bundled map's sweep paths are
+    179 m shorter and its transit 179 m longer, and 0.014 % less floor is swept.
     """
     now: dict[int, Lines] = {}
 
@@ -399,7 +399,9 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     dfs = rm.dfs_order(start_cell)
     offered = {c: _offered(coverage[c], doors[c]) for c in todo}
     paths = {c: [coverage[c].points(v) for v in offered[c]] for c in todo}
-    visits = spliced_tour(rm, cs.start_m, pockets, paths, offered)
+    # Nearest-entry-first leaves a few long jumps (from a hall's last band back to one it skipped):
+    # the legs over two and a half spacings are untangled (on the bundled map 559 m -> 530 m of transit).
+    visits = spliced_tour(rm, cs.start_m, pockets, paths, offered, long_m=2.5 * spacing)
     transit, routes = _transit(rm, cs.start_m, [(v.points[0], v.points[-1]) for v in visits])
     order_name = "nearest entry, pockets spliced"
     legs_dfs = [(coverage[c].start(0), coverage[c].end(0)) for c in dfs]

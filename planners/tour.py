@@ -41,7 +41,7 @@ from planners.cells import Decomposition, Edge
 from planners.coverage import nearest_on_points
 from planners.roadmap import RoadMap
 
-__all__ = ["Visit", "Pockets", "spliced_tour", "cut_at", "cuts_at"]
+__all__ = ["Visit", "Pockets", "spliced_tour", "untangle", "cut_at", "cuts_at"]
 
 XY = tuple[float, float]
 
@@ -186,6 +186,106 @@ Inner = dict[int, tuple[XY, Order]]
 """Cell -> (a point, the cells to visit from where the cell's path comes nearest to it, back to there)."""
 
 
+def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[Sequence[XY]]],
+             reverse: Mapping[int, Sequence[int | None]], long_m: float, back: XY | None = None, *, moves: int = 64,
+             window: int = 40) -> Order:
+    """Shorten the long legs of ``order`` (from ``here``, and back there to ``back`` if given).
+
+    Nearest-entry-first leaves a few long jumps: the end of a hall's last band back to the band
+    it skipped, say. For each leg longer than ``long_m``, longest first, two kinds of move:
+
+    - *2-opt*: the cells from that leg on up to some later one are driven backwards, each by its
+      reversed path (``reverse[c][k]``, the index of the reversed path; None: the cell has none, so
+      no such stretch may hold it), which changes the leg into the stretch and the one out of it;
+    - *swap*: the stretch just before the leg and the one just after it change places (each up to
+      ``window`` cells), which changes three legs.
+
+    Candidates are ranked by straight lines (the best three of each kind are tried), and a move is
+    made only where the road map's routes of the legs it changes are shorter. At most ``moves``
+    moves; a leg no move shortens is not tried again.
+    """
+    order = list(order)
+    n = len(order)
+    if n < 2:
+        return order
+    ent = np.array([paths[c][k][0] for c, k in order], dtype=np.float64)
+    ext = np.array([paths[c][k][-1] for c, k in order], dtype=np.float64)
+    can = np.array([reverse[c][k] is not None for c, k in order])
+    start = np.asarray(here, dtype=np.float64)[None, :]
+    end = np.asarray(back, dtype=np.float64)[None, :] if back is not None else np.empty((0, 2))
+    tried: set[tuple[int, int]] = set()  # legs (from cell, to cell; -1: here or back) no move shortens
+
+    def shorter(old: list[tuple[np.ndarray, np.ndarray]], new: list[tuple[np.ndarray, np.ndarray]]) -> bool:
+        legs = [(tuple(a.tolist()), tuple(b.tolist())) for a, b in old + new]
+        got = [r.length_m for r in rm.routes(legs)]  # type: ignore[arg-type]
+        return sum(got[len(old):]) < sum(got[: len(old)]) - 1e-6
+
+    for _ in range(moves):
+        entries = np.concatenate([ent, end])  # legs i = 0 .. n (- 1): into cell i, the last one back
+        prev = np.concatenate([start, ext if back is not None else ext[:-1]])
+        leg = np.hypot(*(entries - prev).T)
+        moved = False
+        for i in np.argsort(-leg, kind="stable").tolist():
+            if leg[i] <= long_m:
+                break
+            key = (order[i - 1][0] if i else -1, order[i][0] if i < n else -1)
+            if key in tried or i >= n:
+                continue
+            # 2-opt: cells i .. j - 1 backwards (j = i + 1 .. n)
+            j = np.arange(i + 1, n + 1)
+            into = np.hypot(*(prev[i] - ext[j - 1]).T)
+            after = np.hypot(*(entries[i] - entries[i + 1 :]).T)
+            out_old, out_new = leg[i + 1 :], after
+            if back is None:
+                out_old, out_new = np.append(out_old, 0.0), np.append(out_new, 0.0)
+            gain = np.where(np.cumprod(can[i:]).astype(bool), leg[i] + out_old - into - out_new, -np.inf)
+            for t in np.argsort(-gain, kind="stable")[:3].tolist():
+                if gain[t] <= 1e-6:
+                    break
+                jj = i + 1 + t
+                old = [(prev[i], entries[i])] + ([(ext[jj - 1], entries[jj])] if jj < len(entries) else [])
+                new = [(prev[i], ext[jj - 1])] + ([(entries[i], entries[jj])] if jj < len(entries) else [])
+                if shorter(old, new):
+                    order[i:jj] = [(c, reverse[c][k]) for c, k in reversed(order[i:jj])]  # type: ignore[misc]
+                    ent[i:jj], ext[i:jj] = ext[i:jj][::-1].copy(), ent[i:jj][::-1].copy()
+                    can[i:jj] = can[i:jj][::-1]
+                    moved = True
+                    break
+            if moved:
+                break
+            # swap: cells s .. i - 1 and i .. e - 1 change places
+            lo, hi = max(0, i - window), min(n, i + window)
+            if i > 0:
+                ss = np.arange(lo, i)
+                ee = np.arange(i + 1, hi + 1)
+                nxt = ee < len(entries)
+                e_in = np.where(nxt, ee, 0)
+                old_legs = leg[ss][:, None] + leg[i] + np.where(nxt, leg[e_in], 0.0)[None, :]
+                new_legs = (np.hypot(*(prev[ss] - entries[i]).T)[:, None]
+                            + np.hypot(*(ext[ee - 1][None, :, :] - entries[ss][:, None, :]).transpose(2, 0, 1))
+                            + np.where(nxt, np.hypot(*(ext[i - 1] - entries[e_in]).T), 0.0)[None, :])
+                gain2 = old_legs - new_legs
+                for flat in np.argsort(-gain2, axis=None, kind="stable")[:3].tolist():
+                    a_s, b_e = divmod(flat, gain2.shape[1])
+                    if gain2[a_s, b_e] <= 1e-6:
+                        break
+                    s0, e0 = lo + a_s, i + 1 + b_e
+                    old = [(prev[s0], entries[s0]), (ext[i - 1], entries[i])] + ([(ext[e0 - 1], entries[e0])] if e0 < len(entries) else [])
+                    new = [(prev[s0], entries[i]), (ext[e0 - 1], entries[s0])] + ([(ext[i - 1], entries[e0])] if e0 < len(entries) else [])
+                    if shorter(old, new):
+                        order[s0:e0] = order[i:e0] + order[s0:i]
+                        for arr in (ent, ext, can):
+                            arr[s0:e0] = np.concatenate([arr[i:e0], arr[s0:i]])
+                        moved = True
+                        break
+            if moved:
+                break
+            tried.add(key)
+        if not moved:
+            break
+    return order
+
+
 def _extend(piece: list[XY], points: Sequence[XY]) -> None:
     for p in points:
         if p != piece[-1]:
@@ -198,6 +298,8 @@ def spliced_tour(
     pockets: Pockets,
     paths: Mapping[int, Sequence[Sequence[XY]]],
     offered: Mapping[int, Sequence[int]],
+    *,
+    long_m: float = math.inf,
 ) -> list[Visit]:
     """The tour of the cells of ``pockets`` from ``start`` (in its start cell): see the module's
     docstring. ``paths[c][k]`` is the polyline of variant ``offered[c][k]`` of cell ``c``'s
@@ -210,6 +312,9 @@ def spliced_tour(
     (the cell at its door: the corridor into the wing, say) last; or its root with the other cells
     in between, where the root's path comes nearest to the first of them (the corridor swept on
     the way in and on the way out). The top block needs no way back: nearest-entry order.
+
+    ``long_m``: the orders of the top block and of the wings are then :func:`untangle` d, every
+    leg longer than that a candidate for a move.
     """
     out: list[Visit] = []
 
@@ -245,6 +350,10 @@ def spliced_tour(
         q = cut_at(paths[root][k_root], target)[2]
         # From there the same first cell as from the door means the same order after it.
         inside = last[:-1] if greedy(q, rest, limit=1) == last[:1] else greedy(q, rest)
+        if long_m < math.inf:
+            nearest = untangle(rm, here, nearest, paths, reverse, long_m, back=here)
+            last = untangle(rm, here, last, paths, reverse, long_m, back=here)
+            inside = untangle(rm, q, inside, paths, reverse, long_m, back=q)
         candidates: list[tuple[Order, Inner]] = [(nearest, {}), (last, {}), ([(root, k_root)], {root: (target, inside)})]
         ways = [legs(here, o, inner, here) for o, inner in candidates]
         routes = iter(rm.routes([leg for w in ways for leg in w]))  # all three in one batch
@@ -283,9 +392,21 @@ def spliced_tour(
             if len(piece) > 1 or not visits:  # a one-point path is still a visit
                 out.append(Visit(c, v, tuple(piece)))
 
+    def reversed_index(c: int, k: int) -> int | None:
+        v = offered[c][k]
+        if paths[c][k][0] == paths[c][k][-1]:
+            return k  # closed: the same legs either way
+        back = v ^ 2 if v < 4 else -1
+        return offered[c].index(back) if back in offered[c] else None
+
+    reverse = {c: [reversed_index(c, k) for k in range(len(paths[c]))] for c in paths}
+
     def block_tour(root: int, here: XY) -> Iterator[tuple[int, XY]]:
         if root == pockets.start_cell:
-            return cells_tour(greedy(here, pockets.members[root]), {})
+            order = greedy(here, pockets.members[root])
+            if long_m < math.inf:
+                order = untangle(rm, here, order, paths, reverse, long_m)
+            return cells_tour(order, {})
         if len(pockets.members[root]) == 1:
             return cells_tour([(root, _nearest_there_and_back(here, here, paths[root]))], {})
         return cells_tour(*wing_order(root, here))

@@ -9,7 +9,7 @@ import pytest
 
 from planners.maps import GridMap, grid_from_image
 from planners.pipeline import Plan, plan
-from planners.tour import Pockets, cut_at, cuts_at, spliced_tour
+from planners.tour import Pockets, cut_at, cuts_at, spliced_tour, untangle
 from tests.planners.test_roadmap import TestGreedyOrder
 
 
@@ -144,3 +144,63 @@ def test_a_search_that_stays_in_its_block_finds_what_a_search_of_everything_find
         everywhere = p.roadmap.greedy_order(here, ent, ex)
         assert p.roadmap.greedy_order(here, ent, ex, within=set(cells)) == everywhere
         assert p.roadmap.greedy_order(here, ent, ex, within=set(cells), limit=3) == everywhere[:3]
+
+
+# --------------------------------------------------------------------------- untangling long legs
+
+
+def _square_roadmap(square: GridMap):  # type: ignore[no-untyped-def]
+    return plan(square).roadmap  # one convex cell: every route is the straight line
+
+
+def test_untangle_swaps_a_stretch_that_was_left_behind(square: GridMap) -> None:
+    # Four short paths along y = 2: A at 1.5, B at 4.0, C at 2.5, D at 3.2 (x). In the order A B C D
+    # the robot jumps over C and D to B and back (2.3 + 1.3 + 0.5 m); A C D B is 0.8 + 0.5 + 0.6 m.
+    rm = _square_roadmap(square)
+    paths = {0: [((1.5, 2.0), (1.7, 2.0))], 1: [((4.0, 2.0), (4.2, 2.0))], 2: [((2.5, 2.0), (2.7, 2.0))], 3: [((3.2, 2.0), (3.4, 2.0))]}
+    reverse = {c: [None] for c in paths}
+    order = [(0, 0), (1, 0), (2, 0), (3, 0)]
+    assert untangle(rm, (1.5, 2.0), order, paths, reverse, 1.0) == [(0, 0), (2, 0), (3, 0), (1, 0)]
+    # no leg longer than 3 m: nothing to do
+    assert untangle(rm, (1.5, 2.0), order, paths, reverse, 3.0) == order
+
+
+def test_untangle_drives_a_stretch_backwards(square: GridMap) -> None:
+    # A (1.5 -> 1.7), then B (3.5 -> 3.7), then C backwards (2.7 -> 2.5): 1.8 + 1.0 m of legs.
+    # Both driven the other way round, A C B: C forwards (2.5 -> 2.7), B backwards (3.7 -> 3.5),
+    # 0.8 + 1.0 m. C's and B's reversed paths are their second ones.
+    rm = _square_roadmap(square)
+    fwd = {0: ((1.5, 2.0), (1.7, 2.0)), 1: ((3.5, 2.0), (3.7, 2.0)), 2: ((2.5, 2.0), (2.7, 2.0))}
+    paths = {c: [p, p[::-1]] for c, p in fwd.items()}
+    reverse = {c: [1, 0] for c in paths}
+    got = untangle(rm, (1.5, 2.0), [(0, 0), (1, 0), (2, 1)], paths, reverse, 1.5)
+    assert got == [(0, 0), (2, 0), (1, 1)]
+    # a stretch with a cell that has no reversed path stays
+    assert untangle(rm, (1.5, 2.0), [(0, 0), (1, 0), (2, 1)], paths, {0: [1, 0], 1: [None, None], 2: [1, 0]}, 1.5) != got
+
+
+def test_untangle_keeps_the_way_back(square: GridMap) -> None:
+    # Entered and left at x = 1.5: A (4.0 -> 4.2) then B (2.2 -> 2.0, towards the door) there and
+    # back is 2.5 + 2.0 + 0.5 m; B first, 0.7 + 2.0 + 2.7 m: A B stays.
+    rm = _square_roadmap(square)
+    paths = {0: [((4.0, 2.0), (4.2, 2.0))], 1: [((2.2, 2.0), (2.0, 2.0))]}
+    reverse = {c: [None] for c in paths}
+    assert untangle(rm, (1.5, 2.0), [(0, 0), (1, 0)], paths, reverse, 1.0, back=(1.5, 2.0)) == [(0, 0), (1, 0)]
+    # with no way back, B first wins: 0.7 + 2.0 against 2.5 + 2.0 m
+    assert untangle(rm, (1.5, 2.0), [(0, 0), (1, 0)], paths, reverse, 1.0) == [(1, 0), (0, 0)]
+
+
+def test_untangled_tour_of_the_bundled_map_has_less_transit(institute_plan: Plan) -> None:
+    p = institute_plan
+    pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
+    offered = {c: [v for v in range(p.coverage[c].variants)] for c in p.cells_to_cover}
+    paths = {c: [p.coverage[c].points(v) for v in offered[c]] for c in p.cells_to_cover}
+
+    def transit(visits: list) -> float:  # type: ignore[type-arg]
+        legs = list(zip([p.cspace.start_m] + [v.points[-1] for v in visits[:-1]], [v.points[0] for v in visits]))
+        return sum(r.length_m for r in p.roadmap.routes(legs))
+
+    plain = spliced_tour(p.roadmap, p.cspace.start_m, pk, paths, offered)
+    untangled = spliced_tour(p.roadmap, p.cspace.start_m, pk, paths, offered, long_m=2.0)
+    assert sorted(v.cell for v in untangled) == sorted(v.cell for v in plain)
+    assert transit(untangled) < transit(plain) - 10.0
