@@ -36,8 +36,9 @@ import numpy.typing as npt
 
 from planners.errors import ParameterError, nonnegative_number, positive_number
 
-__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "boustrophedon", "sweep_direction", "path_length", "clean_path",
-           "nearest_on_polyline", "nearest_on_points", "polyline_length"]
+__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
+           "boustrophedon", "sweep_direction", "path_length", "clean_path", "nearest_on_polyline", "nearest_on_points",
+           "polyline_length"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -152,7 +153,8 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     return np.concatenate(out)
 
 
-def _is_rectangle(v: Points | Sequence[XY]) -> bool:
+def is_rectangle(v: Points | Sequence[XY]) -> bool:
+    """Whether the ring has four corners at right angles (to 1e-9)."""
     if len(v) != 4:
         return False
     p = [(float(x), float(y)) for x, y in v]
@@ -512,11 +514,12 @@ def rectangle_directions(ring: Sequence[XY], spacing_m: float, turn_cost_m: floa
     return tuple((((p[i + 1][0] - p[i][0]) / ln[i], (p[i + 1][1] - p[i][1]) / ln[i])) for i in bases)  # type: ignore[return-value]
 
 
-def _rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int,
-                        shared: Collection[int] = ()) -> CellCoverage:
-    """:func:`cell_coverage` of a rectangle (all but a few cells of a building) in plain floats:
-    the same lines, paths and loops as :class:`_Sweep` builds, without a numpy call per handful
-    of points (a few times faster: every cell of a building is one)."""
+def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int,
+                       shared: Collection[int] = ()) -> CellCoverage:
+    """:func:`cell_coverage` of a rectangle (:func:`is_rectangle`: all but a few cells of a
+    building) with a turn cost, in plain floats: the same lines, paths and loops as
+    :class:`_Sweep` builds, without a numpy call per handful of points (a few times faster: every
+    cell of a building is one). The caller vouches for the ring and the arguments."""
     p = [(float(x), float(y)) for x, y in v]
     ln = [math.hypot(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     base, loop_base = _rectangle_bases(p, ln, spacing, turn_cost_m, shared)
@@ -722,13 +725,16 @@ def cell_coverage(
     positive_number("spacing_m", spacing_m)
     if turn_cost_m is not None:
         nonnegative_number("turn_cost_m", turn_cost_m)
-    rectangle = _is_rectangle(ring)
-    if shared:
-        bad = sorted(i for i in shared if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < 4)
-        if bad or not rectangle or turn_cost_m is None:
-            raise ParameterError("shared", tuple(shared), "sides 0-3 of a rectangle swept with a turn cost")
+    rectangle = is_rectangle(ring)
+    try:
+        sides = tuple(shared)
+    except TypeError:
+        raise ParameterError("shared", shared, "sides 0-3 of a rectangle swept with a turn cost") from None
+    if sides and (not rectangle or turn_cost_m is None
+                  or any(isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < 4 for i in sides)):
+        raise ParameterError("shared", sides, "sides 0-3 of a rectangle swept with a turn cost")
     if turn_cost_m is not None and rectangle:
-        return _rectangle_coverage(ring, float(spacing_m), float(turn_cost_m), doors, cell, frozenset(shared))
+        return rectangle_coverage(ring, float(spacing_m), float(turn_cost_m), doors, cell, frozenset(sides))
     v = np.asarray(ring, dtype=np.float64).reshape(-1, 2)
     if not rectangle:
         v = _corners(v)

@@ -18,7 +18,7 @@ import shapely
 from shapely.geometry import Point
 
 from planners.cells import Decomposition, Edge, decompose
-from planners.coverage import CellCoverage, CoveragePath, _is_rectangle, _rectangle_coverage, cell_coverage, rectangle_directions
+from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, rectangle_coverage, rectangle_directions
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError, nonnegative_number, positive_number
 from planners.maps import GridMap
@@ -210,12 +210,11 @@ def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None
     return ok, approach
 
 
-def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, door: Edge | None,
-                   shared: frozenset[int] = frozenset()) -> CellCoverage:
+def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, door: Edge | None) -> CellCoverage:
     """A cell's coverage paths; a dead end (``door``: the one way in and out of it and of all
     that hangs off it) also gets a closed path from that door back to it."""
     return cell_coverage(dec.cells[c].polygon, spacing, cell=c, doors=[(door.a, door.b)] if door is not None else (),
-                         turn_cost_m=turn_cost_m, shared=shared)
+                         turn_cost_m=turn_cost_m)
 
 
 def _along(u: XY, a: XY, b: XY) -> bool:
@@ -376,7 +375,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     doors = {c: pockets.dead_end_door(c) for c in todo}
     # Rectangles (all but a few cells) are built once their neighbours' lines are known.
     turn = float(options.turn_cost_m)
-    rects = {c for c in todo if _is_rectangle(dec.cells[c].polygon)}
+    rects = {c for c in todo if is_rectangle(dec.cells[c].polygon)}
     built = {c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects}
 
     def lines(c: int) -> Lines:
@@ -390,7 +389,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
                          lambda c, sides: rectangle_directions(dec.cells[c].polygon, spacing, turn, sides)[0])
     for c in rects:
         door = doors[c]
-        built[c] = _rectangle_coverage(dec.cells[c].polygon, spacing, turn, [(door.a, door.b)] if door is not None else (), c,
+        built[c] = rectangle_coverage(dec.cells[c].polygon, spacing, turn, [(door.a, door.b)] if door is not None else (), c,
                                        shared.get(c, frozenset()))
     coverage = {c: built[c] for c in todo}
     t4 = time.perf_counter()

@@ -45,6 +45,9 @@ examples:
 WORKERS = ("planner", "scanner", "stepper")
 MAX_RESTARTS = 3
 """How often the launcher starts a new planner or scanner after one died during a mission."""
+SUMMARY_WAIT_S = 10.0
+"""After the stepper and the recorder are done, how long the summary may still take to arrive."""
+
 SUMMARY_FIELDS = (
     "distance_m", "coverage_distance_m", "transit_distance_m", "detour_distance_m", "unload_distance_m",
     "cups_total", "cups_reachable", "cups_unreachable", "cups_collected", "cups_unloaded", "unload_trips",
@@ -265,6 +268,12 @@ def main(args: argparse.Namespace) -> int:
                     procs["recorder"].wait(timeout=30)
                 if procs["recorder"].returncode != 0:
                     raise CuppeError(f"the recorder exited with status {procs['recorder'].returncode}: {_last_line(errs.get('recorder'))}")
+                # The summary reaches the recorder through this process (the router) while its own
+                # subscriber may still be working through the states before it (seen once under
+                # load: the recorder had the summary and was gone, the launcher not yet).
+                deadline = time.monotonic() + SUMMARY_WAIT_S
+                while not stepper_failed and not summary and time.monotonic() < deadline and not interrupted.is_set():
+                    time.sleep(0.02)
             finally:
                 # Workers stop while the router still runs, so their last queries and samples get
                 # through; the recorder goes last and finishes the file.

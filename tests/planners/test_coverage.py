@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from planners.coverage import (_corners, _direction_costs, _loop_cut, _polygon_coverage, _rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
+from planners.coverage import (_corners, _direction_costs, _loop_cut, _polygon_coverage, rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
                                rectangle_directions,
                                clean_path, path_length)
 from planners.errors import ParameterError
@@ -338,7 +338,7 @@ def test_property_the_rectangle_shortcut_builds_the_same_paths(w: float, h: floa
     length, lines, ends = _direction_costs(v, spacing)
     for cost in (length + turn * (lines - 1), length + turn * (lines - 1) + np.where(lines % 2 == 1, ends, 0.0)):
         assume(abs(np.diff(np.sort(cost)[:2])[0]) > 1e-6)
-    fast = _rectangle_coverage(v, spacing, turn, [door], 7)
+    fast = rectangle_coverage(v, spacing, turn, [door], 7)
     full = _polygon_coverage(v, spacing, turn, [door], 7)
     assert (fast.cell, fast.lines, fast.loop_lines, fast.variants) == (full.cell, full.lines, full.loop_lines, full.variants)
     np.testing.assert_allclose(fast.direction, full.direction, atol=1e-12)
@@ -408,11 +408,17 @@ class TestSharedSides:
         ({"shared": [-1]}, (-1,)),
         ({"shared": ["0"]}, ("0",)),
         ({"shared": [True]}, (True,)),
+        ({"shared": [1, "a", True]}, (1, "a", True)),
     ])
     def test_bad_sides(self, kwargs: dict[str, object], bad: tuple[object, ...]) -> None:
         with pytest.raises(ParameterError, match="shared must be sides 0-3") as e:
             cell_coverage(self.RING, 0.8, turn_cost_m=0.5, **kwargs)  # type: ignore[arg-type]
         assert e.value.value == bad
+
+    def test_not_a_collection(self) -> None:
+        with pytest.raises(ParameterError, match="shared must be sides 0-3") as e:
+            cell_coverage(self.RING, 0.8, turn_cost_m=0.5, shared=3)  # type: ignore[arg-type]
+        assert e.value.value == 3
 
     def test_only_rectangles_swept_with_a_turn_cost(self) -> None:
         with pytest.raises(ParameterError, match="shared must be .* rectangle swept with a turn cost"):
