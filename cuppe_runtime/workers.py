@@ -174,7 +174,6 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     bus.queryable("cuppe/planner/map", lambda _: (map_bytes, "cuppe.v1.MapFiles"))
     bus.publisher("cuppe/map/grid", "foxglove.Grid", cache=1).put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
     result = plan(grid, config.plan)
-    bus.publisher("cuppe/map/scene", "foxglove.SceneUpdate", cache=1).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
     mission = MissionPlan.from_plan(result)
     plan_bytes = plan_msg(result, mission, os.path.abspath(config.map_path)).SerializeToString()
     rm = result.roadmap
@@ -191,6 +190,9 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
 
     bus.queryable("cuppe/planner/route", on_route)
     bus.queryable("cuppe/planner/plan", lambda _: (plan_bytes, "cuppe.v1.Plan"))
+    # The map's scene after the plan is out (0.45 s on a full-size building): the stepper, waiting
+    # for the plan, starts meanwhile. It is cached, like the grid, for whoever comes later.
+    bus.publisher("cuppe/map/scene", "foxglove.SceneUpdate", cache=1).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
     bus.token(f"cuppe/alive/planner/{_worker_id()}")
     if ready:
         ready()
@@ -322,7 +324,7 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
                 return 1
             if time.monotonic() > deadline:
                 raise CuppeError(f"cuppe/planner/plan: no planner answered within {config.plan_wait_s:g} s") from None
-            stop.wait(0.2)
+            stop.wait(0.05)
     pm = services_pb2.Plan()
     pm.ParseFromString(plan_bytes)
     mission = mission_plan_from_msg(pm)
