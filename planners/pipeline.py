@@ -399,7 +399,8 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     offered = {c: _offered(coverage[c], doors[c]) for c in todo}
     paths = {c: [coverage[c].points(v) for v in offered[c]] for c in todo}
     # Nearest-entry-first leaves a few long jumps (from a hall's last band back to one it skipped):
-    # the legs over two and a half spacings are untangled (on the bundled map 559 m -> 530 m of transit).
+    # the legs over two and a half spacings are untangled (on the bundled map 559 m -> 530 m of
+    # transit), and what is left behind over five spacings is spliced in (530 m -> 526 m).
     visits = spliced_tour(rm, cs.start_m, pockets, paths, offered, long_m=2.5 * spacing)
     transit, routes = _transit(rm, cs.start_m, [(v.points[0], v.points[-1]) for v in visits])
     order_name = "nearest entry, pockets spliced"

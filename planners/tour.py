@@ -41,7 +41,7 @@ from planners.cells import Decomposition, Edge
 from planners.coverage import nearest_on_points
 from planners.roadmap import RoadMap
 
-__all__ = ["Visit", "Pockets", "spliced_tour", "untangle", "cut_at", "cuts_at"]
+__all__ = ["Visit", "Pockets", "spliced_tour", "untangle", "splice_left_behind", "cut_at", "cuts_at"]
 
 XY = tuple[float, float]
 
@@ -286,6 +286,71 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
     return order
 
 
+def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[Sequence[XY]]], long_m: float,
+                       *, tries: int = 8, legs_per_try: int = 16) -> tuple[Order, Inner]:
+    """Take the stretches that an order leaves behind and comes back for into the path of an
+    earlier cell that passes them.
+
+    A leg longer than ``long_m`` into cell ``i`` (the hall at the far end of a corridor, left
+    behind when the corridor's path came back the other way) starts a stretch: up to a later such
+    leg, or to the end of the order, whichever gains most by straight lines. The stretch goes into
+    the path of the earlier cell that comes nearest to its first entry, at that point, there and
+    back (an :data:`Inner`, as a wing's corridor takes the wing), where the road map's routes of
+    the legs that changes are shorter. Each cell takes one stretch at most, and a stretch may hold
+    a cell that took one. Up to ``tries`` stretches, looked for among the ``legs_per_try``
+    longest legs each time."""
+    order = list(order)
+    inner: Inner = {}
+    for _ in range(tries):
+        n = len(order)
+        ent = [paths[c][k][0] for c, k in order]
+        ext = [paths[c][k][-1] for c, k in order]
+        prev = [here] + ext[:-1]
+        leg = [math.dist(a, b) for a, b in zip(prev, ent)]
+        long_legs = [i for i in sorted(range(1, n), key=lambda i: -leg[i]) if leg[i] > long_m][:legs_per_try]
+        if not long_legs:
+            break
+        # every segment of every cell's path, with the index of its cell in the order
+        segs = [(t, p, q) for t, (c, k) in enumerate(order) if c not in inner
+                for p, q in zip(paths[c][k], list(paths[c][k][1:]) or [paths[c][k][0]])]
+        owner = np.array([t for t, _, _ in segs])
+        a0 = np.array([p for _, p, _ in segs], dtype=np.float64).reshape(-1, 2)
+        ab = np.array([q for _, _, q in segs], dtype=np.float64).reshape(-1, 2) - a0
+        den = np.maximum((ab * ab).sum(axis=1), 1e-24)
+        done = False
+        for i in long_legs:
+            mask = owner < i
+            if not mask.any():
+                continue
+            e = np.asarray(ent[i])
+            tt = np.clip(((e - a0) * ab).sum(axis=1) / den, 0.0, 1.0)
+            foot = a0 + ab * tt[:, None]
+            d = np.where(mask, np.hypot(*(foot - e).T), np.inf)
+            s0 = int(np.argmin(d))  # the first of equally near: the earliest cell, its first segment
+            host = int(owner[s0])
+            q = (float(foot[s0, 0]), float(foot[s0, 1]))
+            ends = [t for t in range(i + 1, n) if leg[t] > long_m] + [n]
+
+            def gain(j: int) -> float:
+                old = leg[i] + (leg[j] if j < n else 0.0)
+                return old - math.dist(q, ent[i]) - math.dist(ext[j - 1], q) - (math.dist(prev[i], ent[j]) if j < n else 0.0)
+
+            j = max(ends, key=gain)
+            if gain(j) <= 1e-6:
+                continue
+            old = [(prev[i], ent[i])] + ([(ext[j - 1], ent[j])] if j < n else [])
+            new = [(q, ent[i]), (ext[j - 1], q)] + ([(prev[i], ent[j])] if j < n else [])
+            got = [r.length_m for r in rm.routes(old + new)]
+            if sum(got[len(old):]) < sum(got[: len(old)]) - 1e-6:
+                inner[order[host][0]] = (ent[i], order[i:j])
+                order = order[:i] + order[j:]
+                done = True
+                break
+        if not done:
+            break
+    return order, inner
+
+
 def _extend(piece: list[XY], points: Sequence[XY]) -> None:
     for p in points:
         if p != piece[-1]:
@@ -314,7 +379,8 @@ def spliced_tour(
     the way in and on the way out). The top block needs no way back: nearest-entry order.
 
     ``long_m``: the orders of the top block and of the wings are then :func:`untangle` d, every
-    leg longer than that a candidate for a move.
+    leg longer than that a candidate for a move, and what the top block's order leaves behind
+    over legs twice as long is spliced into an earlier cell's path (:func:`splice_left_behind`).
     """
     out: list[Visit] = []
 
@@ -386,7 +452,7 @@ def spliced_tour(
                 if child >= 0:
                     yield child, q
                 else:
-                    yield from cells_tour(sub, {})
+                    yield from cells_tour(sub, inner)  # a stretch may hold a cell with a stretch of its own
                 piece = [q]
             _extend(piece, pts[seg + 1:])
             if len(piece) > 1 or not visits:  # a one-point path is still a visit
@@ -404,9 +470,11 @@ def spliced_tour(
     def block_tour(root: int, here: XY) -> Iterator[tuple[int, XY]]:
         if root == pockets.start_cell:
             order = greedy(here, pockets.members[root])
+            inner: Inner = {}
             if long_m < math.inf:
                 order = untangle(rm, here, order, paths, reverse, long_m)
-            return cells_tour(order, {})
+                order, inner = splice_left_behind(rm, here, order, paths, 2 * long_m)
+            return cells_tour(order, inner)
         if len(pockets.members[root]) == 1:
             return cells_tour([(root, _nearest_there_and_back(here, here, paths[root]))], {})
         return cells_tour(*wing_order(root, here))

@@ -9,7 +9,7 @@ import pytest
 
 from planners.maps import GridMap, grid_from_image
 from planners.pipeline import Plan, plan
-from planners.tour import Pockets, cut_at, cuts_at, spliced_tour, untangle
+from planners.tour import Pockets, cut_at, cuts_at, splice_left_behind, spliced_tour, untangle
 from tests.planners.test_roadmap import TestGreedyOrder
 
 
@@ -202,5 +202,40 @@ def test_untangled_tour_of_the_bundled_map_has_less_transit(institute_plan: Plan
 
     plain = spliced_tour(p.roadmap, p.cspace.start_m, pk, paths, offered)
     untangled = spliced_tour(p.roadmap, p.cspace.start_m, pk, paths, offered, long_m=2.0)
-    assert sorted(v.cell for v in untangled) == sorted(v.cell for v in plain)
+    assert {v.cell for v in untangled} == {v.cell for v in plain}
     assert transit(untangled) < transit(plain) - 10.0
+
+
+def test_a_stretch_left_behind_goes_into_the_path_that_passes_it(square: GridMap) -> None:
+    # A sweeps east and comes back west; B is by A's end, C by A's far turn. In the order A B C the
+    # robot walks back east for C (2.4 m); spliced into A's path where it passes nearest to C's
+    # entry, (4.4, 2.0), C costs 1.0 m there and 1.005 m back.
+    rm = _square_roadmap(square)
+    paths = {0: [((1.5, 1.5), (4.5, 1.5), (4.5, 2.0), (1.5, 2.0))], 1: [((1.5, 3.0), (2.0, 3.0))], 2: [((4.4, 3.0), (4.5, 3.0))]}
+    order, inner = splice_left_behind(rm, (1.5, 1.5), [(0, 0), (1, 0), (2, 0)], paths, 2.0)
+    assert order == [(0, 0), (1, 0)] and inner == {0: ((4.4, 3.0), [(2, 0)])}
+    # with the long legs over 3 m, nothing is left behind
+    assert splice_left_behind(rm, (1.5, 1.5), [(0, 0), (1, 0), (2, 0)], paths, 3.0) == ([(0, 0), (1, 0), (2, 0)], {})
+
+
+def test_a_stretch_may_hold_a_cell_with_a_stretch_of_its_own() -> None:
+    # Spliced stretches nest: a cell that took one can itself be left behind and taken (on this
+    # generated building with the stretches over 2 m; they were once dropped with it, 14 % of the
+    # floor). Every cell is still visited, its whole path driven.
+    from planners.buildings import generate_building
+    from tests.planners.test_pipeline import check_consistent
+
+    p = plan(grid_from_image(generate_building(1950, 560, cups=0, seed=2)))
+    pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
+    offered = {c: [v for v in range(p.coverage[c].variants)] for c in p.cells_to_cover}
+    paths = {c: [p.coverage[c].points(v) for v in offered[c]] for c in p.cells_to_cover}
+    visits = spliced_tour(p.roadmap, p.cspace.start_m, pk, paths, offered, long_m=0.8)
+    pieces: dict[int, list[tuple[tuple[float, float], ...]]] = {}
+    for v in visits:
+        pieces.setdefault(v.cell, []).append(v.points)
+    assert set(pieces) == set(p.cells_to_cover)
+    for c, run in pieces.items():
+        assert all(a[-1] == b[0] for a, b in zip(run, run[1:]))
+        driven = [q for piece in run for q in piece]
+        assert set(driven) >= set(paths[c][0]) or any(set(driven) >= set(path) for path in paths[c])
+    check_consistent(p)
