@@ -220,8 +220,8 @@ def test_a_stretch_left_behind_goes_into_the_path_that_passes_it(square: GridMap
 
 def test_a_stretch_may_hold_a_cell_with_a_stretch_of_its_own() -> None:
     # Spliced stretches nest: a cell that took one can itself be left behind and taken (on this
-    # generated building with the stretches over 2 m; they were once dropped with it, 14 % of the
-    # floor). Every cell is still visited, its whole path driven.
+    # generated building, with legs over 1.6 m spliced; the inner stretches were once dropped with
+    # their cell). Every cell is still visited, its whole path driven.
     from planners.buildings import generate_building
     from tests.planners.test_pipeline import check_consistent
 
