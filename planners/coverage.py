@@ -500,7 +500,7 @@ def _rectangle_bases(p: Sequence[XY], ln: Sequence[float], spacing: float, turn_
     # lines is odd (see _Sweep.loop). Loops run a line along every side (they share none).
     odd = []
     for i in (0, 1):
-        n = int(math.ceil(ln[i + 1] / spacing - 1e-9)) + 1
+        n = _span(ln[i + 1], spacing)[2]
         odd.append(n * ln[i] + ln[i + 1] + turn_cost_m * (n - 1) + (ln[i] if n % 2 else 0.0))
     return (0 if cost[0] <= cost[1] else 1), (0 if odd[0] <= odd[1] else 1)
 
@@ -524,15 +524,15 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
     ln = [math.hypot(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     base, loop_base = _rectangle_bases(p, ln, spacing, turn_cost_m, shared)
 
-    def lines(i: int, extra: int = 0, shares: bool = False) -> tuple[list[XY], list[XY], XY]:
+    def lines(i: int, extra: int = 0, sides: Collection[int] = ()) -> tuple[list[XY], list[XY], XY]:
         (ax, ay), (bx, by), (cx, cy) = p[i], p[i + 1], p[(i + 2) % 4]
         ux, uy = (bx - ax) / ln[i], (by - ay) / ln[i]
         nx, ny = -uy, ux
         width = (cx - bx) * nx + (cy - by) * ny
-        offsets = _spread(width, spacing, i in shared, i + 2 in shared, extra) if shares else _spread(width, spacing, extra=extra)
+        offsets = _spread(width, spacing, i in sides, i + 2 in sides, extra)
         return [(ax + o * nx, ay + o * ny) for o in offsets], [(bx + o * nx, by + o * ny) for o in offsets], (ux, uy)
 
-    lo, hi, u = lines(base, shares=True)
+    lo, hi, u = lines(base, sides=shared)
     p0: list[XY] = []
     for j, (a, b) in enumerate(zip(lo, hi)):
         p0 += (a, b) if j % 2 == 0 else (b, a)
@@ -548,7 +548,7 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
         # (:func:`_loop_cut`), which can pay for the extra line. In a rectangle every loop over
         # the same lines is as long, and one of them passes the door's middle (on a side along
         # the lines, or on the corridor's side): the length, from the line count alone, decides.
-        n0 = int(math.ceil(ln[loop_base + 1] / spacing - 1e-9)) + 1
+        n0 = _span(ln[loop_base + 1], spacing)[2]
         extra = 1 if n0 >= 2 and _rectangle_loop_cost(n0 + 1, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) < \
             _rectangle_loop_cost(n0, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) - 1e-9 else 0
         llo, lhi, loop_u = lines(loop_base, extra)

@@ -268,7 +268,7 @@ class RoadMap:
                         continue
                     if astar:
                         fj = dj + hypot(xj - tx, yj - ty)
-                    elif many:
+                    elif many:  # to_box, inlined in the hot loop
                         fj = dj + hypot(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
                     else:
                         fj = dj

@@ -186,6 +186,16 @@ Inner = dict[int, tuple[XY, Order]]
 """Cell -> (a point, the cells to visit from where the cell's path comes nearest to it, back to there)."""
 
 
+Leg = tuple[Sequence[float], Sequence[float]]
+
+
+def _shorter(rm: RoadMap, old: Sequence[Leg], new: Sequence[Leg]) -> bool:
+    """Whether the legs ``new`` are shorter in all than the legs ``old``, by the road map's routes."""
+    legs = [((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in [*old, *new]]
+    got = [r.length_m for r in rm.routes(legs)]
+    return sum(got[len(old):]) < sum(got[: len(old)]) - 1e-6
+
+
 def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[Sequence[XY]]],
              reverse: Mapping[int, Sequence[int | None]], long_m: float, back: XY | None = None, *, moves: int = 64,
              window: int = 40) -> Order:
@@ -215,11 +225,6 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
     end = np.asarray(back, dtype=np.float64)[None, :] if back is not None else np.empty((0, 2))
     tried: set[tuple[int, int]] = set()  # legs (from cell, to cell; -1: here or back) no move shortens
 
-    def shorter(old: list[tuple[np.ndarray, np.ndarray]], new: list[tuple[np.ndarray, np.ndarray]]) -> bool:
-        legs = [(tuple(a.tolist()), tuple(b.tolist())) for a, b in old + new]
-        got = [r.length_m for r in rm.routes(legs)]  # type: ignore[arg-type]
-        return sum(got[len(old):]) < sum(got[: len(old)]) - 1e-6
-
     for _ in range(moves):
         entries = np.concatenate([ent, end])  # legs i = 0 .. n (- 1): into cell i, the last one back
         prev = np.concatenate([start, ext if back is not None else ext[:-1]])
@@ -245,7 +250,7 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
                 jj = i + 1 + t
                 old = [(prev[i], entries[i])] + ([(ext[jj - 1], entries[jj])] if jj < len(entries) else [])
                 new = [(prev[i], ext[jj - 1])] + ([(entries[i], entries[jj])] if jj < len(entries) else [])
-                if shorter(old, new):
+                if _shorter(rm, old, new):
                     order[i:jj] = [(c, reverse[c][k]) for c, k in reversed(order[i:jj])]  # type: ignore[misc]
                     ent[i:jj], ext[i:jj] = ext[i:jj][::-1].copy(), ent[i:jj][::-1].copy()
                     can[i:jj] = can[i:jj][::-1]
@@ -272,7 +277,7 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
                     s0, e0 = lo + a_s, i + 1 + b_e
                     old = [(prev[s0], entries[s0]), (ext[i - 1], entries[i])] + ([(ext[e0 - 1], entries[e0])] if e0 < len(entries) else [])
                     new = [(prev[s0], entries[i]), (ext[e0 - 1], entries[s0])] + ([(ext[i - 1], entries[e0])] if e0 < len(entries) else [])
-                    if shorter(old, new):
+                    if _shorter(rm, old, new):
                         order[s0:e0] = order[i:e0] + order[s0:i]
                         for arr in (ent, ext, can):
                             arr[s0:e0] = np.concatenate([arr[i:e0], arr[s0:i]])
@@ -340,8 +345,7 @@ def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, 
                 continue
             old = [(prev[i], ent[i])] + ([(ext[j - 1], ent[j])] if j < n else [])
             new = [(q, ent[i]), (ext[j - 1], q)] + ([(prev[i], ent[j])] if j < n else [])
-            got = [r.length_m for r in rm.routes(old + new)]
-            if sum(got[len(old):]) < sum(got[: len(old)]) - 1e-6:
+            if _shorter(rm, old, new):
                 inner[order[host][0]] = (ent[i], order[i:j])
                 order = order[:i] + order[j:]
                 done = True
