@@ -364,6 +364,10 @@ class _Stepper:
         a = self.pos
         length = math.hypot(b[0] - a[0], b[1] - a[1])
         if length <= 1e-12:
+            # Rounding apart (a path's end and the next one's start, computed by two cells): the
+            # robot is at ``b``, so that what it drives next is the planned polyline, bit for bit
+            # (the look-ahead's scans and the planned transits are keyed by it).
+            self.pos = b
             return
         self.yaw = math.atan2(b[1] - a[1], b[0] - a[0])
         n = max(1, math.ceil(length / self.o.pose_step_m - 1e-9))
@@ -427,6 +431,7 @@ class _Stepper:
         picked up where the robot passes nearest to it (if that is within the pickup radius)."""
         length = math.hypot(b[0] - a[0], b[1] - a[1])
         if length <= 1e-12:
+            yield from self.move(b, kind)  # no motion; the robot is at ``b``
             return
         stops: list[tuple[float, int, int]] = []  # (where on the segment, 0 detect / 1 pick, cup)
         sight = self.o.sight_m
