@@ -193,6 +193,7 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     # The map's scene after the plan is out (0.45 s on a full-size building): the stepper, waiting
     # for the plan, starts meanwhile. It is cached, like the grid, for whoever comes later.
     bus.publisher("cuppe/map/scene", "foxglove.SceneUpdate", cache=1).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
+    rm.search_hubs()  # while the stepper begins: its unload trips' routes are then looked up
     bus.token(f"cuppe/alive/planner/{_worker_id()}")
     if ready:
         ready()

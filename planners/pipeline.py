@@ -365,6 +365,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     times["cells"] = t2 - t1
     say("roadmap")
     rm = RoadMap(dec)
+    rm.hubs = frozenset((float(x), float(y)) for x, y in grid.stations_m)  # every unload trip's end
     start_cell = rm.locate(cs.start_m, what="start")
     todo = tuple(rm.component(start_cell))
     t3 = time.perf_counter()

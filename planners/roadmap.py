@@ -140,6 +140,11 @@ class RoadMap:
         self._edge_cells = [e.cells for e in d.edges]
         self._components = self._label_components()
         self._searched: dict[tuple[XY, XY], Route] = {}
+        self.hubs: frozenset[XY] = frozenset()
+        """Points that many :meth:`route` calls begin or end at (the unload stations, which the
+        pipeline sets). The first such call searches from the hub to every point of the road map
+        (Dijkstra, kept); the later ones only walk that tree back. The same shortest routes."""
+        self._trees: dict[XY, tuple[dict[int, float], dict[int, int]]] = {}
         self.box_cells = 32
         """:meth:`nearest_entry` searches towards the box of the entries (A*) when at most this many
         cells are left to choose from, else in all directions (Dijkstra); the same answer."""
@@ -191,6 +196,7 @@ class RoadMap:
         bound: float = math.inf,
         within: Container[int] | None = None,
         box: tuple[float, float, float, float] | None = None,
+        g: dict[int, float] | None = None,
     ) -> tuple[float, int, dict[int, int]]:
         """A* (``target`` given) or Dijkstra over soft-edge points from ``start``.
 
@@ -198,7 +204,8 @@ class RoadMap:
         next to ``k``. ``within``: the cells the search may pass (besides the start cells; default
         all). ``box`` (without ``target``): A* towards several goals, all in the box ``(x0, y0, x1,
         y1)``: a goal is at least as far from a point as the box. Returns the best total, the last
-        point before the goal (-1: none cheaper than ``bound``) and the parents.
+        point before the goal (-1: none cheaper than ``bound``) and the parents; ``g``, when given,
+        is filled with each point's cost from the start.
         """
         xs, ys, node_edge, edge_cells = self._x, self._y, self._edge, self._edge_cells
         cell_pts: Sequence[list[tuple[int, float, float, int]]] | _Region = self._cell_pts
@@ -212,7 +219,7 @@ class RoadMap:
 
         def to_box(x: float, y: float) -> float:
             return math.hypot(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
-        g: dict[int, float] = {}
+        g = {} if g is None else g
         parent: dict[int, int] = {}
         # The cell through which each point was reached. Points of one convex cell are all joined
         # by straight lines, so a shortest path never takes two steps in a row inside one cell
@@ -288,7 +295,7 @@ class RoadMap:
         """The shortest route from ``a`` to ``b`` through the cells (both inside them)."""
         a = (float(a[0]), float(a[1]))
         b = (float(b[0]), float(b[1]))
-        return self._route(a, b, self._cells_at(a), self._cells_at(b))
+        return self._route(a, b, self._cells_at(a), self._cells_at(b), hubs=True)
 
     def routes(self, legs: Sequence[tuple[XY, XY]]) -> list[Route]:
         """:meth:`route` for every ``(a, b)`` of ``legs``, the cells of all their points found
@@ -316,7 +323,7 @@ class RoadMap:
                     return Route((a, b), math.hypot(b[0] - a[0], b[1] - a[1]), (ca, cb))
         return None
 
-    def _route(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route:
+    def _route(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int], *, hubs: bool = False) -> Route:
         if not start_cells:
             self.locate(a, what="route start")
         if not goal_cells:
@@ -326,11 +333,53 @@ class RoadMap:
             return direct
         if not self.connected(start_cells[0], goal_cells[0]):
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b))
+        if hubs and b in self.hubs:
+            return self._pull(a, b, start_cells, self._to_hub(a, start_cells, b))
+        if hubs and a in self.hubs:
+            return self._pull(a, b, start_cells, self._to_hub(b, goal_cells, a)[::-1])
         known = self._searched.get((a, b))
         if known is not None:  # a tour's legs are asked for more than once (a wing's candidate orders)
             return known
         route = self._searched[(a, b)] = self._search_route(a, b, start_cells, goal_cells)
         return route
+
+    def search_hubs(self) -> None:
+        """Search the tree of every hub now (else it is searched on its first route)."""
+        for hub in sorted(self.hubs):
+            self._tree(hub)
+
+    def _tree(self, hub: XY) -> tuple[dict[int, float], dict[int, int]]:
+        """Each road-map point's cost from ``hub`` and its parent towards it (Dijkstra)."""
+        tree = self._trees.get(hub)
+        if tree is None:
+            cells = self._cells_at(hub)
+            if not cells:
+                self.locate(hub, what="hub")
+            g: dict[int, float] = {}
+            _, _, parent = self._search(hub, cells, lambda k: None, None, g=g)
+            tree = self._trees[hub] = (g, parent)
+        return tree
+
+    def _to_hub(self, p: XY, cells: list[int], hub: XY) -> list[int]:
+        """The soft edges of the shortest route from ``p`` (in ``cells``) to ``hub``, in order,
+        from the hub's tree (searched on first use). Connected, not in one cell: checked."""
+        g, parent = self._tree(hub)
+        px, py = p
+        best, k = math.inf, -1
+        for c in cells:
+            for j, x, y, _ in self._cell_pts[c]:
+                d = g.get(j)
+                if d is not None:
+                    d += math.hypot(x - px, y - py)
+                    if d < best:
+                        best, k = d, j
+        chain: list[int] = []
+        while k != -1:
+            e = self._edge[k]
+            if not chain or chain[-1] != e:
+                chain.append(e)
+            k = parent[k]
+        return chain
 
     def _search_route(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route:
         node_edge = self._edge

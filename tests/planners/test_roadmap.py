@@ -313,3 +313,46 @@ def test_a_searched_route_is_remembered(pillar: GridMap) -> None:
     a, b = (2.0, 4.0), (6.0, 4.0)  # either side of the pillar
     first = rm.route(a, b)
     assert len(first.cells) > 2 and rm.route(a, b) is first
+
+
+def test_a_hubs_tree_holds_the_searched_cost_of_every_point(institute_plan: Plan) -> None:
+    # The pipeline makes the stations hubs; each hub's tree is one Dijkstra from it. Its cost of a
+    # road-map point is what an A* from the hub to that point finds.
+    rm = institute_plan.roadmap
+    assert rm.hubs == {(float(x), float(y)) for x, y in institute_plan.grid.stations_m} and len(rm.hubs) == 2
+    rng = np.random.default_rng(3)
+    for hub in sorted(rm.hubs):
+        g, parent = rm._tree(hub)
+        assert len(g) == len(parent) > 1000
+        for k in rng.choice(sorted(g), size=40, replace=False).tolist():
+            xy = (rm._x[k], rm._y[k])
+            best, last, _ = rm._search(hub, rm._cells_at(hub), lambda j, k=k: 0.0 if j == k else None, xy)
+            assert best == pytest.approx(g[k], abs=1e-9) and last >= 0
+
+
+def test_routes_to_and_from_a_hub(institute_plan: Plan) -> None:
+    # Looked up in the hub's tree: from the point to the hub and back the same way, inside the
+    # configuration space, and in all as short as the searched routes (a few centimetres shorter
+    # where the search's equal-cost channels pull tighter one way than the other).
+    p = institute_plan
+    rm = p.roadmap
+    free = p.cspace.polygon.buffer(1e-6)
+    rng = np.random.default_rng(8)
+    cells = p.decomposition.cells
+    total_tree = total_searched = 0.0
+    far = 0
+    for hub in sorted(rm.hubs):
+        for c in rng.choice(len(cells), size=40, replace=False).tolist():
+            q = (float(cells[c].centroid[0]), float(cells[c].centroid[1]))
+            there, back = rm.route(q, hub), rm.route(hub, q)
+            assert there.points[0] == q and there.points[-1] == hub
+            assert back.cells == there.cells[::-1] and back.length_m == pytest.approx(there.length_m, abs=1e-9)
+            assert back.points[0] == hub and back.points[-1] == q
+            assert free.covers(LineString(there.points))
+            for a, b in zip(there.cells, there.cells[1:]):
+                assert b in {nb for nb, _ in p.decomposition.neighbours(a)}
+            searched = rm._search_route(q, hub, rm._cells_at(q), rm._cells_at(hub))
+            total_tree += there.length_m
+            total_searched += searched.length_m
+            far += len(there.cells) > 2
+    assert far > 60 and total_tree <= total_searched + 1e-9
