@@ -24,6 +24,7 @@ import struct
 import time
 import threading
 import uuid
+from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator
@@ -41,6 +42,7 @@ __all__ = [
     "SampleChannel",
     "Attachment",
     "RawPublisher",
+    "BackgroundPuts",
     "BusError",
     "NoReply",
     "open_bus",
@@ -136,6 +138,11 @@ class ZenohOptions:
             elif self.config_file is None and self.mode != "router":
                 conf.insert_json5("listen/endpoints", "[]")
             conf.insert_json5("scouting/multicast/enabled", "false")
+            # A router or peer otherwise waits 500 ms in open for peers to scout, and there is no
+            # multicast scouting to wait for (a client does not wait): half a second off every
+            # `cuppe mission`, whose launcher is the router.
+            if not _mentions(self.config_file, "delay"):
+                conf.insert_json5("scouting/delay", "0")
             # Advanced publishers (a cache for late joiners) need timestamped samples.
             conf.insert_json5("timestamping/enabled", "true")
             # No shared memory, unless a config file asks for it: zenoh 1.10 puts every payload of
@@ -295,6 +302,84 @@ class Publisher:
         self._pub.put(payload, attachment=_pack(self.publisher_id, self.sequence, t))
 
 
+class BackgroundPuts:
+    """Puts samples from a thread of its own, in the order given: the caller only serialises and
+    queues, and goes on while zenoh takes each sample.
+
+    The thread takes what has gathered in ``linger_s`` after it was woken, so samples leave in
+    bursts that zenoh batches into few network messages. Measured on the full-size mission (four
+    interleaved runs): 15.0 s instead of 20.2 s with a put per sample from the stepper's loop, and
+    a third of the system time in all processes (the router and the recorder receive fewer, fuller
+    batches). A put that fails is raised again by the next :meth:`put` or :meth:`flush`.
+    """
+
+    def __init__(self, *, linger_s: float = 0.0005, name: str = "zenoh-puts") -> None:
+        self.linger_s = linger_s
+        self._queue: deque[tuple[Publisher, bytes, int]] = deque()
+        self._wake = threading.Event()
+        self._closing = False
+        self._queued = 0
+        self._sent = 0
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def put(self, publisher: Publisher, payload: bytes, log_time_ns: int) -> None:
+        if self.error is not None:
+            raise BusError(f"a put failed: {self.error}")
+        if self._closing:
+            raise BusError("put after close")
+        idle = not self._queue
+        self._queue.append((publisher, payload, log_time_ns))
+        self._queued += 1
+        if idle:
+            self._wake.set()
+
+    def _run(self) -> None:
+        q = self._queue
+        try:
+            while True:
+                while q:
+                    pub, payload, t = q.popleft()
+                    pub.put(payload, t)
+                    self._sent += 1
+                self._wake.clear()
+                if q:  # queued between the last pop and the clear
+                    continue
+                if self._closing:
+                    return
+                self._wake.wait(0.1)
+                time.sleep(self.linger_s)
+        except BaseException as exc:  # for the caller's next put or flush
+            self.error = exc
+
+    def flush(self, timeout_s: float = 60.0) -> None:
+        """Return once every sample queued so far has been put."""
+        target, deadline = self._queued, time.monotonic() + timeout_s
+        self._wake.set()
+        while self._sent < target and self.error is None:
+            if not self._thread.is_alive() or time.monotonic() > deadline:
+                raise BusError(f"{target - self._sent} samples not put within {timeout_s:g} s")
+            time.sleep(0.001)
+        if self.error is not None:
+            raise BusError(f"a put failed: {self.error}")
+
+    def close(self, timeout_s: float = 60.0) -> None:
+        """Put what is queued, then stop the thread."""
+        try:
+            self.flush(timeout_s)
+        finally:
+            self._closing = True
+            self._wake.set()
+            self._thread.join(timeout_s)
+
+    def __enter__(self) -> "BackgroundPuts":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 @dataclass
 class RawPublisher:
     """Puts payloads as they are, with whatever attachment the caller brings (a replay)."""
@@ -356,6 +441,11 @@ class Bus:
         before this subscriber came, and what caching publishers that come later hold (a zenoh.ext
         AdvancedSubscriber that detects late publishers)."""
         return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.FifoChannel(capacity), history=history))
+
+    def latest(self, keyexpr: str) -> SampleChannel:
+        """Subscribe keeping only the newest sample (a ring of one, no Python per sample): for a
+        progress display that looks now and then at a topic published thousands of times."""
+        return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.RingChannel(1)))
 
     def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool = False) -> Any:
         try:

@@ -23,7 +23,7 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
-from cuppe_runtime.bus import Bus, NoReply
+from cuppe_runtime.bus import BackgroundPuts, Bus, NoReply
 from cuppe_runtime.errors import CuppeError
 from cuppe_runtime.messages import (
     mission_plan_from_msg,
@@ -345,12 +345,25 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
                              every_pose_tf=config.realtime > 0)  # someone watches: no transform held back
 
     pubs = out.pubs
+    # The samples go out from a thread of their own, in order (BackgroundPuts: the loop below
+    # does not wait for zenoh, and the samples leave in bursts that batch well).
+    sender = BackgroundPuts(name="stepper-puts")
 
     def put(msgs: list[tuple[str, Any, int, int]]) -> None:
         for topic, msg, t_ns, cache in msgs:
             pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name, cache=max(cache, HANDOVER_CACHE))
-            pub.put(msg.SerializeToString(), t_ns)
+            sender.put(pub, msg.SerializeToString(), t_ns)
 
+    try:
+        return _step(config, bus, stop, mission, routes, sensor, judge, stream, put, recorded, wall0, on_event)
+    finally:
+        sender.close()
+
+
+def _step(config: StepperConfig, bus: Bus, stop: threading.Event, mission: MissionPlan, routes: RemoteRoutes, sensor: RemoteSensor,
+          judge: CoverageJudge, stream: MissionMessages, put: Callable[[list[tuple[str, Any, int, int]]], None], recorded: bool,
+          wall0: float, on_event: Callable[[object], None] | None) -> int:
+    """The stepper's loop: the mission's events, published as they come."""
     put(stream.start())
     bus.stopping = stop  # a query waiting for a worker to come back gives up when the stepper is stopped
     t_s, stopped = 0.0, False

@@ -176,15 +176,18 @@ def main(args: argparse.Namespace) -> int:
                     m.ParseFromString(sample.payload)
                     summary.update({f: getattr(m, f) for f in SUMMARY_FIELDS})
 
-                def on_state(sample) -> None:  # type: ignore[no-untyped-def]
+                def read_state() -> None:
                     from schemas.cuppe.v1 import mission_pb2
 
-                    m = mission_pb2.MissionState()
-                    m.ParseFromString(sample.payload)
-                    last_state.update(cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s)
+                    sample = states.try_recv()
+                    if sample is not None:
+                        m = mission_pb2.MissionState()
+                        m.ParseFromString(sample.payload)
+                        last_state.update(cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s)
 
                 bus.subscribe(f"cuppe/{args.robot}/summary", on_summary)
-                bus.subscribe(f"cuppe/{args.robot}/state", on_state)
+                # Only the newest state, read once a second: the stepper publishes tens of thousands.
+                states = bus.latest(f"cuppe/{args.robot}/state")
 
                 def start(name: str) -> None:
                     # Each worker in its own process group: Ctrl-C reaches the launcher only, which
@@ -250,6 +253,8 @@ def main(args: argparse.Namespace) -> int:
                                 continue
                             raise CuppeError(f"{why}: {_last_line(errs.get(n))}")
                     now = time.monotonic()
+                    if not args.quiet and now >= next_report:
+                        read_state()
                     if not args.quiet and last_state and now >= next_report:
                         s = last_state
                         print(f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
@@ -269,8 +274,8 @@ def main(args: argparse.Namespace) -> int:
                 if procs["recorder"].returncode != 0:
                     raise CuppeError(f"the recorder exited with status {procs['recorder'].returncode}: {_last_line(errs.get('recorder'))}")
                 # The summary reaches the recorder through this process (the router) while its own
-                # subscriber may still be working through the states before it (seen once under
-                # load: the recorder had the summary and was gone, the launcher not yet).
+                # subscriber may not have had it yet (seen once under load, when the states still
+                # came through a callback here: the recorder had the summary and was gone).
                 deadline = time.monotonic() + SUMMARY_WAIT_S
                 while not stepper_failed and not summary and time.monotonic() < deadline and not interrupted.is_set():
                     time.sleep(0.02)

@@ -8,7 +8,7 @@ import threading
 
 import pytest
 
-from cuppe_runtime.bus import ATTACHMENT, Attachment, BusError, NoReply, ZenohOptions, encoding_of, open_bus
+from cuppe_runtime.bus import ATTACHMENT, Attachment, BackgroundPuts, BusError, NoReply, ZenohOptions, encoding_of, open_bus
 from cuppe_runtime.errors import CuppeError
 
 from .netutil import free_endpoint, wait_for
@@ -177,3 +177,71 @@ def test_shared_memory_is_off_unless_a_config_file_says_otherwise(tmp_path) -> N
     asks = tmp_path / "shm.json5"
     asks.write_text('{ mode: "client", transport: { shared_memory: { enabled: true } } }')
     assert shm(ZenohOptions(config_file=str(asks))) is True
+
+
+def test_background_puts_keep_the_order_over_a_real_router(router_endpoint: str) -> None:
+    # Two publishers fed through one background thread: each one's samples arrive in the order
+    # queued, with their sequence numbers and log times; close() returns once all are out.
+    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+        ch = b.channel("cuppe/**")
+        b.token("cuppe/alive/test/bg")
+        wait_for(lambda: a.alive() == ["cuppe/alive/test/bg"], what="b's token")
+        pose, log = a.publisher("cuppe/r1/pose", "foxglove.PoseInFrame"), a.publisher("cuppe/r1/log", "foxglove.Log")
+        with BackgroundPuts() as puts:
+            for i in range(3000):
+                puts.put(pose if i % 3 else log, i.to_bytes(2, "little"), 1000 + i)
+        got: list = []
+        wait_for(lambda: got.extend(ch.take(4096)) or len(got) == 3000, what="3000 samples")
+    by_key: dict[str, list[tuple[int, int, int]]] = {}
+    for key, payload, _, raw, _ in got:
+        att = Attachment.unpack(raw)
+        assert att is not None
+        by_key.setdefault(key, []).append((int.from_bytes(payload, "little"), att.sequence, att.log_time_ns))
+    assert by_key["cuppe/r1/log"] == [(i, k + 1, 1000 + i) for k, i in enumerate(range(0, 3000, 3))]
+    assert by_key["cuppe/r1/pose"] == [(i, k + 1, 1000 + i) for k, i in enumerate(i for i in range(3000) if i % 3)]
+
+
+class _Recording:
+    def __init__(self, fail_at: int = -1) -> None:
+        self.got: list[tuple[bytes, int]] = []
+        self.fail_at = fail_at
+
+    def put(self, payload: bytes, log_time_ns: int | None = None) -> None:
+        if len(self.got) == self.fail_at:
+            raise RuntimeError("session closed")
+        self.got.append((payload, log_time_ns or 0))
+
+
+def test_background_puts_flush_and_a_failed_put_is_raised_to_the_caller() -> None:
+    ok = _Recording()
+    puts = BackgroundPuts()
+    for i in range(500):
+        puts.put(ok, bytes([i % 256]), i)  # type: ignore[arg-type]
+    puts.flush()
+    assert ok.got == [(bytes([i % 256]), i) for i in range(500)]
+    puts.close()
+    with pytest.raises(BusError, match="put after close"):
+        puts.put(ok, b"x", 1)  # type: ignore[arg-type]
+
+    bad = _Recording(fail_at=10)
+    puts = BackgroundPuts()
+    for i in range(20):
+        puts.put(bad, b"y", i)  # type: ignore[arg-type]
+    with pytest.raises(BusError, match="a put failed: session closed"):
+        puts.close()
+    assert len(bad.got) == 10
+    with pytest.raises(BusError, match="a put failed: session closed"):
+        puts.put(bad, b"z", 99)  # type: ignore[arg-type]
+
+
+def test_a_router_does_not_wait_for_scouting_unless_a_config_file_says_so(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # zenoh's default makes a router's open wait 500 ms for scouted peers; with multicast
+    # scouting off there are none (cuppe mission's launcher is a router).
+    def delay(options: ZenohOptions) -> object:
+        return json.loads(options.config().get_json("scouting/delay"))
+
+    assert delay(ZenohOptions(mode="router", listen=("tcp/127.0.0.1:0",))) == 0
+    assert delay(ZenohOptions()) == 0
+    asks = tmp_path / "delay.json5"
+    asks.write_text('{ mode: "router", scouting: { delay: 250 } }')
+    assert delay(ZenohOptions(mode="router", config_file=str(asks))) == 250
