@@ -10,6 +10,7 @@ import gc
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable, Collection, Container, Literal, Mapping
 
 import numpy as np
@@ -116,10 +117,10 @@ class Plan:
         """:attr:`transit_dfs_m` if it has been computed, else None (without computing it)."""
         return self._dfs_m[0] if self._dfs_m else None
 
-    @property
+    @cached_property
     def order(self) -> tuple[tuple[int, int], ...]:
         """Every cell once, as ``(cell, variant of its coverage path)``, in the order its first
-        visit comes."""
+        visit comes (worked out once: the stats ask for it five times)."""
         return tuple(dict.fromkeys((v.cell, v.variant) for v in self.visits))
 
     @property

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import time
 
@@ -77,6 +78,9 @@ def main(args: argparse.Namespace) -> int:
     grid = load_map(args.map)
     load_s = time.perf_counter() - t0
     result = plan(grid, options, on_stage=progress)
+    # The plan's objects live until the process ends: the collector need not look at them again
+    # (its next full pass would walk them all).
+    gc.freeze()
     doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json), dfs=args.compare_dfs)
     _print_stats(doc)
     if args.json:
