@@ -344,9 +344,13 @@ class RoadMap:
         return route
 
     def search_hubs(self) -> None:
-        """Search the tree of every hub now (else it is searched on its first route)."""
+        """Search the tree of every hub now (else it is searched on its first route). A hub
+        outside the cells has none: its routes fail as any other point's would."""
         for hub in sorted(self.hubs):
-            self._tree(hub)
+            try:
+                self._tree(hub)
+            except RouteError:
+                pass
 
     def _tree(self, hub: XY) -> tuple[dict[int, float], dict[int, int]]:
         """Each road-map point's cost from ``hub`` and its parent towards it (Dijkstra)."""

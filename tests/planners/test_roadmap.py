@@ -356,3 +356,13 @@ def test_routes_to_and_from_a_hub(institute_plan: Plan) -> None:
             total_searched += searched.length_m
             far += len(there.cells) > 2
     assert far > 60 and total_tree <= total_searched + 1e-9
+
+
+def test_a_hub_outside_the_cells_has_no_tree_and_its_routes_fail(pillar: GridMap) -> None:
+    rm = roadmap(pillar)
+    inside, outside = (2.0, 4.0), (-50.0, -50.0)
+    rm.hubs = frozenset({inside, outside})
+    rm.search_hubs()  # no error: the hub outside is skipped
+    assert set(rm._trees) == {inside}
+    with pytest.raises(RouteError, match=r"route goal \(-50.000, -50.000\) m is outside"):
+        rm.route((6.0, 4.0), outside)
