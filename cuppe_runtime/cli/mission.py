@@ -335,17 +335,17 @@ def _last_line(err: "IO[bytes] | None") -> str:
 
 
 def _stop_all(procs: "dict[str, subprocess.Popen[bytes]]") -> None:
-    """Stepper first, then planner and scanner, the recorder last (it finishes the file)."""
-    for name in ("stepper", "planner", "scanner", "foxglove", "recorder"):
-        p = procs.get(name)
-        if p is None or p.poll() is not None:
-            continue
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+    """The workers together, then the recorder (it finishes the file with what they sent)."""
+    for group in (("stepper", "planner", "scanner", "foxglove"), ("recorder",)):
+        running = [p for p in (procs.get(n) for n in group) if p is not None and p.poll() is None]
+        for p in running:
+            p.send_signal(signal.SIGINT)
+        for p in running:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
 
 
 def _print_summary(s: dict[str, float]) -> None:

@@ -7,6 +7,8 @@ import argparse
 from cuppe_runtime.cli._args import add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
 
 SUMMARY = "worker: plans the map, answers cuppe/planner/route and /plan, publishes cuppe/map/*"
+EXIT_AT_ONCE = True
+"""Its session is closed when main returns; the process then leaves without tearing down its objects."""
 DESCRIPTION = """\
 Load and plan a map, then answer route queries (cuppe/planner/route), plan queries
 (cuppe/planner/plan) and map queries (cuppe/planner/map: the map's files, for recorders) until

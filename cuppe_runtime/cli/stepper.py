@@ -7,6 +7,8 @@ import argparse
 from cuppe_runtime.cli._args import add_mission_arguments, add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, mission_options, plan_options, zenoh_options
 
 SUMMARY = "worker: runs the mission, publishes poses, states, cups"
+EXIT_AT_ONCE = True
+"""Its session is closed when main returns; the process then leaves without tearing down its objects."""
 DESCRIPTION = """\
 Ask the planner for the plan, run the mission in simulated time with routes and cup scans as zenoh
 queries, and publish cuppe/<robot>/pose, /tf, /scene, /state, /cups, /log, cuppe/map/cups and,
