@@ -73,3 +73,12 @@ def maps_to_bench(tmp: str, sizes: list[tuple[int, int, int]]) -> list[str]:
         write_pgm(path, generate_building(w, h, cups=c, seed=7))
         maps.append(path)
     return maps
+
+
+def installed_env(cache_dir: str) -> dict[str, str]:
+    """The environment of a process as on a user's machine: Python keeps the compiled bytecode, in
+    ``cache_dir`` (this sandbox sets PYTHONDONTWRITEBYTECODE, which would recompile the project's
+    modules in every process, about 0.1 s each here). The first run writes it: warm up first."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = cache_dir
+    return env

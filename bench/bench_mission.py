@@ -1,6 +1,7 @@
 """Benchmark of the mission: `cuppe mission` (separate worker processes over zenoh, recorded)
 against the in-process mission (the same pure mission, the same messages serialised and written to
-MCAP by one process, no zenoh). Whole processes, wall time; median of --runs runs.
+MCAP by one process, no zenoh). Whole processes, wall time; median of --runs runs, after a warm-up
+of both on the bundled map, with Python's bytecode kept as on a user's machine.
 
     .venv/bin/python bench/bench_mission.py [--runs 3] [--full-size-runs 1] [--out bench/results/mission.json]
 """
@@ -20,7 +21,7 @@ import cuppe_maps
 from planners.buildings import generate_building
 from planners.maps import write_pgm
 
-from _common import write_results
+from _common import installed_env, write_results
 
 INPROC = r'''
 import os, sys, time
@@ -57,9 +58,9 @@ with open(out, "wb") as f:
 '''
 
 
-def timed(cmd: list[str]) -> float:
+def timed(cmd: list[str], env: dict[str, str]) -> float:
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[:3])} ... failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
     return time.perf_counter() - t0
@@ -76,13 +77,25 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         full = os.path.join(tmp, "building-5200x1500.pgm")
         write_pgm(full, generate_building(5200, 1500, cups=400, seed=7))
+        env = installed_env(os.path.join(tmp, "pycache"))
+
+        def inproc_cmd(path: str) -> list[str]:
+            return [sys.executable, "-c", INPROC, path, os.path.join(tmp, "in.mcap")]
+
+        def mission_cmd(path: str) -> list[str]:
+            return [cuppe, "mission", "--map", path, "--out", os.path.join(tmp, "runs"), "-q"]
+
+        print("  warm-up (writes the bytecode) ...", file=sys.stderr, flush=True)
+        bundled = str(cuppe_maps.bundled())
+        timed(inproc_cmd(bundled), env)
+        timed(mission_cmd(bundled), env)
         for name, path, runs in (("institute", str(cuppe_maps.bundled()), args.runs), ("building-5200x1500", full, args.full_size_runs)):
             inproc, dist = [], []
             for _ in range(runs):
                 print(f"  {name}: in-process ...", file=sys.stderr, flush=True)
-                inproc.append(timed([sys.executable, "-c", INPROC, path, os.path.join(tmp, "in.mcap")]))
+                inproc.append(timed(inproc_cmd(path), env))
                 print(f"  {name}: cuppe mission ...", file=sys.stderr, flush=True)
-                dist.append(timed([cuppe, "mission", "--map", path, "--out", os.path.join(tmp, "runs"), "-q"]))
+                dist.append(timed(mission_cmd(path), env))
             rows.append({"map": name, "runs": runs, "in_process_s": statistics.median(inproc), "distributed_s": statistics.median(dist),
                          "ratio": statistics.median(dist) / statistics.median(inproc)})
     print(f"{'map':22s} {'runs':>4s} {'in-process s':>13s} {'cuppe mission s':>16s} {'ratio':>6s}")

@@ -21,7 +21,7 @@ from pathlib import Path
 from planners.maps import load_map
 from planners.pipeline import plan
 
-from _common import machine, maps_to_bench, write_results
+from _common import installed_env, machine, maps_to_bench, write_results
 
 SIZES = [(1300, 375, 100), (2600, 750, 200), (3900, 1125, 300), (5200, 1500, 400)]
 
@@ -43,12 +43,8 @@ def bench_map(path: str, runs: int) -> dict[str, object]:
         stages.setdefault("total", []).append(load + sum(p.stage_s.values()))
     cuppe = str(Path(sys.executable).with_name("cuppe"))
     proc: list[float] = []
-    # As installed on a user's machine: Python keeps the compiled bytecode (this sandbox sets
-    # PYTHONDONTWRITEBYTECODE, which would recompile the project's modules in every run, about
-    # 0.1 s here); the warm-up run writes it.
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as cache:
-        env["PYTHONPYCACHEPREFIX"] = cache
+        env = installed_env(cache)  # the warm-up run writes the bytecode
         for i in range(runs + 1):
             t0 = time.perf_counter()
             subprocess.run([cuppe, "plan", path, "-q"], check=True, stdout=subprocess.DEVNULL, env=env)

@@ -330,10 +330,9 @@ class BackgroundPuts:
             raise BusError(f"a put failed: {self.error}")
         if self._closing:
             raise BusError("put after close")
-        idle = not self._queue
         self._queue.append((publisher, payload, log_time_ns))
         self._queued += 1
-        if idle:
+        if len(self._queue) == 1:  # after the append: a thread that just found it empty is woken
             self._wake.set()
 
     def _run(self) -> None:

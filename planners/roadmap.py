@@ -143,7 +143,9 @@ class RoadMap:
         self.hubs: frozenset[XY] = frozenset()
         """Points that many :meth:`route` calls begin or end at (the unload stations, which the
         pipeline sets). The first such call searches from the hub to every point of the road map
-        (Dijkstra, kept); the later ones only walk that tree back. The same shortest routes."""
+        (Dijkstra, kept); the later ones only walk that tree back. As short as the searched
+        routes, but for ties: of channels of equal road-map cost, each may pick one that pulls a
+        few centimetres tighter than the other's."""
         self._trees: dict[XY, tuple[dict[int, float], dict[int, int]]] = {}
         self.box_cells = 32
         """:meth:`nearest_entry` searches towards the box of the entries (A*) when at most this many
@@ -383,7 +385,12 @@ class RoadMap:
             if not chain or chain[-1] != e:
                 chain.append(e)
             k = parent[k]
-        return chain
+        # A tie may have picked a point whose tree path comes back through one of ``cells`` (a
+        # corner shared by two soft edges, ``p`` on a soft edge): the route leaves ``p``'s cells
+        # by the last edge of theirs on the way, which is no longer (the cells are convex).
+        mine = set(cells)
+        last = max((i for i, e in enumerate(chain) if mine.intersection(self._edge_cells[e])), default=0)
+        return chain[last:]
 
     def _search_route(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route:
         node_edge = self._edge

@@ -366,3 +366,27 @@ def test_a_hub_outside_the_cells_has_no_tree_and_its_routes_fail(pillar: GridMap
     assert set(rm._trees) == {inside}
     with pytest.raises(RouteError, match=r"route goal \(-50.000, -50.000\) m is outside"):
         rm.route((6.0, 4.0), outside)
+
+
+def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan: Plan) -> None:
+    # A point on a soft edge, or one whose best tree point is reached back through its own cell
+    # (a corner two soft edges share), must still leave its cells once: every step of the route
+    # is into a neighbour, and no route is longer than the searched one by more than a tie's few
+    # centimetres (a broken channel was up to 23 m longer).
+    p = institute_plan
+    rm = p.roadmap
+    nb = {c: {n for n, _ in p.decomposition.neighbours(c)} for c in range(len(p.decomposition.cells))}
+    pts = [(float(rm._x[k]), float(rm._y[k])) for k in range(0, len(rm._x), 9)]
+    pts += [tuple(map(float, p.coverage[c].start(v))) for c in p.cells_to_cover[::6] for v in range(2)]
+    checked = 0
+    for hub in sorted(rm.hubs):
+        for q in pts:
+            there, back = rm.route(q, hub), rm.route(hub, q)
+            for r in (there, back):
+                assert all(b in nb[a] for a, b in zip(r.cells, r.cells[1:])), (q, hub, r.cells)
+            if len(there.cells) > 2:
+                searched = rm._search_route(q, hub, rm._cells_at(q), rm._cells_at(hub))
+                assert there.length_m <= searched.length_m + 0.1
+                assert back.length_m == pytest.approx(there.length_m, abs=1e-9)
+                checked += 1
+    assert checked > 300
