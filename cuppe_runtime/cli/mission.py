@@ -71,10 +71,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_bridge_arguments(g, prefix="")
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def _free_port(avoid: int | None = None) -> int:
+    """A free loopback port, not ``avoid`` (the live view's, which the user chose and which the
+    system, not knowing it, may hand out)."""
+    while True:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.bind(("127.0.0.1", 0))
+            port = int(s.getsockname()[1])
+        if port != avoid:
+            return port
 
 
 def _cuppe() -> list[str]:
@@ -122,7 +127,7 @@ def main(args: argparse.Namespace) -> int:
     load_map(args.map)  # a bad map is the user's error: say so before any process starts
     plan_opts = plan_options(args)
     mission_opts = mission_options(args)
-    port = _free_port()
+    port = _free_port(avoid=args.port if args.foxglove else None)
     if args.foxglove and args.port == 0:
         args.port = _free_port()  # chosen here, so that the launcher can say where to connect
     endpoint = f"tcp/127.0.0.1:{port}"

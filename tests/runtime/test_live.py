@@ -130,7 +130,7 @@ def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: 
             try:
                 client = FoxgloveClient(port)
                 return True
-            except OSError:
+            except (OSError, websocket.WebSocketException):  # not listening yet, or not yet answering
                 return mission.poll() is not None
         wait_for(connected, timeout_s=60, what="the live view's WebSocket")
         assert client is not None, mission.stderr.read() if mission.stderr else ""
@@ -149,3 +149,30 @@ def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: 
     assert f"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://127.0.0.1:{port}" in err
     log = Path(out.strip().splitlines()[-1])
     assert log.exists()
+
+
+def test_the_launchers_router_never_takes_the_live_views_port(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The system may hand out, for the router, the very port the user gave --port: it is free
+    # until the bridge binds it. The launcher asks again.
+    from cuppe_runtime.cli import mission
+
+    handed = iter([8765, 8765, 40001])
+
+    class FakeSocket:
+        def __init__(self, *a: object) -> None:
+            self.port = next(handed)
+
+        def __enter__(self) -> "FakeSocket":
+            return self
+
+        def __exit__(self, *a: object) -> None:
+            pass
+
+        def bind(self, addr: object) -> None:
+            pass
+
+        def getsockname(self) -> tuple[str, int]:
+            return ("127.0.0.1", self.port)
+
+    monkeypatch.setattr(mission.socket, "socket", FakeSocket)
+    assert mission._free_port(avoid=8765) == 40001
