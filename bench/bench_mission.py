@@ -89,7 +89,7 @@ def main() -> int:
         bundled = str(cuppe_maps.bundled())
         timed(inproc_cmd(bundled), env)
         timed(mission_cmd(bundled), env)
-        for name, path, runs in (("institute", str(cuppe_maps.bundled()), args.runs), ("building-5200x1500", full, args.full_size_runs)):
+        for name, path, runs in (("institute", bundled, args.runs), ("building-5200x1500", full, args.full_size_runs)):
             inproc, dist = [], []
             for _ in range(runs):
                 print(f"  {name}: in-process ...", file=sys.stderr, flush=True)

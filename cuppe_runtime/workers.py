@@ -346,52 +346,43 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
 
     pubs = out.pubs
     # The samples go out from a thread of their own, in order (BackgroundPuts: the loop below
-    # does not wait for zenoh, and the samples leave in bursts that batch well).
-    sender = BackgroundPuts(name="stepper-puts")
+    # does not wait for zenoh, and the samples leave in bursts that batch well); all of them
+    # before the stepper returns.
+    with BackgroundPuts(name="stepper-puts") as sender:
 
-    def put(msgs: list[tuple[str, Any, int, int]]) -> None:
-        for topic, msg, t_ns, cache in msgs:
-            pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name, cache=max(cache, HANDOVER_CACHE))
-            sender.put(pub, msg.SerializeToString(), t_ns)
+        def put(msgs: list[tuple[str, Any, int, int]]) -> None:
+            for topic, msg, t_ns, cache in msgs:
+                pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name, cache=max(cache, HANDOVER_CACHE))
+                sender.put(pub, msg.SerializeToString(), t_ns)
 
-    try:
-        return _step(config, bus, stop, mission, routes, sensor, judge, stream, put, recorded, wall0, on_event)
-    finally:
-        sender.close()
-
-
-def _step(config: StepperConfig, bus: Bus, stop: threading.Event, mission: MissionPlan, routes: RemoteRoutes, sensor: RemoteSensor,
-          judge: CoverageJudge, stream: MissionMessages, put: Callable[[list[tuple[str, Any, int, int]]], None], recorded: bool,
-          wall0: float, on_event: Callable[[object], None] | None) -> int:
-    """The stepper's loop: the mission's events, published as they come."""
-    put(stream.start())
-    bus.stopping = stop  # a query waiting for a worker to come back gives up when the stepper is stopped
-    t_s, stopped = 0.0, False
-    try:
-        for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):
-            t_s = getattr(ev, "t_s", t_s)
-            if stop.is_set():
-                stopped = True
-                break
-            if config.realtime > 0:
-                delay = wall0 + t_s / config.realtime - time.monotonic()
-                if delay > 0:
-                    stop.wait(delay)
-            if recorded and isinstance(ev, Summary) and not hand_over(bus, stop, config.handover_wait_s):
-                # Asked before the summary goes out: a recorder with --until-summary leaves once it
-                # has it, and that must not look like a dead one.
-                print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; the log misses the end of the mission",
-                      file=sys.stderr, flush=True)
-            put(stream.of(ev))
-            if on_event is not None:
-                on_event(ev)
-    except NoReply:
-        if not stop.is_set():
-            raise
-        stopped = True
-    if stopped:
-        put(stream.stopped(t_s))
-        return 1
-    return 0
+        put(stream.start())
+        bus.stopping = stop  # a query waiting for a worker to come back gives up when the stepper is stopped
+        t_s, stopped = 0.0, False
+        try:
+            for ev in run_mission(mission, routes, sensor, config.mission, coverage=judge):
+                t_s = getattr(ev, "t_s", t_s)
+                if stop.is_set():
+                    stopped = True
+                    break
+                if config.realtime > 0:
+                    delay = wall0 + t_s / config.realtime - time.monotonic()
+                    if delay > 0:
+                        stop.wait(delay)
+                if recorded and isinstance(ev, Summary) and not hand_over(bus, stop, config.handover_wait_s):
+                    # Asked before the summary goes out: a recorder with --until-summary leaves once it
+                    # has it, and that must not look like a dead one.
+                    print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; the log misses the end of the mission",
+                          file=sys.stderr, flush=True)
+                put(stream.of(ev))
+                if on_event is not None:
+                    on_event(ev)
+        except NoReply:
+            if not stop.is_set():
+                raise
+            stopped = True
+        if stopped:
+            put(stream.stopped(t_s))
+            return 1
+        return 0
 
 

@@ -260,11 +260,11 @@ def main(args: argparse.Namespace) -> int:
                     now = time.monotonic()
                     if not args.quiet and now >= next_report:
                         read_state()
-                    if not args.quiet and last_state and now >= next_report:
-                        s = last_state
-                        print(f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
-                              f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s", file=sys.stderr, flush=True)
-                        next_report = now + 1.0
+                        if last_state:
+                            s = last_state
+                            print(f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
+                                  f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s", file=sys.stderr, flush=True)
+                            next_report = now + 1.0
                     time.sleep(0.05)
                 if procs["stepper"].returncode != 0:
                     # The mission cannot go on without it: stop the others (the recorder finishes
