@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import heapq
 import math
+import os
+from array import array
 from dataclasses import dataclass
 from typing import Callable, Container, Mapping, Sequence
 
@@ -30,9 +32,18 @@ from planners.cells import Decomposition, EdgeKind
 from planners.coverage import polyline_length
 from planners.errors import ParameterError, RouteError
 
-__all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel"]
+__all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel", "NATIVE_SEARCH"]
 
 XY = tuple[float, float]
+
+try:  # The search in C, built on install (setup.py); without it the Python one: the same routes.
+    from planners._roadmap import Graph as _Graph
+except ImportError:  # pragma: no cover - no C compiler where it was installed
+    _Graph = None
+NATIVE_SEARCH = _Graph is not None and not os.environ.get("CUPPE_PURE_PYTHON")
+"""Whether new road maps search in C (``planners/_roadmap.c``). The Python search
+(:meth:`RoadMap._search`) is its reference: they give the same routes bit for bit. Set the
+environment variable ``CUPPE_PURE_PYTHON=1`` to use the Python one (about 10 x slower)."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +115,11 @@ def funnel(start: XY, goal: XY, portals: Sequence[tuple[XY, XY]]) -> list[XY]:
     return out
 
 
+def _dist(x: float, y: float) -> float:
+    """The search's distance, as the C search computes it (``math.hypot`` may round otherwise)."""
+    return math.sqrt(x * x + y * y)
+
+
 class RoadMap:
     """Routes and visiting orders over a :class:`~planners.cells.Decomposition`.
 
@@ -112,7 +128,8 @@ class RoadMap:
     at most ``sample_spacing_m`` apart.
     """
 
-    def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0, short_edge_m: float = 1.0) -> None:
+    def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0, short_edge_m: float = 1.0,
+                 native: bool | None = None) -> None:
         self.decomposition = d = decomposition
         xs: list[float] = []
         ys: list[float] = []
@@ -138,6 +155,12 @@ class RoadMap:
         # The same as (point, x, y, its edge) tuples: the search's inner loop unpacks them at once.
         self._cell_pts = [[(k, xs[k], ys[k], node_edge[k]) for k in nodes] for nodes in cell_nodes]
         self._edge_cells = [e.cells for e in d.edges]
+        if native is None:
+            native = NATIVE_SEARCH
+        elif native and _Graph is None:
+            raise ParameterError("native", native, "False: the C search is not built here (no C compiler at install?)")
+        self._graph = _Graph(xs, ys, node_edge, self._edge_cells, cell_nodes) if native else None
+        """The C search (None: the Python one, :meth:`_search`)."""
         self._components = self._label_components()
         self._searched: dict[tuple[XY, XY], Route] = {}
         self.hubs: frozenset[XY] = frozenset()
@@ -146,7 +169,7 @@ class RoadMap:
         (Dijkstra, kept); the later ones only walk that tree back. As short as the searched
         routes, but for ties: of channels of equal road-map cost, each may pick one that pulls a
         few centimetres tighter than the other's."""
-        self._trees: dict[XY, tuple[dict[int, float], dict[int, int]]] = {}
+        self._trees: dict[XY, tuple[list[float], list[int]]] = {}
         self.box_cells = 32
         """:meth:`nearest_entry` searches towards the box of the entries (A*) when at most this many
         cells are left to choose from, else in all directions (Dijkstra); the same answer."""
@@ -220,7 +243,7 @@ class RoadMap:
         x0, y0, x1, y1 = box if box is not None else (0.0, 0.0, 0.0, 0.0)
 
         def to_box(x: float, y: float) -> float:
-            return math.hypot(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
+            return _dist(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
         g = {} if g is None else g
         parent: dict[int, int] = {}
         # The cell through which each point was reached. Points of one convex cell are all joined
@@ -238,7 +261,7 @@ class RoadMap:
         sx, sy = start
         for c in start_cells:
             for k, xk, yk, _ in cell_pts[c]:
-                dk = math.hypot(xk - sx, yk - sy)
+                dk = _dist(xk - sx, yk - sy)
                 if dk < g.get(k, math.inf):
                     g[k] = dk
                     parent[k] = -1
@@ -250,7 +273,7 @@ class RoadMap:
                     best, best_k = dk + gc, k
         for k, dk in g.items():
             if dk < best:
-                fk = dk + math.hypot(xs[k] - tx, ys[k] - ty) if astar else dk + to_box(xs[k], ys[k]) if many else dk
+                fk = dk + _dist(xs[k] - tx, ys[k] - ty) if astar else dk + to_box(xs[k], ys[k]) if many else dk
                 if fk < best:
                     heap.append((fk, dk, k))
         starts = set(start_cells)
@@ -272,13 +295,13 @@ class RoadMap:
                 for j, xj, yj, ej in cell_pts[c]:
                     if ej == ke or j in done:
                         continue
-                    dj = gk + hypot(xj - kx, yj - ky)
+                    dj = gk + _dist(xj - kx, yj - ky)
                     if dj >= best or dj >= g.get(j, math.inf):
                         continue
                     if astar:
-                        fj = dj + hypot(xj - tx, yj - ty)
+                        fj = dj + _dist(xj - tx, yj - ty)
                     elif many:  # to_box, inlined in the hot loop
-                        fj = dj + hypot(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
+                        fj = dj + _dist(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
                     else:
                         fj = dj
                     if fj < best:
@@ -354,16 +377,24 @@ class RoadMap:
             except RouteError:
                 pass
 
-    def _tree(self, hub: XY) -> tuple[dict[int, float], dict[int, int]]:
-        """Each road-map point's cost from ``hub`` and its parent towards it (Dijkstra)."""
+    def _tree(self, hub: XY) -> tuple[list[float], list[int]]:
+        """Each road-map point's cost from ``hub`` (inf: not reached) and its parent towards it (-1:
+        none; Dijkstra)."""
         tree = self._trees.get(hub)
         if tree is None:
             cells = self._cells_at(hub)
             if not cells:
                 self.locate(hub, what="hub")
-            g: dict[int, float] = {}
-            _, _, parent = self._search(hub, cells, lambda k: None, None, g=g)
-            tree = self._trees[hub] = (g, parent)
+            if self._graph is not None:
+                tree = self._graph.tree(hub[0], hub[1], cells)
+            else:
+                g: dict[int, float] = {}
+                _, _, parent = self._search(hub, cells, lambda k: None, None, g=g)
+                costs, parents = [math.inf] * len(self._x), [-2] * len(self._x)
+                for k, v in g.items():
+                    costs[k], parents[k] = v, parent[k]
+                tree = (costs, parents)
+            self._trees[hub] = tree
         return tree
 
     def _to_hub(self, p: XY, cells: list[int], hub: XY) -> list[int]:
@@ -374,8 +405,8 @@ class RoadMap:
         best, k = math.inf, -1
         for c in cells:
             for j, x, y, _ in self._cell_pts[c]:
-                d = g.get(j)
-                if d is not None:
+                d = g[j]
+                if d < math.inf:
                     d += math.hypot(x - px, y - py)
                     if d < best:
                         best, k = d, j
@@ -397,15 +428,21 @@ class RoadMap:
         bx, by = b
         # The points next to the goal: on the soft edges of the cells that hold it.
         to_goal = {k: math.hypot(x - bx, y - by) for c in goal_cells for k, x, y, _ in self._cell_pts[c]}
-        _, k, parent = self._search(a, start_cells, to_goal.get, b)
-        if k < 0:
+        if self._graph is not None:
+            _, path = self._graph.route(a[0], a[1], start_cells, bx, by, list(to_goal), list(to_goal.values()))
+        else:
+            _, k, parent = self._search(a, start_cells, to_goal.get, b)
+            path = []
+            while k >= 0:
+                path.append(k)
+                k = parent[k]
+        if not path:
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m", (a, b))
-        chain = []
-        while k != -1:
+        chain: list[int] = []
+        for k in path:
             e = node_edge[k]
             if not chain or chain[-1] != e:
                 chain.append(e)
-            k = parent[k]
         chain.reverse()
         return self._pull(a, b, start_cells, chain)
 
@@ -480,9 +517,16 @@ class RoadMap:
         """
         if pocket_cells < 0:
             raise ParameterError("pocket_cells", pocket_cells, "0 or more")
+        ncells = len(self.decomposition.cells)
+        bad = next((c for c in entries if not 0 <= c < ncells), None)
+        if bad is not None:
+            raise ParameterError("entries", bad, f"cell ids 0 .. {ncells - 1}")
         ent = {c: [(float(p[0]), float(p[1])) for p in pts] for c, pts in entries.items()}
         todo = set(ent)
         region = None if within is None else _Region(self, {*within, *todo})
+        # For the C search: the entries in arrays, and a byte per cell for the cells that count.
+        ents = _Entries(ncells, ent) if self._graph is not None else None
+        todo_mask, pool_mask = _mask(ncells, todo), bytearray(ncells)
         nbrs = {c: sorted({n for n, _ in self.decomposition.neighbours(c)}) for c in todo}
         here = (float(start[0]), float(start[1]))
         cells_here = self._cells_at(here) or [self.locate(here, what="start")]
@@ -512,9 +556,17 @@ class RoadMap:
                 # Nothing else is left: the largest pocket goes last, and nobody comes back from it.
                 groups.remove(max(groups, key=len))
             pool = set().union(*groups)
-            c, v, _ = self.nearest_entry(here, cells_here, pool or todo, ent, within=region)
+            if pool:
+                for p in pool:
+                    pool_mask[p] = 1
+                c, v, _ = self._nearest_entry(here, cells_here, pool, ent, region, ents, pool_mask)
+                for p in pool:
+                    pool_mask[p] = 0
+            else:
+                c, v, _ = self._nearest_entry(here, cells_here, todo, ent, region, ents, todo_mask)
             out.append((c, v))
             todo.discard(c)
+            todo_mask[c] = 0
             ex = exits[c][v]
             here, cells_here = (float(ex[0]), float(ex[1])), [c]
         return out
@@ -525,11 +577,21 @@ class RoadMap:
     ) -> tuple[int, int, float]:
         """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost),
         searching ``within`` those cells (default: all; see :meth:`greedy_order`)."""
+        ncells = len(self.decomposition.cells)
+        ents = _Entries(ncells, entries) if self._graph is not None else None
+        return self._nearest_entry(here, cells_here, todo, entries, within, ents, _mask(ncells, todo))
+
+    def _nearest_entry(
+        self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]],
+        within: Container[int] | None, ents: _Entries | None, todo_mask: bytearray,
+    ) -> tuple[int, int, float]:
+        """:meth:`nearest_entry`, with ``todo`` also as a byte per cell and ``entries`` as the C
+        search takes them (None: the Python search)."""
 
         def nearest(c: int, x: float, y: float) -> tuple[float, int]:
             best_d, best_v = math.inf, -1
             for v, (ex, ey) in enumerate(entries[c]):
-                dv = math.hypot(ex - x, ey - y)
+                dv = _dist(ex - x, ey - y)
                 if dv < best_d:
                     best_d, best_v = dv, v
             return best_d, best_v
@@ -559,23 +621,66 @@ class RoadMap:
         if len(todo) <= self.box_cells and todo:
             ex, ey = [e[0] for c in todo for e in entries[c]], [e[1] for c in todo for e in entries[c]]
             box = (min(ex), min(ey), max(ex), max(ey))
-        cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0], within=within, box=box)
-        if k >= 0 and cost < found[0]:
-            found = (cost, *via[k])
+        if self._graph is not None and ents is not None:
+            region = within if within is None or isinstance(within, _Region) else _Region(self, within)
+            cost, k, c, v = self._graph.entry(here[0], here[1], cells_here, found[0], None if region is None else region.mask,
+                                              box, todo_mask, ents.span, ents.xy)
+            if k >= 0 and cost < found[0]:
+                found = (cost, c, v)
+        else:
+            cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0], within=within, box=box)
+            if k >= 0 and cost < found[0]:
+                found = (cost, *via[k])
         if found[1] < 0:
             raise RouteError("no cell left to visit is reachable from here", here)
         return found[1], found[2], found[0]
 
 
+def _mask(ncells: int, cells: Container[int]) -> bytearray:
+    """A byte per cell: 1 for the cells of ``cells``."""
+    if isinstance(cells, (set, frozenset)):
+        out = bytearray(ncells)
+        for c in cells:
+            if 0 <= c < ncells:
+                out[c] = 1
+        return out
+    return bytearray(c in cells for c in range(ncells))
+
+
+class _Entries:
+    """Entries of cells as the C search takes them: the points of cell ``c`` are ``xy[2 i]``,
+    ``xy[2 i + 1]`` for ``span[2 c] <= i < span[2 c + 1]`` (cells outside the map have none)."""
+
+    def __init__(self, ncells: int, entries: Mapping[int, Sequence[XY]]) -> None:
+        self.span = array("i", bytes(8 * ncells))
+        self.xy = array("d")
+        n = 0
+        for c, pts in entries.items():
+            if 0 <= c < ncells:
+                self.span[2 * c] = n
+                for p in pts:
+                    self.xy.append(float(p[0]))
+                    self.xy.append(float(p[1]))
+                n += len(pts)
+                self.span[2 * c + 1] = n
+
+
 class _Region:
     """A set of cells for a search that stays inside it: per cell, the road-map points on its
     soft edges into the region (a point on a door out of it is a dead end there), found when
-    first asked for."""
+    first asked for; for the C search a byte per cell."""
 
     def __init__(self, roadmap: RoadMap, cells: Container[int]) -> None:
         self.cells: Container[int] = cells
         self._rm = roadmap
         self._nodes: dict[int, list[tuple[int, float, float, int]]] = {}
+        self._mask: bytearray | None = None
+
+    @property
+    def mask(self) -> bytearray:
+        if self._mask is None:
+            self._mask = _mask(len(self._rm.decomposition.cells), self.cells)
+        return self._mask
 
     def __getitem__(self, cell: int) -> list[tuple[int, float, float, int]]:
         got = self._nodes.get(cell)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 
 import numpy as np
@@ -323,8 +324,10 @@ def test_a_hubs_tree_holds_the_searched_cost_of_every_point(institute_plan: Plan
     rng = np.random.default_rng(3)
     for hub in sorted(rm.hubs):
         g, parent = rm._tree(hub)
-        assert len(g) == len(parent) > 1000
-        for k in rng.choice(sorted(g), size=40, replace=False).tolist():
+        reached = [k for k, cost in enumerate(g) if cost < math.inf]
+        assert len(g) == len(parent) == len(rm._x) and len(reached) > 1000
+        assert all(parent[k] >= -1 for k in reached) and all(parent[k] == -2 for k, cost in enumerate(g) if cost == math.inf)
+        for k in rng.choice(reached, size=40, replace=False).tolist():
             xy = (rm._x[k], rm._y[k])
             best, last, _ = rm._search(hub, rm._cells_at(hub), lambda j, k=k: 0.0 if j == k else None, xy)
             assert best == pytest.approx(g[k], abs=1e-9) and last >= 0
@@ -390,3 +393,157 @@ def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan:
                 assert back.length_m == pytest.approx(there.length_m, abs=1e-9)
                 checked += 1
     assert checked > 300
+
+
+# --------------------------------------------------------------------------- the C search against the Python one
+
+
+def test_the_c_search_is_built_here() -> None:
+    # setup.py builds it on install (optional, so an install without a C compiler still works,
+    # slower); on the machines this project runs on it must be there, else the plan is 2 x slower.
+    import planners.roadmap as roadmap_module
+
+    assert roadmap_module._Graph is not None, "planners/_roadmap.c was not compiled: pip install -e . with a C compiler"
+    assert roadmap_module.NATIVE_SEARCH or os.environ.get("CUPPE_PURE_PYTHON")
+
+
+def _twins(dec: Decomposition) -> tuple[RoadMap, RoadMap]:
+    return RoadMap(dec, native=True), RoadMap(dec, native=False)
+
+
+def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institute_plan: Plan) -> None:
+    # Bit for bit: the same points, lengths and cells of routes; the same cost and parent of every
+    # point of a station's tree; the same nearest entry, variant and cost, inside a region and not,
+    # towards the box of few cells and in all directions.
+    p = institute_plan
+    fast, slow = _twins(p.decomposition)
+    assert fast._graph is not None and slow._graph is None
+    rng = np.random.default_rng(11)
+    cells = np.asarray(p.cells_to_cover)
+    cents = [p.decomposition.cells[c].centroid for c in cells.tolist()]
+    corners = [xy for c in rng.choice(cells, size=40, replace=False).tolist() for xy in p.decomposition.cells[c].polygon[:2]]
+    points = cents + corners + [(fast._x[k], fast._y[k]) for k in rng.choice(len(fast._x), size=40, replace=False).tolist()]
+    legs = [(points[i], points[j]) for i, j in rng.integers(0, len(points), size=(300, 2)).tolist()]
+    searched = 0
+    for a, b in legs:
+        ra, rb = fast.route(a, b), slow.route(a, b)
+        assert (ra.points, ra.length_m, ra.cells) == (rb.points, rb.length_m, rb.cells), (a, b)
+        searched += len(ra.cells) > 2
+    assert searched > 200 and len(fast._searched) == len(slow._searched) > 200
+    for hub in sorted({(float(x), float(y)) for x, y in p.grid.stations_m}):
+        assert fast._tree(hub) == slow._tree(hub)
+    entries = {c: [p.coverage[c].start(v) for v in range(4)] for c in p.cells_to_cover}
+    for _ in range(80):
+        todo = set(rng.choice(cells, size=int(rng.integers(1, 60)), replace=False).tolist())
+        here_cell = int(rng.choice(cells))
+        here = p.decomposition.cells[here_cell].centroid
+        within = None if rng.random() < 0.5 else set(rng.choice(cells, size=len(cells) // 2, replace=False).tolist()) | todo
+        got = []
+        for rm in (fast, slow):
+            try:
+                got.append(rm.nearest_entry(here, [here_cell], todo, entries, within=within))
+            except RouteError as e:
+                got.append(str(e))
+        assert got[0] == got[1], (here_cell, sorted(todo))
+
+
+def test_the_c_search_plans_what_the_python_search_plans(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
+    import cuppe_maps
+
+    import planners.roadmap as roadmap_module
+    from planners.maps import load_map
+
+    for grid in (two_rooms, load_map(cuppe_maps.bundled())):
+        plans = []
+        for native in (True, False):
+            monkeypatch.setattr(roadmap_module, "NATIVE_SEARCH", native)
+            plans.append(plan(grid))
+        a, b = plans
+        assert (a.roadmap._graph is None, b.roadmap._graph is None) == (False, True)
+        assert a.visits == b.visits and a.transit_routes == b.transit_routes and a.transit_m == b.transit_m
+
+
+@settings(max_examples=30)
+@given(rectilinear_maps(), st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=2, max_size=8))
+def test_property_the_c_search_gives_the_python_searchs_routes(case: Case, fractions: list[tuple[float, float]]) -> None:
+    poly = random_cspace(case).polygon
+    fast, slow = _twins(decompose(poly))
+    x0, y0, x1, y1 = poly.bounds
+    points = [(x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)) for fx, fy in fractions]
+    points = [p for p in points if poly.contains(Point(p))]
+    assume(len(points) >= 2)
+    for a, b in zip(points, points[1:]):
+        ra, rb = fast.route(a, b), slow.route(a, b)
+        assert (ra.points, ra.length_m, ra.cells) == (rb.points, rb.length_m, rb.cells)
+    assert fast._tree(points[0]) == slow._tree(points[0])
+    n = len(fast.decomposition.cells)
+    entries = {c: [cell.centroid] for c, cell in enumerate(fast.decomposition.cells)}
+    assert fast.greedy_order(points[0], entries, entries) == slow.greedy_order(points[0], entries, entries)
+    todo = set(range(0, n, 2))
+    got = []
+    for rm in (fast, slow):
+        try:
+            got.append(rm.nearest_entry(points[-1], rm._cells_at(points[-1]), todo, entries))
+        except RouteError as e:
+            got.append(str(e))
+    assert got[0] == got[1]
+
+
+def test_a_road_map_asked_for_a_c_search_that_is_not_built(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
+    import planners.roadmap as roadmap_module
+
+    dec = decompose(build_cspace(two_rooms).polygon)
+    monkeypatch.setattr(roadmap_module, "_Graph", None)
+    with pytest.raises(ParameterError, match="native") as e:
+        RoadMap(dec, native=True)
+    assert e.value.value is True
+    assert RoadMap(dec, native=False)._graph is None
+
+
+def test_greedy_order_with_entries_of_a_cell_not_on_the_map(two_rooms: GridMap) -> None:
+    rm = roadmap(two_rooms)
+    for bad in (-1, len(rm.decomposition.cells)):
+        with pytest.raises(ParameterError, match="entries") as e:
+            rm.greedy_order((2.0, 2.0), {0: [(2.0, 2.0)], bad: [(3.0, 3.0)]}, {0: [(2.0, 2.0)], bad: [(3.0, 3.0)]})
+        assert e.value.value == bad
+
+
+def test_the_c_graph_refuses_what_is_not_a_road_map() -> None:
+    from array import array
+
+    from planners._roadmap import Graph
+
+    # two points on edge 0 between cells 0 and 1
+    ok = ([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 1)], [[0, 1], [0, 1]])
+    g = Graph(*ok)
+    assert g.size == (2, 1, 2)
+    cases = [
+        (([0.0], [0.0, 0.0], [0, 0], [(0, 1)], [[0, 1], [0, 1]]), "ys: 2 values for 1 points"),
+        (([0.0, 1.0], [0.0, 0.0], [0, 1], [(0, 1)], [[0, 1], [0, 1]]), r"point_edge: 1 is not in 0 \.\. 0"),
+        (([0.0, 1.0], [0.0, 0.0], [0], [(0, 1)], [[0, 1], [0, 1]]), "point_edge: not one edge per point"),
+        (([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 2)], [[0, 1], [0, 1]]), r"edge_cells: 2 is not in 0 \.\. 1"),
+        (([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 1, 1)], [[0, 1], [0, 1]]), "edge 0 has 3 cells"),
+        (([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 1)], [[0, 5], [0, 1]]), r"cell_points: 5 is not in 0 \.\. 1"),
+    ]
+    for args, message in cases:
+        with pytest.raises(ValueError, match=message):
+            Graph(*args)
+    with pytest.raises(ValueError, match=r"start_cells: 7 is not in 0 \.\. 1"):
+        g.route(0.0, 0.0, [7], 1.0, 0.0, [1], [0.0])
+    with pytest.raises(ValueError, match=r"goal_points: 2 is not in 0 \.\. 1"):
+        g.route(0.0, 0.0, [0], 1.0, 0.0, [2], [0.0])
+    with pytest.raises(ValueError, match="differ in length"):
+        g.route(0.0, 0.0, [0], 1.0, 0.0, [1], [0.0, 1.0])
+    span, xy = array("i", [0, 1, 0, 0]), array("d", [1.0, 0.0])
+    assert g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1, 0]), span, xy) == (1.0, 0, 0, 0)  # via point 0, which is at the start
+    with pytest.raises(ValueError, match="shorter than the cells"):
+        g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1]), span, xy)
+    with pytest.raises(ValueError, match="within: 1 bytes for 2 cells"):
+        g.entry(0.0, 0.0, [1], math.inf, bytearray([1]), None, bytearray([1, 0]), span, xy)
+    with pytest.raises(ValueError, match="not an index into entry_xy"):
+        g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1, 0]), array("i", [0, 2, 0, 0]), xy)
+    with pytest.raises(RuntimeError, match="built once"):
+        g.__init__(*ok)
+    # after all those errors the scratch is clean: the same answers as before
+    assert g.route(0.0, 0.0, [0], 1.0, 0.0, [1], [0.0]) == (1.0, [1])  # straight to point 1, in the start cell
+    assert g.tree(0.0, 0.0, [0]) == ([0.0, 1.0], [-1, -1])
