@@ -153,6 +153,11 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     return np.concatenate(out)
 
 
+def _norm(x: float, y: float) -> float:
+    """The length of ``(x, y)`` as the C coverage computes it (``math.hypot`` may round otherwise)."""
+    return math.sqrt(x * x + y * y)
+
+
 def is_rectangle(v: Points | Sequence[XY]) -> bool:
     """Whether the ring has four corners at right angles (to 1e-9)."""
     if len(v) != 4:
@@ -435,7 +440,7 @@ def nearest_on_points(pts: Sequence[XY], px: float, py: float) -> tuple[int, flo
         t = ((px - ax) * dx + (py - ay) * dy) / max(dx * dx + dy * dy, 1e-24)
         t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
         fx, fy = ax + dx * t, ay + dy * t
-        d = math.hypot(fx - px, fy - py)
+        d = _norm(fx - px, fy - py)
         if d < best:
             best, out = d, (j, t, (fx, fy))
     return out[0], out[1], out[2], best
@@ -443,16 +448,16 @@ def nearest_on_points(pts: Sequence[XY], px: float, py: float) -> tuple[int, flo
 
 def polyline_length(points: Sequence[XY]) -> float:
     """:func:`path_length` in plain floats, for polylines of tuples."""
-    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:]))
+    return sum(_norm(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:]))
 
 
 def _clean_xy(pts: list[XY], tol: float = 1e-9) -> list[XY]:
     """:func:`clean_path` in plain floats."""
-    p = [pts[0]] + [b for a, b in zip(pts, pts[1:]) if math.hypot(b[0] - a[0], b[1] - a[1]) > tol]
+    p = [pts[0]] + [b for a, b in zip(pts, pts[1:]) if _norm(b[0] - a[0], b[1] - a[1]) > tol]
     out = [p[0]]
     for a, b, c in zip(p, p[1:], p[2:]):
         abx, aby, bcx, bcy = b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1]
-        scale = math.hypot(abx, aby) * math.hypot(bcx, bcy)
+        scale = _norm(abx, aby) * _norm(bcx, bcy)
         if not (abs(abx * bcy - aby * bcx) <= tol * max(scale, tol) and abx * bcx + aby * bcy > 0):
             out.append(b)
     if len(p) > 1:
@@ -509,7 +514,7 @@ def rectangle_directions(ring: Sequence[XY], spacing_m: float, turn_cost_m: floa
     """The direction of the lines of a rectangle's open paths and of its closed paths, as
     :func:`cell_coverage` with ``turn_cost_m`` and ``shared`` chooses them (without the paths)."""
     p = [(float(x), float(y)) for x, y in ring]
-    ln = [math.hypot(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
+    ln = [_norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     bases = _rectangle_bases(p, ln, spacing_m, turn_cost_m, shared)
     return tuple((((p[i + 1][0] - p[i][0]) / ln[i], (p[i + 1][1] - p[i][1]) / ln[i])) for i in bases)  # type: ignore[return-value]
 
@@ -521,7 +526,7 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
     :class:`_Sweep` builds, without a numpy call per handful of points (a few times faster: every
     cell of a building is one). The caller vouches for the ring and the arguments."""
     p = [(float(x), float(y)) for x, y in v]
-    ln = [math.hypot(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
+    ln = [_norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     base, loop_base = _rectangle_bases(p, ln, spacing, turn_cost_m, shared)
 
     def lines(i: int, extra: int = 0, sides: Collection[int] = ()) -> tuple[list[XY], list[XY], XY]:
@@ -584,8 +589,8 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
     if n < 2:
         return [lo[0], hi[0], lo[0]]
     mx, my = (door[0][0] + door[1][0]) / 2, (door[0][1] + door[1][1]) / 2
-    d = math.hypot(hi[0][0] - lo[0][0], hi[0][1] - lo[0][1])  # every line's length
-    cut = _loop_cut(spacing, math.hypot(lo[1][0] - lo[0][0], lo[1][1] - lo[0][1]))  # all lines equally apart
+    d = _norm(hi[0][0] - lo[0][0], hi[0][1] - lo[0][1])  # every line's length
+    cut = _loop_cut(spacing, _norm(lo[1][0] - lo[0][0], lo[1][1] - lo[0][1]))  # all lines equally apart
     f = min(cut, d) / (d if d > 1e-12 else 1.0)
     best: tuple[float, list[XY], int, XY] | None = None
     for plus_side in (False, True):
@@ -612,9 +617,9 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
     if d <= cut + 1e-9:  # lines no longer than the cut: their short ends are their far ends
         out = _clean_xy(out)
     else:  # every other vertex is a corner: only the start may fall on a neighbour
-        if math.hypot(out[1][0] - qx, out[1][1] - qy) <= 1e-9:
+        if _norm(out[1][0] - qx, out[1][1] - qy) <= 1e-9:
             del out[1]
-        if len(out) > 2 and math.hypot(out[-2][0] - qx, out[-2][1] - qy) <= 1e-9:
+        if len(out) > 2 and _norm(out[-2][0] - qx, out[-2][1] - qy) <= 1e-9:
             del out[-2]
     out[-1] = q  # closed exactly, whatever the cleaning dropped at its end
     return out
