@@ -34,6 +34,7 @@ from typing import Collection, Sequence
 import numpy as np
 import numpy.typing as npt
 
+from planners import _native
 from planners.errors import ParameterError, nonnegative_number, positive_number
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
@@ -524,7 +525,25 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
     """:func:`cell_coverage` of a rectangle (:func:`is_rectangle`: all but a few cells of a
     building) with a turn cost, in plain floats: the same lines, paths and loops as
     :class:`_Sweep` builds, without a numpy call per handful of points (a few times faster: every
-    cell of a building is one). The caller vouches for the ring and the arguments."""
+    cell of a building is one). The caller vouches for the ring and the arguments.
+
+    In C (``planners/_coverage.c``) when it is built, else in Python
+    (:func:`_rectangle_coverage_py`, its reference): the same points, bit for bit."""
+    if not _native.ENABLED:
+        return _rectangle_coverage_py(v, spacing, turn_cost_m, doors, cell, shared)
+    bits = sum(1 << i for i in range(4) if i in shared)
+    p0, p1, u, loops, loop_lines, loop_u, length, loop_lengths = _native.rectangle(v, spacing, turn_cost_m, doors, bits)
+    lengths = {0: length, 1: length}
+    points = {0: p0, 1: p1}
+    for k, (lp, ll) in enumerate(zip(loops, loop_lengths)):
+        lengths[4 + k] = ll
+        points[4 + k] = lp
+    return CellCoverage(cell, p0, p1, len(p0) // 2, u, loops, loop_lines, loop_u, lengths, points)
+
+
+def _rectangle_coverage_py(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int,
+                           shared: Collection[int] = ()) -> CellCoverage:
+    """:func:`rectangle_coverage` in Python."""
     p = [(float(x), float(y)) for x, y in v]
     ln = [_norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     base, loop_base = _rectangle_bases(p, ln, spacing, turn_cost_m, shared)

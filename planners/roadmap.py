@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import heapq
 import math
-import os
 from array import array
 from dataclasses import dataclass
 from typing import Callable, Container, Mapping, Sequence
@@ -28,22 +27,14 @@ import numpy.typing as npt
 import shapely
 from shapely.geometry import Point, Polygon
 
+from planners import _native
 from planners.cells import Decomposition, EdgeKind
 from planners.coverage import polyline_length
 from planners.errors import ParameterError, RouteError
 
-__all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel", "NATIVE_SEARCH"]
+__all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel"]
 
 XY = tuple[float, float]
-
-try:  # The search in C, built on install (setup.py); without it the Python one: the same routes.
-    from planners._roadmap import Graph as _Graph
-except ImportError:  # pragma: no cover - no C compiler where it was installed
-    _Graph = None
-NATIVE_SEARCH = _Graph is not None and not os.environ.get("CUPPE_PURE_PYTHON")
-"""Whether new road maps search in C (``planners/_roadmap.c``). The Python search
-(:meth:`RoadMap._search`) is its reference: they give the same routes bit for bit. Set the
-environment variable ``CUPPE_PURE_PYTHON=1`` to use the Python one (about 10 x slower)."""
 
 
 @dataclass(frozen=True)
@@ -156,11 +147,11 @@ class RoadMap:
         self._cell_pts = [[(k, xs[k], ys[k], node_edge[k]) for k in nodes] for nodes in cell_nodes]
         self._edge_cells = [e.cells for e in d.edges]
         if native is None:
-            native = NATIVE_SEARCH
-        elif native and _Graph is None:
+            native = _native.ENABLED
+        elif native and not _native.BUILT:
             raise ParameterError("native", native, "False: the C search is not built here (no C compiler at install?)")
-        self._graph = _Graph(xs, ys, node_edge, self._edge_cells, cell_nodes) if native else None
-        """The C search (None: the Python one, :meth:`_search`)."""
+        self._graph = _native.Graph(xs, ys, node_edge, self._edge_cells, cell_nodes) if native else None
+        """The search in C (``planners/_roadmap.c``; None: in Python, :meth:`_search`, its reference)."""
         self._components = self._label_components()
         self._searched: dict[tuple[XY, XY], Route] = {}
         self.hubs: frozenset[XY] = frozenset()

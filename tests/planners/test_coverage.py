@@ -457,3 +457,70 @@ def test_property_a_neighbours_line_sweeps_the_shared_strip(length: float, below
     singles = [shapely.Point(cov.points(0)[0]) for cov in (*outer, inner) if len(cov.points(0)) == 1]
     cover = shapely.union_all(shapely.buffer([*lines, *singles], spacing / 2 + 1e-9, quad_segs=64))
     assert Polygon(whole).difference(cover).area <= 1e-6 * length * (below + middle + above)
+
+
+# --------------------------------------------------------------------------- the C rectangle against the Python one
+
+
+def _same_coverage(a: CellCoverage, b: CellCoverage) -> bool:
+    return (a.cell, a.p0, a.p1, a.lines, a.direction, a.loops, a.loop_lines, a.loop_direction, a._lengths, a._points) == \
+        (b.cell, b.p0, b.p1, b.lines, b.direction, b.loops, b.loop_lines, b.loop_direction, b._lengths, b._points)
+
+
+@settings(max_examples=300)
+@given(st.floats(0.05, 12.0), st.floats(0.05, 12.0), st.sampled_from([0.0, math.pi / 2, 0.3, 2.0, 4.0]), st.floats(-50, 50),
+       st.floats(0.1, 2.5), st.sampled_from([0.0, 0.5, 2.0]), st.lists(st.tuples(st.integers(0, 3), st.floats(0.0, 1.0)), max_size=3),
+       st.sets(st.integers(0, 3)))
+def test_property_the_c_rectangle_builds_the_python_ones_points(w: float, h: float, angle: float, shift: float, spacing: float,
+                                                               turn: float, doors: list[tuple[int, float]], shared: set[int]) -> None:
+    # Bit for bit: the same open paths, loops, line counts, directions and lengths, for upright and
+    # turned rectangles, any doors on any side, any sides shared.
+    from planners import _native
+    from planners.coverage import _rectangle_coverage_py
+
+    c, s = math.cos(angle), math.sin(angle)
+    v = [(shift + x * c - y * s, shift / 3 + x * s + y * c) for x, y in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]]
+    ds = []
+    for side, at in doors:
+        (ax, ay), (bx, by) = v[side], v[(side + 1) % 4]
+        ds.append(((ax + (bx - ax) * at * 0.5, ay + (by - ay) * at * 0.5), (ax + (bx - ax) * (0.5 + at * 0.5), ay + (by - ay) * (0.5 + at * 0.5))))
+    bits = sum(1 << i for i in shared)
+    got = _native.rectangle(v, spacing, turn, ds, bits)
+    a, b = rectangle_coverage(v, spacing, turn, ds, 3, shared), _rectangle_coverage_py(v, spacing, turn, ds, 3, shared)
+    assert _same_coverage(a, b)
+    assert got[0] == a.p0 and len(got[3]) == len(ds)
+
+
+def test_the_c_rectangle_is_used_and_refuses_what_is_no_rectangle(monkeypatch: pytest.MonkeyPatch) -> None:
+    from planners import _native
+    from planners.coverage import _rectangle_coverage_py
+
+    ring = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.6), (0.0, 1.6)]
+    door = ((1.0, 0.0), (2.0, 0.0))
+    assert _native.ENABLED  # in this install (CUPPE_PURE_PYTHON unset)
+    calls: list[tuple[object, ...]] = []
+    real = _native.rectangle
+    monkeypatch.setattr(_native, "rectangle", lambda *a: calls.append(a) or real(*a))
+    assert _same_coverage(rectangle_coverage(ring, 0.8, 0.5, [door], 1, {0}), _rectangle_coverage_py(ring, 0.8, 0.5, [door], 1, {0}))
+    assert calls == [(ring, 0.8, 0.5, [door], 1)]
+    monkeypatch.undo()
+    monkeypatch.setattr(_native, "ENABLED", False)
+    monkeypatch.setattr(_native, "rectangle", None)  # not called
+    assert rectangle_coverage(ring, 0.8, 0.5, [door], 1).p0 == ((0.0, 0.0), (5.0, 0.0), (5.0, 0.8), (0.0, 0.8), (0.0, 1.6), (5.0, 1.6))
+    monkeypatch.undo()
+    cases = [
+        ((ring[:3], 0.8, 0.5, [], 0), "a rectangle has four corners"),
+        (([ring[0], ring[0], ring[2], ring[3]], 0.8, 0.5, [], 0), "side 0 is 0.0 m long"),
+        (([ring[0], ring[1], ring[2], (math.nan, 1.6)], 0.8, 0.5, [], 0), "side 2 is nan m long"),
+        (([ring[0], ring[1], ring[2], (0.0,)], 0.8, 0.5, [], 0), "a point is two numbers"),
+        ((ring, 0.0, 0.5, [], 0), "spacing 0.0 is not a positive number"),
+        ((ring, math.inf, 0.5, [], 0), "spacing inf is not a positive number"),
+        ((ring, 1e-9, 0.5, [], 0), "sweep lines in one rectangle: the spacing is too small"),
+        ((ring, 0.8, 0.5, [((1.0, 0.0),)], 0), "a door is two points"),
+        ((ring, 0.8, 0.5, [((1.0, 0.0), (2.0,))], 0), "a point is two numbers"),
+    ]
+    for args, message in cases:
+        with pytest.raises(ValueError, match=re.escape(message)):
+            _native.rectangle(*args)
+    with pytest.raises(TypeError):
+        _native.rectangle(ring, 0.8, 0.5, [(("a", 0.0), (2.0, 0.0))], 0)

@@ -398,13 +398,13 @@ def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan:
 # --------------------------------------------------------------------------- the C search against the Python one
 
 
-def test_the_c_search_is_built_here() -> None:
-    # setup.py builds it on install (optional, so an install without a C compiler still works,
-    # slower); on the machines this project runs on it must be there, else the plan is 2 x slower.
-    import planners.roadmap as roadmap_module
+def test_the_c_parts_are_built_here() -> None:
+    # setup.py builds them on install (optional, so an install without a C compiler still works,
+    # slower); on the machines this project runs on they must be there, else the plan is 1.5 x slower.
+    from planners import _native
 
-    assert roadmap_module._Graph is not None, "planners/_roadmap.c was not compiled: pip install -e . with a C compiler"
-    assert roadmap_module.NATIVE_SEARCH or os.environ.get("CUPPE_PURE_PYTHON")
+    assert _native.BUILT, "planners/_roadmap.c and _coverage.c were not compiled: pip install -e . with a C compiler"
+    assert _native.ENABLED == (not os.environ.get("CUPPE_PURE_PYTHON"))
 
 
 def _twins(dec: Decomposition) -> tuple[RoadMap, RoadMap]:
@@ -447,20 +447,24 @@ def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institut
         assert got[0] == got[1], (here_cell, sorted(todo))
 
 
-def test_the_c_search_plans_what_the_python_search_plans(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_c_parts_plan_what_the_python_ones_plan(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
     import cuppe_maps
 
-    import planners.roadmap as roadmap_module
+    from planners import _native
     from planners.maps import load_map
 
     for grid in (two_rooms, load_map(cuppe_maps.bundled())):
         plans = []
         for native in (True, False):
-            monkeypatch.setattr(roadmap_module, "NATIVE_SEARCH", native)
+            monkeypatch.setattr(_native, "ENABLED", native)  # the search and the rectangles' coverage
             plans.append(plan(grid))
         a, b = plans
         assert (a.roadmap._graph is None, b.roadmap._graph is None) == (False, True)
         assert a.visits == b.visits and a.transit_routes == b.transit_routes and a.transit_m == b.transit_m
+        for c in a.cells_to_cover:
+            ca, cb = a.coverage[c], b.coverage[c]
+            assert [(ca.points(v), ca.length_m(v)) for v in range(ca.variants)] == [(cb.points(v), cb.length_m(v)) for v in range(cb.variants)]
+        assert a.coverage_length_m == b.coverage_length_m and a.stats(dfs=False) == b.stats(dfs=False)
 
 
 @settings(max_examples=30)
@@ -490,10 +494,10 @@ def test_property_the_c_search_gives_the_python_searchs_routes(case: Case, fract
 
 
 def test_a_road_map_asked_for_a_c_search_that_is_not_built(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
-    import planners.roadmap as roadmap_module
+    from planners import _native
 
     dec = decompose(build_cspace(two_rooms).polygon)
-    monkeypatch.setattr(roadmap_module, "_Graph", None)
+    monkeypatch.setattr(_native, "BUILT", False)
     with pytest.raises(ParameterError, match="native") as e:
         RoadMap(dec, native=True)
     assert e.value.value is True
