@@ -25,7 +25,7 @@ import heapq
 import math
 from collections import defaultdict
 from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -48,8 +48,11 @@ class EdgeKind(enum.Enum):
     """Shared with a neighbouring cell: an entrance."""
 
 
-@dataclass(frozen=True)
-class Edge:
+class Edge(NamedTuple):
+    """A piece of a cell's border: on a wall (hard) or shared with a neighbour (soft). A named
+    tuple (immutable, as the cells): a building has tens of thousands of them, built in a third of
+    a frozen dataclass's time."""
+
     id: int
     a: XY
     b: XY
@@ -70,8 +73,9 @@ class Edge:
         return self.cells[1] if self.cells[0] == cell else self.cells[0]
 
 
-@dataclass(frozen=True)
-class Cell:
+class Cell(NamedTuple):
+    """A convex cell (a named tuple, as :class:`Edge`)."""
+
     id: int
     polygon: tuple[XY, ...]
     """Exterior ring, counter-clockwise, first point not repeated, no collinear vertices."""
@@ -471,6 +475,45 @@ def _merge(
     return out, face_cell
 
 
+def _drop_collinear(polys: npt.NDArray[np.object_]) -> npt.NDArray[np.object_]:
+    """``shapely.simplify(polys, 0.0)``: the vertices on a straight run of their ring dropped.
+
+    Rings whose edges are all upright (horizontal or vertical: nearly every cell of a building) in
+    one numpy pass, 2 x faster: their corners are the vertices where a horizontal edge meets a
+    vertical one, and a ring that starts on a straight run starts at the last corner before it, as
+    GEOS's pass does (the same coordinates, checked on every cell of the benchmarks' maps). The
+    others by GEOS.
+    """
+    n = len(polys)
+    coords, idx = shapely.get_coordinates(shapely.get_exterior_ring(polys), return_index=True)
+    bounds = np.searchsorted(idx, np.arange(n + 1))
+    closing = np.zeros(len(coords), bool)
+    closing[bounds[1:] - 1] = True
+    c, ring = coords[~closing], idx[~closing]
+    size = np.diff(bounds) - 1
+    first = np.cumsum(size) - size
+    at = np.arange(len(c)) - np.repeat(first, size)
+    nxt = np.repeat(first, size) + (at + 1) % np.repeat(np.maximum(size, 1), size)
+    prv = np.repeat(first, size) + (at - 1) % np.repeat(np.maximum(size, 1), size)
+    d = c[nxt] - c
+    h = (d[:, 1] == 0) & (d[:, 0] != 0)
+    v = (d[:, 0] == 0) & (d[:, 1] != 0)
+    upright = (np.add.reduceat((~(h | v)).astype(np.int64), np.minimum(first, max(len(c) - 1, 0))) == 0) if len(c) else np.zeros(n, bool)
+    upright &= (size >= 4) & (shapely.get_num_interior_rings(polys) == 0)
+    corner = h[prv] != h
+    keep = corner & upright[ring]
+    kc, kr = c[keep], ring[keep]
+    count = np.bincount(kr, minlength=n)
+    kfirst = np.cumsum(count) - count
+    kat = np.arange(len(kc)) - np.repeat(kfirst, count)
+    late = np.repeat(~corner[np.minimum(first, max(len(c) - 1, 0))], count)  # starts on a straight run
+    kc = kc[np.repeat(kfirst, count) + np.where(late, (kat - 1) % np.repeat(np.maximum(count, 1), count), kat)]
+    out = np.empty(n, dtype=object)
+    out[upright] = shapely.polygons(shapely.linearrings(kc, indices=(np.cumsum(upright) - 1)[kr])) if upright.any() else []
+    out[~upright] = shapely.simplify(polys[~upright], 0.0)
+    return out
+
+
 def _owners_by_query(cells: Sequence[Polygon]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Fallback: node the cells' borders anew and look up the cells along every piece."""
     noded = shapely.get_parts(shapely.unary_union(MultiLineString([LineString(c.exterior.coords) for c in cells])))
@@ -543,7 +586,7 @@ def decompose(polygon: Polygon) -> Decomposition:
     rank = np.zeros(len(merged) + 1, np.int64)
     rank[np.asarray(order, dtype=np.int64)] = np.arange(len(merged))
     rank[-1] = -1  # face -1 (none) maps to cell -1
-    polys = list(shapely.orient_polygons(shapely.simplify(np.array([merged[i] for i in order], dtype=object), 0.0)))
+    polys = list(shapely.orient_polygons(_drop_collinear(np.array([merged[i] for i in order], dtype=object))))
     if exact:
         fc = np.append(np.asarray(face_cell, dtype=np.int64), len(merged))  # index -1 -> "none"
         o0, o1 = rank[fc[left]], rank[fc[right]]

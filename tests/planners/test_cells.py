@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import shapely
 from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 from shapely.geometry.base import BaseGeometry
 
@@ -185,3 +186,33 @@ def test_property_decomposition(case: tuple[np.ndarray, float, tuple[int, int]])
     for c, shape in zip(d.cells, cells):
         border = shapely.union_all([LineString([d.edges[i].a, d.edges[i].b]) for i in c.edges])
         assert border.length == pytest.approx(shape.exterior.length, rel=1e-9)
+
+
+@settings(max_examples=300)
+@given(st.floats(-100, 100), st.floats(-100, 100), st.floats(0.5, 50), st.floats(0.5, 50),
+       st.lists(st.tuples(st.integers(0, 3), st.floats(0.01, 0.99)), max_size=10), st.integers(0, 40), st.booleans(), st.booleans())
+def test_property_straight_run_vertices_are_dropped_as_geos_drops_them(x0: float, y0: float, w: float, h: float,
+                                                                        extra: list[tuple[int, float]], rotate: int, ccw: bool,
+                                                                        slanted: bool) -> None:
+    # An upright rectangle with points on its sides, its ring starting anywhere (on a corner, on a
+    # straight run, several points into one), either way round; and a slanted ring, which GEOS
+    # does: the same coordinates in the same order as shapely.simplify(..., 0.0).
+    from planners.cells import _drop_collinear
+
+    corners = [(x0, y0), (x0 + w, y0), (x0 + w, y0 + h), (x0, y0 + h)]
+    ring: list[tuple[float, float]] = []
+    for side in range(4):
+        (ax, ay), (bx, by) = corners[side], corners[(side + 1) % 4]
+        ring.append((ax, ay))
+        for t in sorted({t for s, t in extra if s == side}):
+            ring.append((ax + (bx - ax) * t, ay + (by - ay) * t))
+    if slanted:
+        ring[1] = (ring[1][0], ring[1][1] - 0.25 * h)  # no longer upright
+    k = rotate % len(ring)
+    ring = ring[k:] + ring[:k]
+    if not ccw:
+        ring.reverse()
+    polys = np.array([Polygon(ring), Polygon(corners), Polygon(ring[::-1])], dtype=object)
+    got, want = _drop_collinear(polys), shapely.simplify(polys, 0.0)
+    for g, e in zip(got, want):
+        np.testing.assert_array_equal(shapely.get_coordinates(g), shapely.get_coordinates(e))
