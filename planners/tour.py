@@ -230,9 +230,8 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
         prev = np.concatenate([start, ext if back is not None else ext[:-1]])
         leg = np.hypot(*(entries - prev).T)
         moved = False
-        for i in np.argsort(-leg, kind="stable").tolist():
-            if leg[i] <= long_m:
-                break
+        long = np.flatnonzero(leg > long_m)  # longest first, as a stable sort of all of them would give
+        for i in long[np.argsort(-leg[long], kind="stable")].tolist():
             key = (order[i - 1][0] if i else -1, order[i][0] if i < n else -1)
             if key in tried or i >= n:
                 continue
