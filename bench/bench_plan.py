@@ -99,7 +99,7 @@ def plot(results: list[dict[str, object]], path: str) -> None:
         cv2.polylines(img, [pts], False, colours[name], thick, cv2.LINE_AA)
         for p_ in pts:
             cv2.circle(img, tuple(int(v) for v in p_), 3, colours[name], -1, cv2.LINE_AA)
-        cv2.putText(img, name, (w - m - 150, m + 18 * k), font, 0.45, colours[name], 1, cv2.LINE_AA)
+        cv2.putText(img, name, (m + 20, m + 18 * k), font, 0.45, colours[name], 1, cv2.LINE_AA)
     cv2.putText(img, "offline plan, stage by stage, against floor area", (m + 150, 25), font, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
     if not cv2.imwrite(path, img):
         raise SystemExit(f"cannot write {path}")

@@ -4,7 +4,7 @@
 them on install (optional: without a C compiler the install still works). The Python versions
 (:meth:`planners.roadmap.RoadMap._search`, :func:`planners.coverage.rectangle_coverage`) are their
 references: both give the same plans, bit for bit. Set ``CUPPE_PURE_PYTHON=1`` to use Python
-only (the full-size building's plan is then about 1.3 x slower).
+only (the whole plan of a full-size building is then about 1.4 x slower).
 """
 
 from __future__ import annotations

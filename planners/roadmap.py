@@ -117,6 +117,10 @@ class RoadMap:
     The search graph is plain Python lists (no per-node numpy calls): every soft edge contributes
     its midpoint if it is at most ``short_edge_m`` long, else its two ends, its midpoint and points
     at most ``sample_spacing_m`` apart.
+
+    ``native``: search in C (``planners/_roadmap.c``; the same routes, bit for bit, about 10 x
+    faster); default: when it is built (:mod:`planners._native`). True where it is not built is a
+    :class:`ParameterError`.
     """
 
     def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0, short_edge_m: float = 1.0,
