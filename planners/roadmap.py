@@ -118,7 +118,7 @@ class RoadMap:
     its midpoint if it is at most ``short_edge_m`` long, else its two ends, its midpoint and points
     at most ``sample_spacing_m`` apart.
 
-    ``native``: search in C (``planners/_roadmap.c``; the same routes, bit for bit, about 10 x
+    ``native``: search in C (``planners/_roadmap.c``; the same routes, bit for bit, about 20 x
     faster); default: when it is built (:mod:`planners._native`). True where it is not built is a
     :class:`ParameterError`.
     """
