@@ -49,15 +49,18 @@ static inline double norm(double x, double y) { return sqrt(x * x + y * y); }
 static inline double pmin(double a, double b) { return b < a ? b : a; }
 static inline double pmax(double a, double b) { return b > a ? b : a; }
 
-/* round(x, 9) as Python rounds: the nearest decimal of 9 places, read back. */
+/* round(x, 9) as Python rounds: the nearest decimal of 9 places, read back. From 2**43 on, a
+ * double is a multiple of 2**-9 = 0.001953125, which has 9 decimals: round() gives it back. */
 static double round9(double x) {
+    if (!(fabs(x) < 0x1p43)) return x;
     char buf[64];
     snprintf(buf, sizeof buf, "%.9f", x);
     return strtod(buf, NULL);
 }
 
-/* coverage._span: the first and last depth and the number of lines. */
-static long span(double width, double spacing, int lo_shared, int hi_shared, double *a_out, double *b_out) {
+/* coverage._span: the first and last depth and the number of lines (a whole number, as a double:
+ * Python's int, exact while below 2**53; callers check it before they count with it). */
+static double span(double width, double spacing, int lo_shared, int hi_shared, double *a_out, double *b_out) {
     double a = lo_shared ? spacing : 0.0;
     double b = hi_shared ? width - spacing : width;
     if (a > b) {
@@ -65,7 +68,7 @@ static long span(double width, double spacing, int lo_shared, int hi_shared, dou
     }
     if (a_out) *a_out = a;
     if (b_out) *b_out = b;
-    return (long)ceil((b - a) / spacing - 1e-9) + 1;
+    return ceil((b - a) / spacing - 1e-9) + 1;
 }
 
 /* coverage._loop_cut */
@@ -76,10 +79,10 @@ static double loop_cut(double spacing, double gap) {
 }
 
 /* coverage._rectangle_loop_cost */
-static double loop_cost(long n, double d, double width, double spacing, double turn) {
-    double gap = width / (double)(n - 1);
+static double loop_cost(double n, double d, double width, double spacing, double turn) {
+    double gap = width / (n - 1);
     double shrt = d - pmin(loop_cut(spacing, gap), d);
-    return (double)(2 * (n - 1)) * gap + 2 * d + (double)(n - 2 + n % 2) * shrt + turn * (double)(n - 1);
+    return (2 * (n - 1)) * gap + 2 * d + (n - 2 + fmod(n, 2)) * shrt + turn * (n - 1);
 }
 
 /* coverage._rectangle_bases */
@@ -87,12 +90,12 @@ static void bases(const double *ln, double spacing, double turn, unsigned shared
     double cost[2], odd[2];
     for (int i = 0; i < 2; i++) {
         double a, b;
-        long n = span(ln[i + 1], spacing, (shared >> i) & 1, (shared >> (i + 2)) & 1, &a, &b);
-        cost[i] = (double)n * ln[i] + b - a + turn * (double)(n - 1);
+        double n = span(ln[i + 1], spacing, (shared >> i) & 1, (shared >> (i + 2)) & 1, &a, &b);
+        cost[i] = n * ln[i] + b - a + turn * (n - 1);
     }
     for (int i = 0; i < 2; i++) {
-        long n = span(ln[i + 1], spacing, 0, 0, NULL, NULL);
-        odd[i] = (double)n * ln[i] + ln[i + 1] + turn * (double)(n - 1) + (n % 2 ? ln[i] : 0.0);
+        double n = span(ln[i + 1], spacing, 0, 0, NULL, NULL);
+        odd[i] = n * ln[i] + ln[i + 1] + turn * (n - 1) + (fmod(n, 2) != 0 ? ln[i] : 0.0);
     }
     *base = cost[0] <= cost[1] ? 0 : 1;
     *loop_base = odd[0] <= odd[1] ? 0 : 1;
@@ -100,17 +103,22 @@ static void bases(const double *ln, double spacing, double turn, unsigned shared
 
 /* rectangle_coverage's lines(): the ends of the lines along side i (lo on side i, hi on the
  * opposite one) and their direction. */
-static int lines(const P *p, const double *ln, int i, long extra, unsigned sides, double spacing, Vec *lo, Vec *hi, P *u) {
+static int lines(const P *p, const double *ln, int i, int extra, unsigned sides, double spacing, Vec *lo, Vec *hi, P *u) {
     double ax = p[i].x, ay = p[i].y, bx = p[i + 1].x, by = p[i + 1].y, cx = p[(i + 2) % 4].x, cy = p[(i + 2) % 4].y;
     double ux = (bx - ax) / ln[i], uy = (by - ay) / ln[i];
     double nx = -uy, ny = ux;
     double width = (cx - bx) * nx + (cy - by) * ny;
     double a, b;
-    long n = span(width, spacing, (sides >> i) & 1, (sides >> (i + 2)) & 1, &a, &b) + extra;
-    if (n > 10000000) {
-        PyErr_Format(PyExc_ValueError, "%ld sweep lines in one rectangle: the spacing is too small", n);
+    double count = span(width, spacing, (sides >> i) & 1, (sides >> (i + 2)) & 1, &a, &b) + extra;
+    if (!(count <= 10000000)) {
+        PyObject *v = PyFloat_FromDouble(count);
+        if (v) {
+            PyErr_Format(PyExc_ValueError, "%R sweep lines in one rectangle: the spacing is too small", v);
+            Py_DECREF(v);
+        }
         return -1;
     }
+    Py_ssize_t n = (Py_ssize_t)count;
     u->x = ux;
     u->y = uy;
     if (n < 2) {
@@ -118,7 +126,7 @@ static int lines(const P *p, const double *ln, int i, long extra, unsigned sides
         return 0;
     }
     double step = (b - a) / (double)(n - 1);
-    for (long j = 0; j < n; j++) {
+    for (Py_ssize_t j = 0; j < n; j++) {
         double o = j < n - 1 ? a + (double)j * step : b;
         if (vpush(lo, ax + o * nx, ay + o * ny) < 0 || vpush(hi, bx + o * nx, by + o * ny) < 0) goto nomem;
     }
@@ -129,17 +137,17 @@ nomem:
 }
 
 /* _Sweep._loop_order: indices into near + far + short. */
-static Py_ssize_t loop_order(long n, const long *idx, long *order) {
+static Py_ssize_t loop_order(Py_ssize_t n, const Py_ssize_t *idx, Py_ssize_t *order) {
     Py_ssize_t m = 0;
-    for (long q = n - 1; q >= 0; q--) order[m++] = idx[q];
+    for (Py_ssize_t q = n - 1; q >= 0; q--) order[m++] = idx[q];
     order[m++] = n + idx[0];
     int on_far = 1;
     if (n % 2) {
         order[m++] = 2 * n + idx[0];
         on_far = 0;
     }
-    for (long q = 1; q < n; q++) {
-        long k = idx[q];
+    for (Py_ssize_t q = 1; q < n; q++) {
+        Py_ssize_t k = idx[q];
         if (on_far) {
             order[m++] = n + k;
             order[m++] = q == n - 1 ? k : 2 * n + k;
@@ -206,7 +214,7 @@ done:
 /* coverage._rectangle_loop: the closed path over the lines lo -> hi that starts and ends nearest
  * to the door's middle (mx, my). */
 static int rectangle_loop(const Vec *lo, const Vec *hi, double spacing, double mx, double my, Vec *out) {
-    long n = (long)lo->n;
+    Py_ssize_t n = lo->n;
     if (n < 2) {
         if (vpush(out, lo->v[0].x, lo->v[0].y) < 0 || vpush(out, hi->v[0].x, hi->v[0].y) < 0 || vpush(out, lo->v[0].x, lo->v[0].y) < 0) {
             PyErr_NoMemory();
@@ -219,8 +227,8 @@ static int rectangle_loop(const Vec *lo, const Vec *hi, double spacing, double m
     double f = pmin(cut, d) / (d > 1e-12 ? d : 1.0);
     int rc = -1;
     P *pts = (P *)malloc((size_t)(3 * n) * sizeof(P));
-    long *idx = (long *)malloc((size_t)n * sizeof(long));
-    long *order = (long *)malloc((size_t)(3 * n + 1) * sizeof(long));
+    Py_ssize_t *idx = (Py_ssize_t *)malloc((size_t)n * sizeof(Py_ssize_t));
+    Py_ssize_t *order = (Py_ssize_t *)malloc((size_t)(3 * n + 1) * sizeof(Py_ssize_t));
     Vec raw = {0}, best_raw = {0}, tmp = {0};
     double best_d = 0.0;
     int have = 0;
@@ -230,14 +238,14 @@ static int rectangle_loop(const Vec *lo, const Vec *hi, double spacing, double m
     for (int plus_side = 0; plus_side < 2; plus_side++) {
         const Vec *nr = plus_side ? hi : lo, *fr = plus_side ? lo : hi;
         double dx = fr->v[0].x - nr->v[0].x, dy = fr->v[0].y - nr->v[0].y;
-        for (long k = 0; k < n; k++) {
+        for (Py_ssize_t k = 0; k < n; k++) {
             pts[k] = nr->v[k];
             pts[n + k] = fr->v[k];
             pts[2 * n + k].x = nr->v[k].x + dx * f;
             pts[2 * n + k].y = nr->v[k].y + dy * f;
         }
         for (int rev = 0; rev < (n % 2 ? 2 : 1); rev++) {
-            for (long k = 0; k < n; k++) idx[k] = rev ? n - 1 - k : k;
+            for (Py_ssize_t k = 0; k < n; k++) idx[k] = rev ? n - 1 - k : k;
             Py_ssize_t m = loop_order(n, idx, order);
             raw.n = 0;
             if (vpush(&raw, pts[order[0]].x, pts[order[0]].y) < 0) goto nomem;
@@ -320,17 +328,19 @@ static PyObject *points_tuple(const P *v, Py_ssize_t n) {
     return out;
 }
 
+/* Sequences are read from immutable copies (tuples): converting an item may run Python code (its
+ * __float__), which must not change them under us. */
 static int read_point(PyObject *obj, P *p, const char *what) {
-    PyObject *fast = PySequence_Fast(obj, what);
+    PyObject *fast = PySequence_Tuple(obj);
     if (!fast) return -1;
     int rc = -1;
-    if (PySequence_Fast_GET_SIZE(fast) != 2) {
+    if (PyTuple_GET_SIZE(fast) != 2) {
         PyErr_Format(PyExc_ValueError, "%s: a point is two numbers", what);
         goto done;
     }
-    p->x = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(fast, 0));
+    p->x = PyFloat_AsDouble(PyTuple_GET_ITEM(fast, 0));
     if (p->x == -1.0 && PyErr_Occurred()) goto done;
-    p->y = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(fast, 1));
+    p->y = PyFloat_AsDouble(PyTuple_GET_ITEM(fast, 1));
     if (p->y == -1.0 && PyErr_Occurred()) goto done;
     rc = 0;
 done:
@@ -356,15 +366,15 @@ static PyObject *rectangle(PyObject *self, PyObject *args) {
         return NULL;
     }
     P p[4];
-    PyObject *ring = PySequence_Fast(ring_obj, "ring");
+    PyObject *ring = PySequence_Tuple(ring_obj);
     if (!ring) return NULL;
-    if (PySequence_Fast_GET_SIZE(ring) != 4) {
+    if (PyTuple_GET_SIZE(ring) != 4) {
         Py_DECREF(ring);
         PyErr_SetString(PyExc_ValueError, "ring: a rectangle has four corners");
         return NULL;
     }
     for (int i = 0; i < 4; i++) {
-        if (read_point(PySequence_Fast_GET_ITEM(ring, i), &p[i], "ring") < 0) {
+        if (read_point(PyTuple_GET_ITEM(ring, i), &p[i], "ring") < 0) {
             Py_DECREF(ring);
             return NULL;
         }
@@ -382,9 +392,9 @@ static PyObject *rectangle(PyObject *self, PyObject *args) {
             return NULL;
         }
     }
-    PyObject *doors = PySequence_Fast(doors_obj, "doors");
+    PyObject *doors = PySequence_Tuple(doors_obj);
     if (!doors) return NULL;
-    Py_ssize_t nd = PySequence_Fast_GET_SIZE(doors);
+    Py_ssize_t nd = PyTuple_GET_SIZE(doors);
     PyObject *result = NULL, *loops = NULL, *loop_lengths = NULL, *t0 = NULL, *t1 = NULL;
     Vec lo = {0}, hi = {0}, p0 = {0}, p1 = {0}, llo = {0}, lhi = {0}, lp = {0};
     int base, loop_base;
@@ -407,19 +417,19 @@ static PyObject *rectangle(PyObject *self, PyObject *args) {
     loop_lengths = PyTuple_New(nd);
     if (!loops || !loop_lengths) goto done;
     if (nd) {
-        long n0 = span(ln[loop_base + 1], spacing, 0, 0, NULL, NULL);
-        long extra = n0 >= 2 && loop_cost(n0 + 1, ln[loop_base], ln[loop_base + 1], spacing, turn) <
+        double n0 = span(ln[loop_base + 1], spacing, 0, 0, NULL, NULL);
+        int extra = n0 >= 2 && loop_cost(n0 + 1, ln[loop_base], ln[loop_base + 1], spacing, turn) <
                                     loop_cost(n0, ln[loop_base], ln[loop_base + 1], spacing, turn) - 1e-9
                          ? 1
                          : 0;
         if (lines(p, ln, loop_base, extra, 0, spacing, &llo, &lhi, &loop_u) < 0) goto done;
         loop_lines = llo.n;
         for (Py_ssize_t k = 0; k < nd; k++) {
-            PyObject *door = PySequence_Fast(PySequence_Fast_GET_ITEM(doors, k), "doors");
+            PyObject *door = PySequence_Tuple(PyTuple_GET_ITEM(doors, k));
             if (!door) goto done;
             P a, b;
-            int bad = PySequence_Fast_GET_SIZE(door) != 2 || read_point(PySequence_Fast_GET_ITEM(door, 0), &a, "doors") < 0 ||
-                      read_point(PySequence_Fast_GET_ITEM(door, 1), &b, "doors") < 0;
+            int bad = PyTuple_GET_SIZE(door) != 2 || read_point(PyTuple_GET_ITEM(door, 0), &a, "doors") < 0 ||
+                      read_point(PyTuple_GET_ITEM(door, 1), &b, "doors") < 0;
             Py_DECREF(door);
             if (bad) {
                 if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "doors: a door is two points");

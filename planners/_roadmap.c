@@ -26,6 +26,7 @@ typedef struct {
 
 typedef struct {
     PyObject_HEAD
+    int ready; /* built: every array below allocated */
     Py_ssize_t n, ncells, nedges;
     double *x, *y;
     int32_t *edge;   /* point -> its soft edge */
@@ -131,6 +132,7 @@ static double goal_of(const Graph *G, const Opts *o, int32_t k, int32_t *cell, i
     if (o->mode == GOAL_NONE) return INFINITY;
     int32_t e = G->edge[k];
     double best = INFINITY;
+    int32_t best_c = -1, best_v = -1;
     int found = 0;
     for (int i = 0; i < 2; i++) {
         int32_t c = G->ecell[2 * e + i];
@@ -144,13 +146,16 @@ static double goal_of(const Graph *G, const Opts *o, int32_t k, int32_t *cell, i
                 bv = m - o->span[2 * c];
             }
         }
-        if (!found || bd < best) {
+        /* the least (cost, cell, variant), as Python compares the tuples */
+        if (!found || bd < best || (bd == best && (c < best_c || (c == best_c && bv < best_v)))) {
             best = bd;
+            best_c = c;
+            best_v = bv;
             found = 1;
-            if (cell) *cell = c;
-            if (variant) *variant = bv;
         }
     }
+    if (cell) *cell = best_c;
+    if (variant) *variant = best_v;
     return best;
 }
 
@@ -252,19 +257,20 @@ static int run(Graph *G, const Opts *o, double *best_out, int32_t *best_k_out) {
 
 /* ------------------------------------------------------------------ argument parsing */
 
+/* Python code may run while an item is converted (its __index__, __float__): sequences are read
+ * from an immutable copy (a tuple), which that code cannot change under us. */
 static int32_t *int_array(PyObject *seq, Py_ssize_t *len, Py_ssize_t limit, const char *what) {
-    PyObject *fast = PySequence_Fast(seq, what);
+    PyObject *fast = PySequence_Tuple(seq);
     if (!fast) return NULL;
-    Py_ssize_t n = PySequence_Fast_GET_SIZE(fast);
+    Py_ssize_t n = PyTuple_GET_SIZE(fast);
     int32_t *out = (int32_t *)malloc((size_t)(n ? n : 1) * sizeof(int32_t));
     if (!out) {
         Py_DECREF(fast);
         PyErr_NoMemory();
         return NULL;
     }
-    PyObject **items = PySequence_Fast_ITEMS(fast);
     for (Py_ssize_t i = 0; i < n; i++) {
-        long v = PyLong_AsLong(items[i]);
+        long v = PyLong_AsLong(PyTuple_GET_ITEM(fast, i));
         if (v == -1 && PyErr_Occurred()) goto fail;
         if (v < 0 || v >= limit) {
             PyErr_Format(PyExc_ValueError, "%s: %ld is not in 0 .. %zd", what, v, limit - 1);
@@ -281,6 +287,46 @@ fail:
     return NULL;
 }
 
+/* The floats of a sequence (read from an immutable copy, as int_array) and their number. */
+static double *float_array(PyObject *seq, Py_ssize_t *len, const char *what) {
+    (void)what;
+    PyObject *fast = PySequence_Tuple(seq);
+    if (!fast) return NULL;
+    Py_ssize_t n = PyTuple_GET_SIZE(fast);
+    double *out = (double *)malloc((size_t)(n ? n : 1) * sizeof(double));
+    if (!out) {
+        Py_DECREF(fast);
+        PyErr_NoMemory();
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        out[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(fast, i));
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(fast);
+            free(out);
+            return NULL;
+        }
+    }
+    Py_DECREF(fast);
+    *len = n;
+    return out;
+}
+
+/* A C-contiguous buffer of items of `itemsize` bytes whose format ends in one of `kinds`, aligned. */
+static int get_buffer(PyObject *obj, Py_buffer *b, Py_ssize_t itemsize, const char *kinds, const char *what) {
+    b->obj = NULL;
+    if (PyObject_GetBuffer(obj, b, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return -1;
+    const char *f = b->format ? b->format : "B";
+    size_t fl = strlen(f);
+    if (b->itemsize != itemsize || fl == 0 || !strchr(kinds, f[fl - 1]) || ((uintptr_t)b->buf % (uintptr_t)itemsize) != 0) {
+        PyErr_Format(PyExc_ValueError, "%s: a buffer of %zd-byte items '%s' is wanted, not '%s'", what, itemsize, kinds, f);
+        PyBuffer_Release(b);
+        b->obj = NULL;
+        return -1;
+    }
+    return 0;
+}
+
 static int parse_opts(Graph *G, Opts *o, double sx, double sy, PyObject *start_cells, PyObject *within, Py_buffer *wbuf) {
     memset(o, 0, sizeof(*o));
     wbuf->obj = NULL;
@@ -292,7 +338,7 @@ static int parse_opts(Graph *G, Opts *o, double sx, double sy, PyObject *start_c
     if (!o->starts) return -1;
     o->nstarts = n;
     if (within && within != Py_None) {
-        if (PyObject_GetBuffer(within, wbuf, PyBUF_SIMPLE) < 0) return -1;
+        if (get_buffer(within, wbuf, 1, "Bbc?", "within") < 0) return -1;
         if (wbuf->len < G->ncells) {
             PyErr_Format(PyExc_ValueError, "within: %zd bytes for %zd cells", wbuf->len, G->ncells);
             return -1;
@@ -306,6 +352,11 @@ static void free_opts(Opts *o, Py_buffer *wbuf) {
     free((void *)o->starts);
     o->starts = NULL;
     if (wbuf->obj) PyBuffer_Release(wbuf);
+}
+
+static int ready(const Graph *G) {
+    if (!G->ready) PyErr_SetString(PyExc_RuntimeError, "Graph is not built (its __init__ failed or was not called)");
+    return G->ready;
 }
 
 /* The points from best_k back to the start, as a list. */
@@ -333,6 +384,7 @@ PyDoc_STRVAR(route_doc,
 "points: the road-map points of the best route, from the last one back to the first ([]: none).");
 
 static PyObject *Graph_route(Graph *G, PyObject *args) {
+    if (!ready(G)) return NULL;
     double sx, sy, tx, ty;
     PyObject *starts, *gp, *gcost;
     if (!PyArg_ParseTuple(args, "ddOddOO", &sx, &sy, &starts, &tx, &ty, &gp, &gcost)) return NULL;
@@ -346,20 +398,17 @@ static PyObject *Graph_route(Graph *G, PyObject *args) {
     o.tx = tx;
     o.ty = ty;
     o.mode = GOAL_POINTS;
-    Py_ssize_t ng = 0;
+    Py_ssize_t ng = 0, nc = 0;
     int32_t *goal = int_array(gp, &ng, G->n, "goal_points");
-    PyObject *costs = goal ? PySequence_Fast(gcost, "goal_costs") : NULL;
+    double *cost = goal ? float_array(gcost, &nc, "goal_costs") : NULL;
     PyObject *result = NULL;
-    if (!costs) goto done;
-    if (PySequence_Fast_GET_SIZE(costs) != ng) {
+    if (!cost) goto done;
+    if (nc != ng) {
         PyErr_SetString(PyExc_ValueError, "goal_points and goal_costs differ in length");
         goto done;
     }
-    for (Py_ssize_t i = 0; i < ng; i++) {
-        double c = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(costs, i));
-        if (c == -1.0 && PyErr_Occurred()) goto done;
-        G->goal[goal[i]] = c;
-    }
+    /* Everything is read: no Python code runs from here until the scratch is clean again. */
+    for (Py_ssize_t i = 0; i < ng; i++) G->goal[goal[i]] = cost[i];
     double best;
     int32_t best_k;
     if (run(G, &o, &best, &best_k) < 0) {
@@ -375,7 +424,7 @@ done:
         for (Py_ssize_t i = 0; i < ng; i++) G->goal[goal[i]] = INFINITY;
     }
     reset(G, &o);
-    Py_XDECREF(costs);
+    free(cost);
     free(goal);
     free_opts(&o, &wbuf);
     return result;
@@ -390,6 +439,7 @@ PyDoc_STRVAR(entry_doc,
 "bound).");
 
 static PyObject *Graph_entry(Graph *G, PyObject *args) {
+    if (!ready(G)) return NULL;
     double sx, sy, bound;
     PyObject *starts, *within, *box, *todo, *eidx, *exy;
     if (!PyArg_ParseTuple(args, "ddOdOOOOO", &sx, &sy, &starts, &bound, &within, &box, &todo, &eidx, &exy)) return NULL;
@@ -400,12 +450,15 @@ static PyObject *Graph_entry(Graph *G, PyObject *args) {
     o.bound = bound;
     o.mode = GOAL_ENTRIES;
     if (box != Py_None) {
-        if (!PyArg_ParseTuple(box, "dddd", &o.x0, &o.y0, &o.x1, &o.y1)) goto done;
+        PyObject *t = PySequence_Tuple(box);
+        int ok = t && PyArg_ParseTuple(t, "dddd;box: (x0, y0, x1, y1)", &o.x0, &o.y0, &o.x1, &o.y1);
+        Py_XDECREF(t);
+        if (!ok) goto done;
         o.many = 1;
     }
-    if (PyObject_GetBuffer(todo, &tbuf, PyBUF_SIMPLE) < 0) goto done;
-    if (PyObject_GetBuffer(eidx, &ibuf, PyBUF_SIMPLE) < 0) goto done;
-    if (PyObject_GetBuffer(exy, &xbuf, PyBUF_SIMPLE) < 0) goto done;
+    if (get_buffer(todo, &tbuf, 1, "Bbc?", "todo") < 0) goto done;
+    if (get_buffer(eidx, &ibuf, sizeof(int32_t), "iIl", "entry_span") < 0) goto done;
+    if (get_buffer(exy, &xbuf, sizeof(double), "d", "entry_xy") < 0) goto done;
     if (tbuf.len < G->ncells || ibuf.len < 2 * G->ncells * (Py_ssize_t)sizeof(int32_t)) {
         PyErr_SetString(PyExc_ValueError, "todo or entry_span is shorter than the cells");
         goto done;
@@ -445,6 +498,7 @@ PyDoc_STRVAR(tree_doc,
 "reached) and the point before it (-1: the start; -2: not reached).");
 
 static PyObject *Graph_tree(Graph *G, PyObject *args) {
+    if (!ready(G)) return NULL;
     double sx, sy;
     PyObject *starts;
     if (!PyArg_ParseTuple(args, "ddO", &sx, &sy, &starts)) return NULL;
@@ -485,7 +539,8 @@ done:
 
 /* ------------------------------------------------------------------ the type */
 
-static void Graph_dealloc(Graph *G) {
+/* Frees every array and zeroes the counts: a Graph that is not (or no longer) built. */
+static void graph_clear(Graph *G) {
     free(G->x);
     free(G->y);
     free(G->edge);
@@ -501,61 +556,52 @@ static void Graph_dealloc(Graph *G) {
     free(G->seen);
     free(G->start);
     free(G->heap);
-    Py_TYPE(G)->tp_free((PyObject *)G);
+    G->x = G->y = G->g = G->goal = NULL;
+    G->edge = G->ecell = G->cptr = G->cidx = G->parent = G->via = G->touched = NULL;
+    G->done = G->seen = G->start = NULL;
+    G->heap = NULL;
+    G->hlen = G->hcap = G->ntouched = 0;
+    G->n = G->ncells = G->nedges = 0;
+    G->ready = 0;
 }
 
-static double *float_array(PyObject *seq, Py_ssize_t n, const char *what) {
-    PyObject *fast = PySequence_Fast(seq, what);
-    if (!fast) return NULL;
-    if (PySequence_Fast_GET_SIZE(fast) != n) {
-        PyErr_Format(PyExc_ValueError, "%s: %zd values for %zd points", what, PySequence_Fast_GET_SIZE(fast), n);
-        Py_DECREF(fast);
-        return NULL;
-    }
-    double *out = (double *)malloc((size_t)(n ? n : 1) * sizeof(double));
-    if (!out) {
-        Py_DECREF(fast);
-        PyErr_NoMemory();
-        return NULL;
-    }
-    for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(fast, i));
-        if (out[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(fast);
-            free(out);
-            return NULL;
-        }
-    }
-    Py_DECREF(fast);
-    return out;
+static void Graph_dealloc(Graph *G) {
+    graph_clear(G);
+    Py_TYPE(G)->tp_free((PyObject *)G);
 }
 
 static int Graph_init(Graph *G, PyObject *args, PyObject *kwds) {
     static char *kwlist[] = {"xs", "ys", "point_edge", "edge_cells", "cell_points", NULL};
     PyObject *xs, *ys, *pe, *ec, *cp;
     if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOOO", kwlist, &xs, &ys, &pe, &ec, &cp)) return -1;
-    if (G->x) {
+    if (G->ready) {
         PyErr_SetString(PyExc_RuntimeError, "Graph is built once");
         return -1;
     }
+    graph_clear(G);
     PyObject *edges = NULL, *cells = NULL;
-    edges = PySequence_Fast(ec, "edge_cells");
+    int32_t **pts = NULL;
+    Py_ssize_t *npts = NULL;
+    Py_ssize_t ny = 0, npe = 0;
+    /* immutable copies: converting an item may run Python code (see int_array) */
+    edges = PySequence_Tuple(ec);
     if (!edges) goto fail;
-    cells = PySequence_Fast(cp, "cell_points");
+    cells = PySequence_Tuple(cp);
     if (!cells) goto fail;
-    G->nedges = PySequence_Fast_GET_SIZE(edges);
-    G->ncells = PySequence_Fast_GET_SIZE(cells);
-    G->n = PySequence_Size(xs);
-    if (G->n < 0) goto fail;
+    G->nedges = PyTuple_GET_SIZE(edges);
+    G->ncells = PyTuple_GET_SIZE(cells);
+    G->x = float_array(xs, &G->n, "xs");
+    if (!G->x) goto fail;
+    G->y = float_array(ys, &ny, "ys");
+    if (!G->y) goto fail;
+    if (ny != G->n) {
+        PyErr_Format(PyExc_ValueError, "ys: %zd values for %zd points", ny, G->n);
+        goto fail;
+    }
     if (G->n >= INT32_MAX || G->ncells >= INT32_MAX || G->nedges >= INT32_MAX) {
         PyErr_SetString(PyExc_ValueError, "too large a road map");
         goto fail;
     }
-    G->x = float_array(xs, G->n, "xs");
-    if (!G->x) goto fail;
-    G->y = float_array(ys, G->n, "ys");
-    if (!G->y) goto fail;
-    Py_ssize_t npe = 0;
     G->edge = int_array(pe, &npe, G->nedges, "point_edge");
     if (!G->edge) goto fail;
     if (npe != G->n) {
@@ -566,7 +612,7 @@ static int Graph_init(Graph *G, PyObject *args, PyObject *kwds) {
     if (!G->ecell) goto nomem;
     for (Py_ssize_t e = 0; e < G->nedges; e++) {
         Py_ssize_t m = 0;
-        int32_t *own = int_array(PySequence_Fast_GET_ITEM(edges, e), &m, G->ncells, "edge_cells");
+        int32_t *own = int_array(PyTuple_GET_ITEM(edges, e), &m, G->ncells, "edge_cells");
         if (!own) goto fail;
         if (m < 1 || m > 2) {
             free(own);
@@ -577,25 +623,28 @@ static int Graph_init(Graph *G, PyObject *args, PyObject *kwds) {
         G->ecell[2 * e + 1] = m == 2 ? own[1] : -1;
         free(own);
     }
-    G->cptr = (int32_t *)malloc((size_t)(G->ncells + 1) * sizeof(int32_t));
-    if (!G->cptr) goto nomem;
+    /* each cell's points read once, then packed */
+    pts = (int32_t **)calloc((size_t)(G->ncells ? G->ncells : 1), sizeof(int32_t *));
+    npts = (Py_ssize_t *)calloc((size_t)(G->ncells ? G->ncells : 1), sizeof(Py_ssize_t));
+    if (!pts || !npts) goto nomem;
     Py_ssize_t total = 0;
     for (Py_ssize_t c = 0; c < G->ncells; c++) {
-        Py_ssize_t m = PySequence_Size(PySequence_Fast_GET_ITEM(cells, c));
-        if (m < 0) goto fail;
-        total += m;
+        pts[c] = int_array(PyTuple_GET_ITEM(cells, c), &npts[c], G->n, "cell_points");
+        if (!pts[c]) goto fail;
+        total += npts[c];
+        if (total >= INT32_MAX) {
+            PyErr_SetString(PyExc_ValueError, "too large a road map");
+            goto fail;
+        }
     }
+    G->cptr = (int32_t *)malloc((size_t)(G->ncells + 1) * sizeof(int32_t));
     G->cidx = (int32_t *)malloc((size_t)(total + 1) * sizeof(int32_t));
-    if (!G->cidx) goto nomem;
+    if (!G->cptr || !G->cidx) goto nomem;
     Py_ssize_t at = 0;
     for (Py_ssize_t c = 0; c < G->ncells; c++) {
-        Py_ssize_t m = 0;
-        int32_t *pts = int_array(PySequence_Fast_GET_ITEM(cells, c), &m, G->n, "cell_points");
-        if (!pts) goto fail;
         G->cptr[c] = (int32_t)at;
-        memcpy(G->cidx + at, pts, (size_t)m * sizeof(int32_t));
-        at += m;
-        free(pts);
+        memcpy(G->cidx + at, pts[c], (size_t)npts[c] * sizeof(int32_t));
+        at += npts[c];
     }
     G->cptr[G->ncells] = (int32_t)at;
     size_t n1 = (size_t)(G->n ? G->n : 1), c1 = (size_t)(G->ncells ? G->ncells : 1);
@@ -614,14 +663,24 @@ static int Graph_init(Graph *G, PyObject *args, PyObject *kwds) {
         G->parent[k] = -1;
         G->via[k] = -1;
     }
+    for (Py_ssize_t c = 0; c < G->ncells; c++) free(pts[c]);
+    free(pts);
+    free(npts);
     Py_DECREF(edges);
     Py_DECREF(cells);
+    G->ready = 1;
     return 0;
 nomem:
     PyErr_NoMemory();
 fail:
+    if (pts) {
+        for (Py_ssize_t c = 0; c < G->ncells; c++) free(pts[c]);
+    }
+    free(pts);
+    free(npts);
     Py_XDECREF(edges);
     Py_XDECREF(cells);
+    graph_clear(G);
     return -1;
 }
 

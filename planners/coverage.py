@@ -448,8 +448,12 @@ def nearest_on_points(pts: Sequence[XY], px: float, py: float) -> tuple[int, flo
 
 
 def polyline_length(points: Sequence[XY]) -> float:
-    """:func:`path_length` in plain floats, for polylines of tuples."""
-    return sum(_norm(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:]))
+    """:func:`path_length` in plain floats, for polylines of tuples: added up one by one, as the C
+    coverage does (``sum()`` compensates its rounding from Python 3.12 on)."""
+    total = 0.0
+    for a, b in zip(points, points[1:]):
+        total += _norm(b[0] - a[0], b[1] - a[1])
+    return total
 
 
 def _clean_xy(pts: list[XY], tol: float = 1e-9) -> list[XY]:
@@ -528,7 +532,11 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
     cell of a building is one). The caller vouches for the ring and the arguments.
 
     In C (``planners/_coverage.c``) when it is built, else in Python
-    (:func:`_rectangle_coverage_py`, its reference): the same points, bit for bit."""
+    (:func:`_rectangle_coverage_py`, its reference): the same points, bit for bit. A ring of other
+    than four points is a :class:`ParameterError`."""
+    if len(v) != 4:
+        raise ParameterError("ring", len(v), "four corners: a rectangle")
+    doors = [((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in doors]  # both sides on the same floats
     if not _native.ENABLED:
         return _rectangle_coverage_py(v, spacing, turn_cost_m, doors, cell, shared)
     bits = sum(1 << i for i in range(4) if i in shared)

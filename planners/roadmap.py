@@ -513,7 +513,7 @@ class RoadMap:
         if pocket_cells < 0:
             raise ParameterError("pocket_cells", pocket_cells, "0 or more")
         ncells = len(self.decomposition.cells)
-        bad = next((c for c in entries if not 0 <= c < ncells), None)
+        bad = next((c for c in entries if not (isinstance(c, (int, np.integer)) and 0 <= c < ncells)), None)
         if bad is not None:
             raise ParameterError("entries", bad, f"cell ids 0 .. {ncells - 1}")
         ent = {c: [(float(p[0]), float(p[1])) for p in pts] for c, pts in entries.items()}
@@ -573,6 +573,9 @@ class RoadMap:
         """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost),
         searching ``within`` those cells (default: all; see :meth:`greedy_order`)."""
         ncells = len(self.decomposition.cells)
+        bad = next((c for c in todo if c not in entries), None)
+        if bad is not None:
+            raise ParameterError("todo", bad, "cells with entries")
         ents = _Entries(ncells, entries) if self._graph is not None else None
         return self._nearest_entry(here, cells_here, todo, entries, within, ents, _mask(ncells, todo))
 

@@ -524,3 +524,33 @@ def test_the_c_rectangle_is_used_and_refuses_what_is_no_rectangle(monkeypatch: p
             _native.rectangle(*args)
     with pytest.raises(TypeError):
         _native.rectangle(ring, 0.8, 0.5, [(("a", 0.0), (2.0, 0.0))], 0)
+
+
+def test_the_c_rectangle_reads_doors_safely_and_on_the_same_floats(monkeypatch: pytest.MonkeyPatch) -> None:
+    import gc
+
+    from planners import _native
+    from planners.coverage import _rectangle_coverage_py
+
+    ring = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0)]
+    doors: list[object] = []
+
+    class Emptying:
+        def __float__(self) -> float:
+            doors.clear()
+            gc.collect()
+            return 0.5
+
+    doors.extend([((Emptying(), 0.0), (1.0, 0.0))] + [((0.0, 0.0), (1.0, 0.0))] * 50)
+    assert len(_native.rectangle(ring, 0.5, 1.0, doors, 0)[3]) == 51  # read from a copy: no crash
+    # float32 doors (or a numpy array of them): both sides work on the same float64 midpoint
+    f32 = np.array([[(0.1, 0.0), (1.3, 0.0)]], dtype=np.float32)
+    native = rectangle_coverage(ring, 0.37, 0.5, f32, 2)
+    monkeypatch.setattr(_native, "ENABLED", False)
+    assert _same_coverage(native, rectangle_coverage(ring, 0.37, 0.5, f32, 2))
+    monkeypatch.undo()
+    assert _same_coverage(native, _rectangle_coverage_py(ring, 0.37, 0.5, [((float(np.float32(0.1)), 0.0), (float(np.float32(1.3)), 0.0))], 2))
+    with pytest.raises(ValueError, match="sweep lines in one rectangle"):
+        _native.rectangle(ring, 1e-300, 0.5, [], 0)
+    with pytest.raises(ParameterError, match="ring"):
+        rectangle_coverage([*ring, ring[0]], 0.5, 0.5, [], 0)

@@ -551,3 +551,68 @@ def test_the_c_graph_refuses_what_is_not_a_road_map() -> None:
     # after all those errors the scratch is clean: the same answers as before
     assert g.route(0.0, 0.0, [0], 1.0, 0.0, [1], [0.0]) == (1.0, [1])  # straight to point 1, in the start cell
     assert g.tree(0.0, 0.0, [0]) == ([0.0, 1.0], [-1, -1])
+
+
+def test_the_c_graph_survives_python_code_that_runs_while_it_reads() -> None:
+    # An item's __index__ or __float__ runs Python code in the middle of a call: it may empty the
+    # list being read, or search the same graph again. The C side reads immutable copies and
+    # touches its scratch only once everything is read (these crashed or answered wrongly once).
+    import gc
+    from array import array
+
+    from planners._roadmap import Graph
+
+    line = Graph([0.0, 1.0, 2.0], [0.0, 0.0, 0.0], [0, 1, 2], [(0, 1), (1, 2), (2,)], [[0, 1], [0, 1, 2], [1, 2]])
+    starts: list[object] = []
+
+    class Emptying:
+        def __index__(self) -> int:
+            starts.clear()
+            gc.collect()
+            return 0
+
+    starts.extend([Emptying()] + [0] * 1000)
+    assert line.route(0.0, 0.0, starts, 2.0, 0.0, [2], [0.0]) == (2.0, [2, 0])
+
+    class Searching:
+        def __float__(self) -> float:
+            assert line.route(0.0, 0.0, [0], 2.0, 0.0, [], []) == (math.inf, [])  # no goals of the outer call
+            return 50.0
+
+    assert line.route(0.0, 0.0, [0], 2.0, 0.0, [0, 1], [0.5, Searching()]) == (0.5, [0])
+
+    class Lying:  # says one point, holds 100,000
+        def __len__(self) -> int:
+            return 1
+
+        def __iter__(self):  # type: ignore[no-untyped-def]
+            return iter([0] * 100_000)
+
+    assert Graph([0.0], [0.0], [0], [(0,)], [Lying()]).size == (1, 1, 1)
+    half = Graph.__new__(Graph)
+    with pytest.raises(TypeError):
+        half.__init__([0.0], [0.0], [0], [(0,)], [["x"]])
+    with pytest.raises(RuntimeError, match="not built"):
+        half.route(0.0, 0.0, [0], 1.0, 1.0, [], [])
+    half.__init__([0.0], [0.0], [0], [(0,)], [[0]])  # a failed build leaves it to build again
+    assert half.tree(0.0, 0.0, [0]) == ([0.0], [-1])
+    # buffers: a byte per cell, int32 spans and float64 points; a list box
+    span, xy = array("i", [0, 1, 0, 0, 0, 0]), array("d", [2.0, 0.0])
+    todo = bytearray([1, 0, 0])
+    assert line.entry(0.0, 0.0, [1], math.inf, None, [0.0, 0.0, 3.0, 3.0], todo, span, xy)[0] == 2.0
+    for bad, message in [((array("q", [1, 1, 1]), todo, span, xy), "within: a buffer of 1-byte items"),
+                         ((None, array("d", [1.0] * 3), span, xy), "todo: a buffer of 1-byte items"),
+                         ((None, todo, array("q", [0, 1, 0, 0, 0, 0]), xy), "entry_span: a buffer of 4-byte items"),
+                         ((None, todo, span, array("f", [2.0, 0.0])), "entry_xy: a buffer of 8-byte items")]:
+        with pytest.raises(ValueError, match=message):
+            line.entry(0.0, 0.0, [1], math.inf, bad[0], None, bad[1], bad[2], bad[3])
+
+
+def test_nearest_entry_and_greedy_order_refuse_cells_without_entries_or_ids(two_rooms: GridMap) -> None:
+    rm = roadmap(two_rooms)
+    with pytest.raises(ParameterError, match="todo") as e:
+        rm.nearest_entry((2.0, 2.0), [0], {0, 1}, {0: [(2.0, 2.0)]})
+    assert e.value.value == 1
+    with pytest.raises(ParameterError, match="entries") as e:
+        rm.greedy_order((2.0, 2.0), {0.0: [(2.0, 2.0)]}, {0.0: [(2.0, 2.0)]})  # type: ignore[dict-item]
+    assert e.value.value == 0.0
