@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from typing import Iterator, Mapping, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from planners.cells import Decomposition, Edge
 from planners.coverage import nearest_on_points
@@ -196,6 +197,17 @@ def _shorter(rm: RoadMap, old: Sequence[Leg], new: Sequence[Leg]) -> bool:
     return sum(got[len(old):]) < sum(got[: len(old)]) - 1e-6
 
 
+def _best(gain: npt.NDArray[np.float64], k: int = 3) -> list[int]:
+    """The flat indices of the ``k`` largest gains over 1e-6, largest first, equal ones in order:
+    what a stable argsort of ``-gain`` starts with, without sorting all of them."""
+    flat = gain.ravel()
+    good = np.flatnonzero(flat > 1e-6)
+    if len(good) > k:
+        kth = np.partition(flat[good], len(good) - k)[len(good) - k]
+        good = good[flat[good] >= kth]
+    return good[np.argsort(-flat[good], kind="stable")][:k].tolist()  # type: ignore[no-any-return]
+
+
 def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[Sequence[XY]]],
              reverse: Mapping[int, Sequence[int | None]], long_m: float, back: XY | None = None, *, moves: int = 64,
              window: int = 40) -> Order:
@@ -243,9 +255,7 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
             if back is None:
                 out_old, out_new = np.append(out_old, 0.0), np.append(out_new, 0.0)
             gain = np.where(np.cumprod(can[i:]).astype(bool), leg[i] + out_old - into - out_new, -np.inf)
-            for t in np.argsort(-gain, kind="stable")[:3].tolist():
-                if gain[t] <= 1e-6:
-                    break
+            for t in _best(gain):
                 jj = i + 1 + t
                 old = [(prev[i], entries[i])] + ([(ext[jj - 1], entries[jj])] if jj < len(entries) else [])
                 new = [(prev[i], ext[jj - 1])] + ([(entries[i], entries[jj])] if jj < len(entries) else [])
@@ -269,10 +279,8 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
                             + np.hypot(*(ext[ee - 1][None, :, :] - entries[ss][:, None, :]).transpose(2, 0, 1))
                             + np.where(nxt, np.hypot(*(ext[i - 1] - entries[e_in]).T), 0.0)[None, :])
                 gain2 = old_legs - new_legs
-                for flat in np.argsort(-gain2, axis=None, kind="stable")[:3].tolist():
+                for flat in _best(gain2):
                     a_s, b_e = divmod(flat, gain2.shape[1])
-                    if gain2[a_s, b_e] <= 1e-6:
-                        break
                     s0, e0 = lo + a_s, i + 1 + b_e
                     old = [(prev[s0], entries[s0]), (ext[i - 1], entries[i])] + ([(ext[e0 - 1], entries[e0])] if e0 < len(entries) else [])
                     new = [(prev[s0], entries[i]), (ext[e0 - 1], entries[s0])] + ([(ext[i - 1], entries[e0])] if e0 < len(entries) else [])

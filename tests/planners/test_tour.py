@@ -6,6 +6,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners.maps import GridMap, grid_from_image
 from planners.pipeline import Plan, plan
@@ -239,3 +241,18 @@ def test_a_stretch_may_hold_a_cell_with_a_stretch_of_its_own() -> None:
         driven = [q for piece in run for q in piece]
         assert set(driven) >= set(paths[c][0]) or any(set(driven) >= set(path) for path in paths[c])
     check_consistent(p)
+
+
+@settings(max_examples=200)
+@given(st.lists(st.sampled_from([-np.inf, -1.0, 0.0, 1e-7, 2e-6, 0.5, 0.5, 1.0, 3.0, 3.0]), min_size=0, max_size=40), st.integers(1, 5),
+       st.booleans())
+def test_property_the_best_gains_are_the_start_of_a_stable_sort(gains: list[float], k: int, square: bool) -> None:
+    # untangle tries the moves of the three largest gains over 1e-6, equal ones in order: what a
+    # stable argsort of all the gains starts with (many ties here), without sorting them all.
+    from planners.tour import _best
+
+    g = np.asarray(gains, dtype=np.float64)
+    if square and len(g) >= 4:
+        g = g[: (len(g) // 2) * 2].reshape(2, -1)
+    want = [int(t) for t in np.argsort(-g, axis=None, kind="stable")[:k] if g.ravel()[t] > 1e-6]
+    assert _best(g, k) == want
