@@ -326,14 +326,16 @@ class RoadMap:
         tree = self.decomposition._tree  # type: ignore[attr-defined]
         hit_pt, hit_cell = tree.query(shapely.points(np.asarray(pts)), predicate="dwithin", distance=1e-6)
         cells: list[list[int]] = [[] for _ in pts]
-        for i, c in sorted(zip(hit_pt.tolist(), hit_cell.tolist())):
+        by = np.lexsort((hit_cell, hit_pt))  # by point, then cell
+        for i, c in zip(hit_pt[by].tolist(), hit_cell[by].tolist()):
             cells[i].append(c)
         return [self._route(pts[2 * i], pts[2 * i + 1], cells[2 * i], cells[2 * i + 1]) for i in range(len(legs))]
 
     def _direct(self, a: XY, b: XY, start_cells: list[int], goal_cells: list[int]) -> Route | None:
         """The straight route, where it is seen to be the shortest without a search; else None."""
-        if set(start_cells) & set(goal_cells):
-            c = min(set(start_cells) & set(goal_cells))
+        common = [c for c in start_cells if c in goal_cells]  # a cell or two each
+        if common:
+            c = min(common)
             return Route((a, b) if a != b else (a,), math.hypot(b[0] - a[0], b[1] - a[1]), (c,))
         # Neighbouring cells, the straight line crossing their shared border: that line, which
         # lies in the two convex cells, is the shortest route (most legs of a tour are such).
