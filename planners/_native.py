@@ -1,10 +1,11 @@
 """The planners' C parts, when built, and whether to use them.
 
-``_roadmap.c`` is the road map's search, ``_coverage.c`` a rectangle's coverage. setup.py builds
-them on install (optional: without a C compiler the install still works). The Python versions
-(:meth:`planners.roadmap.RoadMap._search`, :func:`planners.coverage.rectangle_coverage`) are their
-references: both give the same plans, bit for bit. Set ``CUPPE_PURE_PYTHON=1`` to use Python
-only (the whole plan of a full-size building is then about 1.4 x slower).
+``_roadmap.c`` is the road map's search, ``_coverage.c`` a rectangle's coverage, ``_cells.c`` the
+cuts of the cell decomposition. setup.py builds them on install (optional: without a C compiler
+the install still works). The Python versions (:meth:`planners.roadmap.RoadMap._search`,
+:func:`planners.coverage.rectangle_coverage`, :func:`planners.cells._cut_py`) are their
+references: both give the same plans, bit for bit. Set ``CUPPE_PURE_PYTHON=1`` to use Python only
+(the whole plan of a full-size building is then about 1.4 x slower).
 """
 
 from __future__ import annotations
@@ -14,13 +15,15 @@ from typing import Any
 
 Graph: Any
 rectangle: Any
+cuts: Any
 try:
+    from planners._cells import cuts
     from planners._coverage import rectangle
     from planners._roadmap import Graph
 except ImportError:  # pragma: no cover - no C compiler where it was installed
-    Graph = rectangle = None
+    Graph = rectangle = cuts = None
 
-BUILT = Graph is not None and rectangle is not None
+BUILT = Graph is not None and rectangle is not None and cuts is not None
 """Whether the C parts are importable."""
 ENABLED = BUILT and not os.environ.get("CUPPE_PURE_PYTHON")
-"""Whether the planners use them (new road maps, each rectangle's coverage)."""
+"""Whether the planners use them (new road maps, each rectangle's coverage, the cuts)."""

@@ -34,6 +34,8 @@ from shapely import STRtree
 from shapely.geometry import LineString, MultiLineString, Point, Polygon
 from shapely.geometry.polygon import orient
 
+from planners import _native
+
 __all__ = ["EdgeKind", "Edge", "Cell", "Decomposition", "decompose", "is_convex"]
 
 XY = tuple[float, float]
@@ -241,6 +243,16 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     cd = np.concatenate([d1, d2])
     minx, miny, maxx, maxy = polygon.bounds
     reach = 2.0 * math.hypot(maxx - minx, maxy - miny) + 1.0
+    if _native.ENABLED:  # the same cuts, in C (planners/_cells.c); from here on below in Python
+        ends = np.frombuffer(_native.cuts(v, u, w, cd, np.ascontiguousarray(seg_p), np.ascontiguousarray(seg_q), reach), np.float64)
+        return (list(shapely.linestrings(ends.reshape(-1, 2, 2))) if len(ends) else []), nv
+    return _cut_py(v, u, w, co, cd, seg_p, seg_q, reach), nv
+
+
+def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArray[np.float64], co: npt.NDArray[np.float64],
+            cd: npt.NDArray[np.float64], seg_p: npt.NDArray[np.float64], seg_q: npt.NDArray[np.float64], reach: float) -> list[LineString]:
+    """:func:`_cut` from its candidates on, in numpy and Python: the reference of the C version."""
+    nv = len(v)
     tb = _first_hits(co, cd, seg_p, seg_q, reach)
     tb[~np.isfinite(tb)] = 0.0  # cannot happen inside a closed outline; such a candidate is never cut
     ends = co + cd * tb[:, None]
@@ -296,8 +308,7 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
             incident[j].append((vx - ex, vy - ey))
         # Overshoot by a hair so that noding always finds the crossing.
         ends_out.append((vx, vy, vx + dx * (best_t + 1e-6), vy + dy * (best_t + 1e-6)))
-    lines = list(shapely.linestrings(np.asarray(ends_out, dtype=np.float64).reshape(-1, 2, 2))) if ends_out else []
-    return lines, nv
+    return list(shapely.linestrings(np.asarray(ends_out, dtype=np.float64).reshape(-1, 2, 2))) if ends_out else []
 
 
 # --------------------------------------------------------------------------- faces and merging

@@ -216,3 +216,70 @@ def test_property_straight_run_vertices_are_dropped_as_geos_drops_them(x0: float
     got, want = _drop_collinear(polys), shapely.simplify(polys, 0.0)
     for g, e in zip(got, want):
         np.testing.assert_array_equal(shapely.get_coordinates(g), shapely.get_coordinates(e))
+
+
+def _both_cuts(poly: Polygon) -> tuple[list[LineString], list[LineString]]:
+    from shapely.geometry.polygon import orient
+
+    from planners import _native
+    from planners.cells import _cut
+
+    poly = orient(poly, sign=1.0)
+    was = _native.ENABLED
+    try:
+        _native.ENABLED = True
+        fast = _cut(poly)
+        _native.ENABLED = False
+        slow = _cut(poly)
+    finally:
+        _native.ENABLED = was
+    assert fast[1] == slow[1]
+    return fast[0], slow[0]
+
+
+def _same_lines(a: list[LineString], b: list[LineString]) -> None:
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(shapely.get_coordinates(x), shapely.get_coordinates(y))
+
+
+@settings(max_examples=60)
+@given(rectilinear_maps())
+def test_property_the_c_cuts_are_the_python_ones(case: tuple) -> None:  # type: ignore[type-arg]
+    # The cuts in C (planners/_cells.c) against the Python pass: the same lines, in the same order,
+    # bit for bit, on random buildings of rooms, pillars and one-pixel walls.
+    _same_lines(*_both_cuts(random_cspace(case).polygon))
+
+
+@settings(max_examples=150)
+@given(st.lists(st.tuples(st.floats(0, 2 * np.pi), st.floats(2.0, 10.0)), min_size=5, max_size=24, unique_by=lambda t: round(t[0], 3)),
+       st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(0.1, 0.6)), max_size=3),
+       st.sampled_from([0.0, 0.5, 1.0]))
+def test_property_the_c_cuts_are_the_python_ones_on_slanted_outlines(spokes: list[tuple[float, float]], holes: list[tuple[float, float, float]],
+                                                                     snap: float) -> None:
+    # Star-shaped outlines with slanted edges and square holes; snapped to a coarse grid, many
+    # vertices line up, so rays run through vertices and along edges, and cuts end on other cuts'
+    # ends: the ties of the pass.
+    from hypothesis import assume
+
+    pts = [(r * np.cos(a), r * np.sin(a)) for a, r in sorted(spokes)]
+    if snap:
+        pts = [(round(x / snap) * snap, round(y / snap) * snap) for x, y in pts]
+    shell = Polygon(pts)
+    rings = [[(x - s, y - s), (x + s, y - s), (x + s, y + s), (x - s, y + s)] for x, y, s in holes]
+    poly = Polygon(pts, rings)
+    assume(shell.is_valid and poly.is_valid and poly.area > 1.0)
+    _same_lines(*_both_cuts(poly))
+
+
+def test_the_c_cuts_refuse_what_is_no_float64_points() -> None:
+    from planners import _native
+
+    pts = np.zeros((2, 2))
+    with pytest.raises(ValueError, match="v: float64 points"):
+        _native.cuts(np.zeros((2, 2), np.float32), pts, pts, np.zeros((4, 2)), pts, pts, 10.0)
+    with pytest.raises(ValueError, match="one point per vertex"):
+        _native.cuts(pts, pts[:1], pts, np.zeros((4, 2)), pts, pts, 10.0)
+    with pytest.raises(ValueError, match="not finite"):
+        _native.cuts(np.array([[np.nan, 0.0]]), pts[:1], pts[:1], np.zeros((2, 2)), pts, pts, 10.0)
+    assert _native.cuts(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), pts, pts, 10.0) == b""
