@@ -43,15 +43,14 @@ typedef struct {
     int32_t query;
 } Grid;
 
-static inline Py_ssize_t cell_x(const Grid *g, double x) {
-    double f = floor((x - g->x0) / g->size);
-    return f < 0 ? 0 : f >= (double)g->nx ? g->nx - 1 : (Py_ssize_t)f;
+static inline Py_ssize_t cell_of(double v, double v0, double size, Py_ssize_t n) {
+    if (n == 1) return 0;
+    double f = floor((v - v0) / size);
+    return !(f >= 0) ? 0 : f >= (double)n ? n - 1 : (Py_ssize_t)f; /* nan: 0 */
 }
 
-static inline Py_ssize_t cell_y(const Grid *g, double y) {
-    double f = floor((y - g->y0) / g->size);
-    return f < 0 ? 0 : f >= (double)g->ny ? g->ny - 1 : (Py_ssize_t)f;
-}
+static inline Py_ssize_t cell_x(const Grid *g, double x) { return cell_of(x, g->x0, g->size, g->nx); }
+static inline Py_ssize_t cell_y(const Grid *g, double y) { return cell_of(y, g->y0, g->size, g->ny); }
 
 static void grid_free(Grid *g) {
     free(g->start);
@@ -109,6 +108,24 @@ static int key_cmp(const void *a, const void *b) {
     return p->i < q->i ? -1 : p->i > q->i;
 }
 
+/* A vertex's key, as np.round(v * 1e7).astype(np.int64) makes it: out of range (or nan), numpy's
+ * cast gives INT64_MIN. */
+static inline int64_t key_of_vertex(double v) { return fabs(v) < 0x1p63 ? llrint(v) : INT64_MIN; }
+
+/* A cut end's key, as cells._key makes it (Python's exact int): out of range it matches no
+ * vertex's key, but for -2**63 itself, which is INT64_MIN. Returns 0 for no match. */
+static inline int key_of_end(double v, int64_t *out) {
+    if (fabs(v) < 0x1p63) {
+        *out = llrint(v);
+        return 1;
+    }
+    if (v == -0x1p63) {
+        *out = INT64_MIN;
+        return 1;
+    }
+    return 0;
+}
+
 /* The vertex with this key (the last of equal ones, as a dict built in order keeps), or -1. */
 static int32_t key_find(const Key *keys, Py_ssize_t n, int64_t x, int64_t y) {
     Py_ssize_t lo = 0, hi = n; /* first key > (x, y) */
@@ -127,14 +144,91 @@ static inline double ccw_angle(double ax, double ay, double bx, double by) {
     return ang >= 0 ? ang : ang + 2 * M_PI;
 }
 
+/* How far candidate k (from o along d, its cut t so far) may go past candidate b, an earlier cut
+ * (chosen[b]: its length, -inf: not made) that crosses it: the pass's step for one crossing. */
+static inline double past(double t, const double *o, const double *d, const double *p, const double *pe, double tb_b, double chosen_b) {
+    if (chosen_b == -INFINITY) return t; /* not made: -inf >= anything is false */
+    double ex = pe[0] - p[0], ey = pe[1] - p[1];
+    double wx = p[0] - o[0], wy = p[1] - o[1];
+    double denom = cross(d[0], d[1], ex, ey);
+    if (fabs(denom) <= 1e-12) return t;
+    double ta = cross(wx, wy, ex, ey) / denom, sb = cross(wx, wy, d[0], d[1]) / denom;
+    if (!(ta > 1e-7 && sb >= -1e-9 && sb <= 1 + 1e-9)) return t;
+    double tba = sb * tb_b;
+    return chosen_b >= tba - 1e-9 && ta < t ? ta : t;
+}
+
+/* The pairs of boxes that meet, as lists per box (CSR: pair[pstart[k] .. pstart[k + 1]]): a sweep
+ * over the boxes sorted by their left side, each against those that start before it ends. For
+ * boxes a grid would visit over and over (long diagonal ones that share many cells). */
+static const Box *sweep_boxes;
+
+static int by_left(const void *a, const void *b) {
+    int32_t i = *(const int32_t *)a, j = *(const int32_t *)b;
+    double x = sweep_boxes[i].x0, y = sweep_boxes[j].x0;
+    return x < y ? -1 : x > y ? 1 : (i > j) - (i < j);
+}
+
+static int sweep_pairs(const Box *box, Py_ssize_t n, Py_ssize_t **pstart_out, int32_t **pair_out) {
+    int32_t *idx = (int32_t *)malloc((size_t)(n ? n : 1) * sizeof(int32_t));
+    Py_ssize_t *pstart = (Py_ssize_t *)calloc((size_t)n + 1, sizeof(Py_ssize_t));
+    Py_ssize_t *fill = NULL;
+    int32_t *pair = NULL;
+    if (!idx || !pstart) goto fail;
+    for (Py_ssize_t k = 0; k < n; k++) idx[k] = (int32_t)k;
+    sweep_boxes = box;
+    qsort(idx, (size_t)n, sizeof(int32_t), by_left);
+    for (int pass = 0; pass < 2; pass++) {
+        for (Py_ssize_t a = 0; a < n; a++) {
+            const Box *p = &box[idx[a]];
+            for (Py_ssize_t b = a + 1; b < n && box[idx[b]].x0 <= p->x1; b++) {
+                const Box *q = &box[idx[b]];
+                if (q->y0 > p->y1 || q->y1 < p->y0) continue;
+                if (pass == 0) {
+                    pstart[idx[a] + 1]++;
+                    pstart[idx[b] + 1]++;
+                } else {
+                    pair[fill[idx[a]]++] = idx[b];
+                    pair[fill[idx[b]]++] = idx[a];
+                }
+            }
+        }
+        if (pass == 0) {
+            for (Py_ssize_t k = 0; k < n; k++) pstart[k + 1] += pstart[k];
+            pair = (int32_t *)malloc((size_t)(pstart[n] ? pstart[n] : 1) * sizeof(int32_t));
+            fill = (Py_ssize_t *)malloc((size_t)(n ? n : 1) * sizeof(Py_ssize_t));
+            if (!pair || !fill) goto fail;
+            memcpy(fill, pstart, (size_t)n * sizeof(Py_ssize_t));
+        }
+    }
+    free(idx);
+    free(fill);
+    *pstart_out = pstart;
+    *pair_out = pair;
+    return 0;
+fail:
+    free(idx);
+    free(pstart);
+    free(fill);
+    free(pair);
+    return -1;
+}
+
 /* ------------------------------------------------------------------ the function */
+
+/* Whether a buffer format is a native float64 ("d", "@d", "=d", or "<d" / ">d" as this machine is). */
+static int native_double(const char *f) {
+    const uint16_t one = 1;
+    int little = *(const uint8_t *)&one == 1;
+    if (f[0] == '@' || f[0] == '=' || f[0] == (little ? '<' : '>') || (!little && f[0] == '!')) f++;
+    return strcmp(f, "d") == 0;
+}
 
 static int get_points(PyObject *obj, Py_buffer *b, Py_ssize_t *n, const char *what) {
     b->obj = NULL;
     if (PyObject_GetBuffer(obj, b, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return -1;
     const char *f = b->format ? b->format : "B";
-    size_t fl = strlen(f);
-    if (b->itemsize != 8 || fl == 0 || f[fl - 1] != 'd' || b->len % 16 != 0 || ((uintptr_t)b->buf % 8) != 0) {
+    if (b->itemsize != 8 || !native_double(f) || b->ndim != 2 || b->shape[1] != 2 || ((uintptr_t)b->buf % 8) != 0) {
         PyErr_Format(PyExc_ValueError, "%s: float64 points (n x 2), C-contiguous", what);
         PyBuffer_Release(b);
         b->obj = NULL;
@@ -145,17 +239,19 @@ static int get_points(PyObject *obj, Py_buffer *b, Py_ssize_t *n, const char *wh
 }
 
 PyDoc_STRVAR(cuts_doc,
-"cuts(v, u, w, cd, seg_p, seg_q, reach) -> bytes\n\n"
+"cuts(v, u, w, cd, seg_p, seg_q, reach, sweep_above=2e7) -> bytes\n\n"
 "cells._cut's cuts from its candidates: v, u, w the reflex vertices and the vertices before and\n"
 "after them, cd the candidates' unit directions (the incoming edges' for 0 .. nv - 1, then the\n"
 "outgoing ones'), seg_p and seg_q the outline's segments, all float64 arrays of points. The\n"
-"cuts, each as four float64 (from x, y, to x, y; overshooting by 1e-6 m), in the order made.");
+"cuts, each as four float64 (from x, y, to x, y; overshooting by 1e-6 m), in the order made.\n"
+"sweep_above: the candidates' crossings are found by a sweep instead of a grid when the grid would\n"
+"visit more boxes than that (the same crossings; for tests).");
 
 static PyObject *cuts(PyObject *self, PyObject *args) {
     (void)self;
     PyObject *ov, *ou, *ow, *ocd, *op, *oq;
-    double reach;
-    if (!PyArg_ParseTuple(args, "OOOOOOd", &ov, &ou, &ow, &ocd, &op, &oq, &reach)) return NULL;
+    double reach, sweep_above = 2e7;
+    if (!PyArg_ParseTuple(args, "OOOOOOd|d", &ov, &ou, &ow, &ocd, &op, &oq, &reach, &sweep_above)) return NULL;
     Py_buffer bv = {0}, bu = {0}, bw = {0}, bcd = {0}, bp = {0}, bq = {0};
     Py_ssize_t nv = 0, nu = 0, nw = 0, ncd = 0, ns = 0, nq = 0;
     PyObject *result = NULL;
@@ -164,6 +260,8 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
     int32_t *order = NULL, *inc_head = NULL, *inc_next = NULL;
     Key *keys = NULL;
     Grid gs = {0}, gc = {0};
+    Py_ssize_t *pstart = NULL;
+    int32_t *pair = NULL;
     Py_ssize_t nout = 0, ninc = 0;
     if (get_points(ov, &bv, &nv, "v") < 0 || get_points(ou, &bu, &nu, "u") < 0 || get_points(ow, &bw, &nw, "w") < 0 ||
         get_points(ocd, &bcd, &ncd, "cd") < 0 || get_points(op, &bp, &ns, "seg_p") < 0 || get_points(oq, &bq, &nq, "seg_q") < 0)
@@ -172,7 +270,11 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "v, u, w: one point per vertex; cd: two per vertex; seg_p, seg_q: one per segment");
         goto done;
     }
-    if (nv >= INT32_MAX / 4 || ns >= INT32_MAX) {
+    if (!isfinite(reach) || !(reach > 0)) {
+        PyErr_SetString(PyExc_ValueError, "reach: a positive number of metres");
+        goto done;
+    }
+    if (nv >= INT32_MAX / 8 || ns >= INT32_MAX) {
         PyErr_SetString(PyExc_ValueError, "too many vertices");
         goto done;
     }
@@ -262,8 +364,20 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
         ends[2 * k + 1] = o[1] + d[1] * tb[k];
         cbox[k] = box_of(o[0], o[1], ends[2 * k], ends[2 * k + 1]);
     }
-    /* (2) the candidates in a grid of their own, for their crossings */
+    /* (2) the candidates in a grid of their own, for their crossings; each query visits every box
+     * in the cells of its own box, sum(count**2) visits in all: past a bound, a sweep instead */
     if (grid_build(&gc, cbox, nc, &area, size) < 0) goto nomem;
+    {
+        double visits = 0;
+        for (Py_ssize_t c = 0; c < gc.nx * gc.ny; c++) {
+            double m = (double)(gc.start[c + 1] - gc.start[c]);
+            visits += m * m;
+        }
+        if (visits > sweep_above) {
+            grid_free(&gc);
+            if (sweep_pairs(cbox, nc, &pstart, &pair) < 0) goto nomem;
+        }
+    }
     /* (3) the sequential pass: vertices by their shorter candidate, then by index */
     order = (int32_t *)malloc((size_t)nv * sizeof(int32_t));
     keys = (Key *)malloc((size_t)nv * sizeof(Key));
@@ -302,8 +416,8 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
         free(tmp);
     }
     for (Py_ssize_t i = 0; i < nv; i++) {
-        keys[i].x = llrint(v[2 * i] * 1e7);
-        keys[i].y = llrint(v[2 * i + 1] * 1e7);
+        keys[i].x = key_of_vertex(v[2 * i] * 1e7);
+        keys[i].y = key_of_vertex(v[2 * i + 1] * 1e7);
         keys[i].i = (int32_t)i;
         inc_head[i] = -1;
     }
@@ -330,26 +444,25 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
             double t = tb[k];
             const double *o = CO(k), *d = cd + 2 * k;
             /* the earlier cuts this candidate crosses (candidates whose envelopes meet its own) */
-            gc.query++;
             const Box *q = &cbox[k];
-            Py_ssize_t i0 = cell_x(&gc, q->x0), i1 = cell_x(&gc, q->x1), j0 = cell_y(&gc, q->y0), j1 = cell_y(&gc, q->y1);
-            for (Py_ssize_t jj = j0; jj <= j1; jj++) {
-                for (Py_ssize_t ii = i0; ii <= i1; ii++) {
-                    Py_ssize_t c = jj * gc.nx + ii;
-                    for (Py_ssize_t m = gc.start[c]; m < gc.start[c + 1]; m++) {
-                        int32_t b = gc.item[m];
-                        if (gc.stamp[b] == gc.query) continue;
-                        gc.stamp[b] = gc.query;
-                        if (b % nv == k % nv || chosen[b] == -INFINITY || !meets(q, &cbox[b])) continue;
-                        const double *p = CO(b), *pe = ends + 2 * b;
-                        double ex = pe[0] - p[0], ey = pe[1] - p[1];
-                        double wx = p[0] - o[0], wy = p[1] - o[1];
-                        double denom = cross(d[0], d[1], ex, ey);
-                        if (fabs(denom) <= 1e-12) continue;
-                        double ta = cross(wx, wy, ex, ey) / denom, sb = cross(wx, wy, d[0], d[1]) / denom;
-                        if (!(ta > 1e-7 && sb >= -1e-9 && sb <= 1 + 1e-9)) continue;
-                        double tba = sb * tb[b];
-                        if (chosen[b] >= tba - 1e-9 && ta < t) t = ta;
+            if (pair) {
+                for (Py_ssize_t m = pstart[k]; m < pstart[k + 1]; m++) {
+                    int32_t b = pair[m];
+                    if (b % nv != k % nv) t = past(t, o, d, CO(b), ends + 2 * b, tb[b], chosen[b]);
+                }
+            } else {
+                gc.query++;
+                Py_ssize_t i0 = cell_x(&gc, q->x0), i1 = cell_x(&gc, q->x1), j0 = cell_y(&gc, q->y0), j1 = cell_y(&gc, q->y1);
+                for (Py_ssize_t jj = j0; jj <= j1; jj++) {
+                    for (Py_ssize_t ii = i0; ii <= i1; ii++) {
+                        Py_ssize_t c = jj * gc.nx + ii;
+                        for (Py_ssize_t m = gc.start[c]; m < gc.start[c + 1]; m++) {
+                            int32_t b = gc.item[m];
+                            if (gc.stamp[b] == gc.query) continue;
+                            gc.stamp[b] = gc.query;
+                            if (b % nv == k % nv || !meets(q, &cbox[b])) continue;
+                            t = past(t, o, d, CO(b), ends + 2 * b, tb[b], chosen[b]);
+                        }
                     }
                 }
             }
@@ -362,7 +475,8 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
         chosen[best_k] = best_t;
         double dx = cd[2 * best_k], dy = cd[2 * best_k + 1];
         double ex = vx + dx * best_t, ey = vy + dy * best_t;
-        int32_t j = key_find(keys, nv, llrint(ex * 1e7), llrint(ey * 1e7));
+        int64_t kx, ky;
+        int32_t j = key_of_end(ex * 1e7, &kx) && key_of_end(ey * 1e7, &ky) ? key_find(keys, nv, kx, ky) : -1;
         if (j >= 0) {
             inc[2 * ninc] = vx - ex;
             inc[2 * ninc + 1] = vy - ey;
@@ -384,6 +498,8 @@ done:
 #undef CO
     grid_free(&gs);
     grid_free(&gc);
+    free(pstart);
+    free(pair);
     free(sbox);
     free(cbox);
     free(tb);

@@ -244,9 +244,15 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     minx, miny, maxx, maxy = polygon.bounds
     reach = 2.0 * math.hypot(maxx - minx, maxy - miny) + 1.0
     if _native.ENABLED:  # the same cuts, in C (planners/_cells.c); from here on below in Python
-        ends = np.frombuffer(_native.cuts(v, u, w, cd, np.ascontiguousarray(seg_p), np.ascontiguousarray(seg_q), reach), np.float64)
+        ends = np.frombuffer(_native.cuts(v, u, w, cd, np.ascontiguousarray(seg_p), np.ascontiguousarray(seg_q), reach, _SWEEP_ABOVE),
+                             np.float64)
         return (list(shapely.linestrings(ends.reshape(-1, 2, 2))) if len(ends) else []), nv
     return _cut_py(v, u, w, co, cd, seg_p, seg_q, reach), nv
+
+
+_SWEEP_ABOVE = 2e7
+"""The C cuts find the candidates' crossings by a sweep instead of a grid when the grid would visit
+more boxes than this (long diagonal candidates sharing many cells): the same crossings."""
 
 
 def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArray[np.float64], co: npt.NDArray[np.float64],

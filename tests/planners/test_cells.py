@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import warnings
+
 import numpy as np
 import pytest
 import shapely
@@ -218,21 +221,23 @@ def test_property_straight_run_vertices_are_dropped_as_geos_drops_them(x0: float
         np.testing.assert_array_equal(shapely.get_coordinates(g), shapely.get_coordinates(e))
 
 
-def _both_cuts(poly: Polygon) -> tuple[list[LineString], list[LineString]]:
+def _both_cuts(poly: Polygon, sweep: bool = False) -> tuple[list[LineString], list[LineString]]:
+    """The cuts of ``poly`` in C and in Python; ``sweep``: the C crossings by the sweep, not the grid."""
     from shapely.geometry.polygon import orient
 
+    import planners.cells as cells
     from planners import _native
-    from planners.cells import _cut
 
     poly = orient(poly, sign=1.0)
-    was = _native.ENABLED
+    was, above = _native.ENABLED, cells._SWEEP_ABOVE
     try:
         _native.ENABLED = True
-        fast = _cut(poly)
+        cells._SWEEP_ABOVE = 0.0 if sweep else above
+        fast = cells._cut(poly)
         _native.ENABLED = False
-        slow = _cut(poly)
+        slow = cells._cut(poly)
     finally:
-        _native.ENABLED = was
+        _native.ENABLED, cells._SWEEP_ABOVE = was, above
     assert fast[1] == slow[1]
     return fast[0], slow[0]
 
@@ -247,8 +252,11 @@ def _same_lines(a: list[LineString], b: list[LineString]) -> None:
 @given(rectilinear_maps())
 def test_property_the_c_cuts_are_the_python_ones(case: tuple) -> None:  # type: ignore[type-arg]
     # The cuts in C (planners/_cells.c) against the Python pass: the same lines, in the same order,
-    # bit for bit, on random buildings of rooms, pillars and one-pixel walls.
-    _same_lines(*_both_cuts(random_cspace(case).polygon))
+    # bit for bit, on random buildings of rooms, pillars and one-pixel walls; the crossings found
+    # by the grid and by the sweep.
+    poly = random_cspace(case).polygon
+    _same_lines(*_both_cuts(poly))
+    _same_lines(*_both_cuts(poly, sweep=True))
 
 
 @settings(max_examples=150)
@@ -270,6 +278,7 @@ def test_property_the_c_cuts_are_the_python_ones_on_slanted_outlines(spokes: lis
     poly = Polygon(pts, rings)
     assume(shell.is_valid and poly.is_valid and poly.area > 1.0)
     _same_lines(*_both_cuts(poly))
+    _same_lines(*_both_cuts(poly, sweep=True))
 
 
 def test_the_c_cuts_refuse_what_is_no_float64_points() -> None:
@@ -283,3 +292,24 @@ def test_the_c_cuts_refuse_what_is_no_float64_points() -> None:
     with pytest.raises(ValueError, match="not finite"):
         _native.cuts(np.array([[np.nan, 0.0]]), pts[:1], pts[:1], np.zeros((2, 2)), pts, pts, 10.0)
     assert _native.cuts(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), pts, pts, 10.0) == b""
+    one, cd = np.zeros((1, 2)), np.array([[1.0, 0.0], [0.0, 1.0]])
+    far = np.array([[500.0, 500.0], [501.0, 500.0], [500.0, 501.0]])
+    for reach in (math.inf, math.nan, 0.0, -1.0):  # inf once crashed it (0 * inf in a ray's box)
+        with pytest.raises(ValueError, match="reach"):
+            _native.cuts(one, one, one, cd, far, np.roll(far, 1, axis=0), reach)
+    for bad in (one.astype(">f8"), np.zeros(2), np.zeros((1, 3))):  # byte-swapped, not n x 2
+        with pytest.raises(ValueError, match="v: float64 points"):
+            _native.cuts(bad, one, one, cd, far, far, 10.0)
+
+
+def test_the_c_cuts_are_the_python_ones_far_from_the_origin() -> None:
+    # Past 9.2e11 m the vertices' 1e-7 m keys leave int64: numpy's cast makes them all INT64_MIN,
+    # which no cut end matches in Python; the C keys must not match them either.
+    from shapely import affinity, box
+    from shapely.ops import unary_union
+
+    plus = unary_union([box(-3, -1, 3, 1), box(-1, -3, 1, 3)])  # cuts end on each other's vertices
+    for off in (5e11, 9.3e11, 1e12, -1e12):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # numpy's out-of-range cast, in the Python pass
+            _same_lines(*_both_cuts(affinity.translate(plus, off, off)))
