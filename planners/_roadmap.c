@@ -317,8 +317,11 @@ static int get_buffer(PyObject *obj, Py_buffer *b, Py_ssize_t itemsize, const ch
     b->obj = NULL;
     if (PyObject_GetBuffer(obj, b, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return -1;
     const char *f = b->format ? b->format : "B";
-    size_t fl = strlen(f);
-    if (b->itemsize != itemsize || fl == 0 || !strchr(kinds, f[fl - 1]) || ((uintptr_t)b->buf % (uintptr_t)itemsize) != 0) {
+    const uint16_t one = 1;
+    int little = *(const uint8_t *)&one == 1;
+    const char *t = f[0] == '@' || f[0] == '=' || f[0] == (little ? '<' : '>') || (!little && f[0] == '!') ? f + 1 : f;
+    /* one item of a native kind: not byte-swapped, not a struct */
+    if (b->itemsize != itemsize || strlen(t) != 1 || !strchr(kinds, t[0]) || ((uintptr_t)b->buf % (uintptr_t)itemsize) != 0) {
         PyErr_Format(PyExc_ValueError, "%s: a buffer of %zd-byte items '%s' is wanted, not '%s'", what, itemsize, kinds, f);
         PyBuffer_Release(b);
         b->obj = NULL;

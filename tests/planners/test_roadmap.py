@@ -603,7 +603,8 @@ def test_the_c_graph_survives_python_code_that_runs_while_it_reads() -> None:
     for bad, message in [((array("q", [1, 1, 1]), todo, span, xy), "within: a buffer of 1-byte items"),
                          ((None, array("d", [1.0] * 3), span, xy), "todo: a buffer of 1-byte items"),
                          ((None, todo, array("q", [0, 1, 0, 0, 0, 0]), xy), "entry_span: a buffer of 4-byte items"),
-                         ((None, todo, span, array("f", [2.0, 0.0])), "entry_xy: a buffer of 8-byte items")]:
+                         ((None, todo, span, array("f", [2.0, 0.0])), "entry_xy: a buffer of 8-byte items"),
+                         ((None, todo, np.array([0, 1, 0, 0, 0, 0], ">i4"), xy), "entry_span: a buffer of 4-byte items")]:
         with pytest.raises(ValueError, match=message):
             line.entry(0.0, 0.0, [1], math.inf, bad[0], None, bad[1], bad[2], bad[3])
 
