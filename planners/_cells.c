@@ -94,6 +94,26 @@ static int grid_build(Grid *g, const Box *boxes, Py_ssize_t n, const Box *area, 
     return 0;
 }
 
+/* The boxes of the grid that meet q (GEOS's inclusive test), each once, into found (room for
+ * every box); their number. */
+static Py_ssize_t grid_find(Grid *g, const Box *q, const Box *boxes, int32_t *found) {
+    Py_ssize_t n = 0;
+    g->query++;
+    Py_ssize_t i0 = cell_x(g, q->x0), i1 = cell_x(g, q->x1), j0 = cell_y(g, q->y0), j1 = cell_y(g, q->y1);
+    for (Py_ssize_t j = j0; j <= j1; j++) {
+        for (Py_ssize_t i = i0; i <= i1; i++) {
+            Py_ssize_t c = j * g->nx + i;
+            for (Py_ssize_t m = g->start[c]; m < g->start[c + 1]; m++) {
+                int32_t k = g->item[m];
+                if (g->stamp[k] == g->query) continue;
+                g->stamp[k] = g->query;
+                if (meets(q, &boxes[k])) found[n++] = k;
+            }
+        }
+    }
+    return n;
+}
+
 /* ------------------------------------------------------------------ vertex keys */
 
 typedef struct {
@@ -261,7 +281,7 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
     Key *keys = NULL;
     Grid gs = {0}, gc = {0};
     Py_ssize_t *pstart = NULL;
-    int32_t *pair = NULL;
+    int32_t *pair = NULL, *found = NULL;
     Py_ssize_t nout = 0, ninc = 0;
     if (get_points(ov, &bv, &nv, "v") < 0 || get_points(ou, &bu, &nu, "u") < 0 || get_points(ow, &bw, &nw, "w") < 0 ||
         get_points(ocd, &bcd, &ncd, "cd") < 0 || get_points(op, &bp, &ns, "seg_p") < 0 || get_points(oq, &bq, &nq, "seg_q") < 0)
@@ -303,7 +323,8 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
     tb = (double *)malloc((size_t)nc * sizeof(double));
     ends = (double *)malloc((size_t)nc * 2 * sizeof(double));
     cbox = (Box *)malloc((size_t)nc * sizeof(Box));
-    if (!sbox || !tb || !ends || !cbox) goto nomem;
+    found = (int32_t *)malloc((size_t)(ns > nc ? ns : nc) * sizeof(int32_t));
+    if (!sbox || !tb || !ends || !cbox || !found) goto nomem;
     Box area = {INFINITY, INFINITY, -INFINITY, -INFINITY};
     for (Py_ssize_t s = 0; s < ns; s++) {
         sbox[s] = box_of(sp[2 * s], sp[2 * s + 1], sq[2 * s], sq[2 * s + 1]);
@@ -338,25 +359,16 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
         for (int st = 0; st < nstages && !(best < INFINITY); st++) {
             double r = stages[st];
             Box q = box_of(o[0], o[1], o[0] + d[0] * r, o[1] + d[1] * r);
-            gs.query++;
-            Py_ssize_t i0 = cell_x(&gs, q.x0), i1 = cell_x(&gs, q.x1), j0 = cell_y(&gs, q.y0), j1 = cell_y(&gs, q.y1);
-            for (Py_ssize_t j = j0; j <= j1; j++) {
-                for (Py_ssize_t i = i0; i <= i1; i++) {
-                    Py_ssize_t c = j * gs.nx + i;
-                    for (Py_ssize_t m = gs.start[c]; m < gs.start[c + 1]; m++) {
-                        int32_t s = gs.item[m];
-                        if (gs.stamp[s] == gs.query) continue;
-                        gs.stamp[s] = gs.query;
-                        if (!meets(&q, &sbox[s])) continue;
-                        /* cells._hits: ray o + t d against segment p + s (q - p) */
-                        double ex = sq[2 * s] - sp[2 * s], ey = sq[2 * s + 1] - sp[2 * s + 1];
-                        double wx = sp[2 * s] - o[0], wy = sp[2 * s + 1] - o[1];
-                        double denom = cross(d[0], d[1], ex, ey);
-                        if (fabs(denom) <= 1e-12) continue;
-                        double t = cross(wx, wy, ex, ey) / denom, sg = cross(wx, wy, d[0], d[1]) / denom;
-                        if (t > 1e-7 && t <= r && sg >= -1e-9 && sg <= 1 + 1e-9 && t < best) best = t;
-                    }
-                }
+            Py_ssize_t nf = grid_find(&gs, &q, sbox, found);
+            for (Py_ssize_t f = 0; f < nf; f++) {
+                int32_t s = found[f];
+                /* cells._hits: ray o + t d against segment p + s (q - p) */
+                double ex = sq[2 * s] - sp[2 * s], ey = sq[2 * s + 1] - sp[2 * s + 1];
+                double wx = sp[2 * s] - o[0], wy = sp[2 * s + 1] - o[1];
+                double denom = cross(d[0], d[1], ex, ey);
+                if (fabs(denom) <= 1e-12) continue;
+                double t = cross(wx, wy, ex, ey) / denom, sg = cross(wx, wy, d[0], d[1]) / denom;
+                if (t > 1e-7 && t <= r && sg >= -1e-9 && sg <= 1 + 1e-9 && t < best) best = t;
             }
         }
         tb[k] = isfinite(best) ? best : 0.0;
@@ -451,19 +463,10 @@ static PyObject *cuts(PyObject *self, PyObject *args) {
                     if (b % nv != k % nv) t = past(t, o, d, CO(b), ends + 2 * b, tb[b], chosen[b]);
                 }
             } else {
-                gc.query++;
-                Py_ssize_t i0 = cell_x(&gc, q->x0), i1 = cell_x(&gc, q->x1), j0 = cell_y(&gc, q->y0), j1 = cell_y(&gc, q->y1);
-                for (Py_ssize_t jj = j0; jj <= j1; jj++) {
-                    for (Py_ssize_t ii = i0; ii <= i1; ii++) {
-                        Py_ssize_t c = jj * gc.nx + ii;
-                        for (Py_ssize_t m = gc.start[c]; m < gc.start[c + 1]; m++) {
-                            int32_t b = gc.item[m];
-                            if (gc.stamp[b] == gc.query) continue;
-                            gc.stamp[b] = gc.query;
-                            if (b % nv == k % nv || !meets(q, &cbox[b])) continue;
-                            t = past(t, o, d, CO(b), ends + 2 * b, tb[b], chosen[b]);
-                        }
-                    }
+                Py_ssize_t nf = grid_find(&gc, q, cbox, found);
+                for (Py_ssize_t f = 0; f < nf; f++) {
+                    int32_t b = found[f];
+                    if (b % nv != k % nv) t = past(t, o, d, CO(b), ends + 2 * b, tb[b], chosen[b]);
                 }
             }
             if (t > 1e-7 && t < best_t) {
@@ -500,6 +503,7 @@ done:
     grid_free(&gc);
     free(pstart);
     free(pair);
+    free(found);
     free(sbox);
     free(cbox);
     free(tb);
