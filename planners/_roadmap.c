@@ -288,8 +288,7 @@ fail:
 }
 
 /* The floats of a sequence (read from an immutable copy, as int_array) and their number. */
-static double *float_array(PyObject *seq, Py_ssize_t *len, const char *what) {
-    (void)what;
+static double *float_array(PyObject *seq, Py_ssize_t *len) {
     PyObject *fast = PySequence_Tuple(seq);
     if (!fast) return NULL;
     Py_ssize_t n = PyTuple_GET_SIZE(fast);
@@ -403,7 +402,7 @@ static PyObject *Graph_route(Graph *G, PyObject *args) {
     o.mode = GOAL_POINTS;
     Py_ssize_t ng = 0, nc = 0;
     int32_t *goal = int_array(gp, &ng, G->n, "goal_points");
-    double *cost = goal ? float_array(gcost, &nc, "goal_costs") : NULL;
+    double *cost = goal ? float_array(gcost, &nc) : NULL;
     PyObject *result = NULL;
     if (!cost) goto done;
     if (nc != ng) {
@@ -593,9 +592,9 @@ static int Graph_init(Graph *G, PyObject *args, PyObject *kwds) {
     if (!cells) goto fail;
     G->nedges = PyTuple_GET_SIZE(edges);
     G->ncells = PyTuple_GET_SIZE(cells);
-    G->x = float_array(xs, &G->n, "xs");
+    G->x = float_array(xs, &G->n);
     if (!G->x) goto fail;
-    G->y = float_array(ys, &ny, "ys");
+    G->y = float_array(ys, &ny);
     if (!G->y) goto fail;
     if (ny != G->n) {
         PyErr_Format(PyExc_ValueError, "ys: %zd values for %zd points", ny, G->n);

@@ -239,7 +239,6 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     d2 = v - w
     d2 /= np.linalg.norm(d2, axis=1, keepdims=True)
     # Candidate k < nv extends the incoming edge of vertex k, candidate nv + k its outgoing edge.
-    co = np.concatenate([v, v])
     cd = np.concatenate([d1, d2])
     minx, miny, maxx, maxy = polygon.bounds
     reach = 2.0 * math.hypot(maxx - minx, maxy - miny) + 1.0
@@ -247,7 +246,7 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
         ends = np.frombuffer(_native.cuts(v, u, w, cd, np.ascontiguousarray(seg_p), np.ascontiguousarray(seg_q), reach, _SWEEP_ABOVE),
                              np.float64)
         return (list(shapely.linestrings(ends.reshape(-1, 2, 2))) if len(ends) else []), nv
-    return _cut_py(v, u, w, co, cd, seg_p, seg_q, reach), nv
+    return _cut_py(v, u, w, cd, seg_p, seg_q, reach), nv
 
 
 _SWEEP_ABOVE = 2e7
@@ -255,10 +254,12 @@ _SWEEP_ABOVE = 2e7
 more boxes than this (long diagonal candidates sharing many cells): the same crossings."""
 
 
-def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArray[np.float64], co: npt.NDArray[np.float64],
-            cd: npt.NDArray[np.float64], seg_p: npt.NDArray[np.float64], seg_q: npt.NDArray[np.float64], reach: float) -> list[LineString]:
-    """:func:`_cut` from its candidates on, in numpy and Python: the reference of the C version."""
+def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArray[np.float64], cd: npt.NDArray[np.float64],
+            seg_p: npt.NDArray[np.float64], seg_q: npt.NDArray[np.float64], reach: float) -> list[LineString]:
+    """:func:`_cut` from its candidates on, in numpy and Python: the reference of the C version
+    (``planners._native.cuts``, which takes the same arguments)."""
     nv = len(v)
+    co = np.concatenate([v, v])  # candidate k starts at vertex k mod nv
     tb = _first_hits(co, cd, seg_p, seg_q, reach)
     tb[~np.isfinite(tb)] = 0.0  # cannot happen inside a closed outline; such a candidate is never cut
     ends = co + cd * tb[:, None]

@@ -155,7 +155,8 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
 
 
 def _norm(x: float, y: float) -> float:
-    """The length of ``(x, y)`` as the C coverage computes it (``math.hypot`` may round otherwise)."""
+    """The length of ``(x, y)`` as the C parts compute it (``math.hypot`` may round otherwise): the
+    rectangles' paths here and the road map's search."""
     return math.sqrt(x * x + y * y)
 
 

@@ -29,7 +29,7 @@ from shapely.geometry import Point, Polygon
 
 from planners import _native
 from planners.cells import Decomposition, EdgeKind
-from planners.coverage import polyline_length
+from planners.coverage import _norm, polyline_length
 from planners.errors import ParameterError, RouteError
 
 __all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel"]
@@ -104,11 +104,6 @@ def funnel(start: XY, goal: XY, portals: Sequence[tuple[XY, XY]]) -> list[XY]:
         if p != out[-1]:
             out.append(p)
     return out
-
-
-def _dist(x: float, y: float) -> float:
-    """The search's distance, as the C search computes it (``math.hypot`` may round otherwise)."""
-    return math.sqrt(x * x + y * y)
 
 
 class RoadMap:
@@ -238,7 +233,7 @@ class RoadMap:
         x0, y0, x1, y1 = box if box is not None else (0.0, 0.0, 0.0, 0.0)
 
         def to_box(x: float, y: float) -> float:
-            return _dist(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
+            return _norm(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
         g = {} if g is None else g
         parent: dict[int, int] = {}
         # The cell through which each point was reached. Points of one convex cell are all joined
@@ -256,7 +251,7 @@ class RoadMap:
         sx, sy = start
         for c in start_cells:
             for k, xk, yk, _ in cell_pts[c]:
-                dk = _dist(xk - sx, yk - sy)
+                dk = _norm(xk - sx, yk - sy)
                 if dk < g.get(k, math.inf):
                     g[k] = dk
                     parent[k] = -1
@@ -268,7 +263,7 @@ class RoadMap:
                     best, best_k = dk + gc, k
         for k, dk in g.items():
             if dk < best:
-                fk = dk + _dist(xs[k] - tx, ys[k] - ty) if astar else dk + to_box(xs[k], ys[k]) if many else dk
+                fk = dk + _norm(xs[k] - tx, ys[k] - ty) if astar else dk + to_box(xs[k], ys[k]) if many else dk
                 if fk < best:
                     heap.append((fk, dk, k))
         starts = set(start_cells)
@@ -290,13 +285,13 @@ class RoadMap:
                 for j, xj, yj, ej in cell_pts[c]:
                     if ej == ke or j in done:
                         continue
-                    dj = gk + _dist(xj - kx, yj - ky)
+                    dj = gk + _norm(xj - kx, yj - ky)
                     if dj >= best or dj >= g.get(j, math.inf):
                         continue
                     if astar:
-                        fj = dj + _dist(xj - tx, yj - ty)
+                        fj = dj + _norm(xj - tx, yj - ty)
                     elif many:  # to_box, inlined in the hot loop
-                        fj = dj + _dist(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
+                        fj = dj + _norm(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
                     else:
                         fj = dj
                     if fj < best:
@@ -591,7 +586,7 @@ class RoadMap:
         def nearest(c: int, x: float, y: float) -> tuple[float, int]:
             best_d, best_v = math.inf, -1
             for v, (ex, ey) in enumerate(entries[c]):
-                dv = _dist(ex - x, ey - y)
+                dv = _norm(ex - x, ey - y)
                 if dv < best_d:
                     best_d, best_v = dv, v
             return best_d, best_v
