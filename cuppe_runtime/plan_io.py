@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 
+from planners.cspace import FloorReport
 from planners.pipeline import Plan
 
-__all__ = ["plan_to_dict", "write_json"]
+__all__ = ["plan_to_dict", "floor_to_dict", "write_json"]
 
 _DIGITS = 6
 
@@ -19,7 +20,19 @@ def _pt(p: Any) -> list[float]:
     return [round(float(p[0]), _DIGITS), round(float(p[1]), _DIGITS)]
 
 
-def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = True, dfs: bool = True) -> dict[str, Any]:
+def floor_to_dict(report: FloorReport) -> dict[str, Any]:
+    """:class:`planners.cspace.FloorReport` as JSON-ready dicts."""
+    return {
+        "free_m2": report.free_m2,
+        "coverable_m2": report.coverable_m2,
+        "plan_coverable_m2": report.plan_coverable_m2,
+        "unreachable_share": round(report.unreachable_share, 4),
+        "narrow_passages": [{"at": _pt(p.at_m), "clear_width_m": p.clear_width_m, "floor_behind_m2": p.floor_m2} for p in report.passages],
+    }
+
+
+def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = True, dfs: bool = True,
+                 floor: FloorReport | None = None) -> dict[str, Any]:
     """The plan as JSON-ready dicts; ``geometry=False`` leaves out the cells, edges, paths and
     visits (what printing the stats needs is only the rest, and rounding every point of a
     full-size building's paths took about a second). ``dfs=False``: the seed's DFS transit only
@@ -57,6 +70,8 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = Tr
         "unreachable_regions": [{"centroid": _pt(u.centroid_m), "area_m2": round(u.area_m2, 3)} for u in plan.cspace.unreachable],
         "stats": stats,
     }
+    if floor is not None:
+        doc["floor"] = floor_to_dict(floor)
     if geometry:
         doc["cells"] = [{"id": c.id, "polygon": [_pt(p) for p in c.polygon]} for c in dec.cells]
         doc["edges"] = [{"kind": e.kind.value, "a": _pt(e.a), "b": _pt(e.b), "cells": list(e.cells)} for e in dec.edges]

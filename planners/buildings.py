@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from planners.errors import ParameterError
 
-__all__ = ["generate_building", "BuildingSpec", "MIN_WIDTH_PX", "MIN_HEIGHT_PX"]
+__all__ = ["generate_building", "rotate_building", "BuildingSpec", "MIN_WIDTH_PX", "MIN_HEIGHT_PX"]
 
 FREE, WALL, CUP, STATION, ELEVATOR = 255, 0, 150, 100, 130
 MIN_WIDTH_PX = 400
@@ -207,3 +207,49 @@ def generate_building(
     for cy, cx in cup_pixels[:n_cups]:
         img[cy, cx] = CUP
     return img
+
+
+def rotate_building(image: npt.NDArray[np.uint8], degrees: float) -> npt.NDArray[np.uint8]:
+    """The building of ``image`` turned counter-clockwise by ``degrees`` about the image's centre,
+    as a building scanned at an angle: the canvas grows to hold the whole turned image, and what
+    lies outside it is wall. Walls, floor and elevators are turned pixel by pixel (nearest
+    neighbour); every cup (value 150) and every station (a blob of value 100) is drawn again at
+    its turned centre, a cup as one pixel and a station as its own blob, so none is lost or torn.
+    """
+    import math
+
+    import cv2
+
+    if isinstance(degrees, bool) or not isinstance(degrees, (int, float)) or not math.isfinite(degrees):
+        raise ParameterError("degrees", degrees, "a finite number of degrees")
+    img = np.asarray(image, dtype=np.uint8)
+    h, w = img.shape
+    base = img.copy()
+    base[(img == CUP) | (img == STATION)] = FREE
+    centre = ((w - 1) / 2.0, (h - 1) / 2.0)
+    m = cv2.getRotationMatrix2D(centre, float(degrees), 1.0)
+    corners = np.array([[0, 0, 1], [w - 1, 0, 1], [0, h - 1, 1], [w - 1, h - 1, 1]], np.float64) @ m.T
+    lo = np.floor(corners.min(axis=0) + 1e-6)
+    hi = np.ceil(corners.max(axis=0) - 1e-6)
+    nw, nh = int(hi[0] - lo[0]) + 1, int(hi[1] - lo[1]) + 1
+    m[:, 2] -= lo
+    out = cv2.warpAffine(base, m, (nw, nh), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=WALL)
+
+    def place(x: float, y: float) -> tuple[int, int]:
+        px, py = m @ np.array([x, y, 1.0])
+        return int(round(px)), int(round(py))
+
+    rows, cols = np.nonzero(img == CUP)
+    for r, c in zip(rows.tolist(), cols.tolist()):
+        x, y = place(c, r)
+        if 0 <= x < nw and 0 <= y < nh:
+            out[y, x] = CUP
+    n, labels = cv2.connectedComponents((img == STATION).astype(np.uint8), connectivity=8)
+    for k in range(1, n):
+        rows, cols = np.nonzero(labels == k)
+        cy, cx = rows.mean(), cols.mean()
+        x, y = place(cx, cy)
+        rr = np.clip(np.rint(rows - cy).astype(int) + y, 0, nh - 1)
+        cc = np.clip(np.rint(cols - cx).astype(int) + x, 0, nw - 1)
+        out[rr, cc] = STATION
+    return out

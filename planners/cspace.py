@@ -4,15 +4,19 @@ A pixel belongs to the configuration space when the ``(2k + 1)``-pixel square ar
 ``k = ceil(r / res)``; the polygon is the union of those pixels' squares, so its boundary is at
 least ``r`` from every wall (exactly ``r`` along axis-aligned walls when ``r / res`` is whole).
 The square circumscribes the robot's disc: it is conservative by at most ``(sqrt(2) - 1) r`` at
-obstacle corners and diagonal walls, and it keeps the space rectilinear on rectilinear buildings,
+obstacle corners and slanted walls, and it keeps the space rectilinear on rectilinear buildings,
 so the cell decomposition needs no cuts around rounded door jambs (a disc leaves four quarter
-circles at every door, each a handful of extra cells).
+circles at every door, each a handful of extra cells). A strip one pixel wide is kept: a straight
+door of clear width ``w`` passes exactly when ``w > 2 r``, to the pixel (a 0.9 m door passes a
+0.8 m robot, a 0.8 m door does not); a slanted door needs up to ``sqrt(2)`` times as much.
 
-Strips one pixel wide (a door less than ``2 res`` wider than the robot) are removed by a 2 x 2
-opening, so a passage is at least 0.2 m wider than the robot at the default scale. The reachable
-region is the 4-connected component that holds the start; it is also returned as a shapely
-polygon with holes, in world metres, simplified by at most ``SIMPLIFY_PX`` pixels (one-pixel
-staircases of diagonal walls become straight edges).
+The reachable region is the 4-connected component that holds the start; it is also returned as a
+shapely polygon with holes, in world metres, simplified by at most ``SIMPLIFY_PX`` pixels
+(one-pixel staircases of diagonal walls become straight edges).
+
+What the robot's disc can really reach and sweep, by the project's definitions (the same as the
+mission judge's), is :func:`disc_floor`; the plan's coverage is measured against it, and
+:func:`floor_report` tells which passages narrower than the robot cut floor off.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from shapely.ops import nearest_points
 from planners.errors import MapContentError, StationError, positive_number
 from planners.maps import GridMap
 
-__all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "SIMPLIFY_PX", "START_SEARCH_M"]
+__all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "disc_floor", "wall_distance_px", "disc_space", "floor_report", "FloorReport", "Passage", "SIMPLIFY_PX", "START_SEARCH_M"]
 
 SIMPLIFY_PX = 0.5
 """Douglas-Peucker tolerance of the polygon outline, pixels: one-pixel staircases become straight."""
@@ -56,6 +60,8 @@ class ConfigSpace:
     robot_radius_m: float
     clearance_px: int
     """Free pixels needed on every side of the centre pixel (``k``)."""
+    wall_distance_px: npt.NDArray[np.float32]
+    """Per pixel, the distance from its centre to the nearest wall pixel's centre, in pixels."""
     mask: npt.NDArray[np.bool_]
     """Every pixel where the robot's centre can be, reachable or not."""
     reachable_mask: npt.NDArray[np.bool_]
@@ -67,6 +73,12 @@ class ConfigSpace:
     """Index of the station the robot starts at, ``None`` for an explicit start."""
     unreachable: tuple[UnreachableRegion, ...]
     stations_reachable: tuple[bool, ...]
+    """Per station, whether the robot can reach it from the start: the configuration-space pixel
+    nearest to it, within :data:`START_SEARCH_M`, is reachable."""
+    station_stands_m: tuple[tuple[float, float] | None, ...] = ()
+    """Per station, where the robot stands to unload there (the station itself, or the nearest
+    reachable point within :data:`START_SEARCH_M` when the station is too close to a wall);
+    None for a station it cannot reach."""
 
     @property
     def area_m2(self) -> float:
@@ -80,14 +92,181 @@ def erode_free(free: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
         kernel = np.ones((2 * k + 1, 2 * k + 1), np.uint8)
         padded = cv2.erode(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     out = padded[k + 1 : -(k + 1), k + 1 : -(k + 1)].astype(bool)
-    # Remove one-pixel-wide strips: keep pixels that belong to a full 2 x 2 block.
-    block = out[:-1, :-1] & out[1:, :-1] & out[:-1, 1:] & out[1:, 1:]
-    opened = np.zeros_like(out)
-    opened[:-1, :-1] |= block
-    opened[1:, :-1] |= block
-    opened[:-1, 1:] |= block
-    opened[1:, 1:] |= block
-    return opened
+    return out
+
+
+def wall_distance_px(free: npt.NDArray[np.bool_]) -> npt.NDArray[np.float32]:
+    """Per pixel, the distance from its centre to the nearest wall pixel's centre, in pixels
+    (exact Euclidean; outside the image is wall, so a border pixel is 1 from it)."""
+    padded = np.pad(free.astype(np.uint8), 1, constant_values=0)
+    return cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+
+
+def disc_space(distance_px: npt.NDArray[np.float32], radius_px: float) -> npt.NDArray[np.bool_]:
+    """Pixels whose centre is more than ``radius_px`` from every wall pixel's centre.
+
+    The distances are square roots of whole numbers of square pixels; comparing their rounded
+    squares keeps float32 rounding from deciding a pixel that lies exactly at the radius."""
+    d2 = np.rint(distance_px.astype(np.float64) ** 2)
+    return d2 > radius_px * radius_px + 1e-9
+
+
+def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+    """The floor a disc of ``robot_radius_m`` can reach and can sweep, by the project's
+    definitions (the same as the mission judge's): ``(reachable, coverable)``.
+
+    - reachable: pixels whose centre is more than the radius from every wall pixel's centre, in
+      the 8-connected components that hold the reachable pixel nearest a station (within
+      :data:`START_SEARCH_M` of it);
+    - coverable: free pixels whose centre is at most the radius from a reachable pixel's centre.
+
+    The plan itself works on a square around the disc (see the module's docstring), which reaches
+    less along slanted walls; this is what its coverage is measured against.
+    """
+    res = grid.resolution_m_per_px
+    r_px = positive_number("robot_radius_m", robot_radius_m) / res
+    space = disc_space(wall_distance_px(grid.free), r_px)
+    _, labels = cv2.connectedComponents(space.astype(np.uint8), connectivity=8)
+    rows, cols = np.nonzero(space)
+    keep: set[int] = set()
+    if len(rows):
+        for col, row in grid.world_to_index(np.asarray(grid.stations_m, dtype=np.float64).reshape(-1, 2)):
+            d2 = (cols - col) ** 2 + (rows - row) ** 2
+            i = int(np.argmin(d2))
+            if d2[i] * res**2 <= START_SEARCH_M**2 + 1e-9:
+                keep.add(int(labels[rows[i], cols[i]]))
+    reachable = np.isin(labels, sorted(keep)) & space
+    to_reach = cv2.distanceTransform((~reachable).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return reachable, ~disc_space(to_reach, r_px) & grid.free
+
+
+@dataclass(frozen=True)
+class Passage:
+    """A passage too narrow for the robot, with floor behind it that the plan cannot sweep."""
+
+    at_m: tuple[float, float]
+    """Its narrowest point (where the walls on either side are farthest apart)."""
+    clear_width_m: float
+    """The clear width there, to a pixel: the free pixels across it."""
+    floor_m2: float
+    """The free floor behind it that the robot cannot sweep."""
+
+
+@dataclass(frozen=True)
+class FloorReport:
+    """What the robot cannot reach of a map's free floor, by the project's definitions."""
+
+    free_m2: float
+    coverable_m2: float
+    """By :func:`disc_floor`: the floor a disc of the robot's radius sweeps from the stations."""
+    plan_coverable_m2: float
+    """The floor within the robot radius of the plan's reachable space (it works on the square
+    around the disc, which reaches less along slanted walls and through slanted doors)."""
+    passages: tuple[Passage, ...]
+    """The passages narrower than the robot, largest floor behind first; only those with at
+    least :data:`PASSAGE_MIN_M2` behind them."""
+
+    @property
+    def unreachable_share(self) -> float:
+        """Free floor that is not coverable, over free floor."""
+        return 1.0 - self.coverable_m2 / self.free_m2 if self.free_m2 > 0 else 0.0
+
+
+PASSAGE_MIN_M2 = 1.0
+"""Floor behind a narrow passage that is worth a line of the report."""
+
+UNREACHABLE_WARN = 0.05
+"""An unreachable share above this deserves a warning."""
+
+
+def _gap_px(free: npt.NDArray[np.bool_], row: int, col: int, d2: int) -> int:
+    """The free pixels across the gap at a pixel ``d2`` square pixels from the nearest wall pixel:
+    from that wall pixel, straight through the pixel, to the first wall pixel beyond."""
+    h, w = free.shape
+    d = math.sqrt(d2)
+    k = int(math.ceil(d)) + 1
+    best: tuple[int, int] | None = None
+    for dr in range(-k, k + 1):
+        for dc in range(-k, k + 1):
+            if dr * dr + dc * dc == d2:
+                r, c = row + dr, col + dc
+                if not (0 <= r < h and 0 <= c < w) or not free[r, c]:
+                    best = (r, c)
+                    break
+        if best is not None:
+            break
+    if best is None:
+        return max(int(round(2 * d - 1)), 0)
+    ur, uc = (row - best[0]) / d, (col - best[1]) / d
+    step = 1
+    while True:
+        r, c = int(round(best[0] + ur * step)), int(round(best[1] + uc * step))
+        if not (0 <= r < h and 0 <= c < w) or not free[r, c]:
+            return step - 1
+        step += 1
+
+
+def floor_report(cs: "ConfigSpace") -> FloorReport:
+    """The free floor the plan cannot sweep, and the passages that cut it off.
+
+    Floor behind a passage: a connected region (8-connected, at least :data:`PASSAGE_MIN_M2`) of
+    free pixels farther than the robot radius from every pixel of the plan's reachable space. Its
+    passage is where it touches the swept floor: of the pixels there, the one farthest from the
+    walls; a pixel ``d`` from the nearest wall pixel's centre lies in a gap of at least
+    ``2 d - 1`` free pixels, which is the clear width reported.
+    """
+    grid = cs.grid
+    res = grid.resolution_m_per_px
+    r_px = cs.robot_radius_m / res
+    px_m2 = res * res
+    _, coverable = disc_floor(grid, cs.robot_radius_m)
+    to_plan = cv2.distanceTransform((~cs.reachable_mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    swept = ~disc_space(to_plan, r_px) & grid.free
+    behind = grid.free & ~swept
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(behind.astype(np.uint8), connectivity=8)
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] * px_m2 >= PASSAGE_MIN_M2 - 1e-9]
+    passages = []
+    dist = cs.wall_distance_px
+    # The passage of a region is its widest way out: the highest level of wall distance at which
+    # pixels at least that far from the walls still join it to the robot's space. Levels are the
+    # distances a pixel can have (square roots of whole numbers), from the robot radius down.
+    d2 = np.rint(dist.astype(np.float64) ** 2)
+    pad = int(math.ceil(2 * r_px + 1.0 / res))
+    h, w = grid.free.shape
+    top = int(math.floor(r_px * r_px + 1e-9))
+    for i in big:
+        # Looked for in the region's box grown by a robot's width and a metre: a way out leads
+        # to the robot's space nearby.
+        x0, y0, bw, bh = (int(v) for v in stats[i, :4])
+        r0, r1, c0, c1 = max(y0 - pad, 0), min(y0 + bh + pad, h), max(x0 - pad, 0), min(x0 + bw + pad, w)
+        region = labels[r0:r1, c0:c1] == i
+        inside = cs.reachable_mask[r0:r1, c0:c1]
+        win = d2[r0:r1, c0:c1]
+        found = None
+        for level2 in range(top, 0, -1):
+            _, lab_t = cv2.connectedComponents((win >= level2).astype(np.uint8), connectivity=8)
+            joined = np.intersect1d(lab_t[region & (win >= level2)], lab_t[inside])
+            joined = joined[joined > 0]
+            if len(joined):
+                found = level2, np.isin(lab_t, joined) & (win == level2) & ~inside
+                break
+        area = round(float(stats[i, cv2.CC_STAT_AREA]) * px_m2, 3)
+        if found is None or not found[1].any():
+            continue  # walled off: no passage at all (it shows in the unreachable share)
+        # The narrowest point: of that level's pixels on the way out that the robot cannot sweep,
+        # the one nearest the swept floor (the door's mouth, not the rim of a room).
+        out = found[1] & ~swept[r0:r1, c0:c1]
+        rows, cols = np.nonzero(out if out.any() else found[1])
+        near = cv2.distanceTransform((~swept[r0:r1, c0:c1]).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        k = int(np.argmin(near[rows, cols]))
+        pr, pc = int(rows[k] + r0), int(cols[k] + c0)
+        x, y = grid.pixel_to_world(pc, pr)[0]
+        gap = _gap_px(grid.free, pr, pc, found[0])
+        if gap * res <= 2 * cs.robot_radius_m + 1e-9:  # else the plan's square footprint is at fault, not the building
+            passages.append(Passage((round(float(x), 3), round(float(y), 3)), round(gap * res, 3), area))
+    passages.sort(key=lambda p: -p.floor_m2)
+    return FloorReport(round(float(grid.free.sum()) * px_m2, 3), round(float(coverable.sum()) * px_m2, 3),
+                       round(float(swept.sum()) * px_m2, 3), tuple(passages))
 
 
 def _pinched(mask: npt.NDArray[np.uint8]) -> bool:
@@ -206,6 +385,36 @@ def _resolve_start(grid: GridMap, mask: npt.NDArray[np.bool_], start_m: tuple[fl
     return (pc, pr), world, station
 
 
+def _station_stands(grid: GridMap, mask: npt.NDArray[np.bool_], labels: npt.NDArray[np.int32], lab: int, polygon: Polygon,
+                    start: tuple[float, float], start_station: int | None) -> tuple[tuple[float, float] | None, ...]:
+    """Per station, the point the robot unloads at (see :attr:`ConfigSpace.station_stands_m`)."""
+    res = grid.resolution_m_per_px
+    reach = int(math.ceil(START_SEARCH_M / res))
+    h, w = mask.shape
+    out: list[tuple[float, float] | None] = []
+    for i, (x, y) in enumerate(np.asarray(grid.stations_m, dtype=np.float64).reshape(-1, 2)):
+        if i == start_station:
+            out.append(start)
+            continue
+        col, row = (int(v) for v in grid.world_to_index(np.array([x, y]))[0])
+        r0, c0 = max(row - reach, 0), max(col - reach, 0)
+        rr, cc = np.nonzero(mask[r0 : max(row + reach + 1, 0), c0 : max(col + reach + 1, 0)])
+        if len(rr) == 0:
+            out.append(None)
+            continue
+        d2 = (rr + r0 - row) ** 2 + (cc + c0 - col) ** 2
+        k = int(np.argmin(d2))
+        pr, pc = int(rr[k] + r0), int(cc[k] + c0)
+        if d2[k] * res**2 > START_SEARCH_M**2 + 1e-9 or labels[pr, pc] != lab:
+            out.append(None)
+            continue
+        pt = Point(float(x), float(y)) if d2[k] == 0 else Point(*grid.pixel_to_world(pc, pr)[0])
+        if not polygon.covers(pt):
+            pt = nearest_points(polygon, pt)[0]
+        out.append((float(pt.x), float(pt.y)))
+    return tuple(out)
+
+
 def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[float, float] | None = None) -> ConfigSpace:
     """The configuration space of a disc robot on ``grid`` and the part reachable from the start.
 
@@ -239,22 +448,18 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
         cx, cy = grid.pixel_to_world(centroids[i][0], centroids[i][1])[0]
         unreachable.append(UnreachableRegion((float(cx), float(cy)), float(stats[i, cv2.CC_STAT_AREA] * res2)))
     unreachable.sort(key=lambda u: -u.area_m2)
-    st_idx = grid.world_to_index(grid.stations_m) if len(grid.stations_m) else np.empty((0, 2), np.int64)
-    stations_ok = []
-    for c, rw in st_idx:
-        # A station counts as reachable when the robot can get within the start search distance.
-        reach = int(math.ceil(START_SEARCH_M / grid.resolution_m_per_px))
-        win = reachable[max(rw - reach, 0) : rw + reach + 1, max(c - reach, 0) : c + reach + 1]
-        stations_ok.append(bool(win.any()))
+    stands = _station_stands(grid, mask, labels, lab, polygon, start, station)
     return ConfigSpace(
         grid=grid,
         robot_radius_m=r,
         clearance_px=k,
+        wall_distance_px=wall_distance_px(grid.free),
         mask=mask,
         reachable_mask=reachable,
         polygon=polygon,
         start_m=start,
         start_station=station,
         unreachable=tuple(unreachable),
-        stations_reachable=tuple(stations_ok),
+        stations_reachable=tuple(p is not None for p in stands),
+        station_stands_m=stands,
     )

@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 
-from planners.cspace import ConfigSpace
+from planners.cspace import ConfigSpace, disc_floor
 from planners.errors import ParameterError, RouteError
 from planners.maps import GridMap
 from planners.pipeline import Plan
@@ -106,6 +106,8 @@ class MissionPlan:
     """The visits: (cell id, the piece of its coverage path driven). A cell with pockets hanging
     off it comes once per piece (:mod:`planners.tour`); it counts as covered after its last."""
     stations: tuple[XY, ...]
+    """Where the robot stands to unload at each station it can reach (see
+    :attr:`planners.cspace.ConfigSpace.station_stands_m`)."""
     start: XY
     cups: tuple[XY, ...]
     """Every cup on the map; its index is its id."""
@@ -134,7 +136,7 @@ class MissionPlan:
                 cells.append(-1)
         return cls(
             order=tuple((v.cell, v.points) for v in plan.visits),
-            stations=tuple((float(x), float(y)) for x, y in plan.grid.stations_m),
+            stations=tuple(p for p in plan.cspace.station_stands_m if p is not None),
             start=plan.cspace.start_m,
             cups=tuple((float(x), float(y)) for x, y in plan.grid.cups_m),
             cups_reachable=tuple(bool(v) for v in plan.cups_reachable),
@@ -619,24 +621,19 @@ def run_mission(
 
 
 class CoverageJudge:
-    """Swept floor over coverable floor, on the map's pixel grid.
+    """Swept floor over coverable floor, on the map's pixel grid, by the project's definitions
+    (:func:`planners.cspace.disc_floor`, the same as the mission judge's).
 
-    Coverable: every free pixel whose centre is within the robot radius of the reachable
-    configuration space (the union of its pixel squares). Swept: every coverable pixel whose
-    centre is within the robot radius of the driven path. Pixels surely inside are found by
-    drawing the path thinner than the disc; the rest near the path are decided exactly.
+    Coverable: every free pixel whose centre is within the robot radius of a pixel the robot's
+    disc can reach from a station. Swept: every coverable pixel whose centre is within the robot
+    radius of the driven path. Pixels surely inside are found by drawing the path thinner than
+    the disc; the rest near the path are decided exactly.
     """
 
     def __init__(self, cspace: ConfigSpace) -> None:
-        self.grid = g = cspace.grid
+        self.grid = cspace.grid
         self.r_m = cspace.robot_radius_m
-        r_px = self.r_m / g.resolution_m_per_px
-        k = int(math.ceil(r_px + 0.5))
-        dy, dx = np.mgrid[-k : k + 1, -k : k + 1]
-        gap = np.hypot(np.maximum(np.abs(dx) - 0.5, 0), np.maximum(np.abs(dy) - 0.5, 0))
-        kernel = (gap <= r_px + 1e-9).astype(np.uint8)
-        grown = cv2.dilate(cspace.reachable_mask.astype(np.uint8), kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
-        self.coverable = grown.astype(bool) & g.free
+        _, self.coverable = disc_floor(cspace.grid, cspace.robot_radius_m)
         self.total = int(self.coverable.sum())
 
     def swept(self, path: Sequence[XY]) -> npt.NDArray[np.bool_]:

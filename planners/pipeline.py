@@ -21,12 +21,12 @@ from shapely.geometry import Point
 from planners.cells import Decomposition, Edge, decompose
 from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, rectangle_coverage, rectangle_directions
 from planners.cspace import ConfigSpace, build_cspace
-from planners.errors import ParameterError, nonnegative_number, positive_number
+from planners.errors import ParameterError, StationError, nonnegative_number, positive_number
 from planners.maps import GridMap
 from planners.roadmap import RoadMap, Route
 from planners.tour import Pockets, Visit, spliced_tour
 
-__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "TASKS"]
+__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "check_stations", "TASKS"]
 
 XY = tuple[float, float]
 Task = Literal["sweep", "cups"]
@@ -211,6 +211,22 @@ def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None
     return ok, approach
 
 
+def check_stations(cs: ConfigSpace) -> None:
+    """:class:`StationError` when the start cannot reach every station, naming the first it
+    cannot reach: a mission would find out only when its tray is full, in the middle of the
+    building. An explicit start in a region without a station is refused the same way."""
+    grid = cs.grid
+    if not any(cs.stations_reachable):
+        x, y = cs.start_m
+        raise StationError(grid.source, f"no station is reachable from the start ({x:.2f}, {y:.2f}) m", cs.start_m)
+    for i, ok in enumerate(cs.stations_reachable):
+        if not ok:
+            x, y = (float(v) for v in grid.stations_m[i])
+            sx, sy = cs.start_m
+            raise StationError(grid.source, f"station {i} at ({x:.2f}, {y:.2f}) m cannot be reached from the start ({sx:.2f}, {sy:.2f}) m "
+                               "(behind a wall or a passage narrower than the robot)", (x, y))
+
+
 def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, door: Edge | None) -> CellCoverage:
     """A cell's coverage paths; a dead end (``door``: the one way in and out of it and of all
     that hangs off it) also gets a closed path from that door back to it."""
@@ -358,6 +374,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     say("cspace")
     t0 = time.perf_counter()
     cs = build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m)
+    check_stations(cs)
     t1 = time.perf_counter()
     times["cspace"] = t1 - t0
     say("cells")
@@ -366,7 +383,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     times["cells"] = t2 - t1
     say("roadmap")
     rm = RoadMap(dec)
-    rm.hubs = frozenset((float(x), float(y)) for x, y in grid.stations_m)  # every unload trip's end
+    rm.hubs = frozenset(p for p in cs.station_stands_m if p is not None)  # every unload trip's end
     start_cell = rm.locate(cs.start_m, what="start")
     todo = tuple(rm.component(start_cell))
     t3 = time.perf_counter()

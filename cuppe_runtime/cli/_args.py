@@ -38,6 +38,17 @@ def nonneg_float(text: str) -> float:
     return _float(text, zero_ok=True)
 
 
+def angle(text: str) -> float:
+    """An argparse type: a finite number of degrees, -360 to 360."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v) or abs(v) > 360:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number of degrees from -360 to 360")
+    return v
+
+
 def nonneg_int(text: str) -> int:
     try:
         v = int(text)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.cli._args import check_output, nonneg_int
+from cuppe_runtime.cli._args import angle, check_output, nonneg_int
 from planners.buildings import MIN_HEIGHT_PX, MIN_WIDTH_PX
 
 SUMMARY = "draw a synthetic building map (PGM, seeded)"
@@ -18,6 +18,7 @@ EPILOG = """\
 examples:
   cuppe make-map -o building.pgm
   cuppe make-map --width-px 5200 --height-px 1500 --cups 400 --seed 7 -o full.pgm
+  cuppe make-map --seed 2012 --rotate 30 -o turned.pgm
 """
 
 
@@ -37,19 +38,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--height-px", type=_size(MIN_HEIGHT_PX), default=800, metavar="H", help=f"image height, pixels (>= {MIN_HEIGHT_PX})")
     p.add_argument("--cups", type=nonneg_int, default=150, metavar="N", help="number of cups (>= 0)")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="S", help="random seed (>= 0)")
+    p.add_argument("--rotate", type=angle, default=0.0, metavar="DEG",
+                   help="turn the building counter-clockwise by DEG degrees about the image's centre, as a building "
+                        "scanned at an angle: the canvas grows to fit, outside is wall, cups and stations are drawn "
+                        "again at their turned centres")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
 
 
 def main(args: argparse.Namespace) -> int:
-    from planners.buildings import generate_building
+    from planners.buildings import generate_building, rotate_building
     from planners.maps import write_pgm
 
     check_output(args.output, args.force)
     img = generate_building(args.width_px, args.height_px, cups=args.cups, seed=args.seed)
+    turned = ""
+    if args.rotate:
+        img = rotate_building(img, args.rotate)
+        turned = f" --rotate {args.rotate:g}"
     comment = (
-        f"cuppe make-map --width-px {args.width_px} --height-px {args.height_px} --cups {args.cups} --seed {args.seed}\n"
+        f"cuppe make-map --width-px {args.width_px} --height-px {args.height_px} --cups {args.cups} --seed {args.seed}{turned}\n"
         "10 px per metre; 0 wall, 255 free, 150 cup, 100 unload station, 128-132 elevator"
     )
     write_pgm(args.output, img, comment)
-    print(f"wrote {args.output} ({args.width_px} x {args.height_px} px, {int((img == 150).sum())} cups)")
+    print(f"wrote {args.output} ({img.shape[1]} x {img.shape[0]} px, {int((img == 150).sum())} cups)")
     return 0

@@ -55,6 +55,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from cuppe_runtime.plan_io import plan_to_dict, write_json
+    from planners.cspace import UNREACHABLE_WARN, floor_report
     from planners.maps import load_map
     from planners.pipeline import PlanOptions, plan
 
@@ -81,8 +82,12 @@ def main(args: argparse.Namespace) -> int:
     # The plan's objects live until the process ends: the collector need not look at them again
     # (its next full pass would walk them all).
     gc.freeze()
-    doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json), dfs=args.compare_dfs)
+    floor = floor_report(result.cspace)
+    doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json), dfs=args.compare_dfs, floor=floor)
     _print_stats(doc)
+    if floor.unreachable_share > UNREACHABLE_WARN:
+        print(f"cuppe plan: warning: {floor.unreachable_share:.1%} of the free floor of {grid.source} is out of the robot's reach "
+              f"({floor.free_m2 - floor.coverable_m2:.1f} of {floor.free_m2:.1f} m2)", file=sys.stderr)
     if args.json:
         write_json(args.json, doc)
         print(f"wrote {args.json}")
@@ -92,6 +97,17 @@ def main(args: argparse.Namespace) -> int:
         write_png(args.png, render_plan(result))
         print(f"wrote {args.png}")
     return 0
+
+
+def _floor_lines(floor: dict | None) -> list[str]:  # type: ignore[type-arg]
+    if floor is None:
+        return []
+    lines = [f"floor          {floor['free_m2']:.1f} m2 free, {floor['coverable_m2']:.1f} m2 within the robot's reach "
+             f"({floor['unreachable_share']:.1%} unreachable), {floor['plan_coverable_m2']:.1f} m2 for the plan"]
+    for p in floor["narrow_passages"]:
+        lines.append(f"  narrow passage at ({p['at'][0]:.2f}, {p['at'][1]:.2f}) m, {p['clear_width_m']:.2f} m clear: "
+                     f"{p['floor_behind_m2']:.1f} m2 of floor behind it")
+    return lines
 
 
 def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
@@ -108,6 +124,7 @@ def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
         f"transit        {st['transit_m']:.1f} m in the default order ({st['order']})"
         + ("" if st["transit_dfs_m"] is None else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"),
         f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable",
+        *_floor_lines(doc.get("floor")),
         "time per stage " + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items()) + f"  (total {sum(st['stage_s'].values()):.3f} s)",
     ]
     print("\n".join(lines))

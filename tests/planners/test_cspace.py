@@ -15,6 +15,8 @@ from planners.cspace import _pinched, build_cspace, mask_to_polygons
 from planners.errors import MapContentError, ParameterError, PlannerError, StationError
 from planners.maps import GridMap, grid_from_image, load_map, write_pgm
 
+FREE, STATION = 255, 100
+
 
 def grid(img: np.ndarray, name: str = "test.pgm") -> GridMap:
     return grid_from_image(img, source=name)
@@ -86,14 +88,32 @@ class TestDoors:
         assert cs.area_m2 == pytest.approx(2 * 3.2 * 3.2 + 1.8 * 0.2)
         assert cs.unreachable == ()
 
-    def test_door_one_pixel_too_narrow(self, two_rooms_img: np.ndarray) -> None:
+    def test_door_of_nine_pixels_passes_as_a_one_pixel_strip(self, two_rooms_img: np.ndarray) -> None:
         img = two_rooms_img
-        img[34, 50:60] = 0  # the door is now 9 px: a one-pixel strip of cspace, which is removed
+        img[34, 50:60] = 0  # the door is now 9 px (0.9 m): the 0.8 m robot's centre has one pixel row
         cs = build_cspace(grid(img))
-        assert cs.area_m2 == pytest.approx(3.2 * 3.2)
-        assert len(cs.unreachable) == 1
-        assert cs.unreachable[0].area_m2 == pytest.approx(3.2 * 3.2)
-        assert cs.unreachable[0].centroid_m == pytest.approx((8.0, 3.0))
+        assert cs.unreachable == ()
+        assert cs.area_m2 == pytest.approx(2 * 3.2 * 3.2 + 1.8 * 0.1)
+
+    @settings(max_examples=40, deadline=None)
+    @given(width_px=st.integers(10, 24), scale=st.sampled_from([1, 2]), radius=st.sampled_from([0.3, 0.4, 0.5]))
+    def test_door_passes_exactly_when_wider_than_the_robot(self, width_px: int, scale: int, radius: float) -> None:
+        """A straight door of clear width w passes a robot of radius r exactly when w > 2 r, to the
+        pixel, at 0.1 and at 0.05 m per pixel (no strip one pixel wide is dropped)."""
+        res = 0.1 / scale
+        img = np.zeros((100 * scale // 1, 130 * scale // 1), np.uint8)
+        s = scale
+        img[10 * s : 90 * s, 10 * s : 60 * s] = FREE
+        img[10 * s : 90 * s, 70 * s : 120 * s] = FREE
+        w = width_px if scale == 1 else width_px * 2 - 1  # odd widths too at 0.05 m/px
+        top = 50 * s - w // 2
+        img[top : top + w, 60 * s : 70 * s] = FREE
+        img[50 * s, 30 * s] = STATION
+        g = grid_from_image(img, source="door.pgm", resolution_m_per_px=res)
+        cs = build_cspace(g, robot_radius_m=radius)
+        passes = w * res > 2 * radius + 1e-9
+        assert (cs.unreachable == ()) is passes, (w, res, radius)
+        assert cs.stations_reachable == (True,)
 
     def test_door_narrower_than_robot(self, two_rooms: GridMap) -> None:
         cs = build_cspace(two_rooms, robot_radius_m=0.5)

@@ -103,7 +103,7 @@ def test_the_installed_script_plans_and_leaves_at_once(map_pgm: Path, tmp_path: 
     done = subprocess.run([script, "plan", str(map_pgm), "--json", str(out_json)], capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert [ln.split()[0] for ln in lines] == ["map", "robot", "start", "cells", "reachable", "coverage", "transit", "cups", "time", "wrote"]
+    assert [ln.split()[0] for ln in lines] == ["map", "robot", "start", "cells", "reachable", "coverage", "transit", "cups", "floor", "time", "wrote"]
     assert lines[-1] == f"wrote {out_json}" and json.loads(out_json.read_text())["stats"]["cells"] > 1
     done = subprocess.run([script, "plan", str(tmp_path / "none.pgm")], capture_output=True, text=True, timeout=120, check=False)
     assert (done.returncode, done.stdout) == (2, "")
@@ -153,6 +153,28 @@ def test_make_map_help(capsys: pytest.CaptureFixture[str]) -> None:
         assert flag in out
 
 
+def test_plan_lists_a_narrow_door_and_refuses_a_station_behind_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    img = np.zeros((60, 110), np.uint8)
+    img[10:50, 10:50] = 255
+    img[10:50, 60:100] = 255
+    img[27:34, 50:60] = 255  # a 0.7 m door
+    img[30, 30] = 100
+    path = tmp_path / "door.pgm"
+    write_pgm(path, img)
+    code, out, err = run(["plan", str(path), "--json", str(tmp_path / "p.json")], capsys)
+    assert code == 0, err
+    assert "  narrow passage at (5.05, 2.95) m, 0.70 m clear: 16.7 m2 of floor behind it" in out.splitlines()
+    assert json.loads((tmp_path / "p.json").read_text())["floor"]["narrow_passages"] == [
+        {"at": [5.05, 2.95], "clear_width_m": 0.7, "floor_behind_m2": 16.7}]
+    img[30, 80] = 100  # a second station, in the room behind the door
+    write_pgm(path, img)
+    for cmd in ("plan", "mission"):
+        code, out, err = run([cmd, str(path), "-q"] if cmd == "plan" else [cmd, "--map", str(path), "-q", "--out", str(tmp_path)], capsys)
+        assert code == 2, (cmd, err)
+        assert err.count("\n") == 1 and err.startswith(f"cuppe {cmd}: error: ")
+        assert f"{path}: station 1 at (8.05, 2.95) m cannot be reached from the start (3.05, 2.95) m" in err
+
+
 def test_default_map_is_the_bundled_institute() -> None:
     for argv in (["plan"], ["plan", "institute"]):
         path = Path(build_parser().parse_args(argv).map)
@@ -167,7 +189,9 @@ def test_plan_json_and_png(map_pgm: Path, tmp_path: Path, capsys: pytest.Capture
     out_json, out_png = tmp_path / "plan.json", tmp_path / "plan.png"
     code, out, err = run(["plan", str(map_pgm), "--json", str(out_json), "--png", str(out_png), "-q"], capsys)
     assert code == 0, err
-    assert err == ""
+    # -q silences the progress, not the warning about the floor out of reach (the closed room)
+    assert err.startswith("cuppe plan: warning: ") and err.count("\n") == 1
+    assert f"of the free floor of {map_pgm} is out of the robot's reach" in err
     assert f"wrote {out_json}" in out and f"wrote {out_png}" in out
     assert "3 convex cells" in out
     assert "2 on the map: 1 reachable, 1 unreachable" in out
@@ -178,6 +202,9 @@ def test_plan_json_and_png(map_pgm: Path, tmp_path: Path, capsys: pytest.Capture
     assert doc["map"]["resolution_m_per_px"] == 0.1
     assert doc["map"]["source"] == str(map_pgm)
     assert doc["robot"]["radius_m"] == 0.4 and doc["robot"]["spacing_m"] == 0.8 and doc["robot"]["task"] == "sweep"
+    floor = doc["floor"]
+    assert floor["unreachable_share"] == round(1 - floor["coverable_m2"] / floor["free_m2"], 4) > 0.05
+    assert floor["narrow_passages"] == []  # the closed room has no passage at all
 
     cells = doc["cells"]
     assert [c["id"] for c in cells] == [0, 1, 2]

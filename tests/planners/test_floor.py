@@ -1,0 +1,183 @@
+"""What the robot can reach of a building: the project's definitions (disc_floor), the report of
+narrow passages and unreachable floor (floor_report), stations checked at plan time, where the
+robot stands at a station, and buildings turned as if scanned at an angle (rotate_building)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.buildings import generate_building, rotate_building
+from planners.cspace import PASSAGE_MIN_M2, build_cspace, disc_floor, floor_report
+from planners.errors import ParameterError, StationError
+from planners.maps import grid_from_image
+from planners.mission import CoverageJudge, MissionPlan
+from planners.pipeline import PlanOptions, plan
+from tests.conftest import CUP, FREE, STATION, WALL, two_rooms_image
+
+
+def _rooms_with_door(door_px: int) -> np.ndarray:
+    """Two 4 x 4 m rooms and a door of ``door_px`` rows through the 1 m wall between them."""
+    img = two_rooms_image()
+    img[25:35, 50:60] = WALL
+    img[30 - door_px // 2 : 30 - door_px // 2 + door_px, 50:60] = FREE
+    return img
+
+
+class TestDiscFloor:
+    def test_a_square_room_is_coverable_to_its_walls(self) -> None:
+        img = np.zeros((60, 60), np.uint8)
+        img[10:50, 10:50] = FREE
+        img[30, 30] = STATION
+        reach, cover = disc_floor(grid_from_image(img), 0.4)
+        # centres more than 4 px from every wall pixel centre: rows and cols 14..45
+        assert reach.sum() == 32 * 32 and reach[14:46, 14:46].all()
+        # every free pixel is within 4 px of one of them but the 8 in each corner (the corner
+        # pixel (10, 10) is sqrt(32) px from (14, 14))
+        g = grid_from_image(img)
+        assert cover.sum() == g.free.sum() - 4 * 8
+        assert not cover[10, 10] and not cover[10, 13] and not cover[11, 11] and cover[11, 12] and cover[10, 14]
+
+    def test_a_room_behind_a_narrow_door_is_neither(self) -> None:
+        reach, cover = disc_floor(grid_from_image(_rooms_with_door(8)), 0.4)
+        assert not reach[:, 55:].any()
+        assert not cover[:, 60:].any()
+
+    def test_a_station_far_from_any_reachable_pixel_reaches_nothing(self) -> None:
+        img = np.zeros((60, 60), np.uint8)
+        img[10:50, 10:50] = FREE
+        img[5, 5] = STATION  # a free pixel in the wall, 1.3 m from the room's reachable pixels
+        reach, cover = disc_floor(grid_from_image(img), 0.4)
+        assert not reach.any() and not cover.any()
+
+    def test_the_coverage_judge_measures_against_the_disc(self) -> None:
+        img = _rooms_with_door(8)
+        cs = build_cspace(grid_from_image(img))
+        judge = CoverageJudge(cs)
+        _, cover = disc_floor(cs.grid, 0.4)
+        assert judge.total == int(cover.sum())
+        assert cover[12:48, 12:48].all() and not cover[:, 60:].any()
+
+
+class TestFloorReport:
+    def test_a_door_narrower_than_the_robot_is_listed_with_its_width_and_the_room_behind(self) -> None:
+        cs = build_cspace(grid_from_image(_rooms_with_door(7)))
+        rep = floor_report(cs)
+        assert len(rep.passages) == 1
+        p = rep.passages[0]
+        assert p.clear_width_m == pytest.approx(0.7)
+        # in the door (cols 50..59, world x 5.0..6.0), at its middle row (world y 3.0)
+        assert 5.0 <= p.at_m[0] <= 6.0 and p.at_m[1] == pytest.approx(2.95)
+        # the east room (16 m2) and the door's far part
+        assert 16.0 <= p.floor_m2 <= 16.0 + 1.0
+        assert rep.unreachable_share == pytest.approx(1 - rep.coverable_m2 / rep.free_m2)
+        assert rep.unreachable_share > 0.4
+
+    def test_an_open_building_lists_nothing(self) -> None:
+        rep = floor_report(build_cspace(grid_from_image(_rooms_with_door(10))))
+        assert rep.passages == ()
+        assert rep.free_m2 == pytest.approx(2 * 16 + 1.0)
+        # the rooms' corners (8 px each) and the door's (4 x 4 px at the jambs' inner corners)
+        assert rep.unreachable_share < 0.02
+
+    def test_less_than_a_square_metre_behind_is_not_listed(self) -> None:
+        img = np.zeros((60, 60), np.uint8)
+        img[10:50, 10:50] = FREE
+        img[30, 30] = STATION
+        img[50:58, 28:32] = FREE  # a 0.4 x 0.8 m niche, too narrow for the robot: 0.32 m2
+        rep = floor_report(build_cspace(grid_from_image(img)))
+        assert rep.passages == ()
+        assert rep.free_m2 - rep.coverable_m2 <= PASSAGE_MIN_M2
+
+    def test_largest_floor_behind_first(self) -> None:
+        img = np.zeros((60, 160), np.uint8)
+        img[10:50, 60:100] = FREE  # the start room, in the middle
+        img[10:50, 10:50] = FREE  # 16 m2 west, behind a 0.6 m door
+        img[10:30, 110:150] = FREE  # 8 m2 east, behind a 0.5 m door
+        img[27:33, 50:60] = FREE
+        img[18:23, 100:110] = FREE
+        img[30, 80] = STATION
+        rep = floor_report(build_cspace(grid_from_image(img)))
+        assert [p.clear_width_m for p in rep.passages] == pytest.approx([0.6, 0.5])
+        assert rep.passages[0].floor_m2 > rep.passages[1].floor_m2 >= 8.0
+        assert rep.passages[0].at_m[0] < 6.0 < 10.0 < rep.passages[1].at_m[0]
+
+
+class TestStations:
+    def test_a_station_the_start_cannot_reach_is_refused_at_plan_time(self) -> None:
+        img = _rooms_with_door(6)
+        img[30, 80] = STATION  # station 1, in the east room
+        with pytest.raises(StationError, match=r"station 1 at \(8\.05, 2\.95\) m cannot be reached from the start") as e:
+            plan(grid_from_image(img, source="two.pgm"))
+        assert str(e.value).startswith("two.pgm: ")
+        assert e.value.value == pytest.approx((8.05, 2.95))
+
+    def test_a_start_in_a_region_without_a_station_is_refused(self) -> None:
+        img = _rooms_with_door(6)
+        with pytest.raises(StationError, match=r"no station is reachable from the start \(8\.00, 3\.00\) m"):
+            plan(grid_from_image(img), PlanOptions(start_m=(8.0, 3.0)))
+
+    def test_a_station_by_a_wall_is_unloaded_at_the_nearest_reachable_point(self) -> None:
+        img = two_rooms_image()
+        img[30, 30] = FREE
+        img[30, 12] = STATION  # 0.25 m from the west wall: the robot's centre cannot be there
+        img[30, 80] = STATION
+        p = plan(grid_from_image(img))
+        stands = p.cspace.station_stands_m
+        assert stands[0] == p.cspace.start_m
+        assert stands[0][0] == pytest.approx(1.45)  # the first reachable pixel centre, col 14
+        assert stands[1] == pytest.approx((8.05, 2.95))  # free to stand on
+        mp = MissionPlan.from_plan(p)
+        assert mp.stations == stands
+        for (sx, sy), (x, y) in zip(p.grid.stations_m, stands):
+            assert math.hypot(sx - x, sy - y) <= 1.0
+
+
+class TestRotate:
+    def test_zero_degrees_is_the_same_image(self) -> None:
+        img = generate_building(400, 200, cups=20, seed=3)
+        np.testing.assert_array_equal(rotate_building(img, 0.0), img)
+
+    def test_ninety_degrees_turns_the_image_exactly(self) -> None:
+        img = generate_building(400, 200, cups=20, seed=3)
+        out = rotate_building(img, 90.0)
+        # counter-clockwise: the right edge becomes the top
+        np.testing.assert_array_equal(out, np.rot90(img))
+
+    @settings(max_examples=8, deadline=None)
+    @given(deg=st.floats(-180, 180, allow_nan=False))
+    def test_every_cup_and_station_is_drawn_again(self, deg: float) -> None:
+        img = generate_building(400, 200, cups=30, seed=5)
+        out = rotate_building(img, deg)
+        h, w = img.shape
+        c, s = abs(math.cos(math.radians(deg))), abs(math.sin(math.radians(deg)))
+        assert abs(out.shape[1] - (w * c + h * s)) <= 3 and abs(out.shape[0] - (w * s + h * c)) <= 3
+        assert int((out == CUP).sum()) == int((img == CUP).sum())
+        assert int((out == STATION).sum()) == int((img == STATION).sum())
+        # the corners of the canvas lie outside the turned image: wall
+        if 10 < abs(deg) % 90 < 80:
+            assert out[0, 0] == out[-1, -1] == WALL
+
+    @pytest.mark.parametrize("bad", [math.nan, math.inf, "30", True])
+    def test_bad_angles(self, bad: object) -> None:
+        with pytest.raises(ParameterError, match="degrees"):
+            rotate_building(np.zeros((10, 10), np.uint8), bad)  # type: ignore[arg-type]
+
+    @settings(max_examples=6, deadline=None)
+    @given(deg=st.floats(0, 360, allow_nan=False), door=st.integers(9, 14))
+    def test_turned_rooms_keep_their_door_when_it_is_wide(self, deg: float, door: int) -> None:
+        """A door of at least 1.2 m stays open at any angle (the square around the disc needs
+        sqrt(2) x 0.8 m = 1.13 m at 45 degrees)."""
+        img = np.zeros((60, 110), np.uint8)
+        img[10:50, 10:50] = FREE
+        img[10:50, 60:100] = FREE
+        width = door + 3
+        img[30 - width // 2 : 30 - width // 2 + width, 50:60] = FREE
+        img[30, 30] = STATION
+        out = rotate_building(img, deg)
+        rep = floor_report(build_cspace(grid_from_image(out)))
+        assert rep.passages == ()
