@@ -338,15 +338,10 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
         return [], segs, True
     arr = np.array(faces, dtype=object)
     hull, area = shapely.area(shapely.convex_hull(arr)), shapely.area(arr)
-    # The faces outside the polygon are its holes (no cut enters a hole; a cut that ends on one
-    # only adds a vertex on its border): the faces with a hole's box (the same floats: its
-    # extreme vertices) and area.
-    holes = shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors))))
-    hole_area: dict[tuple[float, ...], list[float]] = defaultdict(list)
-    for box, ha in zip(map(tuple, shapely.bounds(holes).tolist()), shapely.area(holes).tolist()):
-        hole_area[box].append(ha)
-    inside = [not any(abs(fa - ha) <= 1e-9 * max(fa, 1.0) for ha in hole_area.get(tuple(box), ()))
-              for box, fa in zip(shapely.bounds(arr).tolist(), area.tolist())]
+    # The faces outside the polygon are its holes, or pieces of them where a cut grazing a hole's
+    # vertex ran on through it: a face is kept when a point inside it lies inside the polygon.
+    shapely.prepare(polygon)
+    inside = shapely.contains(polygon, shapely.point_on_surface(arr)).tolist()
     convex = (shapely.get_num_interior_rings(arr) == 0) & (hull - area <= 1e-9 * np.maximum(hull, 1.0) + 1e-12)  # is_convex, at once
     out: list[Polygon] = []
     exact = True

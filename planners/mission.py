@@ -248,6 +248,30 @@ class GridCupSensor:
 # --------------------------------------------------------------------------- events
 
 
+MIN_STEP_M = 1e-4
+"""Points of a path closer than this to the one before are dropped (the last point stays): a step
+of micrometres, where two cuts or two cells' borders meet, would be a pose a few microseconds
+after the one before, and a log's reader that keeps times as float seconds sees it too fast."""
+
+
+def _no_crumbs(pts: list[XY]) -> list[XY]:
+    """``pts`` without the points within :data:`MIN_STEP_M` of the one kept before them; the
+    first and the last point stay (the last replaces a kept point that is too close to it)."""
+    if len(pts) < 3:
+        return pts
+    out = [pts[0]]
+    for p in pts[1:-1]:
+        q = out[-1]
+        if math.hypot(p[0] - q[0], p[1] - q[1]) >= MIN_STEP_M:
+            out.append(p)
+    last = pts[-1]
+    if len(out) > 1 and math.hypot(last[0] - out[-1][0], last[1] - out[-1][1]) < MIN_STEP_M:
+        out[-1] = last
+    else:
+        out.append(last)
+    return out
+
+
 @dataclass(frozen=True)
 class Pose:
     t_s: float
@@ -395,9 +419,7 @@ class _Stepper:
 
     @staticmethod
     def _from_here(here: XY, points: Sequence[XY]) -> list[XY]:
-        pts = list(points)
-        if pts and pts[0] != here:
-            pts.insert(0, here)
+        pts = _no_crumbs([here, *points] if points and points[0] != here else list(points))
         return pts
 
     def look_ahead(self, first: int, here: XY) -> Callable[[], None]:
