@@ -16,7 +16,13 @@ vertices) on the bundled map; the road map's routes are pulled straight through 
 (funnel algorithm) but are shortest only within their channel of cells. Building that graph and
 answering the 650 queries takes several minutes, hence an option.
 
-    .venv/bin/python bench/bench_quality.py [--geodesic] [--turn-cost M,...] [--out bench/results/quality.json]
+    .venv/bin/python bench/bench_quality.py [--geodesic] [--turn-cost M,...] [--corpus DIR] [--rotate DEG,...]
+                                            [--out bench/results/quality.json]
+
+--corpus plans every ROS map_server YAML of a folder too (default: ../shared/real-maps beside the
+project, when it is there: real floor plans as they are scanned); --rotate the bundled building
+turned by these angles (``cuppe make-map --rotate``; default 7,30,45). Each row also gives the
+plan's time in this process (the median of --repeat runs, default 1).
 
 --turn-cost plans the bundled map also with these turn costs (PlanOptions.turn_cost_m) and prints
 what each gives: the sweep directions trade path length against turns and coverage.
@@ -25,6 +31,7 @@ what each gives: the sweep directions trade path length against turns and covera
 from __future__ import annotations
 
 import argparse
+import glob
 import os
 import sys
 import tempfile
@@ -34,7 +41,8 @@ import time
 import shapely
 
 import cuppe_maps
-from planners.maps import load_map
+from planners.buildings import rotate_building
+from planners.maps import load_map, read_pgm, write_pgm
 from planners.mission import CoverageJudge
 from planners.errors import PlannerError
 from planners.pipeline import PlanOptions, plan
@@ -82,9 +90,14 @@ def against_geodesic(p) -> dict[str, object]:
     }
 
 
-def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m) -> dict[str, object]:
+def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m, repeat: int = 1) -> dict[str, object]:
     grid = load_map(path)
-    p = plan(grid, PlanOptions(turn_cost_m=turn_cost_m))
+    times = []
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        p = plan(grid, PlanOptions(turn_cost_m=turn_cost_m))
+        times.append(time.perf_counter() - t0)
+    plan_s = sorted(times)[len(times) // 2]
     judge = CoverageJudge(p.cspace)
     pts: list[tuple[float, float]] = []
     for visit, route in zip(p.visits, p.transit_routes):
@@ -111,6 +124,7 @@ def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m) -> dict[s
         "floor_m": round(floor, 1),
         "floor_over_bound": round(floor / bound, 3),
         "order": p.order_name,
+        "plan_s": round(plan_s, 3),
     }
 
 
@@ -119,6 +133,11 @@ def main() -> int:
     ap.add_argument("--out", default="bench/results/quality.json")
     ap.add_argument("--geodesic", action="store_true", help="also compare the bundled map's routes with the geodesic (minutes)")
     ap.add_argument("--turn-cost", default="", metavar="M,...", help="also plan the bundled map with these turn costs (metres, >= 0)")
+    default_corpus = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "real-maps")
+    ap.add_argument("--corpus", default=default_corpus if os.path.isdir(default_corpus) else "", metavar="DIR",
+                    help="also plan every .yaml map of this folder (default: ../shared/real-maps when present; '' for none)")
+    ap.add_argument("--rotate", default="7,30,45", metavar="DEG,...", help="also plan the bundled building turned by these angles ('' for none)")
+    ap.add_argument("--repeat", type=int, default=1, metavar="N", help="plan each map N times, the time is the median")
     args = ap.parse_args()
     try:
         costs = [float(x) for x in args.turn_cost.split(",") if x.strip()]
@@ -132,13 +151,23 @@ def main() -> int:
             print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
             rows.append(quality(m))
         bundled = str(cuppe_maps.bundled())
+        for deg in [float(x) for x in args.rotate.split(",") if x.strip()]:
+            turned = os.path.join(tmp, f"institute-rot{deg:g}.pgm")
+            write_pgm(turned, rotate_building(read_pgm(bundled.replace(".yaml", ".pgm")), deg))
+            print(f"  {os.path.basename(turned)} ...", file=sys.stderr, flush=True)
+            rows.append(quality(turned, repeat=args.repeat))
+        if args.corpus:
+            for m in sorted(glob.glob(os.path.join(args.corpus, "*.yaml"))):
+                print(f"  {os.path.basename(m)} ...", file=sys.stderr, flush=True)
+                rows.append(quality(m, repeat=args.repeat))
         for x in costs:
             print(f"  {os.path.basename(bundled)}, turn cost {x:g} m ...", file=sys.stderr, flush=True)
             rows.append(quality(bundled, x))
-    cols = ["turn_cost_m", "cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound", "transit_over_dfs", "turns", "closed_paths"]
-    print(f"{'map':24s} " + " ".join(f"{c:>16s}" for c in cols))
+    cols = ["turn_cost_m", "cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound", "transit_over_dfs", "turns",
+            "closed_paths", "plan_s"]
+    print(f"{'map':28s} " + " ".join(f"{c:>16s}" for c in cols))
     for r in rows:
-        print(f"{r['map']:24s} " + " ".join(f"{r[c]!s:>16s}" for c in cols))
+        print(f"{r['map']:28s} " + " ".join(f"{r[c]!s:>16s}" for c in cols))
     extra: dict[str, object] = {}
     if args.geodesic:
         print("  routes against the geodesic (bundled map) ...", file=sys.stderr, flush=True)

@@ -161,13 +161,14 @@ def _norm(x: float, y: float) -> float:
 
 
 def is_rectangle(v: Points | Sequence[XY]) -> bool:
-    """Whether the ring has four corners at right angles (to 1e-9)."""
+    """Whether the ring has four corners at right angles (to 1e-6 of its sides: the corners of a
+    building at an angle, where two cuts or walls meet, are rounded to 1e-7 m by the noding)."""
     if len(v) != 4:
         return False
     p = [(float(x), float(y)) for x, y in v]
     e = [(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     ln = [math.hypot(x, y) for x, y in e]
-    return all(ln[i] > 1e-9 and abs(e[i][0] * e[(i + 1) % 4][0] + e[i][1] * e[(i + 1) % 4][1]) <= 1e-9 * ln[i] * ln[(i + 1) % 4]
+    return all(ln[i] > 1e-9 and abs(e[i][0] * e[(i + 1) % 4][0] + e[i][1] * e[(i + 1) % 4][1]) <= 1e-6 * ln[i] * ln[(i + 1) % 4]
                for i in range(4))
 
 

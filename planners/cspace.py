@@ -128,7 +128,24 @@ def wall_direction(free: npt.NDArray[np.bool_]) -> float:
     near = np.abs(off) < 3 * 2 * np.pi / bins
     centre += float(np.angle(np.sum(length[near] * np.exp(1j * off[near]))))
     angle = float(np.angle(np.exp(1j * centre))) / 4  # in [-pi/4, pi/4)
-    return 0.0 if abs(math.degrees(angle)) < SNAP_DEG else angle
+    if abs(math.degrees(angle)) < SNAP_DEG:
+        return 0.0
+    # Refined to a hundredth of a degree: the angle at which the border pixels of the floor,
+    # projected across each of the two axes, pile up most sharply (a wall is one bin then).
+    rows, cols = np.nonzero(free & ~cv2.erode(free.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool))
+    x, y = cols.astype(np.float64), rows.astype(np.float64)
+
+    def sharpness(a: float) -> float:
+        c, s = math.cos(a), math.sin(a)
+        total = 0.0
+        for proj in (x * c + y * s, -x * s + y * c):
+            counts = np.bincount(np.floor(proj - proj.min()).astype(np.int64))
+            total += float(np.dot(counts, counts))
+        return total
+
+    for step, span in ((math.radians(0.1), 10), (math.radians(0.01), 10)):
+        angle = max((angle + k * step for k in range(-span, span + 1)), key=sharpness)
+    return angle
 
 
 def erode_square(free: npt.NDArray[np.bool_], radius_px: float, angle: float) -> npt.NDArray[np.bool_]:
