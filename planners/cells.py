@@ -338,10 +338,26 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
         return [], segs, True
     arr = np.array(faces, dtype=object)
     hull, area = shapely.area(shapely.convex_hull(arr)), shapely.area(arr)
-    # The faces outside the polygon are its holes, or pieces of them where a cut grazing a hole's
-    # vertex ran on through it: a face is kept when a point inside it lies inside the polygon.
-    shapely.prepare(polygon)
-    inside = shapely.contains(polygon, shapely.point_on_surface(arr)).tolist()
+    # The faces outside the polygon are its holes (no cut enters a hole; a cut that ends on one
+    # only adds a vertex on its border): the faces with a hole's box (the same floats: its
+    # extreme vertices) and area. A cut that grazes a hole's vertex can run on through it and
+    # split it: every other face within a hole's box is kept only when a point inside it lies
+    # inside the polygon.
+    holes = shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors))))
+    hole_area: dict[tuple[float, ...], list[float]] = defaultdict(list)
+    for box, ha in zip(map(tuple, shapely.bounds(holes).tolist()), shapely.area(holes).tolist()):
+        hole_area[box].append(ha)
+    inside = [not any(abs(fa - ha) <= 1e-9 * max(fa, 1.0) for ha in hole_area.get(tuple(box), ()))
+              for box, fa in zip(shapely.bounds(arr).tolist(), area.tolist())]
+    if len(holes):
+        suspects, _ = STRtree(shapely.envelope(holes)).query(arr, predicate="within")
+        suspects = np.unique(suspects)
+        suspects = suspects[np.asarray(inside, dtype=bool)[suspects]]
+        if len(suspects):
+            shapely.prepare(polygon)
+            ok = shapely.contains(polygon, shapely.point_on_surface(arr[suspects])).tolist()
+            for k, keep in zip(suspects.tolist(), ok):
+                inside[k] = keep
     convex = (shapely.get_num_interior_rings(arr) == 0) & (hull - area <= 1e-9 * np.maximum(hull, 1.0) + 1e-12)  # is_convex, at once
     out: list[Polygon] = []
     exact = True

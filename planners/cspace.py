@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -68,8 +69,6 @@ class ConfigSpace:
     robot_radius_m: float
     clearance_px: int
     """Free pixels needed on every side of the centre pixel (``k``)."""
-    wall_distance_px: npt.NDArray[np.float32]
-    """Per pixel, the distance from its centre to the nearest wall pixel's centre, in pixels."""
     mask: npt.NDArray[np.bool_]
     """Every pixel where the robot's centre can be, reachable or not."""
     reachable_mask: npt.NDArray[np.bool_]
@@ -92,6 +91,12 @@ class ConfigSpace:
     def area_m2(self) -> float:
         return float(self.polygon.area)
 
+    @cached_property
+    def wall_distance_px(self) -> npt.NDArray[np.float32]:
+        """Per pixel, the distance from its centre to the nearest wall pixel's centre, in pixels
+        (worked out when first asked for: the reports need it, the plan does not)."""
+        return wall_distance_px(self.grid.free)
+
 
 SNAP_DEG = 0.5
 """A building whose walls lie within this of the image axes is planned as an upright one."""
@@ -107,9 +112,9 @@ def wall_direction(free: npt.NDArray[np.bool_]) -> float:
     on the unit circle, so that a wall and the walls square to it vote alike. The peak of the
     votes (1 degree bins, smoothed) is refined by the length-weighted mean of the votes near it.
     """
-    contours, _ = cv2.findContours(np.ascontiguousarray(free, dtype=np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    contours, _ = cv2.findContours(np.ascontiguousarray(free, dtype=np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
     pieces = [np.roll(a, -1, axis=0) - a for a in (cv2.approxPolyDP(c, 1.5, True).reshape(-1, 2).astype(np.float64)
-                                                   for c in contours if len(c) >= 20)]
+                                                   for c in contours if len(c) >= 4)]
     if not pieces:
         return 0.0
     d = np.vstack(pieces)
@@ -183,13 +188,18 @@ def wall_distance_px(free: npt.NDArray[np.bool_]) -> npt.NDArray[np.float32]:
 def disc_space(distance_px: npt.NDArray[np.float32], radius_px: float) -> npt.NDArray[np.bool_]:
     """Pixels whose centre is more than ``radius_px`` from every wall pixel's centre.
 
-    The distances are square roots of whole numbers of square pixels; comparing their rounded
-    squares keeps float32 rounding from deciding a pixel that lies exactly at the radius."""
-    d2 = np.rint(distance_px.astype(np.float64) ** 2)
-    return d2 > radius_px * radius_px + 1e-9
+    The distances are square roots of whole numbers of square pixels; for those within float32's
+    rounding of the radius their rounded squares decide, so that rounding never decides a pixel
+    that lies exactly at the radius."""
+    out = distance_px > radius_px
+    near = np.abs(distance_px - np.float32(radius_px)) <= 1e-3 * max(radius_px, 1.0)
+    if near.any():
+        d2 = np.rint(distance_px[near].astype(np.float64) ** 2)
+        out[near] = d2 > radius_px * radius_px + 1e-9
+    return out
 
 
-def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+def disc_floor(grid: GridMap, robot_radius_m: float, distance_px: npt.NDArray[np.float32] | None = None) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
     """The floor a disc of ``robot_radius_m`` can reach and can sweep, by the project's
     definitions (the same as the mission judge's): ``(reachable, coverable)``.
 
@@ -199,21 +209,27 @@ def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.boo
     - coverable: free pixels whose centre is at most the radius from a reachable pixel's centre.
 
     The plan itself works on a square around the disc (see the module's docstring), which reaches
-    less along slanted walls; this is what its coverage is measured against.
+    less along slanted walls; this is what its coverage is measured against. ``distance_px``: the
+    walls' distance transform, when the caller has it (:func:`wall_distance_px`).
     """
     res = grid.resolution_m_per_px
     r_px = positive_number("robot_radius_m", robot_radius_m) / res
-    space = disc_space(wall_distance_px(grid.free), r_px)
+    space = disc_space(wall_distance_px(grid.free) if distance_px is None else distance_px, r_px)
     _, labels = cv2.connectedComponents(space.astype(np.uint8), connectivity=8)
-    rows, cols = np.nonzero(space)
     keep: set[int] = set()
-    if len(rows):
-        for col, row in grid.world_to_index(np.asarray(grid.stations_m, dtype=np.float64).reshape(-1, 2)):
-            d2 = (cols - col) ** 2 + (rows - row) ** 2
-            i = int(np.argmin(d2))
-            if d2[i] * res**2 <= START_SEARCH_M**2 + 1e-9:
-                keep.add(int(labels[rows[i], cols[i]]))
-    reachable = np.isin(labels, sorted(keep)) & space
+    reach = int(math.ceil(START_SEARCH_M / res))
+    for col, row in grid.world_to_index(np.asarray(grid.stations_m, dtype=np.float64).reshape(-1, 2)):
+        r0, c0 = max(int(row) - reach, 0), max(int(col) - reach, 0)
+        rows, cols = np.nonzero(space[r0 : max(int(row) + reach + 1, 0), c0 : max(int(col) + reach + 1, 0)])
+        if len(rows) == 0:
+            continue
+        d2 = (cols + c0 - col) ** 2 + (rows + r0 - row) ** 2
+        i = int(np.argmin(d2))  # ties: the first in row-major order, as over the whole image
+        if d2[i] * res**2 <= START_SEARCH_M**2 + 1e-9:
+            keep.add(int(labels[rows[i] + r0, cols[i] + c0]))
+    lut = np.zeros(int(labels.max()) + 1, bool)
+    lut[sorted(keep)] = True
+    reachable = lut[labels] & space
     to_reach = cv2.distanceTransform((~reachable).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     return reachable, ~disc_space(to_reach, r_px) & grid.free
 
@@ -297,7 +313,7 @@ def floor_report(cs: "ConfigSpace") -> FloorReport:
     res = grid.resolution_m_per_px
     r_px = cs.robot_radius_m / res
     px_m2 = res * res
-    _, coverable = disc_floor(grid, cs.robot_radius_m)
+    _, coverable = disc_floor(grid, cs.robot_radius_m, cs.wall_distance_px)
     to_plan = cv2.distanceTransform((~cs.reachable_mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     swept = ~disc_space(to_plan, r_px) & grid.free
     behind = grid.free & ~swept
@@ -900,7 +916,6 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
         grid=grid,
         robot_radius_m=r,
         clearance_px=k,
-        wall_distance_px=wall_distance_px(grid.free),
         mask=mask,
         reachable_mask=reachable,
         polygon=polygon,

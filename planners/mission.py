@@ -665,7 +665,7 @@ class CoverageJudge:
         sure = np.zeros(g.free.shape, np.uint8)
         near = np.zeros(g.free.shape, np.uint8)
         px = np.round(g.world_to_pixel(pts) * 8).astype(np.int32)
-        inner = max(1, int(2 * math.floor(r_px - 1.0)) + 1)  # a radius at least 1 px short of r
+        inner = max(1, int(2 * math.floor(r_px - 2.0)) + 1)  # a radius at least 1.5 px short of r (cv2 widens by a pixel)
         outer = int(2 * math.ceil(r_px + 1.0)) + 1
         cv2.polylines(sure, [px], False, 1, inner, cv2.LINE_8, 3)
         cv2.polylines(near, [px], False, 1, outer, cv2.LINE_8, 3)

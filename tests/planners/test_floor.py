@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -61,6 +62,32 @@ class TestDiscFloor:
         _, cover = disc_floor(cs.grid, 0.4)
         assert judge.total == int(cover.sum())
         assert cover[12:48, 12:48].all() and not cover[:, 60:].any()
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), res=st.sampled_from([0.05, 0.1]))
+def test_the_coverage_judge_counts_exactly_the_pixels_within_the_radius_of_the_path(seed: int, res: float) -> None:
+    """Swept: a coverable pixel whose centre is at most the robot radius from the path, decided
+    against shapely's distance for every coverable pixel (the judge's definition)."""
+    rng = np.random.default_rng(seed)
+    img = np.zeros((70, 90), np.uint8)
+    img[5:65, 5:85] = FREE
+    for _ in range(6):  # a few walls and specks
+        r, c = rng.integers(5, 65), rng.integers(5, 85)
+        img[r : r + rng.integers(1, 12), c : c + rng.integers(1, 4)] = WALL
+    img[35, 45] = FREE
+    g = grid_from_image(img, resolution_m_per_px=res, stations_m=np.array([[45.5 * res, (70 - 35.5) * res]]))
+    cs = build_cspace(g, start_m=(45.5 * res, (70 - 35.5) * res))
+    judge = CoverageJudge(cs)
+    w, h = 90 * res, 70 * res
+    path = [tuple(p) for p in rng.random((12, 2)) * [w, h]]
+    got = judge.swept(path)
+    rows, cols = np.nonzero(judge.coverable)
+    xy = g.pixel_to_world(cols, rows)
+    d = shapely.distance(shapely.LineString(path), shapely.points(xy))
+    want = np.zeros_like(got)
+    want[rows, cols] = d <= 0.4 + 1e-9
+    np.testing.assert_array_equal(got, want)
 
 
 class TestFloorReport:
