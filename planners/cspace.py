@@ -36,7 +36,7 @@ from shapely.ops import nearest_points
 from planners.errors import MapContentError, StationError, positive_number
 from planners.maps import GridMap
 
-__all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "disc_floor", "wall_distance_px", "disc_space", "floor_report", "FloorReport", "Passage", "SIMPLIFY_PX", "START_SEARCH_M"]
+__all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "disc_floor", "disc_kernel", "beyond", "within", "wall_distance_px", "disc_space", "floor_report", "FloorReport", "Passage", "SIMPLIFY_PX", "START_SEARCH_M"]
 
 SIMPLIFY_PX = 0.5
 """Douglas-Peucker tolerance of the polygon outline, pixels: one-pixel staircases become straight."""
@@ -199,7 +199,29 @@ def disc_space(distance_px: npt.NDArray[np.float32], radius_px: float) -> npt.ND
     return out
 
 
-def disc_floor(grid: GridMap, robot_radius_m: float, distance_px: npt.NDArray[np.float32] | None = None) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+def disc_kernel(radius_px: float) -> npt.NDArray[np.uint8]:
+    """The pixel offsets at most ``radius_px`` from the centre (whole numbers of square pixels
+    against the radius squared), as a structuring element."""
+    k = int(math.floor(radius_px + 1e-9))
+    dy, dx = np.mgrid[-k : k + 1, -k : k + 1]
+    return ((dx * dx + dy * dy) <= radius_px * radius_px + 1e-9).astype(np.uint8)
+
+
+def beyond(free: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool_]:
+    """Pixels whose centre is more than ``radius_px`` from every wall pixel's centre (outside the
+    image is wall): an erosion by :func:`disc_kernel`, the same pixels as :func:`disc_space` of
+    the walls' distance transform, twenty times faster."""
+    k = int(math.floor(radius_px + 1e-9)) + 1
+    padded = np.pad(free.astype(np.uint8), k, constant_values=0)
+    return cv2.erode(padded, disc_kernel(radius_px), borderType=cv2.BORDER_CONSTANT, borderValue=0)[k:-k, k:-k].astype(bool)
+
+
+def within(mask: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool_]:
+    """Pixels whose centre is at most ``radius_px`` from the centre of a pixel of ``mask``."""
+    return cv2.dilate(mask.astype(np.uint8), disc_kernel(radius_px), borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+
+
+def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
     """The floor a disc of ``robot_radius_m`` can reach and can sweep, by the project's
     definitions (the same as the mission judge's): ``(reachable, coverable)``.
 
@@ -209,12 +231,11 @@ def disc_floor(grid: GridMap, robot_radius_m: float, distance_px: npt.NDArray[np
     - coverable: free pixels whose centre is at most the radius from a reachable pixel's centre.
 
     The plan itself works on a square around the disc (see the module's docstring), which reaches
-    less along slanted walls; this is what its coverage is measured against. ``distance_px``: the
-    walls' distance transform, when the caller has it (:func:`wall_distance_px`).
+    less along slanted walls; this is what its coverage is measured against.
     """
     res = grid.resolution_m_per_px
     r_px = positive_number("robot_radius_m", robot_radius_m) / res
-    space = disc_space(wall_distance_px(grid.free) if distance_px is None else distance_px, r_px)
+    space = beyond(grid.free, r_px)
     _, labels = cv2.connectedComponents(space.astype(np.uint8), connectivity=8)
     keep: set[int] = set()
     reach = int(math.ceil(START_SEARCH_M / res))
@@ -230,8 +251,7 @@ def disc_floor(grid: GridMap, robot_radius_m: float, distance_px: npt.NDArray[np
     lut = np.zeros(int(labels.max()) + 1, bool)
     lut[sorted(keep)] = True
     reachable = lut[labels] & space
-    to_reach = cv2.distanceTransform((~reachable).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return reachable, ~disc_space(to_reach, r_px) & grid.free
+    return reachable, within(reachable, r_px) & grid.free
 
 
 @dataclass(frozen=True)
@@ -313,19 +333,17 @@ def floor_report(cs: "ConfigSpace") -> FloorReport:
     res = grid.resolution_m_per_px
     r_px = cs.robot_radius_m / res
     px_m2 = res * res
-    _, coverable = disc_floor(grid, cs.robot_radius_m, cs.wall_distance_px)
-    to_plan = cv2.distanceTransform((~cs.reachable_mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    swept = ~disc_space(to_plan, r_px) & grid.free
+    _, coverable = disc_floor(grid, cs.robot_radius_m)
+    swept = within(cs.reachable_mask, r_px) & grid.free
     behind = grid.free & ~swept
     n, labels, stats, _ = cv2.connectedComponentsWithStats(behind.astype(np.uint8), connectivity=8)
     big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] * px_m2 >= PASSAGE_MIN_M2 - 1e-9]
     passages = []
-    dist = cs.wall_distance_px
     # The passage of a region is its widest way out: the highest level of wall distance at which
     # pixels at least that far from the walls still join it to the robot's space. Levels are the
     # distances a pixel can have (square roots of whole numbers), from the robot radius down.
-    d2 = np.rint(dist.astype(np.float64) ** 2)
     pad = int(math.ceil(2 * r_px + 1.0 / res))
+    margin = int(math.ceil(r_px)) + 2  # walls farther from the window than this do not change its levels
     h, w = grid.free.shape
     top = int(math.floor(r_px * r_px + 1e-9))
     for i in big:
@@ -335,7 +353,13 @@ def floor_report(cs: "ConfigSpace") -> FloorReport:
         r0, r1, c0, c1 = max(y0 - pad, 0), min(y0 + bh + pad, h), max(x0 - pad, 0), min(x0 + bw + pad, w)
         region = labels[r0:r1, c0:c1] == i
         inside = cs.reachable_mask[r0:r1, c0:c1]
-        win = d2[r0:r1, c0:c1]
+        q0, q1, p0, p1 = max(r0 - margin, 0), min(r1 + margin, h), max(c0 - margin, 0), min(c1 + margin, w)
+        # outside the image is wall; a window's edge inside it is not
+        sub = np.pad(grid.free[q0:q1, p0:p1], ((int(q0 > 0), int(q1 < h)), (int(p0 > 0), int(p1 < w))), mode="edge")
+        sub = np.pad(sub, 1, constant_values=False)
+        dist = cv2.distanceTransform(sub.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        oy, ox = 1 + int(q0 > 0) + (r0 - q0), 1 + int(p0 > 0) + (c0 - p0)
+        win = np.rint(dist[oy : oy + (r1 - r0), ox : ox + (c1 - c0)].astype(np.float64) ** 2)
         found = None
         for level2 in range(top, 0, -1):
             _, lab_t = cv2.connectedComponents((win >= level2).astype(np.uint8), connectivity=8)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 import shapely
@@ -13,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners.buildings import generate_building, rotate_building
-from planners.cspace import PASSAGE_MIN_M2, build_cspace, disc_floor, floor_report
+from planners.cspace import PASSAGE_MIN_M2, beyond, build_cspace, disc_floor, disc_space, floor_report, wall_distance_px, within
 from planners.errors import ParameterError, StationError
 from planners.maps import grid_from_image
 from planners.mission import CoverageJudge, MissionPlan
@@ -88,6 +89,22 @@ def test_the_coverage_judge_counts_exactly_the_pixels_within_the_radius_of_the_p
     want = np.zeros_like(got)
     want[rows, cols] = d <= 0.4 + 1e-9
     np.testing.assert_array_equal(got, want)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), radius=st.floats(0.5, 9.0))
+def test_the_disc_morphology_is_the_distance_transform_thresholded(seed: int, radius: float) -> None:
+    """beyond / within (an erosion and a dilation by the pixel offsets within the radius) give the
+    same pixels as the exact distance transform against the radius, ties at the radius included."""
+    rng = np.random.default_rng(seed)
+    free = rng.random((50, 70)) > rng.uniform(0.01, 0.3)
+    for r in (radius, float(round(radius))):  # whole radii: pixels exactly at the radius
+        if r <= 0:
+            continue
+        np.testing.assert_array_equal(beyond(free, r), disc_space(wall_distance_px(free), r))
+        mask = rng.random((50, 70)) > 0.97
+        to_mask = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        np.testing.assert_array_equal(within(mask, r), ~disc_space(to_mask, r))
 
 
 class TestFloorReport:
