@@ -28,7 +28,8 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 
-from planners.cspace import ConfigSpace, disc_floor
+from planners.cspace import ConfigSpace
+from planners.floor import disc_floor
 from planners.errors import ParameterError, RouteError
 from planners.maps import GridMap
 from planners.pipeline import Plan
@@ -644,7 +645,7 @@ def run_mission(
 
 class CoverageJudge:
     """Swept floor over coverable floor, on the map's pixel grid, by the project's definitions
-    (:func:`planners.cspace.disc_floor`, the same as the mission judge's).
+    (:func:`planners.floor.disc_floor`, the same as the mission judge's).
 
     Coverable: every free pixel whose centre is within the robot radius of a pixel the robot's
     disc can reach from a station. Swept: every coverable pixel whose centre is within the robot

@@ -11,7 +11,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Callable, Collection, Container, Literal, Mapping
+from typing import Callable, Collection, Container, Literal
 
 import numpy as np
 import numpy.typing as npt

@@ -14,7 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners.buildings import generate_building, rotate_building
-from planners.cspace import PASSAGE_MIN_M2, beyond, build_cspace, disc_floor, disc_space, floor_report, wall_distance_px, within
+from planners.cspace import build_cspace
+from planners.floor import PASSAGE_MIN_M2, disc_floor, floor_report
+from planners.raster import beyond, disc_space, wall_distance_px, within
 from planners.errors import ParameterError, StationError
 from planners.maps import grid_from_image
 from planners.mission import CoverageJudge, MissionPlan

@@ -11,7 +11,8 @@ import pytest
 import shapely
 from shapely.geometry import LineString
 
-from planners.cspace import floor_report, wall_distance_px
+from planners.floor import floor_report
+from planners.raster import wall_distance_px
 from planners.maps import load_map
 from planners.mission import CoverageJudge
 from planners.pipeline import plan

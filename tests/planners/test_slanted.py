@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 
 from planners.buildings import generate_building, rotate_building
-from planners.cspace import (STRAIGHT_IN_PX, STRAIGHT_OUT_PX, build_cspace, erode_free, erode_square, straighten,
-                             wall_direction, wall_distance_px)
+from planners.cspace import build_cspace, erode_free, erode_square
+from planners.outline import STRAIGHT_IN_PX, STRAIGHT_OUT_PX, straighten, wall_direction
+from planners.raster import wall_distance_px
 from planners.maps import grid_from_image
 from planners.pipeline import plan
 
