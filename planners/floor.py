@@ -32,8 +32,9 @@ def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.boo
       :data:`START_SEARCH_M` of it);
     - coverable: free pixels whose centre is at most the radius from a reachable pixel's centre.
 
-    The plan itself works on a square around the disc (see the module's docstring), which reaches
-    less along slanted walls; this is what its coverage is measured against.
+    The plan itself works on a square around the disc (:mod:`planners.cspace`), which reaches
+    less at the corners of walls and along walls at an angle to it; this is what its coverage is
+    measured against.
     """
     res = grid.resolution_m_per_px
     r_px = positive_number("robot_radius_m", robot_radius_m) / res
@@ -127,9 +128,13 @@ def floor_report(cs: ConfigSpace) -> FloorReport:
 
     Floor behind a passage: a connected region (8-connected, at least :data:`PASSAGE_MIN_M2`) of
     free pixels farther than the robot radius from every pixel of the plan's reachable space. Its
-    passage is where it touches the swept floor: of the pixels there, the one farthest from the
-    walls; a pixel ``d`` from the nearest wall pixel's centre lies in a gap of at least
-    ``2 d - 1`` free pixels, which is the clear width reported.
+    passage is its widest way out: the highest distance to the walls at which the pixels at least
+    that far still join it to the robot's space (looked for near the region). The narrowest point
+    is the pixel at that distance, on the way out and out of the robot's sweep, nearest to the
+    swept floor; the clear width is the free pixels across the gap there, from its nearest wall
+    pixel straight through it to the wall beyond. Regions whose way out is wider than the robot
+    are left out (the plan's square footprint is at fault there, not the building): they show in
+    the difference of :attr:`FloorReport.coverable_m2` and :attr:`FloorReport.plan_coverable_m2`.
     """
     grid = cs.grid
     res = grid.resolution_m_per_px
