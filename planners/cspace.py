@@ -16,7 +16,7 @@ walls, so that its doors pass as upright ones do.
 The reachable region is the component that holds the start (4-connected upright, 8-connected at
 an angle); it is also returned as a shapely polygon with holes, in world metres: upright, the
 exact union of its pixels' squares simplified by at most ``SIMPLIFY_PX`` pixels; at an angle, the
-straightened outline of :func:`planners.outline.straight_polygons`.
+straightened outline of :func:`planners.outline.turned_outline`.
 
 What the robot's disc can really reach and sweep, by the project's definitions (the same as the
 mission judge's), is :func:`planners.floor.disc_floor`; the plan's coverage is measured against
@@ -40,7 +40,7 @@ from shapely.ops import nearest_points
 
 from planners.errors import MapContentError, StationError, positive_number
 from planners.maps import GridMap
-from planners.outline import STRAIGHT_IN_PX, STRAIGHT_OUT_PX, _bridged, _off_walls, _Unsafe, straight_polygons, wall_direction
+from planners.outline import turned_outline, wall_direction
 from planners.raster import wall_distance_px
 
 __all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "erode_free", "erode_square", "mask_to_polygons", "SIMPLIFY_PX", "START_SEARCH_M"]
@@ -286,13 +286,7 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
     if angle == 0.0:
         polys = mask_to_polygons(grid, reachable)
     else:
-        # Slanted walls are staircases of pixels: the outline is straightened within about a
-        # pixel of the reachable pixels (:func:`straight_polygons`), then kept off the squares of
-        # the pixels the judge would call a collision.
-        dist = wall_distance_px(grid.free)
-        unsafe = _Unsafe(grid, reachable, dist, r / grid.resolution_m_per_px)
-        polys = straight_polygons(grid, _bridged(reachable, dist), STRAIGHT_OUT_PX, STRAIGHT_IN_PX, angle, unsafe)
-        polys = _off_walls(grid, polys, reachable, dist, r / grid.resolution_m_per_px)
+        polys = turned_outline(grid, reachable, r / grid.resolution_m_per_px, angle)
     start_pt = Point(start)
     parts = list(polys.geoms)
     if not parts:

@@ -19,8 +19,9 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
 from planners.maps import GridMap
+from planners.raster import wall_distance_px
 
-__all__ = ["wall_direction", "straighten", "straight_polygons", "SNAP_DEG", "STRAIGHT_OUT_PX", "STRAIGHT_IN_PX"]
+__all__ = ["wall_direction", "turned_outline", "straighten", "straight_polygons", "SNAP_DEG", "STRAIGHT_OUT_PX", "STRAIGHT_IN_PX"]
 
 STRAIGHT_OUT_PX, STRAIGHT_IN_PX = 1.0, 0.45
 """A building at an angle, whose walls are staircases of pixels of every length: its outline runs a
@@ -42,7 +43,9 @@ def wall_direction(free: npt.NDArray[np.bool_]) -> float:
     The outlines of the free floor are traced and straightened (Douglas-Peucker, 1.5 px); each
     straight piece of at least 10 px votes with its length for its direction, four times the angle
     on the unit circle, so that a wall and the walls square to it vote alike. The peak of the
-    votes (1 degree bins, smoothed) is refined by the length-weighted mean of the votes near it.
+    votes (1 degree bins, smoothed) is refined by the length-weighted mean of the votes near it,
+    and, for a building at an angle, to a hundredth of a degree by the angle at which the border
+    pixels of the floor, projected across both axes, pile up most sharply.
     """
     contours, _ = cv2.findContours(np.ascontiguousarray(free, dtype=np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
     pieces = [np.roll(a, -1, axis=0) - a for a in (cv2.approxPolyDP(c, 1.5, True).reshape(-1, 2).astype(np.float64)
@@ -83,6 +86,18 @@ def wall_direction(free: npt.NDArray[np.bool_]) -> float:
     for step, span in ((math.radians(0.1), 10), (math.radians(0.01), 10)):
         angle = max((angle + k * step for k in range(-span, span + 1)), key=sharpness)
     return angle
+
+
+def turned_outline(grid: GridMap, reachable: npt.NDArray[np.bool_], radius_px: float, angle: float) -> MultiPolygon:
+    """The reachable pixels of a building whose walls run at ``angle`` (an image angle, radians)
+    as polygons in world metres: traced, straightened within about a pixel of them
+    (:data:`STRAIGHT_OUT_PX`, :data:`STRAIGHT_IN_PX`), laid along the building's axes where they
+    fit, and kept off the squares of the pixels nearer to the walls than ``radius_px`` minus one
+    (the judge's collision)."""
+    dist = wall_distance_px(grid.free)
+    unsafe = _Unsafe(grid, reachable, dist, radius_px)
+    polys = straight_polygons(grid, _bridged(reachable, dist), STRAIGHT_OUT_PX, STRAIGHT_IN_PX, angle, unsafe)
+    return _off_walls(grid, polys, reachable, dist, radius_px)
 
 
 def _bridged(mask: npt.NDArray[np.bool_], distance_px: npt.NDArray[np.float32]) -> npt.NDArray[np.bool_]:
