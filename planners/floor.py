@@ -11,16 +11,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from typing import Sequence
+
 import cv2
 import numpy as np
 import numpy.typing as npt
+import shapely
 
 from planners.cspace import START_SEARCH_M, ConfigSpace
 from planners.errors import positive_number
 from planners.maps import GridMap
 from planners.raster import beyond, within
 
-__all__ = ["disc_floor", "floor_report", "FloorReport", "Passage", "PASSAGE_MIN_M2", "UNREACHABLE_WARN"]
+__all__ = ["disc_floor", "swept_mask", "floor_report", "FloorReport", "Passage", "PASSAGE_MIN_M2", "UNREACHABLE_WARN"]
 
 
 def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
@@ -55,6 +58,36 @@ def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.boo
     lut[sorted(keep)] = True
     reachable = lut[labels] & space
     return reachable, within(reachable, r_px) & grid.free
+
+
+def swept_mask(grid: GridMap, coverable: npt.NDArray[np.bool_], path: Sequence[tuple[float, float]], radius_m: float,
+               exact: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.bool_]:
+    """The pixels of ``coverable`` whose centre is at most ``radius_m`` from the polyline ``path``.
+
+    Pixels surely inside are found by drawing the path thinner than the disc (cv2 widens a line by
+    about a pixel: 1.5 px short of the radius); the rest near the path are decided exactly, or,
+    with ``exact``, only those of that mask (the others near the path count as swept)."""
+    pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    r_px = radius_m / grid.resolution_m_per_px
+    sure = np.zeros(grid.free.shape, np.uint8)
+    near = np.zeros(grid.free.shape, np.uint8)
+    px = np.round(grid.world_to_pixel(pts) * 8).astype(np.int32)
+    inner = max(1, int(2 * math.floor(r_px - 2.0)) + 1)
+    outer = int(2 * math.ceil(r_px + 1.0)) + 1
+    cv2.polylines(sure, [px], False, 1, inner, cv2.LINE_8, 3)
+    cv2.polylines(near, [px], False, 1, outer, cv2.LINE_8, 3)
+    out = sure.astype(bool) & coverable
+    if exact is not None:
+        out |= near.astype(bool) & coverable & ~exact
+    rows, cols = np.nonzero(near.astype(bool) & coverable & ~out)
+    if len(rows) and len(pts) >= 2:
+        centres = grid.pixel_to_world(cols, rows)
+        tree = shapely.STRtree(shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1)))
+        hit = tree.query(shapely.points(centres), predicate="dwithin", distance=radius_m + 1e-9)
+        ok = np.zeros(len(rows), bool)
+        ok[np.unique(hit[0])] = True
+        out[rows[ok], cols[ok]] = True
+    return out
 
 
 @dataclass(frozen=True)

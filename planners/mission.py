@@ -23,13 +23,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable, Iterator, Protocol, Sequence
 
-import cv2
 import numpy as np
 import numpy.typing as npt
-import shapely
 
 from planners.cspace import ConfigSpace
-from planners.floor import disc_floor
+from planners.floor import disc_floor, swept_mask
 from planners.errors import ParameterError, RouteError
 from planners.maps import GridMap
 from planners.pipeline import Plan
@@ -660,26 +658,7 @@ class CoverageJudge:
         self.total = int(self.coverable.sum())
 
     def swept(self, path: Sequence[XY]) -> npt.NDArray[np.bool_]:
-        g = self.grid
-        pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-        r_px = self.r_m / g.resolution_m_per_px
-        sure = np.zeros(g.free.shape, np.uint8)
-        near = np.zeros(g.free.shape, np.uint8)
-        px = np.round(g.world_to_pixel(pts) * 8).astype(np.int32)
-        inner = max(1, int(2 * math.floor(r_px - 2.0)) + 1)  # a radius at least 1.5 px short of r (cv2 widens by a pixel)
-        outer = int(2 * math.ceil(r_px + 1.0)) + 1
-        cv2.polylines(sure, [px], False, 1, inner, cv2.LINE_8, 3)
-        cv2.polylines(near, [px], False, 1, outer, cv2.LINE_8, 3)
-        out = sure.astype(bool) & self.coverable
-        rows, cols = np.nonzero(near.astype(bool) & self.coverable & ~out)
-        if len(rows) and len(pts) >= 2:
-            centres = g.pixel_to_world(cols, rows)
-            tree = shapely.STRtree(shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1)))
-            hit = tree.query(shapely.points(centres), predicate="dwithin", distance=self.r_m + 1e-9)
-            ok = np.zeros(len(rows), bool)
-            ok[np.unique(hit[0])] = True
-            out[rows[ok], cols[ok]] = True
-        return out
+        return swept_mask(self.grid, self.coverable, path, self.r_m)
 
     def ratio(self, path: Sequence[XY]) -> float:
         if self.total == 0:

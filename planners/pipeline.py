@@ -22,6 +22,7 @@ from planners.cells import Decomposition, Edge, decompose
 from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, rectangle_coverage, rectangle_directions
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError, StationError, nonnegative_number, positive_number
+from planners.fill import fill_gaps
 from planners.maps import GridMap
 from planners.roadmap import RoadMap, Route
 from planners.tour import Pockets, Visit, spliced_tour
@@ -101,6 +102,11 @@ class Plan:
     """Per rectangle, the sides whose line it leaves to the neighbour across (:func:`share_lines`)."""
     _dfs_m: list[float] = field(default_factory=list, repr=False)
     """The seed's DFS transit, once computed (see :attr:`transit_dfs_m`)."""
+    fill_m: float = 0.0
+    """The length of the detours into the gaps of the sweep (:mod:`planners.fill`), in the
+    visits' paths but not in :attr:`coverage_length_m`."""
+    fills: int = 0
+    """How many detours."""
 
     @property
     def transit_dfs_m(self) -> float:
@@ -153,6 +159,8 @@ class Plan:
             "lines_shared": sum(len(self.shared_sides.get(c, ())) for c, v in self.order if v < VARIANTS),
             "transit_dfs_m": None if dfs_m is None else round(dfs_m, 3),
             "transit_m": round(self.transit_m, 3),
+            "fill_m": round(self.fill_m, 3),
+            "fills": self.fills,
             "transit_ratio": None if dfs_m is None else round(self.transit_m / dfs_m, 4) if dfs_m > 0 else 1.0,
             "order": self.order_name,
             "cups_total": int(len(self.grid.cups_m)),
@@ -434,6 +442,13 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
             transit, routes, order_name = transit_dfs, routes_dfs, "seed DFS"
     t5 = time.perf_counter()
     times["order"] = t5 - t4
+    say("fill")
+    fill_m, fills = 0.0, 0
+    if options.task == "sweep" and spacing <= 2 * options.robot_radius_m + 1e-9:
+        visits, fill_m, fills = fill_gaps(cs, dec, visits, routes)
+    t6 = time.perf_counter()
+    times["fill"] = t6 - t5
+    t5 = t6
     say("cups")
     cups, approach = cup_access(cs, options.pickup_m, dec)
     times["cups"] = time.perf_counter() - t5
@@ -456,4 +471,6 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
         stage_s=times,
         shared_sides=shared,
         _dfs_m=dfs_m,
+        fill_m=fill_m,
+        fills=fills,
     )

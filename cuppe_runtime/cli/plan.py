@@ -120,7 +120,7 @@ def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
         f"cells          {st['cells']} convex cells ({st['reflex_vertices']} reflex vertices), {st['soft_edges']} soft and {st['hard_edges']} hard edges",
         f"reachable      {st['cspace_area_m2']:.1f} m2 of configuration space; {st['unreachable_regions']} unreachable regions ({st['unreachable_area_m2']:.1f} m2)",
         f"coverage       {st['coverage_length_m']:.1f} m of sweep paths, {st['coverage_turns']} turns; {st['closed_paths']} dead ends by a loop from their door, "
-        f"{st['lines_shared']} lines left to the neighbour across a soft edge",
+        f"{st['lines_shared']} lines left to the neighbour across a soft edge; {st['fills']} detours into gaps of the sweep ({st['fill_m']:.1f} m)",
         f"transit        {st['transit_m']:.1f} m in the default order ({st['order']})"
         + ("" if st["transit_dfs_m"] is None else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"),
         f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable",

@@ -227,3 +227,55 @@ class TestRotate:
         out = rotate_building(img, deg)
         rep = floor_report(build_cspace(grid_from_image(out)))
         assert rep.passages == ()
+
+
+@pytest.fixture(scope="module")
+def rooms():  # type: ignore[no-untyped-def]
+    from planners.buildings import generate_building
+
+    return plan(grid_from_image(generate_building(400, 200, cups=0, seed=3)))
+
+
+class TestFill:
+    """planners.fill: detours from the tour into the gaps of its sweep."""
+
+    def _swept(self, p, visits):  # type: ignore[no-untyped-def]
+        pts = []
+        for v, r in zip(visits, p.transit_routes):
+            pts.extend(r.points)
+            pts.extend(v.points)
+        return CoverageJudge(p.cspace).ratio(pts)
+
+    def test_the_plan_takes_detours_that_stay_inside(self, rooms) -> None:  # type: ignore[no-untyped-def]
+        p = rooms
+        st = p.stats(dfs=False)
+        assert st["fills"] == p.fills > 0 and st["fill_m"] == round(p.fill_m, 3) > 0
+        space = p.cspace.polygon.buffer(1e-6)
+        for v in p.visits:
+            assert space.contains(shapely.LineString(v.points))
+        # the detours take the tour to the target (to the pixels their gains were counted in)
+        assert self._swept(p, p.visits) >= 0.995
+
+    def test_no_budget_no_detour(self, rooms) -> None:  # type: ignore[no-untyped-def]
+        from planners.fill import fill_gaps
+
+        p = rooms
+        visits, extra_m, n = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.0)
+        assert (extra_m, n) == (0.0, 0) and visits == list(p.visits)
+
+    def test_more_target_more_floor_swept_within_the_budget(self, rooms) -> None:  # type: ignore[no-untyped-def]
+        from planners.fill import fill_gaps
+
+        p = rooms
+        before = self._swept(p, p.visits)
+        visits, extra_m, n = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.01)
+        assert n > 0
+        length = sum(r.length_m for r in p.transit_routes) + sum(
+            sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(v.points, v.points[1:])) for v in p.visits)
+        assert extra_m <= 0.01 * length + 1e-9
+        assert self._swept(p, visits) > before
+        for old, new in zip(p.visits, visits):
+            assert (new.points[0], new.points[-1]) == (old.points[0], old.points[-1])
+        space = p.cspace.polygon.buffer(1e-6)
+        for v in visits:
+            assert space.contains(shapely.LineString(v.points))

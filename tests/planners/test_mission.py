@@ -158,9 +158,10 @@ def test_the_bundled_map_mission(institute_plan) -> None:  # type: ignore[no-unt
     s = events[-1]
     assert s.cups_collected == s.cups_unloaded == s.cups_reachable == int(p.cups_reachable.sum())
     assert s.cells_covered == s.cells_total == len(p.decomposition.cells)
-    # measured by the judge's definitions (the floor the disc reaches); the pockets between line
-    # ends at walls keep it 0.01 points short of 99.5 %
-    assert round(s.coverage_ratio, 4) == 0.9949
+    # measured by the judge's definitions (the floor the disc reaches), with the detours into the
+    # pockets between line ends (planners.fill); 0.9949 without them
+    assert round(s.coverage_ratio, 4) == 0.9956
+    assert s.coverage_distance_m + s.transit_distance_m <= 1.20 * CoverageJudge(p.cspace).total * 0.01 / 0.8
     assert s.unload_trips == s.cups_collected // 20
     tray = [e.tray for e in events if isinstance(e, CupEvent)]
     assert max(tray) == 20

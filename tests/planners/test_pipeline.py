@@ -24,8 +24,19 @@ XY = tuple[float, float]
 STATS_KEYS = {
     "cells", "soft_edges", "hard_edges", "reflex_vertices", "cells_unconnected", "cspace_area_m2",
     "unreachable_regions", "unreachable_area_m2", "spacing_m", "coverage_length_m", "coverage_turns", "closed_paths", "transit_dfs_m",
-    "transit_m", "transit_ratio", "order", "cups_total", "cups_reachable", "cups_unreachable", "lines_shared",
+    "transit_m", "transit_ratio", "order", "cups_total", "cups_reachable", "cups_unreachable", "lines_shared", "fill_m", "fills",
 }
+
+
+def without_detours(points: tuple[XY, ...]) -> tuple[XY, ...]:
+    """A visit's points without the detours into the gaps of the sweep (planners.fill splices each
+    in as ``leave, goal, leave``)."""
+    out: list[XY] = []
+    for p in points:
+        out.append(p)
+        if len(out) >= 3 and out[-1] == out[-3] and out[-2] != out[-1]:
+            del out[-2:]
+    return tuple(out)
 
 
 def route_length(p: Plan, legs: list[tuple[XY, XY]]) -> float:
@@ -44,7 +55,7 @@ def check_shared_lines_swept(p: Plan) -> None:
     h = p.options.spacing / 2
     pieces: dict[int, list[tuple[XY, ...]]] = {}
     for visit in p.visits:
-        pieces.setdefault(visit.cell, []).append(visit.points)
+        pieces.setdefault(visit.cell, []).append(without_detours(visit.points))
     swept: dict[int, shapely.Geometry] = {}
 
     def of(c: int) -> shapely.Geometry:
@@ -87,7 +98,7 @@ def check_consistent(p: Plan) -> None:
     pieces: dict[int, list[tuple[XY, ...]]] = {}
     for visit in p.visits:
         assert visit.variant == dict(p.order)[visit.cell]
-        pieces.setdefault(visit.cell, []).append(visit.points)
+        pieces.setdefault(visit.cell, []).append(without_detours(visit.points))
     for c, v in p.order:
         path = p.coverage[c].path(v)
         run = pieces[c]
@@ -107,7 +118,7 @@ def check_consistent(p: Plan) -> None:
     assert st["cups_reachable"] + st["cups_unreachable"] == st["cups_total"] == len(p.grid.cups_m)
     assert st["cells"] == len(d.cells) and st["soft_edges"] == len(d.soft_edges)
     assert st["hard_edges"] == len(d.edges) - len(d.soft_edges)
-    assert set(p.stage_s) == {"cspace", "cells", "roadmap", "coverage", "order", "cups"}
+    assert set(p.stage_s) == {"cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"}
 
 
 class TestSharedMaps:
@@ -278,7 +289,7 @@ class TestOptions:
     def test_on_stage(self, square: GridMap) -> None:
         seen: list[str] = []
         plan(square, on_stage=seen.append)
-        assert seen == ["cspace", "cells", "roadmap", "coverage", "order", "cups"]
+        assert seen == ["cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"]
 
 
 class TestCups:
@@ -409,4 +420,4 @@ def test_the_garbage_collector_is_paused_while_planning_and_restored_after(two_r
         assert gc.isenabled() is enabled
     finally:
         (gc.enable if was else gc.disable)()
-    assert seen == [False] * 6
+    assert seen == [False] * 7  # one per stage
