@@ -41,7 +41,7 @@ from shapely.ops import nearest_points
 from planners.errors import MapContentError, StationError, positive_number
 from planners.maps import GridMap
 from planners.outline import turned_outline, wall_direction
-from planners.raster import wall_distance_px
+from planners.raster import traced_rings
 
 __all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "erode_free", "erode_square", "mask_to_polygons", "SIMPLIFY_PX", "START_SEARCH_M"]
 
@@ -91,10 +91,12 @@ class ConfigSpace:
         return float(self.polygon.area)
 
     @cached_property
-    def wall_distance_px(self) -> npt.NDArray[np.float32]:
-        """Per pixel, the distance from its centre to the nearest wall pixel's centre, in pixels
-        (worked out when first asked for: the reports need it, the plan does not)."""
-        return wall_distance_px(self.grid.free)
+    def disc_floor(self) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+        """``(reachable, coverable)`` by the project's definitions (:func:`planners.floor.disc_floor`),
+        worked out once: the plan's detours, its report and the mission's coverage all ask."""
+        from planners.floor import disc_floor
+
+        return disc_floor(self.grid, self.robot_radius_m)
 
 
 def erode_square(free: npt.NDArray[np.bool_], radius_px: float, angle: float) -> npt.NDArray[np.bool_]:
@@ -145,7 +147,6 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
     contours, hierarchy = cv2.findContours(up, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     if hierarchy is None:
         return MultiPolygon()
-    hier = hierarchy[0]
     res = grid.resolution_m_per_px
     x0, y0 = grid.origin_m
 
@@ -160,21 +161,7 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
             return None
         return np.column_stack([x0 + c[:, 0] * res, y0 + (h - c[:, 1]) * res])
 
-    polys = []
-    for i, hh in enumerate(hier):
-        if hh[3] != -1:
-            continue
-        shell = ring(i)
-        if shell is None:
-            continue
-        holes = []
-        child = hh[2]
-        while child != -1:
-            r = ring(child)
-            if r is not None:
-                holes.append(r)
-            child = hier[child][0]
-        polys.append(Polygon(shell, holes))
+    polys = [Polygon(shell, holes) for shell, holes in traced_rings(hierarchy, lambda i, _shell: ring(i))]
     # Traced rings can only touch themselves or each other where two pixels of the mask meet at a
     # corner alone (a pinch). Without one, the single traced polygon is valid as it is, and GEOS's
     # validity pass (50 ms on a full-size building, twice) is skipped.

@@ -22,7 +22,7 @@ import shapely
 
 from planners.cells import Decomposition
 from planners.cspace import ConfigSpace
-from planners.floor import disc_floor, swept_mask
+from planners.floor import swept_mask
 from planners.raster import beyond
 from planners.roadmap import Route
 from planners.tour import Visit
@@ -49,7 +49,7 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     stay, so the routes between the visits are unchanged."""
     grid = cs.grid
     r = cs.robot_radius_m
-    _, coverable = disc_floor(grid, r)
+    _, coverable = cs.disc_floor
     total = int(coverable.sum())
     tour: list[XY] = []
     length = 0.0

@@ -173,7 +173,7 @@ def floor_report(cs: ConfigSpace) -> FloorReport:
     res = grid.resolution_m_per_px
     r_px = cs.robot_radius_m / res
     px_m2 = res * res
-    _, coverable = disc_floor(grid, cs.robot_radius_m)
+    _, coverable = cs.disc_floor
     swept = within(cs.reachable_mask, r_px) & grid.free
     behind = grid.free & ~swept
     n, labels, stats, _ = cv2.connectedComponentsWithStats(behind.astype(np.uint8), connectivity=8)

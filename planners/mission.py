@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.cspace import ConfigSpace
-from planners.floor import disc_floor, swept_mask
+from planners.floor import swept_mask
 from planners.errors import ParameterError, RouteError
 from planners.maps import GridMap
 from planners.pipeline import Plan
@@ -654,7 +654,7 @@ class CoverageJudge:
     def __init__(self, cspace: ConfigSpace) -> None:
         self.grid = cspace.grid
         self.r_m = cspace.robot_radius_m
-        _, self.coverable = disc_floor(cspace.grid, cspace.robot_radius_m)
+        _, self.coverable = cspace.disc_floor
         self.total = int(self.coverable.sum())
 
     def swept(self, path: Sequence[XY]) -> npt.NDArray[np.bool_]:

@@ -19,7 +19,7 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
 from planners.maps import GridMap
-from planners.raster import wall_distance_px
+from planners.raster import traced_rings, wall_distance_px
 
 __all__ = ["wall_direction", "turned_outline", "straighten", "straight_polygons", "SNAP_DEG", "STRAIGHT_OUT_PX", "STRAIGHT_IN_PX"]
 
@@ -97,7 +97,7 @@ def turned_outline(grid: GridMap, reachable: npt.NDArray[np.bool_], radius_px: f
     dist = wall_distance_px(grid.free)
     unsafe = _Unsafe(grid, reachable, dist, radius_px)
     polys = straight_polygons(grid, _bridged(reachable, dist), STRAIGHT_OUT_PX, STRAIGHT_IN_PX, angle, unsafe)
-    return _off_walls(grid, polys, reachable, dist, radius_px)
+    return _off_walls(grid, polys, unsafe)
 
 
 def _bridged(mask: npt.NDArray[np.bool_], distance_px: npt.NDArray[np.float32]) -> npt.NDArray[np.bool_]:
@@ -176,7 +176,8 @@ class _Unsafe:
         d2 = np.rint(distance_px.astype(np.float64) ** 2)
         k = 2 * int(math.ceil(radius_px)) + 3
         near = cv2.dilate(reachable.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
-        rows, cols = np.nonzero(near & (d2 < (radius_px - 1.0) ** 2))
+        self.mask = near & (d2 < (radius_px - 1.0) ** 2)
+        rows, cols = np.nonzero(self.mask)
         self.xy = grid.pixel_to_world(cols, rows)
         self.half = grid.resolution_m_per_px / 2
         self.cell = 8 * grid.resolution_m_per_px
@@ -327,7 +328,6 @@ def straight_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], out_px: float,
     contours, hierarchy = cv2.findContours(up, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hierarchy is None:
         return MultiPolygon()
-    hier = hierarchy[0]
     res = grid.resolution_m_per_px
     x0, y0 = grid.origin_m
     h = m.shape[0]
@@ -350,42 +350,24 @@ def straight_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], out_px: float,
             return xy
         return kept
 
-    polys = []
-    for i, hh in enumerate(hier):
-        if hh[3] != -1:
-            continue
-        shell = ring(i, True)
-        if shell is None:
-            continue
-        holes = []
-        child = hh[2]
-        while child != -1:
-            r = ring(child, False)
-            if r is not None:
-                holes.append(r)
-            child = hier[child][0]
-        polys.append(shapely.make_valid(Polygon(shell, holes)))
+    polys = [shapely.make_valid(Polygon(shell, holes)) for shell, holes in traced_rings(hierarchy, ring)]
     geom = shapely.union_all(polys) if len(polys) > 1 else (polys[0] if polys else MultiPolygon())
     parts = [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and g.area > 0]
     return MultiPolygon(parts)
 
 
-def _off_walls(grid: GridMap, polys: MultiPolygon, reachable: npt.NDArray[np.bool_], distance_px: npt.NDArray[np.float32],
-               radius_px: float) -> MultiPolygon:
+def _off_walls(grid: GridMap, polys: MultiPolygon, unsafe_px: _Unsafe) -> MultiPolygon:
     """``polys`` without the squares of the pixels nearer to the walls than the robot radius minus
     a pixel (the judge's collision: a point is read at its nearest pixel), among those within a
     robot's width of the reachable pixels. The straightened outline crosses a corner of such a
     square here and there, on walls near 45 degrees; the rest is left as it is."""
-    d2 = np.rint(distance_px.astype(np.float64) ** 2)
-    k = 2 * int(math.ceil(radius_px)) + 3
-    near = cv2.dilate(reachable.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
-    unsafe = near & (d2 < (radius_px - 1.0) ** 2)
+    unsafe = unsafe_px.mask
     if not unsafe.any() or not polys.geoms:
         return polys
     geom = shapely.union_all(list(polys.geoms))
     # Candidates: the pixels whose centre a raster of the polygons covers, and those their edges
     # pass through (sampled every tenth of a pixel); each is then decided exactly.
-    h_px, w_px = reachable.shape
+    h_px, w_px = unsafe.shape
     res = grid.resolution_m_per_px
     x0, y0 = grid.origin_m
     filled = np.zeros((h_px, w_px), np.uint8)

@@ -1,4 +1,5 @@
-"""Distances to the walls on the pixel grid, as the project's definitions measure them.
+"""The pixel grid: distances to the walls, as the project's definitions measure them, and the
+rings of traced contours.
 
 A wall pixel is every pixel that is not free, and outside the image is wall. A pixel's distance to
 the walls is from its centre to the nearest wall pixel's centre (exact Euclidean). The tests check
@@ -8,12 +9,13 @@ the morphology here (:func:`beyond`, :func:`within`) against the exact distance 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["wall_distance_px", "disc_space", "disc_kernel", "beyond", "within"]
+__all__ = ["wall_distance_px", "disc_space", "disc_kernel", "beyond", "within", "traced_rings"]
 
 
 def wall_distance_px(free: npt.NDArray[np.bool_]) -> npt.NDArray[np.float32]:
@@ -57,3 +59,26 @@ def beyond(free: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool
 def within(mask: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool_]:
     """Pixels whose centre is at most ``radius_px`` from the centre of a pixel of ``mask``."""
     return cv2.dilate(mask.astype(np.uint8), disc_kernel(radius_px), borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+
+
+def traced_rings(hierarchy: npt.NDArray[np.int32], ring: Callable[[int, bool], npt.NDArray[np.float64] | None]
+                 ) -> list[tuple[npt.NDArray[np.float64], list[npt.NDArray[np.float64]]]]:
+    """Shells and their holes from ``cv2.findContours(..., RETR_CCOMP, ...)``'s hierarchy:
+    ``ring(i, is_shell)`` turns contour ``i`` into a ring (None: too small to keep)."""
+    hier = hierarchy[0]
+    out = []
+    for i, hh in enumerate(hier):
+        if hh[3] != -1:
+            continue
+        shell = ring(i, True)
+        if shell is None:
+            continue
+        holes = []
+        child = hh[2]
+        while child != -1:
+            r = ring(child, False)
+            if r is not None:
+                holes.append(r)
+            child = hier[child][0]
+        out.append((shell, holes))
+    return out
