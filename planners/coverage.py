@@ -39,7 +39,7 @@ from planners.errors import ParameterError, nonnegative_number, positive_number
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
            "boustrophedon", "sweep_direction", "path_length", "clean_path", "nearest_on_polyline", "nearest_on_points",
-           "polyline_length"]
+           "polyline_length", "monotone_coverage", "monotone_base"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -395,6 +395,203 @@ class _Sweep:
                 order += [2 * n + k, n + k]
             on_far = not on_far
         return order
+
+
+class _MonotoneSweep(_Sweep):
+    """The sweep lines of a polygon that every line parallel to ``u`` meets in one piece (a
+    *monotone* region: a convex cell and the thin cells along its walls, see
+    :mod:`planners.regions`), and the two side chains that join them.
+
+    Unlike :class:`_Sweep` the sides need not be convex: a side may step out and back (a run
+    parallel to the lines). The lines are spread evenly, not through every vertex: a join walks
+    the side's vertices between its two lines, so no corner pokes out. A line at the depth of a
+    step ends at the step's inner vertex.
+    """
+
+    def __init__(self, v: Points, spacing_m: float, base: int, hug: tuple[float, float] = (0.0, 0.0)) -> None:
+        """``hug``: how deep above the first line and below the last one the side chains still
+        belong to them: those lines walk the boundary there (the thin cells along the walls the
+        lines run along), so that no step of it is left unswept."""
+        n = len(v)
+        u = v[(base + 1) % n] - v[base]
+        u /= np.hypot(u[0], u[1])
+        nrm = np.array([-u[1], u[0]])
+        depth = (v - v[base]) @ nrm
+        depth[base] = depth[(base + 1) % n] = 0.0
+        width = float(depth.max())
+        offsets = _even_lines(width, spacing_m) if width > 1e-9 else np.array([0.0])
+        self.spacing = spacing_m
+        self.base = base
+        self.u = u
+        self.lines = len(offsets)
+        top = width
+        k = (base + 1) % n
+        plus = [k]
+        while depth[k] < top - 1e-12:
+            k = (k + 1) % n
+            plus.append(k)
+        k = base
+        minus = [k]
+        while depth[k] < top - 1e-12:
+            k = (k - 1) % n
+            minus.append(k)
+        self.hi, ph = self._ends(v[plus], depth[plus], offsets, -1.0)
+        self.lo, pl = self._ends(v[minus], depth[minus], offsets, 1.0)
+        self.bodies: dict[int, Points] = {}
+        last = self.lines - 1
+        if last >= 1 and hug[0] + hug[1] < width - 1e-9:
+            dp, dm = depth[plus], depth[minus]
+            ep = int(np.searchsorted(dp, hug[0] + 1e-9, "right")) - 1  # last vertex within the first line's reach
+            em = int(np.searchsorted(dm, hug[0] + 1e-9, "right")) - 1
+            fp = int(np.searchsorted(dp, top - hug[1] - 1e-9, "left"))  # first within the last line's
+            fm = int(np.searchsorted(dm, top - hug[1] - 1e-9, "left"))
+            if ep > 0 or em > 0:
+                self.bodies[0] = np.concatenate([v[minus][: em + 1][::-1], v[plus][: ep + 1]])
+                self.lo[0], self.hi[0] = v[minus][em], v[plus][ep]
+                ph[0], pl[0] = (ep + 1, ep - 1), (em + 1, em - 1)
+            if fp < len(plus) - 1 or fm < len(minus) - 1:
+                self.bodies[last] = np.concatenate([v[minus][fm:], v[plus][fp:][::-1]])
+                self.lo[last], self.hi[last] = v[minus][fm], v[plus][fp]
+                ph[last], pl[last] = (fp + 1, fp - 1), (fm + 1, fm - 1)
+        self._walk = {True: (v[plus], ph), False: (v[minus], pl)}
+        self._chains = {}
+        self.straight = False
+
+    def boustrophedon(self, first_forward: bool) -> Points:
+        out: list[Points] = []
+        fwd = first_forward
+        for j in range(self.lines):
+            if j:
+                out.append(self.between(not fwd, j - 1, j))
+            body = self.bodies.get(j)
+            if body is None:
+                body = np.stack([self.lo[j], self.hi[j]])
+            out.append(body if fwd else body[::-1])
+            fwd = not fwd
+        return clean_path(np.concatenate(out))
+
+    def _body(self, j: int, plus_side: bool, outward: bool) -> Points:
+        """Line ``j`` from its near end to its far end (``outward``) or back; near is the
+        ``plus_side`` end."""
+        body = self.bodies.get(j)
+        if body is None:
+            body = np.stack([self.lo[j], self.hi[j]])
+        if plus_side:
+            body = body[::-1]
+        return body if outward else body[::-1]
+
+    def loop(self, plus_side: bool, reverse: bool, *, clean: bool = True) -> Points:
+        """:meth:`_Sweep.loop`, its first and last lines walking the boundary as the open
+        paths' do."""
+        if not self.bodies or self.lines < 2:
+            return super().loop(plus_side, reverse, clean=clean)
+        n = self.lines
+        near, far = (self.hi, self.lo) if plus_side else (self.lo, self.hi)
+        idx = list(range(n))[::-1] if reverse else list(range(n))
+        d = far - near
+        ln = np.hypot(d[:, 0], d[:, 1])
+        u = self.u
+        step = np.diff(near, axis=0)
+        along = np.hypot(step[:, 0], step[:, 1])
+        square = np.abs(step @ u) <= 1e-9 * np.maximum(along, 1.0)
+        pair = [_loop_cut(self.spacing, g) if sq else self.spacing / 2 for g, sq in zip(along.tolist(), square.tolist())]
+        cut = np.minimum([pair[0], *pair], [*pair, pair[-1]])
+        short = near + d * (np.minimum(cut, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
+        out: list[Points] = []
+        for p in range(n - 1, 0, -1):
+            out.append(near[idx[p]][None, :])
+            out.append(self.between(plus_side, idx[p], idx[p - 1]))
+        out.append(self._body(idx[0], plus_side, True))
+        on_far = True
+        if n % 2:
+            out.append(short[idx[0]][None, :])
+            on_far = False
+        for p in range(1, n):
+            k, last = idx[p], p == n - 1
+            if on_far:
+                out.append(self.between(not plus_side, idx[p - 1], k))
+                out.append(self._body(k, plus_side, False) if last else np.stack([far[k], short[k]]))
+            else:
+                out.append(np.stack([short[k], far[k]]))
+            on_far = not on_far
+        raw = np.concatenate(out)
+        return _closed(raw) if clean else raw
+
+    def _ends(self, pts: Points, d: Points, offsets: Points, inner: float) -> tuple[Points, list[tuple[int, int]]]:
+        """Each line's end on a chain, and the chain vertices just after and just before it.
+        ``inner``: +1 where the inner vertex is the one furthest along ``u`` (the -u side), -1
+        where it is the one least along."""
+        proj = pts @ self.u
+        ends = np.empty((len(offsets), 2))
+        at: list[tuple[int, int]] = []
+        for j, t in enumerate(offsets.tolist()):
+            lo = int(np.searchsorted(d, t - 1e-9, "left"))
+            hi = int(np.searchsorted(d, t + 1e-9, "right"))
+            if hi > lo:  # vertices at this depth: the step's inner one
+                k = lo + int(np.argmax(proj[lo:hi] * inner))
+                ends[j] = pts[k]
+                at.append((k + 1, k - 1))
+            else:
+                k = min(max(lo, 1), len(pts) - 1)
+                a, b = pts[k - 1], pts[k]
+                f = (t - d[k - 1]) / (d[k] - d[k - 1])
+                ends[j] = a + (b - a) * f
+                at.append((k, k - 1))
+        return ends, at
+
+    def between(self, plus_side: bool, a: int, b: int) -> Points:
+        pts, at = self._walk[plus_side]
+        if b > a:
+            return pts[at[a][0] : at[b][1] + 1]
+        return pts[at[b][0] : at[a][1] + 1][::-1]
+
+
+def monotone_base(v: Points, u: XY) -> int | None:
+    """The edge of the ring ``v`` that monotone lines parallel to ``u`` start from (an edge along
+    ``u`` at the least depth), or None when some line parallel to ``u`` would meet the polygon in
+    more than one piece."""
+    n = len(v)
+    ux, uy = float(u[0]), float(u[1])
+    depth = (v[:, 1] * ux - v[:, 0] * uy)  # along the left normal of u
+    e = np.roll(v, -1, axis=0) - v
+    ln = np.hypot(e[:, 0], e[:, 1])
+    along = (np.abs(e[:, 0] * uy - e[:, 1] * ux) <= 1e-9 * np.maximum(ln, 1.0)) & (e[:, 0] * ux + e[:, 1] * uy > 0)
+    low = float(depth.min())
+    cand = np.nonzero(along & (np.abs(depth - low) <= 1e-9))[0]
+    if len(cand) != 1:
+        return None
+    i = int(cand[0])
+    s = np.roll(depth, -(i + 1))  # from the base edge's end round to its start
+    top = float(s.max())
+    first = int(np.argmax(s >= top - 1e-9))
+    last = len(s) - 1 - int(np.argmax(s[::-1] >= top - 1e-9))
+    if (np.diff(s[: first + 1]) < -1e-9).any() or (np.diff(s[last:]) > 1e-9).any():
+        return None
+    if (s[first : last + 1] < top - 1e-9).any():
+        return None
+    return i
+
+
+def monotone_coverage(ring: Sequence[XY] | Points, spacing_m: float, u: XY, *, cell: int = 0,
+                      doors: Sequence[tuple[XY, XY]] = (), hug: tuple[float, float] = (0.0, 0.0)) -> CellCoverage | None:
+    """Boustrophedon paths (all variants, as :func:`cell_coverage`) of a polygon swept with lines
+    parallel to ``u``, or None when it is not monotone in that direction (see
+    :class:`_MonotoneSweep`). ``hug``: see :class:`_MonotoneSweep`. The caller checks that the
+    paths stay inside (a monotone polygon's do, but for its closed paths' short cuts between line
+    ends)."""
+    v = _corners(np.asarray(ring, dtype=np.float64).reshape(-1, 2))
+    if len(v) < 3:
+        return None
+    x, y = v[:, 0], v[:, 1]
+    if float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) < 0:
+        v = v[::-1].copy()  # counter-clockwise
+    base = monotone_base(v, u)
+    if base is None:
+        return None
+    sweep = _MonotoneSweep(v, float(spacing_m), base, hug)
+    loops = tuple(_door_loop(sweep, door) for door in doors)
+    d = (float(sweep.u[0]), float(sweep.u[1]))
+    return CellCoverage(cell, sweep.boustrophedon(True), sweep.boustrophedon(False), sweep.lines, d, loops, sweep.lines, d)
 
 
 def _closed(points: Points) -> Points:

@@ -16,14 +16,15 @@ from typing import Callable, Collection, Container, Literal
 import numpy as np
 import numpy.typing as npt
 import shapely
-from shapely.geometry import Point
+from shapely.geometry import LineString, Point
 
 from planners.cells import Decomposition, Edge, decompose
-from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, rectangle_coverage, rectangle_directions
+from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, monotone_coverage, rectangle_coverage, rectangle_directions
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError, StationError, nonnegative_number, positive_number
 from planners.fill import fill_gaps
 from planners.maps import GridMap
+from planners.regions import Regions, sweep_regions
 from planners.roadmap import RoadMap, Route
 from planners.tour import Pockets, Visit, spliced_tour
 
@@ -242,6 +243,22 @@ def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: floa
                          turn_cost_m=turn_cost_m)
 
 
+def _region_coverage(dec: Decomposition, regions: Regions, c: int, spacing: float, door: Edge | None) -> CellCoverage:
+    """A sweep region's paths (:mod:`planners.regions`); a dead end's closed path too, where it
+    stays inside the region."""
+    cov = regions.coverage[c]
+    if door is None:
+        return cov
+    with_loop = monotone_coverage(dec.cells[c].polygon, spacing, regions.directions[c], cell=c, doors=[(door.a, door.b)],
+                                  hug=regions.hugs[c])
+    if with_loop is None or not with_loop.loops:
+        return cov
+    room = dec.cells[c].shape().buffer(1e-7)
+    if not all(room.covers(LineString(lp)) for lp in with_loop.loops if len(lp) >= 2):
+        return cov
+    return with_loop
+
+
 def _along(u: XY, a: XY, b: XY) -> bool:
     """Whether the segment from ``a`` to ``b`` runs along the unit vector ``u``."""
     dx, dy = b[0] - a[0], b[1] - a[1]
@@ -386,24 +403,36 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     t1 = time.perf_counter()
     times["cspace"] = t1 - t0
     say("cells")
-    dec = decompose(cs.polygon)
+    fine = decompose(cs.polygon)
+    hubs = frozenset(p for p in cs.station_stands_m if p is not None)  # every unload trip's end
+    spacing = options.spacing
+    turn = float(options.turn_cost_m)
+    frm = RoadMap(fine)
+    frm.hubs = hubs
+    fine_todo = frm.component(frm.locate(cs.start_m, what="start"))
+    regions = sweep_regions(fine, set(fine_todo), spacing,
+                            lambda c: rectangle_directions(fine.cells[c].polygon, spacing, turn)[0])
     t2 = time.perf_counter()
     times["cells"] = t2 - t1
     say("roadmap")
-    rm = RoadMap(dec)
-    rm.hubs = frozenset(p for p in cs.station_stands_m if p is not None)  # every unload trip's end
+    if regions.joined:
+        dec = regions.decomposition
+        rm = RoadMap(dec, router=frm)
+        rm.hubs = hubs
+    else:
+        dec, rm = fine, frm
     start_cell = rm.locate(cs.start_m, what="start")
     todo = tuple(rm.component(start_cell))
     t3 = time.perf_counter()
     times["roadmap"] = t3 - t2
     say("coverage")
-    spacing = options.spacing
     pockets = Pockets.of(dec, todo, start_cell)
     doors = {c: pockets.dead_end_door(c) for c in todo}
     # Rectangles (all but a few cells) are built once their neighbours' lines are known.
-    turn = float(options.turn_cost_m)
     rects = {c for c in todo if is_rectangle(dec.cells[c].polygon)}
-    built = {c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects}
+    swept = {c for c in todo if c in regions.directions and c not in rects}
+    built = {c: _region_coverage(dec, regions, c, spacing, doors[c]) for c in swept}
+    built.update({c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects and c not in swept})
 
     def lines(c: int) -> Lines:
         if c in built:
@@ -412,7 +441,8 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
         u, lu = rectangle_directions(dec.cells[c].polygon, spacing, turn)
         return u, lu if doors[c] is not None else None
 
-    shared = share_lines(dec, set(todo), rects, spacing, lines,
+    # A region's sides step: its lines do not run along every side they are parallel to.
+    shared = share_lines(dec, set(todo) - swept, rects, spacing, lines,
                          lambda c, sides: rectangle_directions(dec.cells[c].polygon, spacing, turn, sides)[0])
     for c in rects:
         door = doors[c]

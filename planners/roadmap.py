@@ -119,8 +119,12 @@ class RoadMap:
     """
 
     def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0, short_edge_m: float = 1.0,
-                 native: bool | None = None) -> None:
+                 native: bool | None = None, router: "RoadMap | None" = None) -> None:
         self.decomposition = d = decomposition
+        self.router = router
+        """Where :meth:`route` and :meth:`routes` are searched, when not here: the road map of the
+        convex cells under a decomposition whose cells are not all convex
+        (:mod:`planners.regions`); this one still orders the visits."""
         xs: list[float] = []
         ys: list[float] = []
         node_edge: list[int] = []
@@ -163,6 +167,12 @@ class RoadMap:
         self.box_cells = 32
         """:meth:`nearest_entry` searches towards the box of the entries (A*) when at most this many
         cells are left to choose from, else in all directions (Dijkstra); the same answer."""
+
+    @property
+    def routing(self) -> "RoadMap":
+        """The road map whose cells the routes go through (a :class:`Route`'s ``cells`` are
+        its cells): :attr:`router`, or this one."""
+        return self.router if self.router is not None else self
 
     # ------------------------------------------------------------------ graph basics
 
@@ -308,6 +318,8 @@ class RoadMap:
 
     def route(self, a: XY, b: XY) -> Route:
         """The shortest route from ``a`` to ``b`` through the cells (both inside them)."""
+        if self.router is not None:
+            return self.router.route(a, b)
         a = (float(a[0]), float(a[1]))
         b = (float(b[0]), float(b[1]))
         return self._route(a, b, self._cells_at(a), self._cells_at(b), hubs=True)
@@ -315,6 +327,8 @@ class RoadMap:
     def routes(self, legs: Sequence[tuple[XY, XY]]) -> list[Route]:
         """:meth:`route` for every ``(a, b)`` of ``legs``, the cells of all their points found
         in one query."""
+        if self.router is not None:
+            return self.router.routes(legs)
         pts = [(float(p[0]), float(p[1])) for leg in legs for p in leg]
         if not pts:
             return []
@@ -363,6 +377,10 @@ class RoadMap:
     def search_hubs(self) -> None:
         """Search the tree of every hub now (else it is searched on its first route). A hub
         outside the cells has none: its routes fail as any other point's would."""
+        if self.router is not None:
+            self.router.hubs = self.hubs
+            self.router.search_hubs()
+            return
         for hub in sorted(self.hubs):
             try:
                 self._tree(hub)

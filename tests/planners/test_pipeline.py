@@ -16,6 +16,7 @@ from planners.cells import is_convex
 from planners.errors import ParameterError, StationError
 from planners.maps import GridMap, grid_from_image
 from planners.tour import Pockets
+from planners.coverage import monotone_base
 from planners.pipeline import Plan, PlanOptions, cup_access, plan
 from tests.planners.random_maps import Case, rectilinear_maps
 
@@ -368,8 +369,14 @@ class TestInstitute:
 
     def test_cells(self, institute_plan: Plan) -> None:
         p = institute_plan
+        # Routes go through convex cells; the plan's cells are those, or sweep regions (a
+        # rectangle and the thin cells beside it) that every line of their sweep meets once.
+        assert all(is_convex(c.shape()) for c in p.roadmap.routing.decomposition.cells)
         shapes = [c.shape() for c in p.decomposition.cells]
-        assert all(is_convex(s) for s in shapes)
+        regions = [c for c, s in enumerate(shapes) if not is_convex(s)]
+        assert regions
+        assert all(monotone_base(np.asarray(p.decomposition.cells[c].polygon), p.coverage[c].direction) is not None
+                   for c in regions if c in p.coverage)
         assert sum(s.area for s in shapes) == pytest.approx(p.cspace.area_m2, rel=1e-6)
         # few cells: fewer than the reflex vertices (a cut per reflex vertex, then merging)
         assert len(shapes) < p.decomposition.reflex_vertices

@@ -319,7 +319,7 @@ def test_a_searched_route_is_remembered(pillar: GridMap) -> None:
 def test_a_hubs_tree_holds_the_searched_cost_of_every_point(institute_plan: Plan) -> None:
     # The pipeline makes the stations hubs; each hub's tree is one Dijkstra from it. Its cost of a
     # road-map point is what an A* from the hub to that point finds.
-    rm = institute_plan.roadmap
+    rm = institute_plan.roadmap.routing  # the convex cells' road map, which the routes are searched on
     assert rm.hubs == {(float(x), float(y)) for x, y in institute_plan.grid.stations_m} and len(rm.hubs) == 2
     rng = np.random.default_rng(3)
     for hub in sorted(rm.hubs):
@@ -338,10 +338,10 @@ def test_routes_to_and_from_a_hub(institute_plan: Plan) -> None:
     # configuration space, and in all as short as the searched routes (a few centimetres shorter
     # where the search's equal-cost channels pull tighter one way than the other).
     p = institute_plan
-    rm = p.roadmap
+    rm = p.roadmap.routing
     free = p.cspace.polygon.buffer(1e-6)
     rng = np.random.default_rng(8)
-    cells = p.decomposition.cells
+    cells = rm.decomposition.cells
     total_tree = total_searched = 0.0
     far = 0
     for hub in sorted(rm.hubs):
@@ -353,7 +353,7 @@ def test_routes_to_and_from_a_hub(institute_plan: Plan) -> None:
             assert back.points[0] == hub and back.points[-1] == q
             assert free.covers(LineString(there.points))
             for a, b in zip(there.cells, there.cells[1:]):
-                assert b in {nb for nb, _ in p.decomposition.neighbours(a)}
+                assert b in {nb for nb, _ in rm.decomposition.neighbours(a)}
             searched = rm._search_route(q, hub, rm._cells_at(q), rm._cells_at(hub))
             total_tree += there.length_m
             total_searched += searched.length_m
@@ -377,8 +377,9 @@ def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan:
     # is into a neighbour, and no route is longer than the searched one by more than a tie's few
     # centimetres (a broken channel was up to 23 m longer).
     p = institute_plan
-    rm = p.roadmap
-    nb = {c: {n for n, _ in p.decomposition.neighbours(c)} for c in range(len(p.decomposition.cells))}
+    rm = p.roadmap.routing
+    cells = rm.decomposition
+    nb = {c: {n for n, _ in cells.neighbours(c)} for c in range(len(cells.cells))}
     pts = [(float(rm._x[k]), float(rm._y[k])) for k in range(0, len(rm._x), 9)]
     pts += [tuple(map(float, p.coverage[c].start(v))) for c in p.cells_to_cover[::6] for v in range(2)]
     checked = 0

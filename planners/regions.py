@@ -1,0 +1,259 @@
+"""Sweep regions: the thin cells along a ragged wall swept with the cell beside them.
+
+A wall scanned at the pixel steps in and out by a pixel or two. Each step is a reflex vertex of
+the configuration space, each gets a cut, and the cut runs along the wall: the room's rectangle
+gets a strip a few pixels thin beside it. The floor behind such a strip is the robot's to sweep
+(it is a band along the wall), but a strip of its own is a visit of its own: its own lines and
+turns, and the way there and back.
+
+Here each thin cell (narrower than :data:`THIN_FRACTION` of the line spacing) joins a rectangle
+beside it when the two together stay *monotone* in the rectangle's sweep direction: every line
+parallel to it meets the region in one piece. The region is then swept as one
+(:func:`planners.coverage.monotone_coverage`): its lines run on into the strips, its joins walk the
+steps. A strip joins a region only where it widens the region across the lines by at most its own
+thinness (a door's passage, thin but long across the lines, would add lines along the whole room).
+Strips beside strips join on later rounds. A region whose paths would leave it is split again.
+
+The result is a coarser :class:`~planners.cells.Decomposition` over the same space (its cells
+need not be convex) that the coverage, the tour and the detours work on. Routes keep to the convex
+cells (:class:`planners.roadmap.RoadMap`'s ``router``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Mapping
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.polygon import orient
+
+from planners.cells import Cell, Decomposition, Edge, EdgeKind
+from planners.coverage import CellCoverage, _corners, is_rectangle, monotone_base, monotone_coverage
+
+__all__ = ["Regions", "sweep_regions", "THIN_FRACTION"]
+
+XY = tuple[float, float]
+
+THIN_FRACTION = 0.3
+"""A cell is thin when the narrowest rectangle around it is less than this share of the line
+spacing wide (0.24 m for the default robot: the strips of a ragged wall, 1 to 4 pixels at
+0.05 m/px)."""
+
+ROUNDS = 4
+"""Rounds of joining: a strip beside a strip beside the room joins on the second."""
+
+
+@dataclass(frozen=True, eq=False)
+class Regions:
+    decomposition: Decomposition
+    """The regions as cells (ids in the order of their first member), with the soft edges between
+    regions and every hard edge of the convex cells."""
+    members: tuple[tuple[int, ...], ...]
+    """Per region, the convex cells in it (the rectangle first)."""
+    directions: Mapping[int, XY]
+    """Per region of more than one cell, the direction of its lines."""
+    coverage: Mapping[int, CellCoverage]
+    """Per region of more than one cell, its open paths (no loops)."""
+    hugs: Mapping[int, tuple[float, float]]
+    """Per region of more than one cell, how far its thin cells reach below its rectangle's first
+    line and above its last (``hug`` of :func:`planners.coverage.monotone_coverage`)."""
+
+    @property
+    def joined(self) -> int:
+        """Convex cells that joined a region."""
+        return sum(len(m) - 1 for m in self.members)
+
+
+def _widths(shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The width and the length of the narrowest rectangle around each cell."""
+    if not len(shapes):
+        return np.zeros(0), np.zeros(0)
+    rects = shapely.minimum_rotated_rectangle(shapes)
+    xy, idx = shapely.get_coordinates(shapely.get_exterior_ring(rects), return_index=True)
+    first = np.searchsorted(idx, np.arange(len(shapes)))
+    a, b, c = xy[first], xy[first + 1], xy[np.minimum(first + 2, len(xy) - 1)]
+    s1, s2 = np.hypot(*(b - a).T), np.hypot(*(c - b).T)
+    return np.minimum(s1, s2), np.maximum(s1, s2)
+
+
+def _ring(poly: Polygon) -> np.ndarray | None:
+    if not isinstance(poly, Polygon) or poly.is_empty or len(poly.interiors):
+        return None
+    return np.asarray(orient(poly, sign=1.0).exterior.coords, dtype=np.float64)[:-1]
+
+
+def _depths(ring: np.ndarray, u: XY) -> tuple[float, float]:
+    d = ring[:, 1] * u[0] - ring[:, 0] * u[1]
+    return float(d.min()), float(d.max())
+
+
+def _inside(poly: Polygon, cov: CellCoverage) -> bool:
+    room = poly.buffer(1e-7)
+    return all(room.covers(LineString(cov.points(v))) for v in (0, 1) if len(cov.points(v)) >= 2)
+
+
+def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, direction: Callable[[int], XY]) -> Regions:
+    """Join the thin cells of ``cells`` to the rectangles beside them (see the module's docstring).
+    ``direction(cell)``: a rectangle's sweep direction. Cells outside ``cells`` stay as they are."""
+    thin_m = THIN_FRACTION * spacing_m
+    shapes = dec._tree.geometries  # type: ignore[attr-defined]  # every cell's polygon, built once
+    widths, lengths = _widths(shapes)
+    thin = {c for c in cells if widths[c] < thin_m}
+    beside = {n for t in thin for n, _ in dec.neighbours(t)} - thin
+    region_of: dict[int, int] = {}
+    poly: dict[int, Polygon] = {}
+    ring: dict[int, np.ndarray] = {}
+    span: dict[int, tuple[float, float]] = {}
+    host_span: dict[int, tuple[float, float]] = {}
+    u_of: dict[int, XY] = {}
+    members: dict[int, list[int]] = {}
+    for c in sorted(beside & cells):
+        if is_rectangle(dec.cells[c].polygon):
+            region_of[c] = c
+            poly[c] = shapes[c]
+            ring[c] = np.asarray(dec.cells[c].polygon, dtype=np.float64)
+            u_of[c] = direction(c)
+            span[c] = host_span[c] = _depths(ring[c], u_of[c])
+            members[c] = [c]
+    pending = sorted(thin, key=lambda c: (widths[c], c))
+    for _ in range(ROUNDS):
+        left: list[int] = []
+        for t in pending:
+            shared: dict[int, float] = {}
+            for n, e in dec.neighbours(t):
+                g = region_of.get(n)
+                if g is not None:
+                    shared[g] = shared.get(g, 0.0) + e.length_m
+            for g in sorted(shared, key=lambda g: (-shared[g], g)):
+                if shared[g] < 0.5 * lengths[t]:
+                    break  # a passage (a door's, say) rather than a strip along the region's side
+                u = u_of[g]
+                t_lo, t_hi = _depths(np.asarray(dec.cells[t].polygon, dtype=np.float64), u)
+                lo, hi = span[g]
+                h_lo, h_hi = host_span[g]
+                if t_lo < h_lo - thin_m - 1e-9 or t_hi > h_hi + thin_m + 1e-9:
+                    continue  # across the lines it would widen the region by more than a thin cell
+                if t_lo >= h_lo - 1e-9 and t_hi <= h_hi + 1e-9 and t_hi - t_lo < spacing_m - 1e-9:
+                    continue  # at the lines' ends, a strip no line runs into: half the joins miss it
+                union = shapely.union(poly[g], shapes[t], grid_size=None)
+                v = _ring(union)
+                if v is None:
+                    continue
+                v = _corners(v)
+                if monotone_base(v, u) is None:
+                    continue
+                poly[g], ring[g] = union, v
+                span[g] = (min(lo, t_lo), max(hi, t_hi))
+                region_of[t] = g
+                members[g].append(t)
+                break
+            else:
+                left.append(t)
+        if len(left) == len(pending):
+            break
+        pending = left
+    coverage: dict[int, CellCoverage] = {}
+    hugs: dict[int, tuple[float, float]] = {}
+    for g, m in list(members.items()):
+        if len(m) == 1:
+            continue
+        hug = (host_span[g][0] - span[g][0], span[g][1] - host_span[g][1])
+        hugs[g] = hug
+        cov = monotone_coverage(ring[g], spacing_m, u_of[g], hug=hug)
+        if cov is None or not _inside(poly[g], cov):
+            for t in m[1:]:
+                del region_of[t]
+            members[g] = [g]
+            continue
+        coverage[g] = cov
+    if not coverage:
+        return Regions(dec, tuple((c.id,) for c in dec.cells), {}, {}, {})
+    return _coarse(dec, cells, region_of, members, poly, u_of, coverage, hugs)
+
+
+def _coarse(dec: Decomposition, cells: set[int], region_of: dict[int, int], members: dict[int, list[int]],
+            poly: dict[int, Polygon], u_of: dict[int, XY], coverage: dict[int, CellCoverage],
+            hugs: dict[int, tuple[float, float]]) -> Regions:
+    """The regions as a :class:`Decomposition`: one cell per region, in the order of its first
+    member; every convex cell not in a region (outside ``cells`` too) a region of its own."""
+    head = [c.id for c in dec.cells if region_of.get(c.id, c.id) == c.id]
+    new_id = {c: i for i, c in enumerate(head)}
+    owner = [new_id[region_of.get(c.id, c.id)] for c in dec.cells]
+    soft: dict[tuple[int, int], list[tuple[XY, XY]]] = {}
+    hard: list[tuple[XY, XY, int]] = []
+    for e in dec.edges:
+        if e.kind is EdgeKind.HARD:
+            hard.append((e.a, e.b, owner[e.cells[0]]))
+            continue
+        a, b = owner[e.cells[0]], owner[e.cells[1]]
+        if a != b:
+            soft.setdefault((min(a, b), max(a, b)), []).append((e.a, e.b))
+    edges: list[Edge] = []
+    by_cell: list[list[int]] = [[] for _ in head]
+    for pair in sorted(soft):
+        for a, b in _joined(soft[pair]):
+            eid = len(edges)
+            edges.append(Edge(eid, a, b, EdgeKind.SOFT, pair))
+            by_cell[pair[0]].append(eid)
+            by_cell[pair[1]].append(eid)
+    for a, b, c in hard:
+        eid = len(edges)
+        edges.append(Edge(eid, a, b, EdgeKind.HARD, (c,)))
+        by_cell[c].append(eid)
+    out: list[Cell] = []
+    directions: dict[int, XY] = {}
+    hug_of: dict[int, tuple[float, float]] = {}
+    cov: dict[int, CellCoverage] = {}
+    for i, c in enumerate(head):
+        m = members.get(c, [c])
+        if len(m) == 1:
+            old = dec.cells[c]
+            out.append(Cell(i, old.polygon, tuple(by_cell[i]), old.area_m2, old.centroid))
+            continue
+        p = orient(poly[c], sign=1.0)
+        ring = tuple((float(x), float(y)) for x, y in _corners(np.asarray(p.exterior.coords, dtype=np.float64)[:-1]))
+        cen = p.centroid
+        out.append(Cell(i, ring, tuple(by_cell[i]), float(p.area), (float(cen.x), float(cen.y))))
+        directions[i] = u_of[c]
+        hug_of[i] = hugs[c]
+        k = coverage[c]
+        cov[i] = CellCoverage(i, k.p0, k.p1, k.lines, k.direction)
+    regions = tuple(tuple(members.get(c, [c])) for c in head)
+    coarse = Decomposition(tuple(out), tuple(edges), dec.reflex_vertices, dec.cuts, dec.faces)
+    return Regions(coarse, regions, directions, cov, hug_of)
+
+
+def _joined(segs: list[tuple[XY, XY]]) -> list[tuple[XY, XY]]:
+    """Collinear pieces of one border that touch, joined: one door, one edge (two edges between
+    the same two cells would hide a bridge from the tour's pockets)."""
+    out = [tuple(s) for s in segs]
+    merged = True
+    while merged and len(out) > 1:
+        merged = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                s = _join(out[i], out[j])
+                if s is not None:
+                    out[i] = s
+                    del out[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [(a, b) for a, b in out]  # type: ignore[misc]
+
+
+def _join(s: tuple[XY, XY], t: tuple[XY, XY]) -> tuple[XY, XY] | None:
+    (a, b), (c, d) = s, t
+    for p, q, r, w in ((a, b, c, d), (b, a, c, d), (a, b, d, c), (b, a, d, c)):
+        # q is the shared point: p - q - w in a straight line
+        if math.isclose(q[0], r[0], abs_tol=1e-9) and math.isclose(q[1], r[1], abs_tol=1e-9):
+            cross = (q[0] - p[0]) * (w[1] - q[1]) - (q[1] - p[1]) * (w[0] - q[0])
+            dot = (q[0] - p[0]) * (w[0] - q[0]) + (q[1] - p[1]) * (w[1] - q[1])
+            scale = math.hypot(q[0] - p[0], q[1] - p[1]) * math.hypot(w[0] - q[0], w[1] - q[1])
+            if abs(cross) <= 1e-9 * max(scale, 1e-12) and dot > 0:
+                return (p, w)
+    return None
