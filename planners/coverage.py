@@ -39,7 +39,7 @@ from planners.errors import ParameterError, nonnegative_number, positive_number
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
            "boustrophedon", "sweep_direction", "path_length", "clean_path", "nearest_on_polyline", "nearest_on_points",
-           "polyline_length", "monotone_coverage", "monotone_base"]
+           "polyline_length", "monotone_coverage", "monotone_base", "open_direction"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -546,11 +546,23 @@ class _MonotoneSweep(_Sweep):
         return pts[at[b][0] : at[a][1] + 1][::-1]
 
 
+def open_direction(ring: Sequence[XY] | Points, spacing_m: float, turn_cost_m: float) -> XY:
+    """The direction of the lines of a convex cell's open paths, as :func:`cell_coverage` with
+    ``turn_cost_m`` chooses it (without the paths)."""
+    if is_rectangle(ring):
+        return rectangle_directions(ring, spacing_m, turn_cost_m)[0]
+    v = _corners(np.asarray(ring, dtype=np.float64).reshape(-1, 2))
+    length, lines, _ = _direction_costs(v, spacing_m)
+    i = int(np.argmin(length + turn_cost_m * (lines - 1)))
+    e = v[(i + 1) % len(v)] - v[i]
+    n = float(np.hypot(e[0], e[1]))
+    return (float(e[0] / n), float(e[1] / n))
+
+
 def monotone_base(v: Points, u: XY) -> int | None:
     """The edge of the ring ``v`` that monotone lines parallel to ``u`` start from (an edge along
     ``u`` at the least depth), or None when some line parallel to ``u`` would meet the polygon in
     more than one piece."""
-    n = len(v)
     ux, uy = float(u[0]), float(u[1])
     depth = (v[:, 1] * ux - v[:, 0] * uy)  # along the left normal of u
     e = np.roll(v, -1, axis=0) - v

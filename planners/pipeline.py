@@ -19,7 +19,7 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from planners.cells import Decomposition, Edge, decompose
-from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, monotone_coverage, rectangle_coverage, rectangle_directions
+from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, monotone_coverage, open_direction, rectangle_coverage, rectangle_directions
 from planners.cspace import ConfigSpace, build_cspace
 from planners.errors import ParameterError, StationError, nonnegative_number, positive_number
 from planners.fill import fill_gaps
@@ -250,7 +250,7 @@ def _region_coverage(dec: Decomposition, regions: Regions, c: int, spacing: floa
     if door is None:
         return cov
     with_loop = monotone_coverage(dec.cells[c].polygon, spacing, regions.directions[c], cell=c, doors=[(door.a, door.b)],
-                                  hug=regions.hugs[c])
+                                  hug=(regions.hug_m, regions.hug_m))
     if with_loop is None or not with_loop.loops:
         return cov
     room = dec.cells[c].shape().buffer(1e-7)
@@ -410,8 +410,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     frm = RoadMap(fine)
     frm.hubs = hubs
     fine_todo = frm.component(frm.locate(cs.start_m, what="start"))
-    regions = sweep_regions(fine, set(fine_todo), spacing,
-                            lambda c: rectangle_directions(fine.cells[c].polygon, spacing, turn)[0])
+    regions = sweep_regions(fine, set(fine_todo), spacing, lambda c: open_direction(fine.cells[c].polygon, spacing, turn))
     t2 = time.perf_counter()
     times["cells"] = t2 - t1
     say("roadmap")

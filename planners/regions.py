@@ -1,22 +1,26 @@
-"""Sweep regions: the thin cells along a ragged wall swept with the cell beside them.
+"""Sweep regions: the thin cells along a ragged or curved wall swept with the cell beside them.
 
-A wall scanned at the pixel steps in and out by a pixel or two. Each step is a reflex vertex of
-the configuration space, each gets a cut, and the cut runs along the wall: the room's rectangle
-gets a strip a few pixels thin beside it. The floor behind such a strip is the robot's to sweep
-(it is a band along the wall), but a strip of its own is a visit of its own: its own lines and
-turns, and the way there and back.
+A wall scanned at the pixel steps in and out by a pixel or two, and a curved or slanted one is a
+staircase of pixels. Each step is a reflex vertex of the configuration space, each gets a cut, and
+the cut runs along the wall: the room's cell gets strips a few pixels thin beside it. The floor
+behind such a strip is the robot's to sweep (it is a band along the wall), but a strip of its own
+is a visit of its own: its own lines and turns, and the way there and back.
 
-Here each thin cell (narrower than :data:`THIN_FRACTION` of the line spacing) joins a rectangle
-beside it when the two together stay *monotone* in the rectangle's sweep direction: every line
+Here each thin cell (narrower than :data:`THIN_FRACTION` of the line spacing) joins a convex cell
+beside it when the two together stay *monotone* in that cell's sweep direction: every line
 parallel to it meets the region in one piece. The region is then swept as one
-(:func:`planners.coverage.monotone_coverage`): its lines run on into the strips, its joins walk the
-steps. A strip joins a region only where it widens the region across the lines by at most its own
-thinness (a door's passage, thin but long across the lines, would add lines along the whole room).
-Strips beside strips join on later rounds. A region whose paths would leave it is split again.
+(:func:`planners.coverage.monotone_coverage`): its lines run on into the strips, its joins walk
+the steps, and its first and last lines walk the strips along them (within :data:`THIN_FRACTION`
+of the spacing). Two kinds of strip stay cells of their own, because half the joins would pass
+them by (a join runs along each side every other time): a side along the lines deeper inside the
+region than that and longer than a thin cell is wide, and a strip at the lines' ends shorter
+than a spacing, which no line need run into. A thin cell that touches the region by less than
+half its length (a door's passage) stays too. Strips beside strips join on later rounds
+(:data:`ROUNDS`). A region whose paths would leave it is split again.
 
 The result is a coarser :class:`~planners.cells.Decomposition` over the same space (its cells
 need not be convex) that the coverage, the tour and the detours work on. Routes keep to the convex
-cells (:class:`planners.roadmap.RoadMap`'s ``router``).
+cells (:attr:`planners.roadmap.RoadMap.router`).
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
 
 from planners.cells import Cell, Decomposition, Edge, EdgeKind
-from planners.coverage import CellCoverage, _corners, is_rectangle, monotone_base, monotone_coverage
+from planners.coverage import CellCoverage, _corners, monotone_base, monotone_coverage
 
 __all__ = ["Regions", "sweep_regions", "THIN_FRACTION"]
 
@@ -42,8 +46,8 @@ THIN_FRACTION = 0.3
 spacing wide (0.24 m for the default robot: the strips of a ragged wall, 1 to 4 pixels at
 0.05 m/px)."""
 
-ROUNDS = 4
-"""Rounds of joining: a strip beside a strip beside the room joins on the second."""
+ROUNDS = 10
+"""Rounds of joining at most: a strip beside a strip beside the room joins on the second."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,14 +56,14 @@ class Regions:
     """The regions as cells (ids in the order of their first member), with the soft edges between
     regions and every hard edge of the convex cells."""
     members: tuple[tuple[int, ...], ...]
-    """Per region, the convex cells in it (the rectangle first)."""
+    """Per region, the convex cells in it (the one the others joined first)."""
     directions: Mapping[int, XY]
     """Per region of more than one cell, the direction of its lines."""
     coverage: Mapping[int, CellCoverage]
     """Per region of more than one cell, its open paths (no loops)."""
-    hugs: Mapping[int, tuple[float, float]]
-    """Per region of more than one cell, how far its thin cells reach below its rectangle's first
-    line and above its last (``hug`` of :func:`planners.coverage.monotone_coverage`)."""
+    hug_m: float = 0.0
+    """How deep into a region its first and last lines walk its sides (``hug`` of
+    :func:`planners.coverage.monotone_coverage`)."""
 
     @property
     def joined(self) -> int:
@@ -90,14 +94,29 @@ def _depths(ring: np.ndarray, u: XY) -> tuple[float, float]:
     return float(d.min()), float(d.max())
 
 
+def _long_flat(v: np.ndarray, u: XY, hug_m: float) -> bool:
+    """Whether the ring ``v`` has a side along ``u`` longer than ``hug_m`` deeper than ``hug_m``
+    from both its first and its last line: the joins run along each side every other time, so the
+    floor behind such a side would be swept by half of them only. (Within ``hug_m`` of the first
+    or the last line, that line walks the side.)"""
+    e = np.roll(v, -1, axis=0) - v
+    ln = np.hypot(e[:, 0], e[:, 1])
+    flat = np.abs(e[:, 0] * u[1] - e[:, 1] * u[0]) <= 1e-9 * np.maximum(ln, 1.0)
+    d = v[:, 1] * u[0] - v[:, 0] * u[1]
+    lo, hi = float(d.min()), float(d.max())
+    inner = flat & (d > lo + hug_m + 1e-9) & (d < hi - hug_m - 1e-9) & (ln > hug_m + 1e-9)
+    return bool(inner.any())
+
+
 def _inside(poly: Polygon, cov: CellCoverage) -> bool:
     room = poly.buffer(1e-7)
     return all(room.covers(LineString(cov.points(v))) for v in (0, 1) if len(cov.points(v)) >= 2)
 
 
 def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, direction: Callable[[int], XY]) -> Regions:
-    """Join the thin cells of ``cells`` to the rectangles beside them (see the module's docstring).
-    ``direction(cell)``: a rectangle's sweep direction. Cells outside ``cells`` stay as they are."""
+    """Join the thin cells of ``cells`` to the convex cells beside them (see the module's
+    docstring). ``direction(cell)``: a convex cell's sweep direction, asked for the cells beside
+    a thin one. Cells outside ``cells`` stay as they are."""
     thin_m = THIN_FRACTION * spacing_m
     shapes = dec._tree.geometries  # type: ignore[attr-defined]  # every cell's polygon, built once
     widths, lengths = _widths(shapes)
@@ -107,17 +126,15 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
     poly: dict[int, Polygon] = {}
     ring: dict[int, np.ndarray] = {}
     span: dict[int, tuple[float, float]] = {}
-    host_span: dict[int, tuple[float, float]] = {}
     u_of: dict[int, XY] = {}
     members: dict[int, list[int]] = {}
     for c in sorted(beside & cells):
-        if is_rectangle(dec.cells[c].polygon):
-            region_of[c] = c
-            poly[c] = shapes[c]
-            ring[c] = np.asarray(dec.cells[c].polygon, dtype=np.float64)
-            u_of[c] = direction(c)
-            span[c] = host_span[c] = _depths(ring[c], u_of[c])
-            members[c] = [c]
+        region_of[c] = c
+        poly[c] = shapes[c]
+        ring[c] = np.asarray(dec.cells[c].polygon, dtype=np.float64)
+        u_of[c] = direction(c)
+        span[c] = _depths(ring[c], u_of[c])
+        members[c] = [c]
     pending = sorted(thin, key=lambda c: (widths[c], c))
     for _ in range(ROUNDS):
         left: list[int] = []
@@ -133,17 +150,14 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
                 u = u_of[g]
                 t_lo, t_hi = _depths(np.asarray(dec.cells[t].polygon, dtype=np.float64), u)
                 lo, hi = span[g]
-                h_lo, h_hi = host_span[g]
-                if t_lo < h_lo - thin_m - 1e-9 or t_hi > h_hi + thin_m + 1e-9:
-                    continue  # across the lines it would widen the region by more than a thin cell
-                if t_lo >= h_lo - 1e-9 and t_hi <= h_hi + 1e-9 and t_hi - t_lo < spacing_m - 1e-9:
+                if t_lo >= lo - 1e-9 and t_hi <= hi + 1e-9 and t_hi - t_lo < spacing_m - 1e-9:
                     continue  # at the lines' ends, a strip no line runs into: half the joins miss it
                 union = shapely.union(poly[g], shapes[t], grid_size=None)
                 v = _ring(union)
                 if v is None:
                     continue
                 v = _corners(v)
-                if monotone_base(v, u) is None:
+                if monotone_base(v, u) is None or _long_flat(v, u, thin_m):
                     continue
                 poly[g], ring[g] = union, v
                 span[g] = (min(lo, t_lo), max(hi, t_hi))
@@ -156,13 +170,10 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
             break
         pending = left
     coverage: dict[int, CellCoverage] = {}
-    hugs: dict[int, tuple[float, float]] = {}
     for g, m in list(members.items()):
         if len(m) == 1:
             continue
-        hug = (host_span[g][0] - span[g][0], span[g][1] - host_span[g][1])
-        hugs[g] = hug
-        cov = monotone_coverage(ring[g], spacing_m, u_of[g], hug=hug)
+        cov = monotone_coverage(ring[g], spacing_m, u_of[g], hug=(thin_m, thin_m))
         if cov is None or not _inside(poly[g], cov):
             for t in m[1:]:
                 del region_of[t]
@@ -170,15 +181,14 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
             continue
         coverage[g] = cov
     if not coverage:
-        return Regions(dec, tuple((c.id,) for c in dec.cells), {}, {}, {})
-    return _coarse(dec, cells, region_of, members, poly, u_of, coverage, hugs)
+        return Regions(dec, tuple((c.id,) for c in dec.cells), {}, {}, thin_m)
+    return _coarse(dec, region_of, members, poly, u_of, coverage, thin_m)
 
 
-def _coarse(dec: Decomposition, cells: set[int], region_of: dict[int, int], members: dict[int, list[int]],
-            poly: dict[int, Polygon], u_of: dict[int, XY], coverage: dict[int, CellCoverage],
-            hugs: dict[int, tuple[float, float]]) -> Regions:
+def _coarse(dec: Decomposition, region_of: dict[int, int], members: dict[int, list[int]], poly: dict[int, Polygon],
+            u_of: dict[int, XY], coverage: dict[int, CellCoverage], hug_m: float) -> Regions:
     """The regions as a :class:`Decomposition`: one cell per region, in the order of its first
-    member; every convex cell not in a region (outside ``cells`` too) a region of its own."""
+    member; every convex cell not in a region a region of its own."""
     head = [c.id for c in dec.cells if region_of.get(c.id, c.id) == c.id]
     new_id = {c: i for i, c in enumerate(head)}
     owner = [new_id[region_of.get(c.id, c.id)] for c in dec.cells]
@@ -205,7 +215,6 @@ def _coarse(dec: Decomposition, cells: set[int], region_of: dict[int, int], memb
         by_cell[c].append(eid)
     out: list[Cell] = []
     directions: dict[int, XY] = {}
-    hug_of: dict[int, tuple[float, float]] = {}
     cov: dict[int, CellCoverage] = {}
     for i, c in enumerate(head):
         m = members.get(c, [c])
@@ -218,12 +227,11 @@ def _coarse(dec: Decomposition, cells: set[int], region_of: dict[int, int], memb
         cen = p.centroid
         out.append(Cell(i, ring, tuple(by_cell[i]), float(p.area), (float(cen.x), float(cen.y))))
         directions[i] = u_of[c]
-        hug_of[i] = hugs[c]
         k = coverage[c]
         cov[i] = CellCoverage(i, k.p0, k.p1, k.lines, k.direction)
     regions = tuple(tuple(members.get(c, [c])) for c in head)
     coarse = Decomposition(tuple(out), tuple(edges), dec.reflex_vertices, dec.cuts, dec.faces)
-    return Regions(coarse, regions, directions, cov, hug_of)
+    return Regions(coarse, regions, directions, cov, hug_m)
 
 
 def _joined(segs: list[tuple[XY, XY]]) -> list[tuple[XY, XY]]:
