@@ -39,7 +39,7 @@ from planners.errors import ParameterError, nonnegative_number, positive_number
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
            "boustrophedon", "sweep_direction", "path_length", "clean_path", "nearest_on_polyline", "nearest_on_points",
-           "polyline_length", "monotone_coverage", "monotone_base", "open_direction"]
+           "polyline_length", "monotone_coverage", "monotone_base", "is_monotone", "open_direction"]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
@@ -408,13 +408,17 @@ class _MonotoneSweep(_Sweep):
     step ends at the step's inner vertex.
     """
 
-    def __init__(self, v: Points, spacing_m: float, base: int, hug: tuple[float, float] = (0.0, 0.0)) -> None:
+    def __init__(self, v: Points, spacing_m: float, base: int, hug: tuple[float, float] = (0.0, 0.0), u: XY | None = None) -> None:
         """``hug``: how deep above the first line and below the last one the side chains still
         belong to them: those lines walk the boundary there (the thin cells along the walls the
-        lines run along), so that no step of it is left unswept."""
+        lines run along), so that no step of it is left unswept. ``u``: the lines' direction,
+        given where the base edge has no length (the lines start at a corner)."""
         n = len(v)
-        u = v[(base + 1) % n] - v[base]
-        u /= np.hypot(u[0], u[1])
+        if u is None:  # along the base edge
+            e = v[(base + 1) % n] - v[base]
+            u = e / np.hypot(e[0], e[1])
+        else:  # a base of no length: a corner
+            u = np.asarray(u, dtype=np.float64)
         nrm = np.array([-u[1], u[0]])
         depth = (v - v[base]) @ nrm
         depth[base] = depth[(base + 1) % n] = 0.0
@@ -573,15 +577,27 @@ def monotone_base(v: Points, u: XY) -> int | None:
     if len(cand) != 1:
         return None
     i = int(cand[0])
-    s = np.roll(depth, -(i + 1))  # from the base edge's end round to its start
+    return i if _unimodal(np.roll(depth, -(i + 1))) else None  # from the base edge's end round to its start
+
+
+def is_monotone(v: Points, u: XY) -> bool:
+    """Whether every line parallel to ``u`` meets the polygon of the counter-clockwise ring ``v``
+    in one piece (its lines may start at an edge or at a corner)."""
+    if monotone_base(v, u) is not None:
+        return True
+    d = v[:, 1] * u[0] - v[:, 0] * u[1]
+    low = np.nonzero(d <= d.min() + 1e-9)[0]
+    return len(low) == 1 and _unimodal(np.roll(d, -int(low[0])))
+
+
+def _unimodal(s: Points) -> bool:
+    """Whether depths round a ring rise to their top, stay there, and fall back."""
     top = float(s.max())
     first = int(np.argmax(s >= top - 1e-9))
     last = len(s) - 1 - int(np.argmax(s[::-1] >= top - 1e-9))
     if (np.diff(s[: first + 1]) < -1e-9).any() or (np.diff(s[last:]) > 1e-9).any():
-        return None
-    if (s[first : last + 1] < top - 1e-9).any():
-        return None
-    return i
+        return False
+    return not (s[first : last + 1] < top - 1e-9).any()
 
 
 def monotone_coverage(ring: Sequence[XY] | Points, spacing_m: float, u: XY, *, cell: int = 0,
@@ -599,8 +615,19 @@ def monotone_coverage(ring: Sequence[XY] | Points, spacing_m: float, u: XY, *, c
         v = v[::-1].copy()  # counter-clockwise
     base = monotone_base(v, u)
     if base is None:
-        return None
-    sweep = _MonotoneSweep(v, float(spacing_m), base, hug)
+        # Lines may start at a corner rather than an edge: a zero-length base edge there.
+        d = v[:, 1] * u[0] - v[:, 0] * u[1]
+        low = np.nonzero(d <= d.min() + 1e-9)[0]
+        if len(low) != 1:
+            return None
+        k = int(low[0])
+        v = np.insert(v, k + 1, v[k], axis=0)
+        if not _unimodal(np.roll(d, -(k + 1))):
+            return None
+        base = k
+        sweep = _MonotoneSweep(v, float(spacing_m), base, hug, u=u)
+    else:
+        sweep = _MonotoneSweep(v, float(spacing_m), base, hug)
     loops = tuple(_door_loop(sweep, door) for door in doors)
     d = (float(sweep.u[0]), float(sweep.u[1]))
     return CellCoverage(cell, sweep.boustrophedon(True), sweep.boustrophedon(False), sweep.lines, d, loops, sweep.lines, d)

@@ -13,6 +13,16 @@ door of clear width ``w`` passes exactly when ``w > 2 r``, to the pixel (a 0.9 m
 For a building at an angle (:func:`planners.outline.wall_direction`) the square is turned with its
 walls, so that its doors pass as upright ones do.
 
+A scanned wall is ragged: every pixel it sticks out is an obstacle corner, and around each the
+square keeps the robot's centre a little too far, so the floor in the wall's nooks stays unswept
+(1 to 2 % of some real floor plans, more than the sweep may miss). ``erosion="octagon"`` erodes
+by the octagon that circumscribes the disc instead (the square with its corners cut at 45
+degrees): as exact along the axes, within about ``0.08 r`` of the disc everywhere. Its outline is
+simplified by at most :data:`OCTAGON_SIMPLIFY_PX` (the 45-degree staircases become straight) and
+kept off the pixels the judge would call a collision. It costs cells (a cut chamfer at every
+corner), so the plan takes it only where the square's path misses floor
+(:func:`planners.pipeline.plan`).
+
 The reachable region is the component that holds the start (4-connected upright, 8-connected at
 an angle); it is also returned as a shapely polygon with holes, in world metres: upright, the
 exact union of its pixels' squares simplified by at most ``SIMPLIFY_PX`` pixels; at an angle, the
@@ -38,15 +48,22 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 from shapely.ops import nearest_points
 
-from planners.errors import MapContentError, StationError, positive_number
+from planners.errors import MapContentError, ParameterError, StationError, positive_number
 from planners.maps import GridMap
-from planners.outline import turned_outline, wall_direction
+from planners.outline import off_walls, turned_outline, wall_direction
 from planners.raster import traced_rings
 
-__all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "erode_free", "erode_square", "mask_to_polygons", "SIMPLIFY_PX", "START_SEARCH_M"]
+__all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "erode_free", "erode_octagon", "erode_square", "mask_to_polygons", "EROSIONS",
+           "SIMPLIFY_PX", "OCTAGON_SIMPLIFY_PX", "START_SEARCH_M"]
 
 SIMPLIFY_PX = 0.5
 """Douglas-Peucker tolerance of the polygon outline, pixels: one-pixel staircases become straight."""
+
+OCTAGON_SIMPLIFY_PX = 0.75
+"""The same for the octagon's outline, whose chamfers are 45-degree staircases (their inner
+corners lie 0.71 px off the line through their outer ones)."""
+
+EROSIONS = ("square", "octagon")
 
 START_SEARCH_M = 1.0
 """A station too close to a wall starts the robot at the nearest free point within this distance."""
@@ -85,6 +102,8 @@ class ConfigSpace:
     """Per station, where the robot stands to unload there (the station itself, or the nearest
     reachable point within :data:`START_SEARCH_M` when the station is too close to a wall);
     None for a station it cannot reach."""
+    erosion: str = "square"
+    """The shape the free space was eroded by: ``square``, ``octagon`` or ``turned square``."""
 
     @property
     def area_m2(self) -> float:
@@ -122,6 +141,21 @@ def erode_free(free: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
         padded = cv2.erode(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     out = padded[k + 1 : -(k + 1), k + 1 : -(k + 1)].astype(bool)
     return out
+
+
+def erode_octagon(free: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool_]:
+    """Pixels whose octagon around the robot's disc holds no wall pixel's centre; outside the
+    image is wall. The octagon: the offsets ``(i, j)`` of the ``(2k+1)``-square, ``k =
+    ceil(radius_px)``, with ``|i| + |j|`` at most the greatest such sum within the disc, so that
+    it holds every offset of the disc (the space lies inside the disc's)."""
+    k = max(0, int(math.ceil(radius_px - 1e-9)))
+    ii, jj = np.mgrid[-k : k + 1, -k : k + 1]
+    l1 = np.abs(ii) + np.abs(jj)
+    m = int(l1[ii * ii + jj * jj <= radius_px * radius_px + 1e-9].max())
+    padded = np.pad(free.astype(np.uint8), k + 1, constant_values=0)
+    if k > 0:
+        padded = cv2.erode(padded, (l1 <= m).astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return padded[k + 1 : -(k + 1), k + 1 : -(k + 1)].astype(bool)
 
 
 def _pinched(mask: npt.NDArray[np.uint8]) -> bool:
@@ -255,23 +289,36 @@ def _station_stands(grid: GridMap, mask: npt.NDArray[np.bool_], labels: npt.NDAr
     return tuple(out)
 
 
-def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[float, float] | None = None) -> ConfigSpace:
+def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[float, float] | None = None,
+                 erosion: str = "square") -> ConfigSpace:
     """The configuration space of a disc robot on ``grid`` and the part reachable from the start.
+
+    ``erosion``: ``square`` or ``octagon`` (see the module's docstring); a building at an angle
+    always takes the turned square.
 
     The start is ``start_m`` if given, else the map's own start, else its first station. A start
     that is closer to a wall than the robot radius moves to the nearest pixel of the
     configuration space within :data:`START_SEARCH_M`; with none there, :class:`StationError`.
     """
     r = positive_number("robot_radius_m", robot_radius_m)
-    k = max(0, int(math.ceil(r / grid.resolution_m_per_px - 1e-9)))
+    if erosion not in EROSIONS:
+        raise ParameterError("erosion", erosion, f"one of {', '.join(EROSIONS)}")
+    r_px = r / grid.resolution_m_per_px
+    k = max(0, int(math.ceil(r_px - 1e-9)))
     angle = wall_direction(grid.free)
-    mask = erode_free(grid.free, k) if angle == 0.0 else erode_square(grid.free, r / grid.resolution_m_per_px, angle)
+    if angle != 0.0:
+        erosion = "turned square"
+        mask = erode_square(grid.free, r_px, angle)
+    else:
+        mask = erode_free(grid.free, k) if erosion == "square" else erode_octagon(grid.free, r_px)
     (pc, pr), start, station = _resolve_start(grid, mask, start_m)
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4 if angle == 0.0 else 8)
     lab = int(labels[pr, pc])
     reachable = labels == lab
-    if angle == 0.0:
+    if erosion == "square":
         polys = mask_to_polygons(grid, reachable)
+    elif erosion == "octagon":
+        polys = off_walls(grid, mask_to_polygons(grid, reachable, OCTAGON_SIMPLIFY_PX), reachable, r_px)
     else:
         polys = turned_outline(grid, reachable, r / grid.resolution_m_per_px, angle)
     start_pt = Point(start)
@@ -305,4 +352,5 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
         unreachable=tuple(unreachable),
         stations_reachable=tuple(p is not None for p in stands),
         station_stands_m=stands,
+        erosion=erosion,
     )

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import cv2
 import numpy as np
@@ -27,7 +27,7 @@ from planners.raster import beyond
 from planners.roadmap import Route
 from planners.tour import Visit
 
-__all__ = ["fill_gaps", "FILL_TARGET", "FILL_BUDGET", "FILL_REACH_M"]
+__all__ = ["fill_gaps", "Filled", "FILL_TARGET", "FILL_BUDGET", "FILL_REACH_M"]
 
 XY = tuple[float, float]
 
@@ -41,9 +41,18 @@ FILL_REACH_M = 1.2
 """A detour is at most this far from the path (there, and as far back)."""
 
 
+class Filled(NamedTuple):
+    visits: list[Visit]
+    detour_m: float
+    detours: int
+    swept: float
+    """The share of the coverable floor (:func:`planners.floor.disc_floor`) that the whole tour,
+    detours included, sweeps (the unload trips not counted)."""
+
+
 def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], routes: Sequence[Route], *, target: float = FILL_TARGET,
-              budget: float = FILL_BUDGET, reach_m: float = FILL_REACH_M) -> tuple[list[Visit], float, int]:
-    """The visits with detours into the gaps of their sweep: ``(visits, detour metres, detours)``
+              budget: float = FILL_BUDGET, reach_m: float = FILL_REACH_M) -> Filled:
+    """The visits with detours into the gaps of their sweep, and what the tour then sweeps
     (see the module's docstring). ``cells``: the decomposition of ``cs.polygon``, whose search
     tree finds the point of the robot's space nearest each gap. A visit's first and last points
     stay, so the routes between the visits are unchanged."""
@@ -58,18 +67,19 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
         tour.extend(v.points)
         length += route.length_m + _length(v.points)
     if total == 0 or len(tour) < 2:
-        return list(visits), 0.0, 0
+        return Filled(list(visits), 0.0, 0, 1.0 if total == 0 else 0.0)
     # Inside the robot's space, more than a pixel from its border, the lines of a cell are at most
     # twice the radius apart and sweep every point: only the band along the walls is decided.
     band = ~beyond(grid.free, r / grid.resolution_m_per_px + 2.0)
     swept = swept_mask(grid, coverable, tour, r, exact=band)
-    need = int(math.ceil(target * total)) - int(swept.sum())
+    have = int(swept.sum())
+    need = int(math.ceil(target * total)) - have
     if need <= 0:
-        return list(visits), 0.0, 0
+        return Filled(list(visits), 0.0, 0, have / total)
     missed = coverable & ~swept
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(missed.astype(np.uint8), connectivity=8)
     if n <= 1:
-        return list(visits), 0.0, 0
+        return Filled(list(visits), 0.0, 0, have / total)
     # The visits' segments, to find where each detour leaves from.
     seg_visit: list[int] = []
     seg_index: list[int] = []
@@ -82,7 +92,7 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
                 seg_index.append(k)
                 ends.append((a, b))
     if not ends:
-        return list(visits), 0.0, 0
+        return Filled(list(visits), 0.0, 0, have / total)
     tree = shapely.STRtree(shapely.linestrings(np.asarray(ends, dtype=np.float64)))
     space = cs.polygon
     shapely.prepare(space)
@@ -135,7 +145,7 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
         got += gain
         spent += cost
     if not chosen:
-        return list(visits), 0.0, 0
+        return Filled(list(visits), 0.0, 0, have / total)
     out = list(visits)
     by_visit: dict[int, dict[int, list[tuple[float, XY, XY]]]] = {}
     for s, stops in chosen.items():
@@ -149,7 +159,7 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
                 new.extend([leave, goal, leave])
         out[i] = replace(visits[i], points=tuple(new))
     count = sum(len(v) for v in chosen.values())
-    return out, spent, count
+    return Filled(out, spent, count, (have + got) / total)
 
 
 def _length(points: Sequence[XY]) -> float:

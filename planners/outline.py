@@ -21,7 +21,7 @@ from shapely.geometry import MultiPolygon, Polygon
 from planners.maps import GridMap
 from planners.raster import traced_rings, wall_distance_px
 
-__all__ = ["wall_direction", "turned_outline", "straighten", "straight_polygons", "SNAP_DEG", "STRAIGHT_OUT_PX", "STRAIGHT_IN_PX"]
+__all__ = ["wall_direction", "turned_outline", "off_walls", "straighten", "straight_polygons", "SNAP_DEG", "STRAIGHT_OUT_PX", "STRAIGHT_IN_PX"]
 
 STRAIGHT_OUT_PX, STRAIGHT_IN_PX = 1.0, 0.45
 """A building at an angle, whose walls are staircases of pixels of every length: its outline runs a
@@ -354,6 +354,12 @@ def straight_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], out_px: float,
     geom = shapely.union_all(polys) if len(polys) > 1 else (polys[0] if polys else MultiPolygon())
     parts = [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and g.area > 0]
     return MultiPolygon(parts)
+
+
+def off_walls(grid: GridMap, polys: MultiPolygon, reachable: npt.NDArray[np.bool_], radius_px: float) -> MultiPolygon:
+    """``polys`` (the outline of the ``reachable`` pixels, moved by some simplification) without
+    the squares of the pixels nearer to the walls than ``radius_px`` minus one."""
+    return _off_walls(grid, polys, _Unsafe(grid, reachable, wall_distance_px(grid.free), radius_px))
 
 
 def _off_walls(grid: GridMap, polys: MultiPolygon, unsafe_px: _Unsafe) -> MultiPolygon:

@@ -20,19 +20,20 @@ from shapely.geometry import LineString, Point
 
 from planners.cells import Decomposition, Edge, decompose
 from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, monotone_coverage, open_direction, rectangle_coverage, rectangle_directions
-from planners.cspace import ConfigSpace, build_cspace
+from planners.cspace import ConfigSpace, build_cspace, erode_octagon
 from planners.errors import ParameterError, StationError, nonnegative_number, positive_number
-from planners.fill import fill_gaps
+from planners.fill import FILL_TARGET, fill_gaps
 from planners.maps import GridMap
 from planners.regions import Regions, sweep_regions
 from planners.roadmap import RoadMap, Route
 from planners.tour import Pockets, Visit, spliced_tour
 
-__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "check_stations", "TASKS"]
+__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "check_stations", "TASKS", "OUTLINES"]
 
 XY = tuple[float, float]
 Task = Literal["sweep", "cups"]
 TASKS: tuple[str, ...] = ("sweep", "cups")
+OUTLINES: tuple[str, ...] = ("auto", "square", "octagon")
 VARIANTS = 4
 
 
@@ -50,6 +51,10 @@ class PlanOptions:
     """Where the robot starts; ``None``: the map's start, else its first station."""
     sight_m: float = 2.0
     pickup_m: float = 1.0
+    outline: str = "auto"
+    """The configuration space of an upright building: ``square``, ``octagon`` (see
+    :mod:`planners.cspace`) or ``auto``: the square, and the octagon too where the square's tour
+    misses floor, the better plan kept (see :func:`plan`)."""
     turn_cost_m: float = 0.5
     """What a turn costs, in metres of path, when each cell's sweep direction is chosen: the
     direction of the cell edge whose path is shortest counting each turn so. 0: the shortest path,
@@ -65,6 +70,8 @@ class PlanOptions:
             positive_number("spacing_m", self.spacing_m)
         if self.task not in TASKS:
             raise ParameterError("task", self.task, f"one of {', '.join(TASKS)}")
+        if self.outline not in OUTLINES:
+            raise ParameterError("outline", self.outline, f"one of {', '.join(OUTLINES)}")
 
     @property
     def spacing(self) -> float:
@@ -108,6 +115,14 @@ class Plan:
     visits' paths but not in :attr:`coverage_length_m`."""
     fills: int = 0
     """How many detours."""
+    swept: float | None = None
+    """The share of the coverable floor (:func:`planners.floor.disc_floor`) the tour sweeps,
+    detours included (the sweep task; None for the cups task)."""
+
+    @property
+    def tour_m(self) -> float:
+        """The planned tour's length: sweep paths, detours and transit (no unload trips)."""
+        return self.coverage_length_m + self.fill_m + self.transit_m
 
     @property
     def transit_dfs_m(self) -> float:
@@ -145,7 +160,9 @@ class Plan:
         cs, d = self.cspace, self.decomposition
         dfs_m = self.transit_dfs_m if dfs else self.transit_dfs_known
         return {
+            "outline": cs.erosion,
             "cells": len(d.cells),
+            "convex_cells": len(self.roadmap.routing.decomposition.cells),
             "soft_edges": len(d.soft_edges),
             "hard_edges": len(d.edges) - len(d.soft_edges),
             "reflex_vertices": d.reflex_vertices,
@@ -162,6 +179,7 @@ class Plan:
             "transit_m": round(self.transit_m, 3),
             "fill_m": round(self.fill_m, 3),
             "fills": self.fills,
+            "swept": None if self.swept is None else round(self.swept, 5),
             "transit_ratio": None if dfs_m is None else round(self.transit_m / dfs_m, 4) if dfs_m > 0 else 1.0,
             "order": self.order_name,
             "cups_total": int(len(self.grid.cups_m)),
@@ -379,6 +397,12 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
 
     ``on_stage(name)`` is called as each stage begins (for progress reports).
 
+    An upright building is planned on the square configuration space first. Where that tour
+    sweeps less of the floor than the detours aim at (:data:`planners.fill.FILL_TARGET`; the
+    nooks of a ragged scanned wall, say), it is planned again on the octagon's
+    (:mod:`planners.cspace`), and the better of the two is kept (:func:`_better`); the other's time
+    shows as the stage ``other outline``.
+
     Python's cyclic garbage collector is paused meanwhile (and restored after): the plan builds
     hundreds of thousands of small tuples and lists that live until it returns, and the collector
     would scan them again and again to free next to nothing (13 % of the time of a full-size
@@ -387,18 +411,46 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return _plan(grid, options, on_stage)
+        first = _plan(grid, options, on_stage, "octagon" if options.outline == "octagon" else "square")
+        if (options.outline != "auto" or first.cspace.erosion != "square" or first.swept is None
+                or first.swept >= FILL_TARGET - 1e-12):
+            return first
+        cs = first.cspace
+        if not (erode_octagon(grid.free, cs.robot_radius_m / grid.resolution_m_per_px) & ~cs.mask).any():
+            return first  # no obstacle corner: the octagon's space is the square's
+        t0 = time.perf_counter()
+        other = _plan(grid, options, on_stage and (lambda name: on_stage(f"octagon {name}")), "octagon", first.cspace)
+        t1 = time.perf_counter()
+        keep, drop = (other, first) if _better(other, first) else (first, other)
+        keep.stage_s["other outline"] = sum(drop.stage_s.values()) if keep is other else t1 - t0
+        return keep
     finally:
         if enabled:
             gc.enable()
 
 
-def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] | None) -> Plan:
+SWEPT_TIE = 5e-4
+"""Plans whose tours sweep shares of the floor this close are judged by their length."""
+
+
+def _better(a: Plan, b: Plan) -> bool:
+    """Whether plan ``a`` beats ``b``: more of the floor swept, up to the detours' target (a
+    difference under :data:`SWEPT_TIE` is a tie), else the shorter tour."""
+    sa, sb = min(a.swept or 0.0, FILL_TARGET), min(b.swept or 0.0, FILL_TARGET)
+    if abs(sa - sb) > SWEPT_TIE:
+        return sa > sb
+    return a.tour_m < b.tour_m
+
+
+def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] | None, erosion: str,
+          like: ConfigSpace | None = None) -> Plan:
     times: dict[str, float] = {}
     say = on_stage or (lambda name: None)
     say("cspace")
     t0 = time.perf_counter()
-    cs = build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m)
+    cs = build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m, erosion=erosion)
+    if like is not None and "disc_floor" in like.__dict__:
+        cs.__dict__["disc_floor"] = like.__dict__["disc_floor"]  # the disc's floor is the same for both spaces
     check_stations(cs)
     t1 = time.perf_counter()
     times["cspace"] = t1 - t0
@@ -410,7 +462,8 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     frm = RoadMap(fine)
     frm.hubs = hubs
     fine_todo = frm.component(frm.locate(cs.start_m, what="start"))
-    regions = sweep_regions(fine, set(fine_todo), spacing, lambda c: open_direction(fine.cells[c].polygon, spacing, turn))
+    regions = sweep_regions(fine, set(fine_todo), spacing, lambda c: open_direction(fine.cells[c].polygon, spacing, turn),
+                            small=cs.erosion == "octagon")
     t2 = time.perf_counter()
     times["cells"] = t2 - t1
     say("roadmap")
@@ -472,9 +525,9 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     t5 = time.perf_counter()
     times["order"] = t5 - t4
     say("fill")
-    fill_m, fills = 0.0, 0
+    fill_m, fills, swept = 0.0, 0, None
     if options.task == "sweep" and spacing <= 2 * options.robot_radius_m + 1e-9:
-        visits, fill_m, fills = fill_gaps(cs, dec, visits, routes)
+        visits, fill_m, fills, swept = fill_gaps(cs, dec, visits, routes)
     t6 = time.perf_counter()
     times["fill"] = t6 - t5
     t5 = t6
@@ -502,4 +555,5 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
         _dfs_m=dfs_m,
         fill_m=fill_m,
         fills=fills,
+        swept=swept,
     )

@@ -8,13 +8,14 @@ is a visit of its own: its own lines and turns, and the way there and back.
 
 Here each thin cell (narrower than :data:`THIN_FRACTION` of the line spacing) joins a convex cell
 beside it when the two together stay *monotone* in that cell's sweep direction: every line
-parallel to it meets the region in one piece. The region is then swept as one
-(:func:`planners.coverage.monotone_coverage`): its lines run on into the strips, its joins walk
-the steps, and its first and last lines walk the strips along them (within :data:`THIN_FRACTION`
-of the spacing). Two kinds of strip stay cells of their own, because half the joins would pass
-them by (a join runs along each side every other time): a side along the lines deeper inside the
-region than that and longer than a thin cell is wide, and a strip at the lines' ends shorter
-than a spacing, which no line need run into. A thin cell that touches the region by less than
+parallel to it meets the region in one piece (the lines may start at an edge or at a corner).
+The region is then swept as one (:func:`planners.coverage.monotone_coverage`): its lines run on
+into the strips, its joins walk the steps, and its first and last lines walk the sides within
+:data:`HUG_FRACTION` of the spacing of them. Two kinds of strip stay cells of their own, because
+half the joins would pass them by (a join runs along each side every other time): one that
+leaves a side along the lines, deeper inside the region than that and longer than it, and one at
+the lines' ends that is shorter than a spacing (no line need run into it) and larger than
+:data:`SMALL_FRACTION` of a spacing squared. A thin cell that touches the region by less than
 half its length (a door's passage) stays too. Strips beside strips join on later rounds
 (:data:`ROUNDS`). A region whose paths would leave it is split again.
 
@@ -35,9 +36,9 @@ from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
 
 from planners.cells import Cell, Decomposition, Edge, EdgeKind
-from planners.coverage import CellCoverage, _corners, monotone_base, monotone_coverage
+from planners.coverage import CellCoverage, _corners, is_monotone, monotone_coverage
 
-__all__ = ["Regions", "sweep_regions", "THIN_FRACTION"]
+__all__ = ["Regions", "sweep_regions", "THIN_FRACTION", "HUG_FRACTION", "SMALL_FRACTION", "ROUNDS"]
 
 XY = tuple[float, float]
 
@@ -45,6 +46,14 @@ THIN_FRACTION = 0.3
 """A cell is thin when the narrowest rectangle around it is less than this share of the line
 spacing wide (0.24 m for the default robot: the strips of a ragged wall, 1 to 4 pixels at
 0.05 m/px)."""
+
+HUG_FRACTION = 0.3
+"""How deep into a region (a share of the spacing) its first and last lines walk its sides."""
+
+SMALL_FRACTION = 0.3
+"""A thin cell at the lines' ends joins even when no line need run into it if its area is at most
+this share of the spacing squared (0.19 m2 for the default robot: the chamfer an octagon's corner
+leaves, a pixel's bump); half the joins walk it."""
 
 ROUNDS = 10
 """Rounds of joining at most: a strip beside a strip beside the room joins on the second."""
@@ -113,13 +122,18 @@ def _inside(poly: Polygon, cov: CellCoverage) -> bool:
     return all(room.covers(LineString(cov.points(v))) for v in (0, 1) if len(cov.points(v)) >= 2)
 
 
-def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, direction: Callable[[int], XY]) -> Regions:
+def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, direction: Callable[[int], XY], *,
+                  small: bool = False) -> Regions:
     """Join the thin cells of ``cells`` to the convex cells beside them (see the module's
     docstring). ``direction(cell)``: a convex cell's sweep direction, asked for the cells beside
-    a thin one. Cells outside ``cells`` stay as they are."""
+    a thin one. Cells outside ``cells`` stay as they are. ``small``: let the small cells at the
+    lines' ends join too (:data:`SMALL_FRACTION`; an octagon's chamfers)."""
     thin_m = THIN_FRACTION * spacing_m
+    hug_m = HUG_FRACTION * spacing_m
+    small_m2 = SMALL_FRACTION * spacing_m**2 if small else -1.0
     shapes = dec._tree.geometries  # type: ignore[attr-defined]  # every cell's polygon, built once
     widths, lengths = _widths(shapes)
+    areas = shapely.area(shapes)
     thin = {c for c in cells if widths[c] < thin_m}
     beside = {n for t in thin for n, _ in dec.neighbours(t)} - thin
     region_of: dict[int, int] = {}
@@ -150,14 +164,14 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
                 u = u_of[g]
                 t_lo, t_hi = _depths(np.asarray(dec.cells[t].polygon, dtype=np.float64), u)
                 lo, hi = span[g]
-                if t_lo >= lo - 1e-9 and t_hi <= hi + 1e-9 and t_hi - t_lo < spacing_m - 1e-9:
+                if t_lo >= lo - 1e-9 and t_hi <= hi + 1e-9 and t_hi - t_lo < spacing_m - 1e-9 and areas[t] > small_m2:
                     continue  # at the lines' ends, a strip no line runs into: half the joins miss it
                 union = shapely.union(poly[g], shapes[t], grid_size=None)
                 v = _ring(union)
                 if v is None:
                     continue
                 v = _corners(v)
-                if monotone_base(v, u) is None or _long_flat(v, u, thin_m):
+                if not is_monotone(v, u) or _long_flat(v, u, hug_m):
                     continue
                 poly[g], ring[g] = union, v
                 span[g] = (min(lo, t_lo), max(hi, t_hi))
@@ -173,7 +187,7 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
     for g, m in list(members.items()):
         if len(m) == 1:
             continue
-        cov = monotone_coverage(ring[g], spacing_m, u_of[g], hug=(thin_m, thin_m))
+        cov = monotone_coverage(ring[g], spacing_m, u_of[g], hug=(hug_m, hug_m))
         if cov is None or not _inside(poly[g], cov):
             for t in m[1:]:
                 del region_of[t]
@@ -181,8 +195,8 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
             continue
         coverage[g] = cov
     if not coverage:
-        return Regions(dec, tuple((c.id,) for c in dec.cells), {}, {}, thin_m)
-    return _coarse(dec, region_of, members, poly, u_of, coverage, thin_m)
+        return Regions(dec, tuple((c.id,) for c in dec.cells), {}, {}, hug_m)
+    return _coarse(dec, region_of, members, poly, u_of, coverage, hug_m)
 
 
 def _coarse(dec: Decomposition, region_of: dict[int, int], members: dict[int, list[int]], poly: dict[int, Polygon],

@@ -166,6 +166,12 @@ TURN_COST_HELP = ("what one turn of a sweep path is worth in metres when each ce
                   "(>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)")
 
 
+OUTLINES = ("auto", "square", "octagon")
+OUTLINE_HELP = ("the robot's space on an upright building: the square around its disc, the octagon (closer to the disc "
+                "at obstacle corners: the nooks of a ragged scanned wall get swept, at the cost of more cells), or auto: "
+                "the square, and the octagon too where the square's tour misses floor, the better plan kept (default: auto)")
+
+
 def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> None:
     from planners.pipeline import TASKS
 
@@ -177,6 +183,7 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> 
     p.add_argument("--spacing", type=positive_float, default=None, metavar="M", help="sweep line spacing, metres (> 0); default: from --task")
     p.add_argument("--start", type=point, default=None, metavar="X,Y", help="start point, world metres; default: the first station")
     p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
+    p.add_argument("--outline", choices=OUTLINES, default="auto", help=OUTLINE_HELP)
 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
@@ -195,7 +202,8 @@ def plan_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from planners.pipeline import PlanOptions
 
     return PlanOptions(robot_radius_m=args.robot_radius, task=args.task, spacing_m=args.spacing, start_m=args.start,
-                       sight_m=getattr(args, "sight", 2.0), pickup_m=getattr(args, "pickup", 1.0), turn_cost_m=args.turn_cost)
+                       sight_m=getattr(args, "sight", 2.0), pickup_m=getattr(args, "pickup", 1.0), turn_cost_m=args.turn_cost,
+                       outline=args.outline)
 
 
 def mission_options(args: argparse.Namespace):  # type: ignore[no-untyped-def]

@@ -108,7 +108,8 @@ def _log_path(out: str, map_path: str) -> str:
 
 
 def _flags(args: argparse.Namespace) -> list[str]:
-    out = ["--map", args.map, "--task", args.task, "--robot-radius", repr(args.robot_radius), "--turn-cost", repr(args.turn_cost)]
+    out = ["--map", args.map, "--task", args.task, "--robot-radius", repr(args.robot_radius), "--turn-cost", repr(args.turn_cost),
+           "--outline", args.outline]
     if args.spacing is not None:
         out += ["--spacing", repr(args.spacing)]
     if args.start is not None:

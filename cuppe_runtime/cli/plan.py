@@ -7,7 +7,7 @@ import gc
 import sys
 import time
 
-from cuppe_runtime.cli._args import TURN_COST_HELP, check_output, map_path, nonneg_float, point, positive_float
+from cuppe_runtime.cli._args import OUTLINE_HELP, OUTLINES, TURN_COST_HELP, check_output, map_path, nonneg_float, point, positive_float
 from planners.pipeline import TASKS
 
 EXIT_AT_ONCE = True
@@ -44,6 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start", type=point, default=None, metavar="X,Y",
                    help="start point, world metres; default: the map's start, else its first station")
     p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
+    p.add_argument("--outline", choices=OUTLINES, default="auto", help=OUTLINE_HELP)
     p.add_argument("--compare-dfs", action="store_true",
                    help="also route the seed's depth-first visiting order and print its transit beside the default "
                         "order's (on a large building about 20 %% more time; the JSON's transit_dfs_m is null without it)")
@@ -69,6 +70,7 @@ def main(args: argparse.Namespace) -> int:
         sight_m=args.sight,
         pickup_m=args.pickup,
         turn_cost_m=args.turn_cost,
+        outline=args.outline,
     )
     # Progress only where a person watches: on a terminal, so that scripts and logs see only the
     # result on stdout and, on failure, the one error line on stderr.
@@ -117,10 +119,13 @@ def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
         f"map            {m['source']}  ({m['width_px']} x {m['height_px']} px, {m['size_m'][0]:g} x {m['size_m'][1]:g} m)",
         f"robot          radius {doc['robot']['radius_m']:g} m, task {doc['robot']['task']}, spacing {st['spacing_m']:g} m",
         f"start          ({doc['start'][0]:.2f}, {doc['start'][1]:.2f}) m",
-        f"cells          {st['cells']} convex cells ({st['reflex_vertices']} reflex vertices), {st['soft_edges']} soft and {st['hard_edges']} hard edges",
+        f"space          the {st['outline']} around the robot's disc",
+        f"cells          {st['cells']} cells, sweep regions of {st['convex_cells']} convex cells ({st['reflex_vertices']} reflex vertices), "
+        f"{st['soft_edges']} soft and {st['hard_edges']} hard edges",
         f"reachable      {st['cspace_area_m2']:.1f} m2 of configuration space; {st['unreachable_regions']} unreachable regions ({st['unreachable_area_m2']:.1f} m2)",
         f"coverage       {st['coverage_length_m']:.1f} m of sweep paths, {st['coverage_turns']} turns; {st['closed_paths']} dead ends by a loop from their door, "
-        f"{st['lines_shared']} lines left to the neighbour across a soft edge; {st['fills']} detours into gaps of the sweep ({st['fill_m']:.1f} m)",
+        f"{st['lines_shared']} lines left to the neighbour across a soft edge; {st['fills']} detours into gaps of the sweep ({st['fill_m']:.1f} m)"
+        + ("" if st["swept"] is None else f"; {100 * st['swept']:.2f} % of the floor within the robot's reach swept"),
         f"transit        {st['transit_m']:.1f} m in the default order ({st['order']})"
         + ("" if st["transit_dfs_m"] is None else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"),
         f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable",

@@ -11,7 +11,8 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.cspace import _pinched, build_cspace, mask_to_polygons
+from planners.cspace import _pinched, build_cspace, erode_free, erode_octagon, mask_to_polygons
+from planners.raster import beyond, wall_distance_px
 from planners.errors import MapContentError, ParameterError, PlannerError, StationError
 from planners.maps import GridMap, grid_from_image, load_map, write_pgm
 
@@ -96,8 +97,9 @@ class TestDoors:
         assert cs.area_m2 == pytest.approx(2 * 3.2 * 3.2 + 1.8 * 0.1)
 
     @settings(max_examples=40, deadline=None)
-    @given(width_px=st.integers(10, 24), scale=st.sampled_from([1, 2]), radius=st.sampled_from([0.3, 0.4, 0.5]))
-    def test_door_passes_exactly_when_wider_than_the_robot(self, width_px: int, scale: int, radius: float) -> None:
+    @given(width_px=st.integers(10, 24), scale=st.sampled_from([1, 2]), radius=st.sampled_from([0.3, 0.4, 0.5]),
+           erosion=st.sampled_from(["square", "octagon"]))
+    def test_door_passes_exactly_when_wider_than_the_robot(self, width_px: int, scale: int, radius: float, erosion: str) -> None:
         """A straight door of clear width w passes a robot of radius r exactly when w > 2 r, to the
         pixel, at 0.1 and at 0.05 m per pixel (no strip one pixel wide is dropped)."""
         res = 0.1 / scale
@@ -110,7 +112,7 @@ class TestDoors:
         img[top : top + w, 60 * s : 70 * s] = FREE
         img[50 * s, 30 * s] = STATION
         g = grid_from_image(img, source="door.pgm", resolution_m_per_px=res)
-        cs = build_cspace(g, robot_radius_m=radius)
+        cs = build_cspace(g, robot_radius_m=radius, erosion=erosion)
         passes = w * res > 2 * radius + 1e-9
         assert (cs.unreachable == ()) is passes, (w, res, radius)
         assert cs.stations_reachable == (True,)
@@ -221,3 +223,40 @@ def test_traced_outline_is_valid_and_exact(seed: int, density: float) -> None:
     rows, cols = np.indices(mask.shape)
     centres = shapely.points(g.pixel_to_world(cols.ravel(), rows.ravel()))
     assert (shapely.covers(geom, centres) == mask.ravel()).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.5, 0.9), st.sampled_from([2.0, 3.0, 4.0, 5.5, 8.0]))
+def test_the_octagon_lies_between_the_square_and_the_disc(seed: int, density: float, radius_px: float) -> None:
+    # The octagon holds the robot's disc (its space lies in the disc's: no wall pixel's centre
+    # within the radius) and lies in the square (its space holds the square's).
+    rng = np.random.default_rng(seed)
+    free = rng.random((40, 50)) < density
+    free = np.asarray(free, dtype=bool)
+    octagon = erode_octagon(free, radius_px)
+    assert not (octagon & ~beyond(free, radius_px)).any()
+    k = int(np.ceil(radius_px))
+    assert not (erode_free(free, k) & ~octagon).any()
+
+
+def test_the_octagon_reaches_round_an_obstacle_corner() -> None:
+    # A pillar's corner: the square keeps the centre 0.4 m off both of its sides at once; the
+    # octagon lets it nearer, within the disc's reach, and its outline keeps off the pixels the
+    # judge would call a collision.
+    img = np.zeros((80, 80), np.uint8)
+    img[5:75, 5:75] = FREE
+    img[30:50, 30:50] = 0
+    img[10, 10] = STATION
+    g = grid_from_image(img, source="pillar.pgm", resolution_m_per_px=0.05)
+    square = build_cspace(g, robot_radius_m=0.4)
+    octagon = build_cspace(g, robot_radius_m=0.4, erosion="octagon")
+    assert (square.erosion, octagon.erosion) == ("square", "octagon")
+    assert octagon.mask.sum() > square.mask.sum()
+    assert octagon.polygon.area > square.polygon.area
+    assert octagon.polygon.covers(square.polygon.buffer(-1e-6))
+    dist = wall_distance_px(g.free)
+    rows, cols = np.nonzero(dist < 8.0 - 1.0)
+    pts = shapely.points(g.pixel_to_world(cols, rows))
+    assert not shapely.contains(octagon.polygon, pts).any()
+    with pytest.raises(ParameterError, match="erosion"):
+        build_cspace(g, erosion="disc")

@@ -260,7 +260,7 @@ class TestFill:
         from planners.fill import fill_gaps
 
         p = rooms
-        visits, extra_m, n = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.0)
+        visits, extra_m, n, _ = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.0)
         assert (extra_m, n) == (0.0, 0) and visits == list(p.visits)
 
     def test_more_target_more_floor_swept_within_the_budget(self, rooms) -> None:  # type: ignore[no-untyped-def]
@@ -268,7 +268,7 @@ class TestFill:
 
         p = rooms
         before = self._swept(p, p.visits)
-        visits, extra_m, n = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.01)
+        visits, extra_m, n, _ = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.01)
         assert n > 0
         length = sum(r.length_m for r in p.transit_routes) + sum(
             sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(v.points, v.points[1:])) for v in p.visits)

@@ -26,6 +26,7 @@ STATS_KEYS = {
     "cells", "soft_edges", "hard_edges", "reflex_vertices", "cells_unconnected", "cspace_area_m2",
     "unreachable_regions", "unreachable_area_m2", "spacing_m", "coverage_length_m", "coverage_turns", "closed_paths", "transit_dfs_m",
     "transit_m", "transit_ratio", "order", "cups_total", "cups_reachable", "cups_unreachable", "lines_shared", "fill_m", "fills",
+    "outline", "convex_cells", "swept",
 }
 
 
@@ -119,7 +120,11 @@ def check_consistent(p: Plan) -> None:
     assert st["cups_reachable"] + st["cups_unreachable"] == st["cups_total"] == len(p.grid.cups_m)
     assert st["cells"] == len(d.cells) and st["soft_edges"] == len(d.soft_edges)
     assert st["hard_edges"] == len(d.edges) - len(d.soft_edges)
-    assert set(p.stage_s) == {"cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"}
+    stages = {"cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"}
+    # The other outline's plan, when the square's tour misses floor, is timed as one more stage.
+    assert set(p.stage_s) == (stages | {"other outline"} if p.swept is not None and "other outline" in p.stage_s else stages)
+    if "other outline" in p.stage_s:
+        assert p.cspace.erosion in ("square", "octagon")
 
 
 class TestSharedMaps:
@@ -150,7 +155,7 @@ class TestSharedMaps:
         assert v == 4 and p.coverage[c].lines_of(v) == 6
 
     def test_pillar(self, pillar: GridMap) -> None:
-        p = plan(pillar)
+        p = plan(pillar, PlanOptions(outline="square"))  # the square's four cells round the pillar
         check_consistent(p)
         assert (p.stats()["cells"], p.stats()["soft_edges"]) == (4, 4)
         # the ring is 1.7 m wide all round, so is every piece: each is swept across, by lines of
@@ -166,7 +171,7 @@ class TestSharedMaps:
         for x in (40, 75, 110):
             img[30:40, x : x + 10] = 0
         img[15, 15] = 100
-        p = plan(grid_from_image(img))
+        p = plan(grid_from_image(img), PlanOptions(outline="square"))  # the square's columns
         check_consistent(p)
         check_shared_lines_swept(p)
         cells = p.decomposition.cells
@@ -288,9 +293,28 @@ class TestOptions:
             PlanOptions(task="mop")  # type: ignore[arg-type]
 
     def test_on_stage(self, square: GridMap) -> None:
+        stages = ["cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"]
         seen: list[str] = []
-        plan(square, on_stage=seen.append)
-        assert seen == ["cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"]
+        plan(square, PlanOptions(outline="square"), on_stage=seen.append)
+        assert seen == stages
+        # A room without obstacle corners: the octagon's space would be the square's.
+        seen.clear()
+        p = plan(square, on_stage=seen.append)
+        assert seen == stages and p.swept is not None and p.swept < 0.9955
+
+    def test_on_stage_of_the_octagons_plan(self, pillar: GridMap) -> None:
+        # Where the square's tour misses floor (round the pillar's corners), the octagon's plan follows.
+        stages = ["cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"]
+        seen: list[str] = []
+        p = plan(pillar, on_stage=seen.append)
+        assert p.swept is not None and "other outline" in p.stage_s
+        assert seen == stages + [f"octagon {s}" for s in stages]
+
+    def test_outline(self, square: GridMap) -> None:
+        assert plan(square, PlanOptions(outline="octagon")).cspace.erosion == "octagon"
+        assert plan(square, PlanOptions(outline="square")).cspace.erosion == "square"
+        with pytest.raises(ParameterError, match="outline"):
+            PlanOptions(outline="disc")
 
 
 class TestCups:
@@ -420,7 +444,7 @@ def test_the_garbage_collector_is_paused_while_planning_and_restored_after(two_r
     was = gc.isenabled()
     (gc.enable if enabled else gc.disable)()
     try:
-        plan(two_rooms, on_stage=lambda stage: seen.append(gc.isenabled()))
+        plan(two_rooms, PlanOptions(outline="square"), on_stage=lambda stage: seen.append(gc.isenabled()))
         assert gc.isenabled() is enabled
         with pytest.raises(StationError):  # and after a failure too
             plan(two_rooms, PlanOptions(start_m=(-50.0, -50.0)))

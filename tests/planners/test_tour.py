@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners.maps import GridMap, grid_from_image
-from planners.pipeline import Plan, plan
+from planners.pipeline import Plan, PlanOptions, plan
 from planners.tour import Pockets, cut_at, cuts_at, splice_left_behind, spliced_tour, untangle
 from tests.planners.test_roadmap import TestGreedyOrder
 
@@ -30,7 +30,7 @@ def test_the_pockets_of_a_tree_of_cells_are_every_cell_but_the_start() -> None:
 
 
 def test_a_ring_of_cells_has_no_pocket(pillar: GridMap) -> None:
-    p = plan(pillar)  # four cells round a pillar: every one has two ways out
+    p = plan(pillar, PlanOptions(outline="square"))  # four cells round a pillar: every one has two ways out
     pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
     assert pk.hangs == {} and pk.children == {}
     assert pk.members == {p.start_cell: tuple(p.cells_to_cover)}
@@ -45,7 +45,7 @@ def test_a_room_on_a_ring_is_a_pocket_of_its_cell_and_the_ring_one_block() -> No
     img[80:95, 30:50] = 255  # a room below the ring
     img[70:80, 34:46] = 255  # its door, 1.2 m wide
     img[20, 20] = 100
-    p = plan(grid_from_image(img))
+    p = plan(grid_from_image(img), PlanOptions(outline="square"))  # the square's cells: four round the pillar
     pk = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
     (top,) = [r for r in pk.members if r not in pk.hangs]
     assert top == p.start_cell and len(pk.members[top]) == len(p.cells_to_cover) - 2
