@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import struct
 import time
 import threading
@@ -73,13 +74,20 @@ class NoReply(CuppeError):
         super().__init__(f"{key}: nobody answered ({attempts} attempts of {timeout_s:g} s)")
 
 
+_RUST_LOCATION = re.compile(r" at /\S*?\.rs:\d+(?::\d+)?\.?")
+
+
 def _zenoh_reason(exc: BaseException) -> str:
     """zenoh's error on one line: its position (``line:col``) and its last words, without the
     source excerpt and the Rust file it points at."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
     where = next((ln[4:] for ln in lines if ln.startswith("--> ")), "")
     what = next((ln[2:] for ln in reversed(lines) if ln.startswith("= ")), lines[-1] if lines else type(exc).__name__)
-    what = what.split(" at /", 1)[0].rstrip(".")
+    # Rust errors nest, each with its source location: "A: [B at /x.rs:61.] at /y.rs:338."
+    what = _RUST_LOCATION.sub("", what).split(" at /", 1)[0].rstrip(".")
+    while what.endswith("]") and ": [" in what:  # "A: [B]" -> "A: B"
+        head, _, inner = what.partition(": [")
+        what = f"{head}: {inner[:-1]}"
     return f"{what} (line:column {where})" if where else what
 
 

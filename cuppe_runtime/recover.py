@@ -10,19 +10,21 @@ recorder ends a chunk at least every second, so what is lost is at most the last
 from __future__ import annotations
 
 import os
+import struct
 import tempfile
 from dataclasses import dataclass
 from typing import BinaryIO
 
+from mcap.exceptions import EndOfFile, InvalidMagic, RecordLengthLimitExceeded
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, Writer
 
 from cuppe_runtime import __version__
 from cuppe_runtime.errors import CuppeError, OutputExistsError
 from cuppe_runtime.replay import READ_ERRORS, LogError, open_log
 
-__all__ = ["RecoverStats", "recover", "recover_file"]
+__all__ = ["RecoverStats", "recover", "recover_file", "why_stopped"]
 
 
 @dataclass
@@ -35,7 +37,8 @@ class RecoverStats:
     """Bytes of the broken file up to the end of its last complete record."""
     bytes_total: int = 0
     stopped_by: str = ""
-    """Why reading stopped: ``end of file`` when the file was whole, else the reader's error."""
+    """Why reading stopped, in words: ``end of file`` when the file was whole, else what was wrong
+    where reading stopped (see :func:`why_stopped`)."""
 
     @property
     def complete(self) -> bool:
@@ -83,8 +86,8 @@ def recover(path: str, out: BinaryIO) -> RecoverStats:
             st.stopped_by = "end of file"
         except READ_ERRORS as exc:
             if writer is None:
-                raise LogError(f"{path}: not an MCAP log ({type(exc).__name__}: {exc})") from None
-            st.stopped_by = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+                raise LogError(f"{path}: not an MCAP log ({why_stopped(exc, at=0, size=st.bytes_total, first=True)})") from None
+            st.stopped_by = why_stopped(exc, at=st.bytes_read, size=st.bytes_total)
         if writer is None:
             raise LogError(f"{path}: not an MCAP log (empty)")
         writer.add_metadata("cuppe.recover", {
@@ -96,6 +99,34 @@ def recover(path: str, out: BinaryIO) -> RecoverStats:
         })
         writer.finish()
     return st
+
+
+def why_stopped(exc: BaseException, *, at: int, size: int, first: bool = False) -> str:
+    """What the reader's error ``exc`` means, in words, for a file of ``size`` bytes whose records
+    were complete up to byte ``at`` (``first``: no record was complete).
+
+    The stream reader says "the file ends here" in two ways, ``EndOfFile`` and a ``struct.error``
+    from unpacking the bytes that are not there; neither is a message for users.
+
+    >>> why_stopped(struct.error("unpack requires a buffer of 8 bytes"), at=100, size=117)
+    'the file ends in the middle of a record'
+    """
+    if isinstance(exc, InvalidMagic):
+        return "it does not start with the MCAP magic bytes"
+    if isinstance(exc, (EndOfFile, EOFError, struct.error)):
+        if first:
+            return f"it ends after {size} byte{'' if size == 1 else 's'}, before its first complete record"
+        if at >= size:
+            return "the file ends after a complete record, without the summary and footer of a finished log"
+        return "the file ends in the middle of a record"
+    if isinstance(exc, CRCValidationError):
+        return "a chunk's data does not match its CRC (the file is damaged there)"
+    if type(exc).__name__ == "ZstdError":
+        return "a chunk's zstd data does not decompress (the file is damaged there)"
+    if isinstance(exc, RecordLengthLimitExceeded):
+        return f"a damaged record: {exc}"
+    detail = f": {exc}" if str(exc) else ""
+    return f"a damaged record ({type(exc).__name__}{detail})"
 
 
 def recover_file(path: str, output: str, *, force: bool = True) -> RecoverStats:

@@ -39,6 +39,8 @@ __all__ = [
     "GridMap",
     "PixelValues",
     "load_map",
+    "resolve_map",
+    "bundled_maps",
     "read_pgm",
     "write_pgm",
     "grid_from_image",
@@ -570,14 +572,50 @@ def _read_image(path: str) -> npt.NDArray[np.uint8]:
     return img
 
 
+def bundled_maps() -> list[str]:
+    """Names of the maps bundled with Cupp-E (the package ``cuppe_maps``, the ``maps/`` folder of
+    the source tree); empty where that package is not installed."""
+    try:
+        import cuppe_maps
+    except ImportError:  # planners/ copied on its own
+        return []
+    return cuppe_maps.names()
+
+
+def _is_bare_name(p: str) -> bool:
+    return not os.path.exists(p) and os.sep not in p and "/" not in p and "." not in os.path.basename(p)
+
+
+def resolve_map(path: str | os.PathLike[str]) -> str:
+    """The file a map argument names: ``path`` itself, or, for the bare name of a bundled map
+    (no folder, no suffix, and no such file here), that map's YAML sidecar. ``cuppe``'s ``--map``
+    and :func:`load_map` both take these names.
+
+    >>> resolve_map("maps/other.pgm")
+    'maps/other.pgm'
+    >>> os.path.basename(resolve_map("institute"))
+    'institute.yaml'
+    """
+    p = os.fspath(path)
+    if _is_bare_name(p) and p in bundled_maps():
+        import cuppe_maps
+
+        return str(cuppe_maps.bundled(p))
+    return p
+
+
 def load_map(path: str | os.PathLike[str], *, resolution_m_per_px: float | None = None) -> GridMap:
-    """Load a map from a ``.yaml`` sidecar (ROS map_server keys plus ``cuppe:``) or a bare PGM.
+    """Load a map from a ``.yaml`` sidecar (ROS map_server keys plus ``cuppe:``), a bare PGM, or
+    the name of a bundled map (``load_map("institute")``, see :func:`resolve_map`).
 
     A bare PGM uses the assignment's pixel values and 10 px per metre (``resolution_m_per_px``
     overrides the scale of a bare PGM). Raises :class:`MapFormatError` for unreadable files and
     :class:`MapContentError` for a map without free floor or without a station.
     """
-    p = str(path)
+    p = resolve_map(path)
+    if _is_bare_name(p):
+        names = ", ".join(bundled_maps()) or "none installed"
+        raise MapFormatError(p, f"no such file, nor the name of a bundled map ({names})", p)
     if resolution_m_per_px is not None:
         positive_number("resolution_m_per_px", resolution_m_per_px, "a positive number of metres per pixel")
     if Path(p).suffix.lower() in (".yaml", ".yml"):
@@ -593,7 +631,7 @@ def map_files(path: str | os.PathLike[str]) -> list[str]:
     """The files a map is made of: the ``.yaml`` and its image, or the bare image.
 
     For logs that carry their map (the paths as given; a missing file raises :class:`MapFormatError`)."""
-    p = os.fspath(path)
+    p = resolve_map(path)
     if Path(p).suffix.lower() not in (".yaml", ".yml"):
         return [p]
     doc = _yaml_doc(p)

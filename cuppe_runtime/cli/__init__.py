@@ -39,11 +39,15 @@ COMMANDS: dict[str, ModuleType] = {
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """Shows defaults, except the empty ones (None, False) that the help text already explains."""
+    """Shows each default once: appended as ``(default: X)``, unless the help text places it
+    itself (``%(default)s``) or there is none to show (None, False, an empty list: the help text
+    says what happens without the flag). A default of 0 is a value, and is shown."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default in (None, False) or action.default is argparse.SUPPRESS:
-            return action.help or ""
+        text = action.help or ""
+        d = action.default
+        if d is None or d is False or d is argparse.SUPPRESS or (isinstance(d, list) and not d) or "%(default)" in text:
+            return text
         return super()._get_help_string(action) or ""
 
 
@@ -96,7 +100,11 @@ def script() -> None:
 
 def _main(argv: Sequence[str] | None) -> tuple[int, ModuleType | None]:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    # Unknown arguments are the subcommand's to report, with its own usage: parse_args would leave
+    # them to the top-level parser, whose usage names no flag of the command at all.
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(unknown)}")
     if not getattr(args, "command", None):
         parser.print_help()
         return 2, None

@@ -127,14 +127,11 @@ def check_output(path: str | None, force: bool) -> None:
 
 
 def map_path(text: str) -> str:
-    """A map argument: a file, or the name of a bundled map (``institute``)."""
-    if os.path.exists(text) or os.sep in text or "." in os.path.basename(text):
-        return text
-    import cuppe_maps
+    """A map argument: a file, or the name of a bundled map (``institute``), resolved here so that
+    the workers a mission starts get a path (:func:`planners.maps.resolve_map`)."""
+    from planners.maps import resolve_map
 
-    if text in cuppe_maps.names():
-        return str(cuppe_maps.bundled(text))
-    return text
+    return resolve_map(text)
 
 
 def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False) -> None:
@@ -163,7 +160,7 @@ def zenoh_options(args: argparse.Namespace, *, router: bool = False):  # type: i
 
 
 TURN_COST_HELP = ("what one turn of a sweep path is worth in metres when each cell's sweep direction is chosen "
-                  "(>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)")
+                  "(>= 0; default %(default)s; 0: the shortest path, which zigzags across narrow corridors)")
 
 
 def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> None:
@@ -181,7 +178,7 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", type=robot_name, default="r1", metavar="NAME",
-                   help="robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; default: r1)")
+                   help="robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; default: %(default)s)")
     p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
     p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius, metres (> 0)")
     p.add_argument("--tray", type=positive_int, default=20, metavar="N", help="cups the tray holds (> 0)")

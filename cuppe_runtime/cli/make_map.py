@@ -32,8 +32,17 @@ def _size(lo: int):  # type: ignore[no-untyped-def]
     return parse
 
 
+def _pgm_name(text: str) -> str:
+    # A PNG (or any other format) would not be a map the tools read bare: load_map takes a bare
+    # PGM, or a YAML sidecar naming the image. So a name the user expects another format of is
+    # refused rather than given PGM bytes.
+    if not text.lower().endswith(".pgm"):
+        raise argparse.ArgumentTypeError(f"{text!r} does not end in .pgm: make-map writes PGM images only")
+    return text
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-o", "--output", required=True, metavar="FILE.pgm", help="the PGM file to write")
+    p.add_argument("-o", "--output", required=True, type=_pgm_name, metavar="FILE.pgm", help="the PGM file to write (*.pgm)")
     p.add_argument("--width-px", type=_size(MIN_WIDTH_PX), default=1500, metavar="W", help=f"image width, pixels (>= {MIN_WIDTH_PX})")
     p.add_argument("--height-px", type=_size(MIN_HEIGHT_PX), default=800, metavar="H", help=f"image height, pixels (>= {MIN_HEIGHT_PX})")
     p.add_argument("--cups", type=nonneg_int, default=150, metavar="N", help="number of cups (>= 0)")

@@ -310,6 +310,7 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         with open(args.json, "w") as f:
             json.dump({**summary, "log": log}, f, indent=1)
+            f.write("\n")
     print(log)
     return 0
 

@@ -40,8 +40,8 @@ def main(args: argparse.Namespace) -> int:
     if st.complete:
         how = "the log was whole"
     elif lost == 0:
-        how = f"the log ended after a complete record, without its summary ({st.stopped_by})"
+        how = st.stopped_by
     else:
-        how = f"dropped the last {lost} bytes ({st.stopped_by})"
+        how = f"dropped the last {lost} byte{'' if lost == 1 else 's'}: {st.stopped_by}"
     print(f"recovered {st.messages} messages on {st.channels} channel{'' if st.channels == 1 else 's'} to {args.output}; {how}", flush=True)
     return 0

@@ -43,6 +43,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_zenoh_arguments(p)
 
 
+def _why_none(args: argparse.Namespace, span_s: float) -> str:
+    """Why nothing was replayed, naming only the flags that were given; ``span_s`` is the log time
+    from the first message to the last one of the keys replayed."""
+    keys = " ".join(f"-k {k}" for k in args.key or ())
+    if args.key and args.start == 0:
+        return f"no message matches {keys}"
+    if args.key:
+        return f"no message matches {keys} at or after --start {args.start:g}"
+    return f"--start {args.start:g} is past the end: the log's messages span {span_s:.1f} s"
+
+
 def main(args: argparse.Namespace) -> int:
     from cuppe_runtime.bus import check_keyexpr, open_bus
     from cuppe_runtime.replay import first_log_time, map_files, recorded
@@ -59,6 +70,7 @@ def main(args: argparse.Namespace) -> int:
     begin = t0 + int(args.start * 1e9)
     stop = stop_on_signals()
     n = rounds = 0
+    last = t0
     with open_bus(zenoh_options(args), "replay") as bus:
         bus.token(f"cuppe/alive/replay/{os.getpid()}")
         if the_map is not None:
@@ -69,6 +81,7 @@ def main(args: argparse.Namespace) -> int:
             wall0 = time.monotonic()
             before = n
             for r in recorded(args.log, keys):
+                last = r.log_time_ns
                 if r.log_time_ns < begin:
                     continue
                 if args.rate > 0:
@@ -86,6 +99,6 @@ def main(args: argparse.Namespace) -> int:
             if not args.loop or n == before:  # a round with nothing to send would spin
                 break
     times = f" in {rounds} rounds" if rounds > 1 else ""
-    none = " (no message matches -k after --start)" if n == 0 else ""
+    none = f" ({_why_none(args, (last - t0) / 1e9)})" if n == 0 and not stop.is_set() else ""
     print(f"replayed {n} messages from {args.log}{times}{none}", flush=True)
     return 0

@@ -502,6 +502,22 @@ class TestLoadYaml:
         assert len(g.stations_m) == 2
         assert g.start_m == (float(g.stations_m[0, 0]), float(g.stations_m[0, 1]))
 
+    def test_a_bundled_map_by_its_name_as_in_the_cli(self, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        import cuppe_maps
+
+        import planners
+        from planners.maps import map_files
+
+        monkeypatch.chdir(tmp_path)  # no file of that name here
+        yaml_file = str(cuppe_maps.bundled("institute"))
+        g = planners.load_map("institute")
+        assert (g.source, g.width_px, g.height_px, len(g.cups_m)) == (yaml_file, 1500, 800, 150)
+        assert map_files("institute") == [yaml_file, yaml_file[: -len(".yaml")] + ".pgm"]
+        with pytest.raises(MapFormatError, match=re.escape("instiute: no such file, nor the name of a bundled map (institute)")):
+            planners.load_map("instiute")
+        write_pgm(tmp_path / "institute", room_with_station())  # a file of that name comes first
+        assert (planners.load_map("institute").source, planners.load_map("institute").width_px) == ("institute", 30)
+
 
 # --------------------------------------------------------------------------- fuzz
 

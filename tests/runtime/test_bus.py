@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import struct
+import subprocess
 import threading
 
 import pytest
@@ -87,6 +88,19 @@ def test_no_router_is_a_clear_error_naming_the_endpoint() -> None:
     with pytest.raises(BusError, match=f"{ep}: no zenoh router answered within 0.5 s"):
         with open_bus(ZenohOptions(connect=(ep,), connect_timeout_s=0.5)):
             pass
+
+
+@pytest.mark.timeout(60)
+def test_a_router_on_a_port_in_use_says_so_in_one_clean_line(router_endpoint: str) -> None:
+    from .conftest import CUPPE
+
+    proc = subprocess.run([CUPPE, "router", "--listen", router_endpoint], capture_output=True, text=True, timeout=50)
+    addr = router_endpoint.removeprefix("tcp/")
+    assert (proc.returncode, proc.stdout) == (2, "")
+    # zenoh nests the reason in brackets, each part with the Rust file it comes from:
+    # "...bound to tcp/X: [X: Address already in use (os error 98) at /....rs:61.] at /....rs:338."
+    assert proc.stderr.splitlines() == [f"cuppe router: error: {router_endpoint}: cannot open a zenoh session: Can not create a new "
+                                        f"TCP listener bound to {router_endpoint}: {addr}: Address already in use (os error 98)"]
 
 
 def test_bad_config_file(tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import re
 import subprocess
 import sys
 from importlib import metadata
@@ -12,7 +14,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Polygon
 
-from cuppe_runtime.cli import build_parser, main
+from cuppe_runtime.cli import COMMANDS, build_parser, main
 from planners.maps import write_pgm
 
 VERSION = metadata.version("cuppe")
@@ -134,6 +136,71 @@ def test_no_command_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run([], capsys)
     assert code == 2
     assert out.startswith("usage: cuppe")
+
+
+# Enough for every required argument, so that the unknown flag is the only error.
+REQUIRED = {"make-map": ["-o", "m.pgm"], "record": ["-o", "r.mcap"], "replay": ["r.mcap"], "recover": ["r.mcap", "-o", "f.mcap"],
+            "snapshot": ["r.mcap", "-o", "s.png"], "info": ["r.mcap"], "echo": ["cuppe/**"]}
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_an_unknown_flag_prints_the_subcommands_usage(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run([command, *REQUIRED.get(command, []), "--no-such-flag"], capsys)
+    assert (code, out) == (2, "")
+    assert err.startswith(f"usage: cuppe {command} [-h]")
+    assert error_line(err) == f"cuppe {command}: error: unrecognized arguments: --no-such-flag"
+
+
+def _help_entries(text: str) -> dict[str, str]:
+    """Each option's entry of a help text, joined into one line, by its first option string."""
+    entries: dict[str, str] = {}
+    key = None
+    for line in text.splitlines():
+        m = re.match(r"  (-{1,2}[\w-]+)", line)
+        if m:
+            key = m.group(1)
+            entries[key] = line.strip()
+        elif key is not None and line.startswith("    "):
+            entries[key] += " " + line.strip()
+        else:
+            key = None
+    return entries
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_help_shows_each_default_once(command: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("COLUMNS", "100")
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    parser = sub.choices[command]
+    entries = _help_entries(parser.format_help())
+    for action in parser._actions:
+        if not action.option_strings or action.nargs == 0 and action.default in (False, argparse.SUPPRESS):
+            continue  # positionals; -h, --force and the like, which have no default to show
+        entry = entries[action.option_strings[0]]
+        d = action.default
+        if d is None or d == []:  # the help says what happens without the flag, at most once
+            assert len(re.findall(r"\bdefault\b", entry)) <= 1, entry
+        else:  # a value, 0 included: shown once, as it is
+            assert len(re.findall(r"\bdefault\b", entry)) == 1, entry
+            assert re.search(rf"\bdefault:? {re.escape(str(d))}(?![\w.])", entry), entry
+
+
+ZERO_DEFAULTS = {
+    ("mission", "--unload-s"): "--unload-s S time to unload at a station, seconds (>= 0) (default: 0.0)",
+    ("mission", "--realtime"): "--realtime X simulated seconds per wall-clock second; 0: as fast as possible (default: 0.0)",
+    ("stepper", "--unload-s"): "--unload-s S time to unload at a station, seconds (>= 0) (default: 0.0)",
+    ("make-map", "--seed"): "--seed S random seed (>= 0) (default: 0)",
+    ("mission", "--turn-cost"): ("--turn-cost M what one turn of a sweep path is worth in metres when each cell's sweep direction "
+                                 "is chosen (>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)"),
+    ("mission", "--robot"): "--robot NAME robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; default: r1)",
+}
+
+
+@pytest.mark.parametrize(("command", "flag"), list(ZERO_DEFAULTS), ids=[" ".join(k) for k in ZERO_DEFAULTS])
+def test_help_shows_defaults_of_zero_and_those_in_the_text_once(command: str, flag: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run([command, "--help"], capsys)
+    assert code == 0
+    assert " ".join(_help_entries(out)[flag].split()) == ZERO_DEFAULTS[command, flag]
 
 
 def test_plan_help_states_units_and_defaults(capsys: pytest.CaptureFixture[str]) -> None:
@@ -519,6 +586,17 @@ def test_bad_make_map_flag(flags: list[str], message: str, tmp_path: Path, capsy
     assert code == 2
     assert error_line(err) == f"cuppe make-map: error: {message}"
     assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["x.png", "x.PNG", "building", "x.pgm.png"])
+def test_make_map_refuses_a_name_that_is_no_pgm(name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / name
+    code, _, err = run(["make-map", "-o", str(out)], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe make-map: error: argument -o/--output: {str(out)!r} does not end in .pgm: make-map writes PGM images only"
+    assert not out.exists()
+    code, _, err = run(["make-map", "-o", str(tmp_path / "x.PGM"), "--width-px", "400", "--height-px", "200"], capsys)
+    assert code == 0 and (tmp_path / "x.PGM").read_bytes().startswith(b"P5\n")
 
 
 def test_make_map_needs_an_output(capsys: pytest.CaptureFixture[str]) -> None:

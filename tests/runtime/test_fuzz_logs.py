@@ -226,7 +226,7 @@ def test_a_corrupted_zstd_chunk_is_a_log_error(seeds: dict[str, tuple[bytes, lis
     with pytest.raises(LogError, match=re.escape(f"{path}: not a readable MCAP log: ZstdError: decompression error")):
         list(messages(str(path)))
     st = recover(str(path), io.BytesIO())  # was a ZstdError too: now it keeps what came before
-    assert (st.complete, st.messages, st.stopped_by.split(":")[0]) == (False, 0, "ZstdError")
+    assert (st.complete, st.messages, st.stopped_by) == (False, 0, "a chunk's zstd data does not decompress (the file is damaged there)")
 
 
 def first_message_in_chunk(data: bytes, starts: list[int]) -> int:

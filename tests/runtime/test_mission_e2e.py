@@ -32,6 +32,19 @@ def strip(msg):  # type: ignore[no-untyped-def]
     return msg.SerializeToString()
 
 
+def test_json_files_end_with_a_newline(small_mission: SmallMission, tmp_path: Path) -> None:
+    text = small_mission.summary_json.read_text()  # cuppe mission --json
+    assert text.endswith("}\n") and not text.endswith("\n\n")
+    assert json.loads(text)["log"] == str(small_mission.log)
+    plan_json = tmp_path / "plan.json"
+    done = subprocess.run([CUPPE, "plan", str(small_mission.map), "-q", "--json", str(plan_json)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    text = plan_json.read_text()
+    assert text.endswith("}\n") and not text.endswith("\n\n")
+    done = subprocess.run([CUPPE, "info", str(small_mission.log), "--json"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.endswith("}\n") and not done.stdout.endswith("\n\n")
+
+
 @pytest.mark.timeout(240)
 def test_distributed_mission_records_what_the_pure_mission_produces(small_mission: SmallMission) -> None:
     m, log, out = small_mission.map, small_mission.log, small_mission.log.parent

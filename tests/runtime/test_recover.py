@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 import signal
 import subprocess
 import time
@@ -102,6 +103,32 @@ def test_a_cut_log_keeps_every_complete_chunk(tmp_path: Path) -> None:
         assert st.bytes_read <= cut
 
 
+def test_the_reason_for_a_cut_log_is_in_words(tmp_path: Path) -> None:
+    data = _synthetic_log()
+    chunks = _chunk_ends(data)
+    end = chunks[5][0]
+    kept = sum(n for _, n in chunks[:6])
+    src, fixed = tmp_path / "cut.mcap", tmp_path / "fixed.mcap"
+    in_a_record = "the file ends in the middle of a record"
+    cases = [  # the stream reader said "error: unpack requires a buffer of 8 bytes" and "EndOfFile" for these
+        (17, in_a_record, f"dropped the last 17 bytes: {in_a_record}"),
+        (1, in_a_record, f"dropped the last 1 byte: {in_a_record}"),
+        (0, "the file ends after a complete record, without the summary and footer of a finished log",
+         "the file ends after a complete record, without the summary and footer of a finished log"),
+    ]
+    for extra, reason, how in cases:
+        src.write_bytes(data[: end + extra])
+        st = recover(str(src), io.BytesIO())
+        assert (st.stopped_by, st.messages, st.bytes_read) == (reason, kept, end)
+        proc = subprocess.run([CUPPE, "recover", str(src), "-o", str(fixed), "--force"], capture_output=True, text=True, timeout=60)
+        assert (proc.returncode, proc.stderr) == (0, "")
+        assert proc.stdout == f"recovered {kept} messages on 3 channels to {fixed}; {how}\n"
+        assert metadata(str(fixed))["cuppe.recover"]["stopped_by"] == reason
+    src.write_bytes(data[:20])
+    with pytest.raises(LogError, match=re.escape(f"{src}: not an MCAP log (it ends after 20 bytes, before its first complete record)")):
+        recover(str(src), io.BytesIO())
+
+
 @pytest.mark.parametrize("content", [b"", b"hello", b"\x89MCAP0\r\n"[:5], bytes(range(256)) * 4])
 def test_no_mcap_is_a_log_error(tmp_path: Path, content: bytes) -> None:
     p = tmp_path / "x.mcap"
@@ -171,6 +198,7 @@ def test_the_log_of_a_killed_recorder_is_recovered(tmp_path: Path) -> None:
     seqs = [r.log_time_ns for r in got]
     assert len(got) >= 1 and seqs == list(range(1, len(got) + 1)), "a gap in the recovered messages"
     assert proc.stdout.startswith(f"recovered {len(got)} messages on 1 channel to {fixed}; ")
-    assert "dropped the last " in proc.stdout or "the log ended after a complete record, without its summary" in proc.stdout
+    assert proc.stdout.endswith(("the file ends in the middle of a record\n",
+                                 "the file ends after a complete record, without the summary and footer of a finished log\n")), proc.stdout
     info = subprocess.run([CUPPE, "info", str(fixed), "--json"], capture_output=True, text=True, timeout=60)
     assert info.returncode == 0, info.stderr

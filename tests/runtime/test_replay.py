@@ -146,3 +146,20 @@ def test_replay_bad_flags(flags: list[str], message: str, small_mission: SmallMi
     proc = subprocess.run([CUPPE, "replay", str(small_mission.log), *flags, "--connect", "tcp/127.0.0.1:9"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert error_line(proc.stderr).startswith(f"cuppe replay: error: {message}"), proc.stderr
+
+
+@pytest.mark.timeout(120)
+def test_replaying_nothing_names_only_the_flags_given(router: str, small_mission: SmallMission) -> None:
+    log = str(small_mission.log)
+    times = [r.log_time_ns for r in recorded(log)]
+    span = (max(times) - min(times)) / 1e9
+    cases = [
+        (["--start", "100000"], f"--start 100000 is past the end: the log's messages span {span:.1f} s"),
+        (["-k", "cuppe/nobody/here"], "no message matches -k cuppe/nobody/here"),
+        (["--start", "100000", "-k", "cuppe/r1/pose"], "no message matches -k cuppe/r1/pose at or after --start 100000"),
+    ]
+    for flags, why in cases:
+        proc = subprocess.run([CUPPE, "replay", log, "--rate", "0", "--no-map", "--connect", router, *flags],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout.splitlines()[-1] == f"replayed 0 messages from {log} ({why})"
