@@ -18,11 +18,23 @@ two_rooms      two 4 x 4 m rooms (cols 10..49 and 60..99, rows 10..49 of 60 x 11
 Pixel positions are (col, row). The hypothesis settings are deterministic (``derandomize``) and
 keep no example database, so a run writes nothing outside ``tests/``; ``HYPOTHESIS_PROFILE=explore``
 draws fresh random examples instead.
+
+Tests marked ``c_parts`` need the planners' C parts (:mod:`planners._native`). Where they were not
+built they fail, saying so, unless no C compiler can be found to build them: then they are
+skipped, and the reason names the compiler that is missing. There, the ``cuppe`` commands that
+the tests run would also warn that the C parts are missing; the warning is said once here, into
+a cache folder of the session, so that no test sees it and the user's cache stays untouched.
 """
 
 from __future__ import annotations
 
+import io
 import os
+import shlex
+import shutil
+import subprocess
+import sysconfig
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -48,6 +60,62 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "cuppe"))
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "c_parts: needs the planners' C parts; skipped only where no C compiler is found")
+    from planners import _native
+
+    if not _native.BUILT:
+        from cuppe_runtime.cli import _c_parts
+
+        os.environ["XDG_CACHE_HOME"] = _SESSION_CACHE[0] = tempfile.mkdtemp(prefix="cuppe-test-cache-")
+        _c_parts.warn_once(io.StringIO())
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if _SESSION_CACHE[0]:
+        shutil.rmtree(_SESSION_CACHE[0], ignore_errors=True)
+
+
+_SESSION_CACHE: list[str] = [""]
+
+
+def no_c_compiler() -> str | None:
+    """Why no C compiler can build the C parts here (None when one compiles a C file).
+
+    The compiler is the one setuptools takes on a POSIX system: ``$CC``, else the one Python was
+    built with (sysconfig ``CC``). With ``CC=false`` the install succeeds without the C parts.
+    """
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    where = "$CC" if os.environ.get("CC") else "the compiler Python was built with"
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.c"
+        src.write_text("int probe(void) { return 0; }\n")
+        try:
+            done = subprocess.run([*shlex.split(cc), "-c", str(src), "-o", str(Path(tmp) / "probe.o")],
+                                  capture_output=True, timeout=120, check=False)
+        except (OSError, ValueError):
+            return f"no C compiler: {cc!r} ({where}) cannot be run"
+    if done.returncode != 0:
+        return f"no C compiler: {cc!r} ({where}) does not compile a C file (exit status {done.returncode})"
+    return None
+
+
+_NO_COMPILER: list[str | None] = []
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if item.get_closest_marker("c_parts") is None:
+        return
+    from planners import _native
+
+    if _native.BUILT:
+        return
+    if not _NO_COMPILER:
+        _NO_COMPILER.append(no_c_compiler())
+    if _NO_COMPILER[0] is not None:
+        pytest.skip(f"the planners' C parts are not built, and cannot be here: {_NO_COMPILER[0]}")
 
 Image = npt.NDArray[np.uint8]
 

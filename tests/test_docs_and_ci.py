@@ -1,9 +1,14 @@
-"""What the README promises a new user: checked against the file itself."""
+"""What the README promises a new user, and what CI runs: checked against the files themselves."""
 
 from __future__ import annotations
 
 import re
+import shutil
 from pathlib import Path
+
+import pytest
+
+from .conftest import no_c_compiler
 
 ROOT = Path(__file__).parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -21,3 +26,19 @@ def test_the_readme_activates_the_venv_before_its_first_bare_cuppe_command() -> 
     assert 0 <= activate < bare.start(), README[bare.start() : bare.start() + 80]
     assert README.count(".venv/bin/cuppe") == 2  # the quick start, and the note beside the activation
 
+
+def test_ci_runs_the_planner_tests_once_more_in_pure_python() -> None:
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    (line,) = [ln for ln in ci.splitlines() if "CUPPE_PURE_PYTHON=1" in ln and not ln.startswith("#")]
+    assert line.endswith(".venv/bin/pytest tests/planners planners tests/runtime/test_golden.py")
+
+
+def test_no_c_compiler_names_the_one_that_is_missing(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("CC", "false")
+    assert no_c_compiler() == "no C compiler: 'false' ($CC) does not compile a C file (exit status 1)"
+    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
+    assert no_c_compiler() == f"no C compiler: {str(tmp_path / 'no-cc')!r} ($CC) cannot be run"
+    for cc in ("gcc", "clang"):
+        if shutil.which(cc):  # a real one compiles
+            monkeypatch.setenv("CC", cc)
+            assert no_c_compiler() is None

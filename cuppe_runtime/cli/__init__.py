@@ -13,6 +13,7 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
+from cuppe_runtime.cli import _c_parts
 from cuppe_runtime.cli import echo, foxglove, info, make_map, mission, plan, planner, record, recover, replay, router, scanner, snapshot, status, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
@@ -58,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=_Formatter,
         epilog="Run 'cuppe COMMAND --help' for the flags of one command.",
     )
-    parser.add_argument("--version", action="version", version=f"cuppe {__version__}")
+    parser.add_argument("--version", action="version", version=f"cuppe {__version__} ({_c_parts.describe()})")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     for name, module in COMMANDS.items():
         p = sub.add_parser(
@@ -108,6 +109,7 @@ def _main(argv: Sequence[str] | None) -> tuple[int, ModuleType | None]:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2, None
+    _c_parts.warn_once()
     return _run(args), args._module
 
 

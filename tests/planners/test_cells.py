@@ -248,6 +248,7 @@ def _same_lines(a: list[LineString], b: list[LineString]) -> None:
         np.testing.assert_array_equal(shapely.get_coordinates(x), shapely.get_coordinates(y))
 
 
+@pytest.mark.c_parts
 @settings(max_examples=60)
 @given(rectilinear_maps())
 def test_property_the_c_cuts_are_the_python_ones(case: tuple) -> None:  # type: ignore[type-arg]
@@ -259,6 +260,7 @@ def test_property_the_c_cuts_are_the_python_ones(case: tuple) -> None:  # type: 
     _same_lines(*_both_cuts(poly, sweep=True))
 
 
+@pytest.mark.c_parts
 @settings(max_examples=150)
 @given(st.lists(st.tuples(st.floats(0, 2 * np.pi), st.floats(2.0, 10.0)), min_size=5, max_size=24, unique_by=lambda t: round(t[0], 3)),
        st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(0.1, 0.6)), max_size=3),
@@ -281,6 +283,7 @@ def test_property_the_c_cuts_are_the_python_ones_on_slanted_outlines(spokes: lis
     _same_lines(*_both_cuts(poly, sweep=True))
 
 
+@pytest.mark.c_parts
 def test_the_c_cuts_refuse_what_is_no_float64_points() -> None:
     from planners import _native
 
@@ -302,6 +305,7 @@ def test_the_c_cuts_refuse_what_is_no_float64_points() -> None:
             _native.cuts(bad, one, one, cd, far, far, 10.0)
 
 
+@pytest.mark.c_parts
 def test_the_c_cuts_are_the_python_ones_far_from_the_origin() -> None:
     # Past 9.2e11 m the vertices' 1e-7 m keys leave int64: numpy's cast makes them all INT64_MIN,
     # which no cut end matches in Python; the C keys must not match them either.

@@ -467,6 +467,7 @@ def _same_coverage(a: CellCoverage, b: CellCoverage) -> bool:
         (b.cell, b.p0, b.p1, b.lines, b.direction, b.loops, b.loop_lines, b.loop_direction, b._lengths, b._points)
 
 
+@pytest.mark.c_parts
 @settings(max_examples=300)
 @given(st.floats(0.05, 12.0), st.floats(0.05, 12.0), st.sampled_from([0.0, math.pi / 2, 0.3, 2.0, 4.0]), st.floats(-50, 50),
        st.floats(0.1, 2.5), st.sampled_from([0.0, 0.5, 2.0]), st.lists(st.tuples(st.integers(0, 3), st.floats(0.0, 1.0)), max_size=3),
@@ -491,13 +492,14 @@ def test_property_the_c_rectangle_builds_the_python_ones_points(w: float, h: flo
     assert got[0] == a.p0 and len(got[3]) == len(ds)
 
 
+@pytest.mark.c_parts
 def test_the_c_rectangle_is_used_and_refuses_what_is_no_rectangle(monkeypatch: pytest.MonkeyPatch) -> None:
     from planners import _native
     from planners.coverage import _rectangle_coverage_py
 
     ring = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.6), (0.0, 1.6)]
     door = ((1.0, 0.0), (2.0, 0.0))
-    assert _native.ENABLED  # in this install (CUPPE_PURE_PYTHON unset)
+    monkeypatch.setattr(_native, "ENABLED", True)  # as in this install, unless CUPPE_PURE_PYTHON is set
     calls: list[tuple[object, ...]] = []
     real = _native.rectangle
     monkeypatch.setattr(_native, "rectangle", lambda *a: calls.append(a) or real(*a))
@@ -526,6 +528,7 @@ def test_the_c_rectangle_is_used_and_refuses_what_is_no_rectangle(monkeypatch: p
         _native.rectangle(ring, 0.8, 0.5, [(("a", 0.0), (2.0, 0.0))], 0)
 
 
+@pytest.mark.c_parts
 def test_the_c_rectangle_reads_doors_safely_and_on_the_same_floats(monkeypatch: pytest.MonkeyPatch) -> None:
     import gc
 

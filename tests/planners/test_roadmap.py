@@ -399,6 +399,7 @@ def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan:
 # --------------------------------------------------------------------------- the C search against the Python one
 
 
+@pytest.mark.c_parts
 def test_the_c_parts_are_built_here() -> None:
     # setup.py builds them on install (optional, so an install without a C compiler still works,
     # slower); on the machines this project runs on they must be there, else the plan is 1.5 x slower.
@@ -412,6 +413,7 @@ def _twins(dec: Decomposition) -> tuple[RoadMap, RoadMap]:
     return RoadMap(dec, native=True), RoadMap(dec, native=False)
 
 
+@pytest.mark.c_parts
 def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institute_plan: Plan) -> None:
     # Bit for bit: the same points, lengths and cells of routes; the same cost and parent of every
     # point of a station's tree; the same nearest entry, variant and cost, inside a region and not,
@@ -448,6 +450,7 @@ def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institut
         assert got[0] == got[1], (here_cell, sorted(todo))
 
 
+@pytest.mark.c_parts
 def test_the_c_parts_plan_what_the_python_ones_plan(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
     import cuppe_maps
 
@@ -468,6 +471,7 @@ def test_the_c_parts_plan_what_the_python_ones_plan(two_rooms: GridMap, monkeypa
         assert a.coverage_length_m == b.coverage_length_m and a.stats(dfs=False) == b.stats(dfs=False)
 
 
+@pytest.mark.c_parts
 @settings(max_examples=30)
 @given(rectilinear_maps(), st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=2, max_size=8))
 def test_property_the_c_search_gives_the_python_searchs_routes(case: Case, fractions: list[tuple[float, float]]) -> None:
@@ -513,6 +517,7 @@ def test_greedy_order_with_entries_of_a_cell_not_on_the_map(two_rooms: GridMap) 
         assert e.value.value == bad
 
 
+@pytest.mark.c_parts
 def test_the_c_graph_refuses_what_is_not_a_road_map() -> None:
     from array import array
 
@@ -554,6 +559,7 @@ def test_the_c_graph_refuses_what_is_not_a_road_map() -> None:
     assert g.tree(0.0, 0.0, [0]) == ([0.0, 1.0], [-1, -1])
 
 
+@pytest.mark.c_parts
 def test_the_c_graph_survives_python_code_that_runs_while_it_reads() -> None:
     # An item's __index__ or __float__ runs Python code in the middle of a call: it may empty the
     # list being read, or search the same graph again. The C side reads immutable copies and

@@ -76,7 +76,66 @@ def square_pgm(tmp_path: Path, square_img: np.ndarray) -> Path:
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(["--version"], capsys)
     assert code == 0
-    assert out == f"cuppe {VERSION}\n"
+    assert out == f"cuppe {VERSION} ({C_PARTS})\n"
+
+
+def _c_parts() -> str:
+    from planners import _native
+
+    if _native.ENABLED:
+        return "C parts active"
+    return "C parts built, off: CUPPE_PURE_PYTHON is set" if _native.BUILT else "C parts not built: pure Python, planning about 1.5 x slower"
+
+
+C_PARTS = _c_parts()
+
+
+@pytest.mark.parametrize(("built", "enabled", "says"), [
+    (True, True, "C parts active"),
+    (True, False, "C parts built, off: CUPPE_PURE_PYTHON is set"),
+    (False, False, "C parts not built: pure Python, planning about 1.5 x slower"),
+])
+def test_version_says_whether_the_c_parts_are_active(built: bool, enabled: bool, says: str, capsys: pytest.CaptureFixture[str],
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    from planners import _native
+
+    monkeypatch.setattr(_native, "BUILT", built)
+    monkeypatch.setattr(_native, "ENABLED", enabled)
+    code, out, err = run(["--version"], capsys)
+    assert (code, out, err) == (0, f"cuppe {VERSION} ({says})\n", "")
+
+
+def test_without_the_c_parts_the_first_command_warns_once(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    from cuppe_runtime.cli import _c_parts
+    from cuppe_runtime.workers import PARENT_ENV
+    from planners import _native
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv(PARENT_ENV, raising=False)
+    marker = _c_parts.marker_path()
+    assert marker.parent == tmp_path / "cache" / "cuppe" and not marker.exists()
+    argv = ["make-map", "-o", str(tmp_path / "m.pgm"), "--width-px", "400", "--height-px", "200", "--force"]
+    monkeypatch.setattr(_native, "BUILT", True)
+    code, _, err = run(argv, capsys)  # built (whether used or not): nothing to say
+    assert (code, err, marker.exists()) == (0, "", False)
+    monkeypatch.setattr(_native, "BUILT", False)
+    monkeypatch.setattr(_native, "ENABLED", False)
+    code, _, err = run(argv, capsys)
+    assert (code, err.splitlines()) == (0, [_c_parts.WARNING])
+    assert err.startswith("cuppe: warning: the planners' C parts were not built (no C compiler when cuppe was installed)")
+    assert marker.is_file()
+    code, _, err = run(argv, capsys)  # once: the marker says it was said
+    assert (code, err) == (0, "")
+    marker.unlink()
+    monkeypatch.setenv(PARENT_ENV, "1")  # a worker of cuppe mission: its launcher has warned
+    code, _, err = run(argv, capsys)
+    assert (code, err, marker.exists()) == (0, "", False)
+    monkeypatch.delenv(PARENT_ENV)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "m.pgm"))  # no cache folder can be made: warn every time
+    for _ in range(2):
+        code, _, err = run(argv, capsys)
+        assert (code, err.splitlines()) == (0, [_c_parts.WARNING])
 
 
 def test_the_version_written_in_the_package_is_the_installed_one_and_pyproject_s() -> None:
@@ -94,7 +153,7 @@ def test_version_of_the_installed_script() -> None:
     assert script.exists(), script
     done = subprocess.run([str(script), "--version"], capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == f"cuppe {VERSION}"
+    assert done.stdout.strip() == f"cuppe {VERSION} ({C_PARTS})"
 
 
 def test_the_installed_script_plans_and_leaves_at_once(map_pgm: Path, tmp_path: Path) -> None:
