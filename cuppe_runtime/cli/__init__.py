@@ -13,6 +13,7 @@ from types import ModuleType
 from typing import Sequence
 
 from cuppe_runtime import __version__
+from cuppe_runtime.cli import _c_parts
 from cuppe_runtime.cli import echo, foxglove, info, make_map, mission, plan, planner, record, recover, replay, router, scanner, snapshot, status, stepper
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
@@ -39,11 +40,15 @@ COMMANDS: dict[str, ModuleType] = {
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """Shows defaults, except the empty ones (None, False) that the help text already explains."""
+    """Shows each default once: appended as ``(default: X)``, unless the help text places it
+    itself (``%(default)s``) or there is none to show (None, False, an empty list: the help text
+    says what happens without the flag). A default of 0 is a value, and is shown."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default in (None, False) or action.default is argparse.SUPPRESS:
-            return action.help or ""
+        text = action.help or ""
+        d = action.default
+        if d is None or d is False or d is argparse.SUPPRESS or (isinstance(d, list) and not d) or "%(default)" in text:
+            return text
         return super()._get_help_string(action) or ""
 
 
@@ -54,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=_Formatter,
         epilog="Run 'cuppe COMMAND --help' for the flags of one command.",
     )
-    parser.add_argument("--version", action="version", version=f"cuppe {__version__}")
+    parser.add_argument("--version", action="version", version=f"cuppe {__version__} ({_c_parts.describe()})")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     for name, module in COMMANDS.items():
         p = sub.add_parser(
@@ -96,10 +101,15 @@ def script() -> None:
 
 def _main(argv: Sequence[str] | None) -> tuple[int, ModuleType | None]:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    # Unknown arguments are the subcommand's to report, with its own usage: parse_args would leave
+    # them to the top-level parser, whose usage names no flag of the command at all.
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(unknown)}")
     if not getattr(args, "command", None):
         parser.print_help()
         return 2, None
+    _c_parts.warn_once()
     return _run(args), args._module
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import re
 import subprocess
 import sys
 from importlib import metadata
@@ -12,7 +14,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Polygon
 
-from cuppe_runtime.cli import build_parser, main
+from cuppe_runtime.cli import COMMANDS, build_parser, main
 from planners.maps import write_pgm
 
 VERSION = metadata.version("cuppe")
@@ -74,7 +76,66 @@ def square_pgm(tmp_path: Path, square_img: np.ndarray) -> Path:
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(["--version"], capsys)
     assert code == 0
-    assert out == f"cuppe {VERSION}\n"
+    assert out == f"cuppe {VERSION} ({C_PARTS})\n"
+
+
+def _c_parts() -> str:
+    from planners import _native
+
+    if _native.ENABLED:
+        return "C parts active"
+    return "C parts built, off: CUPPE_PURE_PYTHON is set" if _native.BUILT else "C parts not built: pure Python, planning about 1.5 x slower"
+
+
+C_PARTS = _c_parts()
+
+
+@pytest.mark.parametrize(("built", "enabled", "says"), [
+    (True, True, "C parts active"),
+    (True, False, "C parts built, off: CUPPE_PURE_PYTHON is set"),
+    (False, False, "C parts not built: pure Python, planning about 1.5 x slower"),
+])
+def test_version_says_whether_the_c_parts_are_active(built: bool, enabled: bool, says: str, capsys: pytest.CaptureFixture[str],
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    from planners import _native
+
+    monkeypatch.setattr(_native, "BUILT", built)
+    monkeypatch.setattr(_native, "ENABLED", enabled)
+    code, out, err = run(["--version"], capsys)
+    assert (code, out, err) == (0, f"cuppe {VERSION} ({says})\n", "")
+
+
+def test_without_the_c_parts_the_first_command_warns_once(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    from cuppe_runtime.cli import _c_parts
+    from cuppe_runtime.workers import PARENT_ENV
+    from planners import _native
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv(PARENT_ENV, raising=False)
+    marker = _c_parts.marker_path()
+    assert marker.parent == tmp_path / "cache" / "cuppe" and not marker.exists()
+    argv = ["make-map", "-o", str(tmp_path / "m.pgm"), "--width-px", "400", "--height-px", "200", "--force"]
+    monkeypatch.setattr(_native, "BUILT", True)
+    code, _, err = run(argv, capsys)  # built (whether used or not): nothing to say
+    assert (code, err, marker.exists()) == (0, "", False)
+    monkeypatch.setattr(_native, "BUILT", False)
+    monkeypatch.setattr(_native, "ENABLED", False)
+    code, _, err = run(argv, capsys)
+    assert (code, err.splitlines()) == (0, [_c_parts.WARNING])
+    assert err.startswith("cuppe: warning: the planners' C parts were not built (no C compiler when cuppe was installed)")
+    assert marker.is_file()
+    code, _, err = run(argv, capsys)  # once: the marker says it was said
+    assert (code, err) == (0, "")
+    marker.unlink()
+    monkeypatch.setenv(PARENT_ENV, "1")  # a worker of cuppe mission: its launcher has warned
+    code, _, err = run(argv, capsys)
+    assert (code, err, marker.exists()) == (0, "", False)
+    monkeypatch.delenv(PARENT_ENV)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "m.pgm"))  # no cache folder can be made: warn every time
+    for _ in range(2):
+        code, _, err = run(argv, capsys)
+        assert (code, err.splitlines()) == (0, [_c_parts.WARNING])
 
 
 def test_the_version_written_in_the_package_is_the_installed_one_and_pyproject_s() -> None:
@@ -92,7 +153,7 @@ def test_version_of_the_installed_script() -> None:
     assert script.exists(), script
     done = subprocess.run([str(script), "--version"], capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == f"cuppe {VERSION}"
+    assert done.stdout.strip() == f"cuppe {VERSION} ({C_PARTS})"
 
 
 def test_the_installed_script_plans_and_leaves_at_once(map_pgm: Path, tmp_path: Path) -> None:
@@ -134,6 +195,71 @@ def test_no_command_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run([], capsys)
     assert code == 2
     assert out.startswith("usage: cuppe")
+
+
+# Enough for every required argument, so that the unknown flag is the only error.
+REQUIRED = {"make-map": ["-o", "m.pgm"], "record": ["-o", "r.mcap"], "replay": ["r.mcap"], "recover": ["r.mcap", "-o", "f.mcap"],
+            "snapshot": ["r.mcap", "-o", "s.png"], "info": ["r.mcap"], "echo": ["cuppe/**"]}
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_an_unknown_flag_prints_the_subcommands_usage(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run([command, *REQUIRED.get(command, []), "--no-such-flag"], capsys)
+    assert (code, out) == (2, "")
+    assert err.startswith(f"usage: cuppe {command} [-h]")
+    assert error_line(err) == f"cuppe {command}: error: unrecognized arguments: --no-such-flag"
+
+
+def _help_entries(text: str) -> dict[str, str]:
+    """Each option's entry of a help text, joined into one line, by its first option string."""
+    entries: dict[str, str] = {}
+    key = None
+    for line in text.splitlines():
+        m = re.match(r"  (-{1,2}[\w-]+)", line)
+        if m:
+            key = m.group(1)
+            entries[key] = line.strip()
+        elif key is not None and line.startswith("    "):
+            entries[key] += " " + line.strip()
+        else:
+            key = None
+    return entries
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_help_shows_each_default_once(command: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("COLUMNS", "100")
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    parser = sub.choices[command]
+    entries = _help_entries(parser.format_help())
+    for action in parser._actions:
+        if not action.option_strings or action.nargs == 0 and action.default in (False, argparse.SUPPRESS):
+            continue  # positionals; -h, --force and the like, which have no default to show
+        entry = entries[action.option_strings[0]]
+        d = action.default
+        if d is None or d == []:  # the help says what happens without the flag, at most once
+            assert len(re.findall(r"\bdefault\b", entry)) <= 1, entry
+        else:  # a value, 0 included: shown once, as it is
+            assert len(re.findall(r"\bdefault\b", entry)) == 1, entry
+            assert re.search(rf"\bdefault:? {re.escape(str(d))}(?![\w.])", entry), entry
+
+
+ZERO_DEFAULTS = {
+    ("mission", "--unload-s"): "--unload-s S time to unload at a station, seconds (>= 0) (default: 0.0)",
+    ("mission", "--realtime"): "--realtime X simulated seconds per wall-clock second; 0: as fast as possible (default: 0.0)",
+    ("stepper", "--unload-s"): "--unload-s S time to unload at a station, seconds (>= 0) (default: 0.0)",
+    ("make-map", "--seed"): "--seed S random seed (>= 0) (default: 0)",
+    ("mission", "--turn-cost"): ("--turn-cost M what one turn of a sweep path is worth in metres when each cell's sweep direction "
+                                 "is chosen (>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)"),
+    ("mission", "--robot"): "--robot NAME robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; default: r1)",
+}
+
+
+@pytest.mark.parametrize(("command", "flag"), list(ZERO_DEFAULTS), ids=[" ".join(k) for k in ZERO_DEFAULTS])
+def test_help_shows_defaults_of_zero_and_those_in_the_text_once(command: str, flag: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run([command, "--help"], capsys)
+    assert code == 0
+    assert " ".join(_help_entries(out)[flag].split()) == ZERO_DEFAULTS[command, flag]
 
 
 def test_plan_help_states_units_and_defaults(capsys: pytest.CaptureFixture[str]) -> None:
@@ -519,6 +645,17 @@ def test_bad_make_map_flag(flags: list[str], message: str, tmp_path: Path, capsy
     assert code == 2
     assert error_line(err) == f"cuppe make-map: error: {message}"
     assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["x.png", "x.PNG", "building", "x.pgm.png"])
+def test_make_map_refuses_a_name_that_is_no_pgm(name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / name
+    code, _, err = run(["make-map", "-o", str(out)], capsys)
+    assert code == 2
+    assert error_line(err) == f"cuppe make-map: error: argument -o/--output: {str(out)!r} does not end in .pgm: make-map writes PGM images only"
+    assert not out.exists()
+    code, _, err = run(["make-map", "-o", str(tmp_path / "x.PGM"), "--width-px", "400", "--height-px", "200"], capsys)
+    assert code == 0 and (tmp_path / "x.PGM").read_bytes().startswith(b"P5\n")
 
 
 def test_make_map_needs_an_output(capsys: pytest.CaptureFixture[str]) -> None:
