@@ -166,7 +166,7 @@ TURN_COST_HELP = ("what one turn of a sweep path is worth in metres when each ce
 OUTLINES = ("auto", "square", "octagon")
 OUTLINE_HELP = ("the robot's space on an upright building: the square around its disc, the octagon (closer to the disc "
                 "at obstacle corners: the nooks of a ragged scanned wall get swept, at the cost of more cells), or auto: "
-                "the square, and the octagon too where the square's tour misses floor, the better plan kept (default: auto)")
+                "the square, and the octagon too where the square's tour misses floor, the better plan kept")
 
 
 def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> None:

@@ -164,7 +164,8 @@ def test_the_installed_script_plans_and_leaves_at_once(map_pgm: Path, tmp_path: 
     done = subprocess.run([script, "plan", str(map_pgm), "--json", str(out_json)], capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert [ln.split()[0] for ln in lines] == ["map", "robot", "start", "cells", "reachable", "coverage", "transit", "cups", "floor", "time", "wrote"]
+    assert [ln.split()[0] for ln in lines] == ["map", "robot", "start", "space", "cells", "reachable", "coverage", "transit", "cups", "floor", "time",
+                                                  "wrote"]
     assert lines[-1] == f"wrote {out_json}" and json.loads(out_json.read_text())["stats"]["cells"] > 1
     done = subprocess.run([script, "plan", str(tmp_path / "none.pgm")], capture_output=True, text=True, timeout=120, check=False)
     assert (done.returncode, done.stdout) == (2, "")
@@ -287,7 +288,8 @@ def test_plan_lists_a_narrow_door_and_refuses_a_station_behind_it(tmp_path: Path
     img[30, 30] = 100
     path = tmp_path / "door.pgm"
     write_pgm(path, img)
-    code, out, err = run(["plan", str(path), "--json", str(tmp_path / "p.json")], capsys)
+    # (the square's space: the octagon's reaches 0.3 m further into the door)
+    code, out, err = run(["plan", str(path), "--outline", "square", "--json", str(tmp_path / "p.json")], capsys)
     assert code == 0, err
     assert "  narrow passage at (5.05, 2.95) m, 0.70 m clear: 16.7 m2 of floor behind it" in out.splitlines()
     assert json.loads((tmp_path / "p.json").read_text())["floor"]["narrow_passages"] == [
