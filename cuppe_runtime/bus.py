@@ -26,13 +26,13 @@ import threading
 import uuid
 from collections import deque
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator
 
 import zenoh
 import zenoh.ext
 
-from cuppe_runtime.bus_defaults import DEFAULT_CONNECT, DEFAULT_LISTEN
+from cuppe_runtime.bus_defaults import DEFAULT_CONNECT, DEFAULT_LISTEN, default_endpoint
 from cuppe_runtime.errors import CuppeError
 
 __all__ = [
@@ -44,12 +44,15 @@ __all__ = [
     "RawPublisher",
     "BackgroundPuts",
     "BusError",
+    "EndpointInUse",
+    "NoRouter",
     "NoReply",
     "open_bus",
     "ATTACHMENT",
     "RawSample",
     "DEFAULT_CONNECT",
     "DEFAULT_LISTEN",
+    "default_endpoint",
     "encoding_of",
     "schema_of",
     "check_keyexpr",
@@ -63,6 +66,23 @@ PROTOBUF = "application/protobuf"
 
 class BusError(CuppeError):
     """The bus cannot be used: no router, a bad config, a bad endpoint."""
+
+
+class EndpointInUse(BusError):
+    """A router cannot listen on ``endpoint``: another process holds its port."""
+
+    def __init__(self, endpoint: str, message: str) -> None:
+        self.endpoint = endpoint
+        super().__init__(message)
+
+
+class NoRouter(BusError):
+    """No router answered at ``endpoints`` within ``timeout_s``: nothing listens there."""
+
+    def __init__(self, endpoints: str, timeout_s: float) -> None:
+        self.endpoints = endpoints
+        self.timeout_s = timeout_s
+        super().__init__(f"{endpoints}: no zenoh router answered within {timeout_s:g} s")
 
 
 class NoReply(CuppeError):
@@ -107,7 +127,7 @@ def _endpoints(conf: zenoh.Config, key: str) -> list[str]:
 @dataclass(frozen=True)
 class ZenohOptions:
     mode: str = "client"
-    connect: tuple[str, ...] = (DEFAULT_CONNECT,)
+    connect: tuple[str, ...] = field(default_factory=lambda: (default_endpoint(),))
     listen: tuple[str, ...] = ()
     config_file: str | None = None
     connect_timeout_s: float = 10.0
@@ -116,6 +136,15 @@ class ZenohOptions:
         """The ``listen`` or ``connect`` endpoints the session will use: the flags', else the
         config file's."""
         return _endpoints(self.config(), f"{kind}/endpoints") or list(self.listen if kind == "listen" else self.connect)
+
+    def where(self) -> str:
+        """Where the session meets the bus, for a ready line: the endpoints a client connects
+        to; those a router or peer listens on (and connects to)."""
+        if self.mode == "client":
+            return ", ".join(self.endpoints("connect"))
+        listen, connect = self.endpoints("listen"), self.endpoints("connect")
+        out = f"listening on {', '.join(listen)}" if listen else "listening nowhere"
+        return f"{out}, connected to {', '.join(connect)}" if connect else out
 
     def config(self) -> zenoh.Config:
         if self.config_file is not None:
@@ -129,11 +158,11 @@ class ZenohOptions:
             conf = zenoh.Config()
         try:
             conf.insert_json5("mode", json.dumps(self.mode))
-            if self.config_file is None or self.connect != (DEFAULT_CONNECT,):
+            if self.config_file is None or self.connect != (default_endpoint(),):
                 conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
             # A config file's own list of listen endpoints (a TLS router's) wins over the router's
             # default loopback endpoint, as its connect endpoints win over the client's default.
-            if self.listen and (self.config_file is None or self.listen != (DEFAULT_LISTEN,) or not _endpoints(conf, "listen/endpoints")):
+            if self.listen and (self.config_file is None or self.listen != (default_endpoint(),) or not _endpoints(conf, "listen/endpoints")):
                 conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
             elif self.config_file is None and self.mode != "router":
                 conf.insert_json5("listen/endpoints", "[]")
@@ -558,8 +587,11 @@ def open_bus(options: ZenohOptions, name: str = "cuppe") -> Iterator[Bus]:
         where = ", ".join(_endpoints(conf, key) or (options.listen if options.mode == "router" else options.connect))
         first = str(exc).splitlines()[0]
         if "Timeout" in first or "Unable to connect" in first:
-            raise BusError(f"{where}: no zenoh router answered within {options.connect_timeout_s:g} s") from None
-        raise BusError(f"{where}: cannot open a zenoh session: {_zenoh_reason(exc)}") from None
+            raise NoRouter(where, options.connect_timeout_s) from None
+        message = f"{where}: cannot open a zenoh session: {_zenoh_reason(exc)}"
+        if "Address already in use" in str(exc):
+            raise EndpointInUse(where, message) from None
+        raise BusError(message) from None
     bus = Bus(session, name)
     try:
         yield bus

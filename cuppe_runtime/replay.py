@@ -47,6 +47,8 @@ __all__ = [
     "Recorded",
     "recorded",
     "first_log_time",
+    "mission_start",
+    "log_span",
     "map_files",
     "metadata",
     "attachments",
@@ -238,6 +240,34 @@ def first_log_time(path: str) -> int | None:
         return None
     st = summary.statistics
     return int(st.message_start_time) if st.message_count else None
+
+
+def log_span(path: str) -> tuple[int, int] | None:
+    """The log times of the log's first and last messages (from its statistics), None for an
+    empty log."""
+    with open_log(path) as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except READ_ERRORS as exc:
+            raise unreadable(path, exc) from None
+    if summary is None or summary.statistics is None:
+        times = [r.log_time_ns for r in recorded(path)]
+        return (min(times), max(times)) if times else None
+    st = summary.statistics
+    return (int(st.message_start_time), int(st.message_end_time)) if st.message_count else None
+
+
+def mission_start(path: str, robot: str | None = None) -> int | None:
+    """The log time the mission started at: that of the stepper's first pose
+    (``cuppe/<robot>/pose``; any robot's when ``robot`` is None), else the log's first message
+    (:func:`first_log_time`); None for an empty log.
+
+    A log recorded by hand begins when its recorder or planner started, which can be long before
+    the stepper's first pose; ``cuppe mission`` gives the planner the mission's start, so in its
+    logs both are the same. ``snapshot --at`` and ``replay --start`` count from here."""
+    for r in recorded(path, f"cuppe/{robot if robot is not None else '*'}/pose"):
+        return r.log_time_ns
+    return first_log_time(path)
 
 
 def metadata(path: str) -> dict[str, dict[str, str]]:

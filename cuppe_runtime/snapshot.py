@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from cuppe_runtime.replay import LogError, messages
+from cuppe_runtime.replay import LogError, messages, mission_start
 
 __all__ = ["Snapshot", "read_snapshot", "draw_snapshot"]
 
@@ -32,6 +32,7 @@ class Snapshot:
 
     t_ns: int
     start_ns: int
+    """The mission's start (:func:`cuppe_runtime.replay.mission_start`): the times shown count from it."""
     grid: Any = None
     entities: dict[tuple[str, str], Any] = field(default_factory=dict)
     """(key, entity id) -> the latest ``foxglove.SceneEntity``."""
@@ -42,14 +43,15 @@ class Snapshot:
 
 
 def read_snapshot(path: str, at_s: float | None = None, robot: str = "r1") -> Snapshot:
-    """Apply the log's scene messages up to ``at_s`` seconds after its first message (None: the end)."""
+    """Apply the log's scene messages up to ``at_s`` seconds after the mission's start (None: the
+    end): the log time of the robot's first pose, or the log's first message without one."""
     keys = ["cuppe/map/grid", "cuppe/map/scene", "cuppe/map/cups", f"cuppe/{robot}/scene", f"cuppe/{robot}/pose", f"cuppe/{robot}/state"]
+    start = mission_start(path, robot)
     snap: Snapshot | None = None
-    until: int | None = None
+    until = None if at_s is None or start is None else start + int(round(at_s * 1e9))  # whole ns: a float loses them
     for key, t, m in messages(path, keys):
         if snap is None:
-            snap = Snapshot(t_ns=t, start_ns=t)
-            until = None if at_s is None else t + int(round(at_s * 1e9))  # whole ns: a float loses them
+            snap = Snapshot(t_ns=t, start_ns=t if start is None else start)
         if until is not None and t > until:
             break
         snap.t_ns = t

@@ -52,7 +52,7 @@ from schemas.cuppe.v1 import geometry_pb2, services_pb2
 
 __all__ = [
     "PlannerConfig", "ScannerConfig", "StepperConfig", "planner_main", "scanner_main", "stepper_main",
-    "stop_on_signals", "PARENT_ENV", "RemoteRoutes", "RemoteSensor", "Publishers", "map_files_msg",
+    "stop_on_signals", "Stop", "Ready", "PARENT_ENV", "RemoteRoutes", "RemoteSensor", "Publishers", "map_files_msg",
 ]
 
 XY = tuple[float, float]
@@ -68,16 +68,27 @@ dead one had not written yet and what was sent while none listened is in the nex
 poses are 3.8 MB and, at the full-size mission's 6,000 poses per second, 10 s."""
 
 
-def stop_on_signals() -> threading.Event:
+class Stop(threading.Event):
+    """Set when a worker is to stop; :attr:`signum` says which signal asked (None: something else,
+    the launcher's end or the code)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.signum: int | None = None
+
+
+def stop_on_signals() -> Stop:
     """An event set by SIGINT or SIGTERM (the worker then stops cleanly, closing its session).
 
     A worker started by ``cuppe mission`` (:data:`PARENT_ENV` in its environment) also stops when
     the launcher is gone, even killed with SIGKILL: the workers live in their own sessions (so that
     Ctrl-C reaches only the launcher), and nothing else would stop them. The recorder then still
     finishes its file."""
-    stop = threading.Event()
+    stop = Stop()
 
     def handler(signum: int, frame: object) -> None:
+        if stop.signum is None:
+            stop.signum = signum
         stop.set()
 
     signal.signal(signal.SIGINT, handler)
@@ -91,6 +102,25 @@ def stop_on_signals() -> threading.Event:
 
         threading.Thread(target=watch, name="watch-launcher", daemon=True).start()
     return stop
+
+
+@dataclass(frozen=True)
+class Ready:
+    """What a worker serves, once it serves it: the line its command prints (:meth:`line`)."""
+
+    worker: str
+    """The worker's command: ``planner``, ``scanner``, ``stepper``."""
+    serves: str
+    """The keys it answers or publishes, in words."""
+    map_name: str
+    """The map's file name (no folder)."""
+    detail: str = ""
+    """A few facts about what it loaded, e.g. ``694 cells, task sweep``."""
+
+    def line(self, where: str) -> str:
+        """``cuppe <worker>: ready on <where>: <serves> for <map> (<detail>)``."""
+        detail = f" ({self.detail})" if self.detail else ""
+        return f"cuppe {self.worker}: ready on {where}: {self.serves} for {self.map_name}{detail}"
 
 
 def _worker_id() -> str:
@@ -165,7 +195,7 @@ def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> service
     return m
 
 
-def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[], None] | None = None) -> int:
+def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[Ready], None] | None = None) -> int:
     grid = load_map(config.map_path)
     t_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     # Before planning: a recorder that starts with the planner gets the map at once. The map's
@@ -196,13 +226,15 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     rm.search_hubs()  # while the stepper begins: its unload trips' routes are then looked up
     bus.token(f"cuppe/alive/planner/{_worker_id()}")
     if ready:
-        ready()
+        ready(Ready("planner", "cuppe/planner/route, /plan, /map and cuppe/map/grid, /scene", os.path.basename(config.map_path),
+                    f"{len(result.decomposition.cells)} cells, task {config.plan.task}"))
     stop.wait()
     return 0
 
 
-def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[], None] | None = None) -> int:
-    sensor = GridCupSensor(load_map(config.map_path))
+def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[Ready], None] | None = None) -> int:
+    grid = load_map(config.map_path)
+    sensor = GridCupSensor(grid)
 
     def on_scan(payload: bytes) -> tuple[bytes, str]:
         req = services_pb2.ScanRequest()
@@ -224,7 +256,7 @@ def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, read
     bus.queryable("cuppe/scanner/scan", on_scan)
     bus.token(f"cuppe/alive/scanner/{_worker_id()}")
     if ready:
-        ready()
+        ready(Ready("scanner", "cuppe/scanner/scan", os.path.basename(config.map_path), f"{len(grid.cups_m)} cups"))
     stop.wait()
     return 0
 
@@ -299,8 +331,11 @@ class Publishers:
         return pub
 
 
-def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_event: Callable[[object], None] | None = None) -> int:
-    """Run one mission; 0 when it completed, 1 when it was stopped."""
+def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_event: Callable[[object], None] | None = None,
+                 ready: Callable[[Ready], None] | None = None) -> int:
+    """Run one mission; 0 when it completed, 1 when it was stopped. ``ready`` is called once the
+    plan is in and the mission begins; ``on_event`` with every event of the mission once it is
+    published (the last one of a completed mission is its :class:`~planners.mission.Summary`)."""
     bus.token(f"cuppe/alive/stepper/{_worker_id()}")
     # The coverage judge's configuration space is built while the planner plans (OpenCV and
     # shapely release the GIL for most of it).
@@ -337,6 +372,10 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     routes = RemoteRoutes(bus, config.query_timeout_s, config.query_retries)
     sensor = RemoteSensor(bus, config.query_timeout_s, config.query_retries)
     recorded = bool(bus.alive(RECORDERS, timeout_s=0.5))  # then the end waits for a recorder, if it died
+    if ready:
+        r = config.robot
+        ready(Ready("stepper", f"robot {r}, publishing cuppe/{r}/pose, /tf, /scene, /state, /cups, /log, /summary",
+                    os.path.basename(config.map_path), f"{len(pm.cells)} cells, task {pm.task or config.plan.task}, tray {config.mission.tray}"))
     out = Publishers(bus, config.robot)
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     wall0 = time.monotonic()

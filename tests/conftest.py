@@ -15,7 +15,8 @@ two_rooms      two 4 x 4 m rooms (cols 10..49 and 60..99, rows 10..49 of 60 x 11
                joined by a 1 m door (rows 25..34) through a 1 m wall; station at (30, 30)
 =============  =======================================================================
 
-Pixel positions are (col, row). The hypothesis settings are deterministic (``derandomize``) and
+Pixel positions are (col, row). ``CUPPE_ZENOH_ENDPOINT`` is set to a free port of the run's own
+(unless it is set already), so that no test depends on tcp/127.0.0.1:7447 being free. The hypothesis settings are deterministic (``derandomize``) and
 keep no example database, so a run writes nothing outside ``tests/``; ``HYPOTHESIS_PROFILE=explore``
 draws fresh random examples instead.
 """
@@ -23,6 +24,7 @@ draws fresh random examples instead.
 from __future__ import annotations
 
 import os
+import socket
 from collections.abc import Callable
 from pathlib import Path
 
@@ -33,6 +35,17 @@ from hypothesis import HealthCheck, settings
 
 from planners.maps import GridMap, grid_from_image, write_pgm
 from planners.pipeline import Plan
+
+def _free_loopback_endpoint() -> str:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+# The default endpoint of every command the tests start (cuppe_runtime.bus_defaults): a free port
+# of this run's own, not tcp/127.0.0.1:7447, which another program (or another test run) may hold,
+# and which a `cuppe mission` of the tests would otherwise take when it is free.
+os.environ.setdefault("CUPPE_ZENOH_ENDPOINT", _free_loopback_endpoint())
 
 settings.register_profile(
     "cuppe",

@@ -6,10 +6,16 @@ import argparse
 import math
 import os
 import re
+import sys
+from typing import TYPE_CHECKING, Callable
 
-from cuppe_runtime.errors import CuppeError, OutputExistsError
+from cuppe_runtime.errors import CuppeError, OutputExistsError, UsageError
 
-__all__ = ["positive_float", "nonneg_int", "point", "check_output", "map_path", "robot_name", "endpoint", "keyexpr"]
+if TYPE_CHECKING:  # not at run time: no zenoh for --help
+    from cuppe_runtime.bus import ZenohOptions
+    from cuppe_runtime.workers import Ready
+
+__all__ = ["positive_float", "nonneg_int", "point", "check_output", "map_path", "robot_name", "endpoint", "keyexpr", "default_endpoint"]
 
 
 _MAX_FLOAT = 1e12
@@ -137,7 +143,7 @@ def map_path(text: str) -> str:
     return text
 
 
-def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False) -> None:
+def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False, connect_timeout_s: float = 10.0) -> None:
     """The zenoh flags of zenoh-python's examples, with the project's safe defaults."""
     from cuppe_runtime.bus_defaults import DEFAULT_CONNECT, DEFAULT_LISTEN  # not cuppe_runtime.bus: no zenoh for --help
 
@@ -149,15 +155,44 @@ def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False) -> 
     g.add_argument("--listen", action="append", type=endpoint, metavar="ENDPOINT", default=None,
                    help=f"endpoint to listen on, repeatable (default: {DEFAULT_LISTEN if router else 'none'}; loopback only unless asked)")
     g.add_argument("--zenoh-config", metavar="FILE", default=None, help="a zenoh JSON5 config file (TLS, access control, ...)")
-    g.add_argument("--connect-timeout", type=positive_float, default=10.0, metavar="S",
+    g.add_argument("--connect-timeout", type=positive_float, default=connect_timeout_s, metavar="S",
                    help="give up when no router answers within this many seconds")
 
 
-def zenoh_options(args: argparse.Namespace, *, router: bool = False):  # type: ignore[no-untyped-def]
-    from cuppe_runtime.bus import DEFAULT_CONNECT, DEFAULT_LISTEN, ZenohOptions
+def add_quiet_argument(p: argparse.ArgumentParser, what: str = "no ready line on stderr") -> None:
+    p.add_argument("-q", "--quiet", action="store_true", help=what)
 
-    connect = tuple(args.connect) if args.connect else (() if router else (DEFAULT_CONNECT,))
-    listen = tuple(args.listen) if args.listen else ((DEFAULT_LISTEN,) if router else ())
+
+def print_ready(args: argparse.Namespace, options: ZenohOptions) -> Callable[[Ready], None]:
+    """A worker's ``ready`` callback: its :class:`~cuppe_runtime.workers.Ready` line on stderr,
+    with where it meets the bus (``options``: its session's), unless ``-q``."""
+
+    def ready(r: Ready) -> None:
+        if not args.quiet:
+            print(r.line(options.where()), file=sys.stderr, flush=True)
+
+    return ready
+
+
+def default_endpoint() -> str:
+    """The default endpoint (``$CUPPE_ZENOH_ENDPOINT``, else tcp/127.0.0.1:7447); a bad value of
+    the variable is a :class:`UsageError` naming it."""
+    from cuppe_runtime.bus_defaults import ENDPOINT_ENV, default_endpoint as current
+
+    value = current()
+    try:
+        return endpoint(value)
+    except argparse.ArgumentTypeError as exc:
+        raise UsageError(ENDPOINT_ENV, value, str(exc)) from None
+
+
+def zenoh_options(args: argparse.Namespace, *, router: bool = False):  # type: ignore[no-untyped-def]
+    from cuppe_runtime.bus import ZenohOptions
+
+    # Checked only when the flags leave the default to it: a bad variable does not stop a command
+    # that names its endpoints.
+    connect = tuple(args.connect) if args.connect else (() if router else (default_endpoint(),))
+    listen = tuple(args.listen) if args.listen else ((default_endpoint(),) if router else ())
     return ZenohOptions(mode=args.mode, connect=connect, listen=listen, config_file=args.zenoh_config,
                         connect_timeout_s=args.connect_timeout)
 

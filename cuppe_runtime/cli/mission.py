@@ -1,6 +1,7 @@
 """``cuppe mission``: the whole mission in one command, every worker its own process.
 
-The launcher opens a zenoh router on a free loopback port, starts the recorder, the planner, the
+The launcher opens a zenoh router (on ``--listen``, else the tools' default endpoint when it is
+free, else a free loopback port; it says which on stderr), starts the recorder, the planner, the
 scanner and the stepper as separate processes (each the standalone command, so ``ps`` shows
 ``cuppe scanner ...``), connected to it as clients, waits for their liveliness tokens, shows the
 progress, and prints the summary and the log's path.
@@ -9,6 +10,7 @@ progress, and prints the summary and the log's path.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import os
@@ -21,24 +23,41 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli._args import add_mission_arguments, add_plan_arguments, check_output, mission_options, plan_options, positive_float
-from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.cli._summary import print_summary, summary_fields
+from cuppe_runtime.cli._args import (
+    add_mission_arguments,
+    add_plan_arguments,
+    check_output,
+    default_endpoint,
+    endpoint as endpoint_type,
+    mission_options,
+    plan_options,
+    positive_float,
+)
+from cuppe_runtime.errors import CuppeError, UsageError
+
+if TYPE_CHECKING:
+    from cuppe_runtime.bus import Bus
 
 SUMMARY = "run the whole mission: workers over zenoh, recorded to MCAP"
 DESCRIPTION = """\
-Run a whole mission on a map: a zenoh router on a free loopback port; the recorder, planner,
-scanner and stepper as separate processes connected to it; the progress while it runs; then the
-summary and, on the last line, the path of the MCAP log (one new file per run under --out, named
-after the map and the start time in UTC, never overwriting one). Ctrl-C (SIGINT) or SIGTERM
-stops every worker and still leaves a finished log (exit 130 or 143)."""
+Run a whole mission on a map: a zenoh router (on --listen; by default on the tools' default
+endpoint when it is free, so that cuppe status and cuppe echo reach the mission without flags,
+else on a free loopback port; the first line on stderr says where); the recorder, planner,
+scanner and stepper as separate processes connected to it, each saying on stderr when it is
+ready; the progress while it runs; then the summary and, on the last line, the path of the MCAP
+log (one new file per run under --out, named after the map and the start time in UTC, never
+overwriting one). Ctrl-C (SIGINT) or SIGTERM stops every worker and still leaves a finished log
+(exit 130 or 143)."""
 EPILOG = """\
 examples:
   cuppe mission                                  the bundled institute map
   cuppe mission --map building.pgm --task cups --tray 10 --json summary.json
   cuppe mission --realtime 120                   two minutes of mission per second
+  cuppe mission --listen tcp/127.0.0.1:7450      the router there (cuppe status --connect tcp/127.0.0.1:7450)
   cuppe mission --foxglove --realtime 30         watch it in the Foxglove app (ws://127.0.0.1:8765)
 """
 
@@ -48,12 +67,6 @@ MAX_RESTARTS = 3
 SUMMARY_WAIT_S = 10.0
 """After the stepper and the recorder are done, how long the summary may still take to arrive."""
 
-SUMMARY_FIELDS = (
-    "distance_m", "coverage_distance_m", "transit_distance_m", "detour_distance_m", "unload_distance_m",
-    "cups_total", "cups_reachable", "cups_unreachable", "cups_collected", "cups_unloaded", "unload_trips",
-    "sim_duration_s", "coverage_ratio", "cells_covered", "cells_total",
-)
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_plan_arguments(p)
@@ -62,7 +75,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", default=None, metavar="SUMMARY.json", help="also write the summary as JSON")
     p.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     p.add_argument("--startup-timeout", type=positive_float, default=60.0, metavar="S", help="seconds to wait for the workers to come up (> 0)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines, no ready lines of the workers, no line saying where the router listens")
+    from cuppe_runtime.bus_defaults import DEFAULT_LISTEN  # not cuppe_runtime.bus: no zenoh for --help
+
+    p.add_argument("--listen", type=endpoint_type, default=None, metavar="ENDPOINT",
+                   help=f"where the mission's router listens, tcp/<host>:<port> (port 0: a free one); default: {DEFAULT_LISTEN} "
+                        "when it is free, so that cuppe status, cuppe echo and the zenoh tools reach the mission without flags, "
+                        "else a free loopback port; printed on stderr at the start either way")
     g = p.add_argument_group("live view")
     g.add_argument("--foxglove", action="store_true",
                    help="also serve the mission to the Foxglove app (cuppe foxglove: WebSocket on loopback); try it with --realtime")
@@ -80,6 +99,70 @@ def _free_port(avoid: int | None = None) -> int:
             port = int(s.getsockname()[1])
         if port != avoid:
             return port
+
+
+def _listen_endpoint(text: str, *, avoid: int | None) -> str:
+    """``--listen``: a tcp endpoint; port 0 becomes a free one (the workers must know the port)."""
+    if not text.startswith("tcp/"):
+        raise UsageError("--listen", text, f"{text!r}: the mission's router listens on tcp/<host>:<port> (its workers connect there)")
+    host, _, port = text[len("tcp/"):].rpartition(":")
+    if port == "0":
+        return f"tcp/{host}:{_free_port(avoid=avoid)}"
+    return text
+
+
+def _reach(listen: str) -> str:
+    """Where the workers connect to reach a router listening on ``listen``: on loopback when it
+    listens on every interface."""
+    host, _, port = listen[len("tcp/"):].rpartition(":")
+    host = {"0.0.0.0": "127.0.0.1", "[::]": "[::1]"}.get(host, host)
+    return f"tcp/{host}:{port}"
+
+
+def _open_router(stack: contextlib.ExitStack, listen: str | None, preferred: str, *, avoid: int | None,
+                 quiet: bool) -> "tuple[Bus, str]":
+    """The launcher's router session, entered into ``stack``, and the endpoint it listens on.
+
+    With ``--listen``: there, or exit 2 when its port is taken. Without: ``preferred`` (the tools'
+    default endpoint, where ``cuppe status``, ``cuppe echo`` and the zenoh CLI look without flags)
+    when it is free, else a free loopback port. Either way the endpoint goes to stderr at once
+    (unless ``quiet``): it is how anyone else reaches the running mission."""
+    from cuppe_runtime.bus import EndpointInUse, ZenohOptions, open_bus
+
+    def say(line: str) -> None:
+        if not quiet:
+            print(f"cuppe mission: {line}", file=sys.stderr, flush=True)
+
+    def opened(ep: str) -> "Bus":
+        return stack.enter_context(open_bus(ZenohOptions(mode="router", listen=(ep,), connect=()), "launcher"))
+
+    def taken(ep: str) -> bool:
+        return avoid is not None and ep.rpartition(":")[2] == str(avoid)  # the live view's port
+
+    if listen is not None:
+        try:
+            bus = opened(listen)
+        except EndpointInUse:
+            raise UsageError("--listen", listen, f"{listen} is in use by another process; give another port, or 0 for a free one") from None
+        note = "cuppe status, cuppe echo and zenoh tools reach it without flags" if listen == preferred else f"reach it with --connect {_reach(listen)}"
+        say(f"router listening on {listen} ({note})")
+        return bus, listen
+    if preferred.startswith("tcp/") and not taken(preferred):
+        try:
+            bus = opened(preferred)
+        except EndpointInUse:
+            pass
+        else:
+            say(f"router listening on {preferred} (cuppe status, cuppe echo and zenoh tools reach it without flags)")
+            return bus, preferred
+    while True:
+        ep = f"tcp/127.0.0.1:{_free_port(avoid=avoid)}"
+        try:
+            bus = opened(ep)
+        except EndpointInUse:  # taken between the look and the bind: another one
+            continue
+        say(f"{preferred} is in use; router listening on {ep} (reach it with --connect {ep})")
+        return bus, ep
 
 
 def _cuppe() -> list[str]:
@@ -117,7 +200,6 @@ def _flags(args: argparse.Namespace) -> list[str]:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cuppe_runtime.bus import ZenohOptions, open_bus
     from cuppe_runtime.workers import PARENT_ENV
     from planners.maps import load_map
 
@@ -127,13 +209,14 @@ def main(args: argparse.Namespace) -> int:
     load_map(args.map)  # a bad map is the user's error: say so before any process starts
     plan_opts = plan_options(args)
     mission_opts = mission_options(args)
-    port = _free_port(avoid=args.port if args.foxglove else None)
     if args.foxglove and args.port == 0:
         args.port = _free_port()  # chosen here, so that the launcher can say where to connect
-    endpoint = f"tcp/127.0.0.1:{port}"
+    listen = _listen_endpoint(args.listen, avoid=args.port if args.foxglove else None) if args.listen else None
+    preferred = default_endpoint()  # a bad $CUPPE_ZENOH_ENDPOINT is refused before anything starts
     log = _log_path(args.out, args.map)
     cuppe = _cuppe()
-    connect = ["--connect", endpoint, "--connect-timeout", "10"]
+    connect: list[str] = []
+    """The workers' flags to reach the router, once it listens."""
     start = ["--mission-start", str(time.time_ns())]  # one start for the map's messages and the mission's
 
     def recorder(path: str, part: int) -> list[str]:
@@ -143,15 +226,6 @@ def main(args: argparse.Namespace) -> int:
                 "--meta", f"plan_options={json.dumps(dataclasses.asdict(plan_opts), sort_keys=True)}",
                 "--meta", f"software=cuppe {__version__}"]
 
-    commands = {
-        "recorder": recorder(log, 1),
-        "planner": [*cuppe, "planner", *_flags(args), *start, *connect],
-        "scanner": [*cuppe, "scanner", "--map", args.map, *connect],
-        "foxglove": [*cuppe, "foxglove", "--port", str(args.port), "--host", args.host, *connect],
-        "stepper": [*cuppe, "stepper", *_flags(args), "--robot", args.robot, "--sight", repr(args.sight), "--pickup", repr(args.pickup),
-                    "--tray", str(args.tray), "--speed-kmh", repr(args.speed_kmh), "--unload-s", repr(args.unload_s),
-                    "--realtime", repr(args.realtime), *start, *connect],
-    }
     procs: dict[str, subprocess.Popen[bytes]] = {}
     parts = [log]
     """The log's files: a recorder that dies is replaced by one that writes the next part."""
@@ -169,9 +243,19 @@ def main(args: argparse.Namespace) -> int:
         signal.signal(s, on_signal)
     summary: dict[str, float] = {}
     last_state: dict[str, float] = {}
-    router = ZenohOptions(mode="router", listen=(endpoint,), connect=())
     try:
-        with open_bus(router, "launcher") as bus:
+        with contextlib.ExitStack() as opened:
+            bus, endpoint = _open_router(opened, listen, preferred, avoid=args.port if args.foxglove else None, quiet=args.quiet)
+            connect += ["--connect", _reach(endpoint), "--connect-timeout", "10"]
+            commands = {
+                "recorder": recorder(log, 1),
+                "planner": [*cuppe, "planner", *_flags(args), *start, *connect],
+                "scanner": [*cuppe, "scanner", "--map", args.map, *connect],
+                "foxglove": [*cuppe, "foxglove", "--port", str(args.port), "--host", args.host, *connect],
+                "stepper": [*cuppe, "stepper", *_flags(args), "--robot", args.robot, "--sight", repr(args.sight), "--pickup", repr(args.pickup),
+                            "--tray", str(args.tray), "--speed-kmh", repr(args.speed_kmh), "--unload-s", repr(args.unload_s),
+                            "--realtime", repr(args.realtime), *start, *connect],
+            }
             try:
 
                 def on_summary(sample) -> None:  # type: ignore[no-untyped-def]
@@ -179,7 +263,7 @@ def main(args: argparse.Namespace) -> int:
 
                     m = mission_pb2.MissionSummary()
                     m.ParseFromString(sample.payload)
-                    summary.update({f: getattr(m, f) for f in SUMMARY_FIELDS})
+                    summary.update(summary_fields(m))
 
                 def read_state() -> None:
                     from schemas.cuppe.v1 import mission_pb2
@@ -204,9 +288,24 @@ def main(args: argparse.Namespace) -> int:
                     procs[name] = subprocess.Popen(commands[name], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                                    stderr=err, start_new_session=True, env=env)
 
+                announced: set[int] = set()
+
+                def relay_ready() -> None:
+                    """Each worker's ready line (recorder, planner, scanner, stepper: what it serves,
+                    for which map, where), once per process, as it comes."""
+                    if args.quiet:
+                        return
+                    for n, proc in list(procs.items()):
+                        if n != "foxglove" and proc.pid not in announced:
+                            line = _ready_line(errs.get(n))
+                            if line is not None:
+                                announced.add(proc.pid)
+                                print(line, file=sys.stderr, flush=True)
+
                 def wait_up(names: list[str]) -> None:
                     deadline = time.monotonic() + args.startup_timeout
                     while True:
+                        relay_ready()
                         alive = {k.split("/")[2] for k in bus.alive()}
                         missing = [n for n in names if n not in alive]
                         if not missing:
@@ -235,6 +334,7 @@ def main(args: argparse.Namespace) -> int:
                 next_report = wall0
                 restarts = {"planner": 0, "scanner": 0, "recorder": 0}
                 while procs["stepper"].poll() is None:
+                    relay_ready()
                     if interrupted.is_set():
                         raise KeyboardInterrupt
                     for n in ("planner", "scanner", "recorder", *(("foxglove",) if args.foxglove else ())):
@@ -266,6 +366,7 @@ def main(args: argparse.Namespace) -> int:
                                   f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s", file=sys.stderr, flush=True)
                             next_report = now + 1.0
                     time.sleep(0.05)
+                relay_ready()
                 if procs["stepper"].returncode != 0:
                     # The mission cannot go on without it: stop the others (the recorder finishes
                     # the log), say why, exit 1 (no summary); the log holds the mission so far.
@@ -306,7 +407,7 @@ def main(args: argparse.Namespace) -> int:
         return 1
     if not summary:
         raise CuppeError("the mission ended without a summary")
-    _print_summary(summary)
+    print_summary(summary)
     if args.json:
         with open(args.json, "w") as f:
             json.dump({**summary, "log": log}, f, indent=1)
@@ -327,15 +428,33 @@ def _recover_parts(parts: list[str]) -> None:
             print(f"cuppe mission: cannot recover {part}: {exc}", file=sys.stderr, flush=True)
 
 
-def _last_line(err: "IO[bytes] | None") -> str:
+def _err_text(err: "IO[bytes] | None") -> str:
+    """What a worker wrote to its stderr file so far. Read with pread: the worker shares the
+    file's offset, and a seek here would make it write over what it wrote."""
     if err is None:
-        return "(no message)"
+        return ""
     try:
-        err.seek(0)
-        text = err.read().decode("utf-8", "replace")
+        fd = err.fileno()
+        return os.pread(fd, os.fstat(fd).st_size, 0).decode("utf-8", "replace")
     except (OSError, ValueError):
-        text = ""
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+        return ""
+
+
+def _is_ready(line: str) -> bool:
+    return line.startswith("cuppe ") and ": ready on " in line
+
+
+def _ready_line(err: "IO[bytes] | None") -> str | None:
+    """A worker's ready line (:class:`cuppe_runtime.workers.Ready`), once it has written it."""
+    text = _err_text(err)
+    if not text.endswith("\n"):  # a line being written: take it when it is whole
+        text = text[: text.rfind("\n") + 1]
+    return next((ln for ln in text.splitlines() if _is_ready(ln)), None)
+
+
+def _last_line(err: "IO[bytes] | None") -> str:
+    """The last thing a worker said on stderr that is not its ready line: why it stopped."""
+    lines = [ln for ln in _err_text(err).strip().splitlines() if ln.strip() and not _is_ready(ln)]
     return lines[-1] if lines else "(no message)"
 
 
@@ -351,20 +470,3 @@ def _stop_all(procs: "dict[str, subprocess.Popen[bytes]]") -> None:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-
-
-def _print_summary(s: dict[str, float]) -> None:
-    rows = [
-        ("distance", f"{s['distance_m']:.1f} m"),
-        ("  coverage", f"{s['coverage_distance_m']:.1f} m"),
-        ("  transit", f"{s['transit_distance_m']:.1f} m"),
-        ("  cup detours", f"{s['detour_distance_m']:.1f} m"),
-        ("  unload trips", f"{s['unload_distance_m']:.1f} m ({s['unload_trips']:.0f} trips)"),
-        ("cells", f"{s['cells_covered']:.0f} of {s['cells_total']:.0f} covered"),
-        ("coverage", f"{100 * s['coverage_ratio']:.2f} % of the coverable floor"),
-        ("cups", f"{s['cups_total']:.0f} on the map, {s['cups_reachable']:.0f} reachable, {s['cups_collected']:.0f} collected, {s['cups_unloaded']:.0f} unloaded"),
-        ("simulated time", f"{s['sim_duration_s'] / 3600:.2f} h"),
-    ]
-    w = max(len(k) for k, _ in rows)
-    for k, v in rows:
-        print(f"{k:<{w}}  {v}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.cli._args import add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
+from cuppe_runtime.cli._args import add_quiet_argument, print_ready, add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
 
 SUMMARY = "worker: plans the map, answers cuppe/planner/route and /plan, publishes cuppe/map/*"
 EXIT_AT_ONCE = True
@@ -24,6 +24,7 @@ examples:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_plan_arguments(p)
     add_mission_start_argument(p)
+    add_quiet_argument(p)
     add_zenoh_arguments(p)
 
 
@@ -34,5 +35,6 @@ def main(args: argparse.Namespace) -> int:
 
     load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
-    with open_bus(zenoh_options(args), "planner") as bus:
-        return planner_main(PlannerConfig(args.map, plan_options(args), start_ns=args.mission_start), bus, stop)
+    options = zenoh_options(args)
+    with open_bus(options, "planner") as bus:
+        return planner_main(PlannerConfig(args.map, plan_options(args), start_ns=args.mission_start), bus, stop, ready=print_ready(args, options))

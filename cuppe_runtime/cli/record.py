@@ -9,7 +9,7 @@ import threading
 import time
 from typing import TYPE_CHECKING
 
-from cuppe_runtime.cli._args import add_zenoh_arguments, check_output, keyexpr, nonneg_float, zenoh_options
+from cuppe_runtime.cli._args import add_quiet_argument, add_zenoh_arguments, check_output, keyexpr, nonneg_float, zenoh_options
 from cuppe_runtime.errors import CuppeError, OutputExistsError
 
 if TYPE_CHECKING:
@@ -45,6 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-map", action="store_true", help="do not ask for the map")
     p.add_argument("--meta", action="append", default=[], type=_meta, metavar="KEY=VALUE",
                    help="an entry of the log's metadata record cuppe.mission, repeatable")
+    add_quiet_argument(p)
     add_zenoh_arguments(p)
 
 
@@ -114,7 +115,8 @@ def main(args: argparse.Namespace) -> int:
 
     for k in keys:
         check_keyexpr(k)
-    with open_bus(zenoh_options(args), "recorder") as bus:
+    options = zenoh_options(args)
+    with open_bus(options, "recorder") as bus:
         # The file is made only once the bus is up: a failed connect leaves nothing behind.
         try:
             f = open(args.output, "wb" if args.force else "xb")
@@ -128,6 +130,11 @@ def main(args: argparse.Namespace) -> int:
             for k in keys:
                 sink.attach(bus.channel(k, RECORDER_QUEUE, history=True))
             bus.token(f"cuppe/alive/recorder/{os.getpid()}")
+            if not args.quiet:
+                # The map is the planner's to say (cuppe/planner/map); the recorder attaches it when it comes.
+                map_note = "no map" if args.no_map else "the map from cuppe/planner/map"
+                print(f"cuppe record: ready on {options.where()}: recording {', '.join(keys)} to {args.output} (with {map_note})",
+                      file=sys.stderr, flush=True)
             record = _MapRecord(sink)
             if not args.no_map:
                 threading.Thread(target=_fetch_map, args=(bus, record, args.map_wait, stop), name="map", daemon=True).start()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.cli._args import add_zenoh_arguments, map_path, zenoh_options
+from cuppe_runtime.cli._args import add_quiet_argument, print_ready, add_zenoh_arguments, map_path, zenoh_options
 
 SUMMARY = "worker: answers cuppe/scanner/scan (cups in a swath)"
 EXIT_AT_ONCE = True
@@ -18,6 +18,7 @@ examples:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--map", default="institute", type=map_path, metavar="MAP", help="a .yaml or .pgm map, or a bundled map's name")
+    add_quiet_argument(p)
     add_zenoh_arguments(p)
 
 
@@ -28,5 +29,6 @@ def main(args: argparse.Namespace) -> int:
 
     load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
-    with open_bus(zenoh_options(args), "scanner") as bus:
-        return scanner_main(ScannerConfig(args.map), bus, stop)
+    options = zenoh_options(args)
+    with open_bus(options, "scanner") as bus:
+        return scanner_main(ScannerConfig(args.map), bus, stop, ready=print_ready(args, options))

@@ -11,9 +11,11 @@ from cuppe_runtime.errors import CuppeError
 SUMMARY = "a PNG of a log's scene at one moment (map, cells, cups, route, swath, robot)"
 DESCRIPTION = """\
 Draw, from the log alone, what Foxglove's 3D panel shows when the log has played up to --at
-seconds of log time (default: its end): the occupancy grid, the cells, soft edges, road map and
-stations, the cups still on the floor, the swath swept so far, the current route and the robot,
-with the mission state below."""
+seconds of log time after the mission's start (default: its end): the occupancy grid, the cells,
+soft edges, road map and stations, the cups still on the floor, the swath swept so far, the
+current route and the robot, with the mission state below. The mission's start is the log time of
+the robot's first pose (cuppe/<robot>/pose), or the log's first message when it has none: a log
+recorded by hand begins when its recorder or planner started, which can be long before."""
 EPILOG = """\
 examples:
   cuppe snapshot run.mcap -o end.png
@@ -24,7 +26,8 @@ examples:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG", help="an MCAP log")
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
-    p.add_argument("--at", type=nonneg_float, default=None, metavar="SECONDS", help="seconds after the log's first message; default: the end")
+    p.add_argument("--at", type=nonneg_float, default=None, metavar="SECONDS", help="seconds of log time after the mission's start (the robot's first pose, else the log's first message); "
+                        "default: the end")
     p.add_argument("--robot", type=robot_name, default=None, metavar="NAME",
                    help="the robot whose scene to draw (default: r1, and none if the log has no r1)")
     p.add_argument("--scale", type=int, choices=(1, 2, 3, 4), default=None, help="pixels per map pixel (default: 2 up to 2,000 px wide, else 1)")
@@ -46,5 +49,5 @@ def main(args: argparse.Namespace) -> int:
         raise CuppeError(f"{args.log}: no pose or state of robot {args.robot!r} in the log (keys cuppe/{args.robot}/pose, cuppe/{args.robot}/state)")
     write_png(args.output, draw_snapshot(snap, scale=args.scale))
     t = (snap.t_ns - snap.start_ns) / 1e9
-    print(f"{args.output}: {os.path.basename(args.log)} at {t:.1f} s of log time", flush=True)
+    print(f"{args.output}: {os.path.basename(args.log)} at {t:.1f} s after the mission's start", flush=True)
     return 0

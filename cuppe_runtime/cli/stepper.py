@@ -3,8 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 
-from cuppe_runtime.cli._args import add_mission_arguments, add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, mission_options, plan_options, zenoh_options
+from cuppe_runtime.cli._args import (
+    add_mission_arguments,
+    add_mission_start_argument,
+    add_plan_arguments,
+    add_quiet_argument,
+    add_zenoh_arguments,
+    mission_options,
+    plan_options,
+    print_ready,
+    zenoh_options,
+)
 
 SUMMARY = "worker: runs the mission, publishes poses, states, cups"
 EXIT_AT_ONCE = True
@@ -12,7 +24,11 @@ EXIT_AT_ONCE = True
 DESCRIPTION = """\
 Ask the planner for the plan, run the mission in simulated time with routes and cup scans as zenoh
 queries, and publish cuppe/<robot>/pose, /tf, /scene, /state, /cups, /log, cuppe/map/cups and,
-at the end, /summary. Exits 0 when the mission is complete, 1 when stopped by SIGINT or SIGTERM."""
+at the end, /summary. Says on stderr when it has the plan and begins (one ready line: the robot,
+its keys, the map, the endpoint), and prints the mission summary on stdout at the end, the table
+cuppe mission prints. Exits 0 when the mission is complete; Ctrl-C (SIGINT) or SIGTERM stops it
+cleanly, with one line on stderr saying so and no summary, exit 130 or 143 (128 + the signal, as
+cuppe mission)."""
 EPILOG = """\
 examples:
   cuppe stepper --map institute --robot r1
@@ -24,17 +40,41 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_plan_arguments(p)
     add_mission_arguments(p)
     add_mission_start_argument(p)
+    add_quiet_argument(p)
     add_zenoh_arguments(p)
 
 
 def main(args: argparse.Namespace) -> int:
     from cuppe_runtime.bus import open_bus
+    from cuppe_runtime.cli._summary import print_summary, summary_fields
     from cuppe_runtime.workers import StepperConfig, stepper_main, stop_on_signals
     from planners.maps import load_map
+    from planners.mission import Summary
 
     load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
     config = StepperConfig(args.map, robot=args.robot, plan=plan_options(args), mission=mission_options(args), realtime=args.realtime,
-                            start_ns=args.mission_start)
-    with open_bus(zenoh_options(args), "stepper") as bus:
-        return stepper_main(config, bus, stop)
+                           start_ns=args.mission_start)
+    last: dict[str, object] = {}
+
+    def on_event(ev: object) -> None:
+        last["t_s"] = getattr(ev, "t_s", last.get("t_s", 0.0))
+        if isinstance(ev, Summary):
+            last["summary"] = ev
+
+    options = zenoh_options(args)
+    with open_bus(options, "stepper") as bus:
+        code = stepper_main(config, bus, stop, on_event=on_event, ready=print_ready(args, options))
+    summary = last.get("summary")
+    if code == 0 and isinstance(summary, Summary):
+        print_summary(summary_fields(summary))
+        sys.stdout.flush()
+        return 0
+    t = float(last.get("t_s", 0.0))  # type: ignore[arg-type]
+    when = f"after {t / 60:.1f} min simulated" if "t_s" in last else "before the mission began"
+    if stop.signum is not None:
+        name = signal.Signals(stop.signum).name
+        print(f"cuppe stepper: stopped by {name} {when}; no summary", file=sys.stderr, flush=True)
+        return 128 + stop.signum
+    print(f"cuppe stepper: stopped {when} (its launcher is gone); no summary", file=sys.stderr, flush=True)
+    return 1

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import socket
+import threading
 import time
-from typing import Callable
+from typing import IO, Callable
 
 
 def free_endpoint() -> str:
@@ -19,3 +20,25 @@ def wait_for(condition: Callable[[], bool], timeout_s: float = 10.0, what: str =
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
         time.sleep(0.01)
+
+
+class Lines:
+    """The lines a process writes to a pipe, gathered by a thread as they come (a test waits on
+    them with :func:`wait_for` instead of blocking on a read)."""
+
+    def __init__(self, stream: IO[str]) -> None:
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream: IO[str]) -> None:
+        for line in stream:
+            self.lines.append(line.rstrip("\n"))
+
+    def starting(self, prefix: str) -> list[str]:
+        return [ln for ln in list(self.lines) if ln.startswith(prefix)]
+
+    def rest(self, timeout_s: float = 30.0) -> list[str]:
+        """Every line, once the stream has ended (the process exited)."""
+        self._thread.join(timeout_s)
+        return list(self.lines)

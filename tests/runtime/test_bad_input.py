@@ -81,8 +81,9 @@ def test_a_bad_flag_is_one_line_naming_it(argv: list[str], message: str, tmp_pat
 
 NETWORKED = [
     ["planner"], ["scanner"], ["stepper"], ["record", "-o", "{tmp}/r.mcap"], ["echo", "cuppe/**"],
-    ["status"], ["replay", str(GOLDEN)], ["foxglove", "--port", "0"],
+    ["replay", str(GOLDEN)], ["foxglove", "--port", "0"],
 ]
+"""Every networked command but ``status``, for which no router is an answer (tests/runtime/test_status.py)."""
 
 
 @pytest.mark.parametrize("argv", NETWORKED, ids=[a[0] for a in NETWORKED])

@@ -169,7 +169,7 @@ def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path
         assert rec.stderr is not None
         # It says on stderr when it gives up on the map (past --map-wait), however long that takes.
         line, deadline = "", time.monotonic() + 60
-        while not line.startswith("cuppe record:"):
+        while not line.startswith("cuppe record:") or line.startswith("cuppe record: ready on "):
             ready, _, _ = select.select([rec.stderr], [], [], max(0.0, deadline - time.monotonic()))
             assert ready, "no word from the recorder about the map"
             line = rec.stderr.readline()

@@ -16,13 +16,14 @@ from mcap.reader import make_reader
 import cuppe_maps
 from cuppe_runtime.replay import MissionLog, assert_valid_mission, metadata
 from cuppe_runtime import codec
+from cuppe_runtime.cli._summary import summary_lines
 from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
 from planners.maps import load_map
 from planners.mission import CoverageJudge, CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
 from planners.pipeline import plan
 
 from .conftest import SmallMission
-from .netutil import wait_for
+from .netutil import Lines, free_endpoint, wait_for
 
 CUPPE = str(Path(sys.executable).with_name("cuppe"))
 
@@ -268,3 +269,101 @@ def test_a_killed_stepper_ends_the_mission_with_status_1_and_a_finished_log(smal
     assert metadata(str(log))["cuppe.recorder"]["stopped_by"] == "signal"
     assert not any(_alive(p) for p in workers)
 
+
+
+# --------------------------------------------------------------------------- reaching a mission
+
+
+def _env(default: str) -> dict[str, str]:
+    return {**os.environ, "CUPPE_ZENOH_ENDPOINT": default}
+
+
+def _ready_lines(m: Path, ep: str, log: str, tray: int) -> list[str]:
+    """The four ready lines a mission on ``m`` relays, sorted."""
+    grid = load_map(str(m))
+    cells = len(plan(grid).decomposition.cells)
+    return sorted([
+        f"cuppe record: ready on {ep}: recording cuppe/** to {log} (with the map from cuppe/planner/map)",
+        f"cuppe planner: ready on {ep}: cuppe/planner/route, /plan, /map and cuppe/map/grid, /scene for {m.name} ({cells} cells, task sweep)",
+        f"cuppe scanner: ready on {ep}: cuppe/scanner/scan for {m.name} ({len(grid.cups_m)} cups)",
+        f"cuppe stepper: ready on {ep}: robot r1, publishing cuppe/r1/pose, /tf, /scene, /state, /cups, /log, /summary "
+        f"for {m.name} ({cells} cells, task sweep, tray {tray})",
+    ])
+
+
+@pytest.mark.timeout(180)
+def test_a_running_mission_is_reached_without_flags_and_each_worker_says_it_is_ready(small_mission: SmallMission, tmp_path: Path) -> None:
+    ep = free_endpoint()  # the default endpoint of every command here, as tcp/127.0.0.1:7447 is outside the tests
+    env = _env(ep)
+    proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--out", str(tmp_path / "runs"), "--tray", "3", "--realtime", "20"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    assert proc.stderr is not None
+    err = Lines(proc.stderr)
+    try:
+        wait_for(lambda: bool(err.starting("cuppe stepper: ready on ")) or proc.poll() is not None, timeout_s=90, what="the stepper's ready line")
+        status = subprocess.run([CUPPE, "status", "--json"], capture_output=True, text=True, timeout=30, env=env)
+        assert status.returncode == 0, status.stderr
+        assert sorted(w["kind"] for w in json.loads(status.stdout)) == ["planner", "recorder", "scanner", "stepper"]
+        echo = subprocess.run([CUPPE, "echo", "cuppe/r1/state", "--count", "1"], capture_output=True, text=True, timeout=60, env=env)
+        assert echo.returncode == 0, echo.stderr
+        assert json.loads(echo.stdout)["encoding"] == "application/protobuf;cuppe.v1.MissionState"
+    finally:
+        proc.send_signal(signal.SIGINT)
+        stdout, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    lines = err.rest()
+    log = stdout.strip().splitlines()[-1]
+    assert lines[0] == f"cuppe mission: router listening on {ep} (cuppe status, cuppe echo and zenoh tools reach it without flags)"
+    assert sorted(ln for ln in lines if ": ready on " in ln) == _ready_lines(small_mission.map, ep, log, 3)
+    assert lines[-1] == f"cuppe mission: stopped by SIGINT; the log is {log}"
+
+
+@pytest.mark.timeout(180)
+def test_a_mission_whose_default_endpoint_is_taken_listens_on_a_free_port_and_says_where(small_mission: SmallMission, tmp_path: Path) -> None:
+    import re
+    import socket
+
+    with socket.socket() as taken:  # another program on the default port
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        ep = f"tcp/127.0.0.1:{taken.getsockname()[1]}"
+        proc = subprocess.run([CUPPE, "mission", "--map", str(small_mission.map), "--out", str(tmp_path / "runs"), "--tray", "3"],
+                              capture_output=True, text=True, timeout=170, env=_env(ep))
+    assert proc.returncode == 0, proc.stderr
+    (line,) = [ln for ln in proc.stderr.splitlines() if ln.startswith("cuppe mission: ")]
+    assert proc.stderr.startswith(line)  # the first line
+    m = re.fullmatch(rf"cuppe mission: {re.escape(ep)} is in use; router listening on (tcp/127\.0\.0\.1:\d+) \(reach it with --connect (\S+)\)", line)
+    assert m is not None, line
+    assert m[1] == m[2] != ep
+    # The same mission as the fixture's: the same summary, then the log.
+    assert proc.stdout.splitlines()[:-1] == summary_lines(json.loads(small_mission.summary_json.read_text()))
+
+
+@pytest.mark.timeout(180)
+def test_mission_listen_puts_the_router_there(small_mission: SmallMission, tmp_path: Path) -> None:
+    ep = free_endpoint()
+    proc = subprocess.run([CUPPE, "mission", "--map", str(small_mission.map), "--out", str(tmp_path / "runs"), "--tray", "3", "--listen", ep],
+                          capture_output=True, text=True, timeout=170)
+    assert proc.returncode == 0, proc.stderr
+    assert [ln for ln in proc.stderr.splitlines() if ln.startswith("cuppe mission: ")] == [
+        f"cuppe mission: router listening on {ep} (reach it with --connect {ep})"]
+    log = proc.stdout.strip().splitlines()[-1]
+    assert sorted(ln for ln in proc.stderr.splitlines() if ": ready on " in ln) == _ready_lines(small_mission.map, ep, log, 3)
+    assert metadata(log)["cuppe.recorder"]["stopped_by"] == "summary"
+
+
+def test_mission_listen_on_a_taken_port_or_not_tcp_is_one_line(tmp_path: Path) -> None:
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        ep = f"tcp/127.0.0.1:{taken.getsockname()[1]}"
+        proc = subprocess.run([CUPPE, "mission", "--out", str(tmp_path / "runs"), "--listen", ep], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"cuppe mission: error: --listen: {ep} is in use by another process; give another port, or 0 for a free one"]
+    assert not list((tmp_path / "runs").glob("*.mcap"))
+    proc = subprocess.run([CUPPE, "mission", "--out", str(tmp_path / "runs"), "--listen", "udp/127.0.0.1:7447"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "cuppe mission: error: --listen: 'udp/127.0.0.1:7447': the mission's router listens on tcp/<host>:<port> (its workers connect there)"]

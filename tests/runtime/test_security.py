@@ -350,9 +350,9 @@ def test_user_and_password_right_ones_connect_wrong_ones_are_refused(pkis: tuple
         rc = procs.wait(p, 30, name)
         if name == "right":
             assert rc == 0 and json.loads(procs.output(p)) == [], procs.output(p)
-        else:
-            assert rc == 2
-            assert procs.output(p).strip().splitlines() == [f"cuppe status: error: {ep}: {REFUSED}"], name
+        else:  # refused, to the client as if no router were there
+            assert rc == 1
+            assert procs.output(p).strip().splitlines() == [f"cuppe status: no router answered at {ep} within 1 s"], name
 
 
 def _netns_or_none() -> str | None:
@@ -368,21 +368,27 @@ def _netns_or_none() -> str | None:
 
 @pytest.mark.timeout(40)
 def test_a_router_without_flags_listens_on_loopback_only(procs: Procs) -> None:
-    # tcp/127.0.0.1:7447 is the default: in a network namespace of its own it cannot meet
-    # another test's router; without one, only when the port is free.
+    # The default endpoint (tcp/127.0.0.1:7447, moved by $CUPPE_ZENOH_ENDPOINT to a port of this
+    # test run's own): in a network namespace of its own it cannot meet another test's router;
+    # without one, only when the port is free.
+    from cuppe_runtime.bus_defaults import default_endpoint
+
+    default = default_endpoint()
+    port = int(default.rsplit(":", 1)[1])
+    assert default == f"tcp/127.0.0.1:{port}"
     ns = _netns_or_none()
     try:
         if ns is None:
             import socket
 
             with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", 7447)) == 0:
-                    pytest.skip("tcp/127.0.0.1:7447 is in use and no network namespace can be made")
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    pytest.skip(f"{default} is in use and no network namespace can be made")
         prefix = ["ip", "netns", "exec", ns] if ns else []
         router = procs.start([*prefix, CUPPE, "router"], "router")
         wait_for(lambda: router.poll() is not None or "\n" in procs.output(router), timeout_s=20, what="the router to say where it listens")
-        assert listening(router.pid) == {("tcp", "127.0.0.1", 7447)}
-        assert procs.output(router).strip() == "router listening on tcp/127.0.0.1:7447"
+        assert listening(router.pid) == {("tcp", "127.0.0.1", port)}
+        assert procs.output(router).strip() == f"router listening on {default}"
     finally:
         procs.stop_all()
         if ns:

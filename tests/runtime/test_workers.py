@@ -1,0 +1,106 @@
+"""The workers started by hand, as the README shows: each says when it is ready (what it serves,
+for which map, where), the stepper prints the mission's summary, and Ctrl-C stops it cleanly."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+from cuppe_runtime.cli._summary import summary_lines
+
+from .conftest import CUPPE, SmallMission
+from .netutil import Lines, free_endpoint, wait_for
+from .test_mission_e2e import _env, _ready_lines
+
+
+class Started:
+    """Processes started by a test, each with its stderr's lines; stopped (SIGINT) at the end."""
+
+    def __init__(self, env: dict[str, str]) -> None:
+        self.env = env
+        self.procs: list[tuple[subprocess.Popen[str], Lines]] = []
+
+    def start(self, *argv: str) -> tuple[subprocess.Popen[str], Lines]:
+        p = subprocess.Popen([CUPPE, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env)
+        assert p.stderr is not None
+        pair = (p, Lines(p.stderr))
+        self.procs.append(pair)
+        return pair
+
+    def alive(self, kind: str) -> bool:
+        st = subprocess.run([CUPPE, "status", "--json"], capture_output=True, text=True, timeout=30, env=self.env)
+        return st.returncode == 0 and kind in {w["kind"] for w in json.loads(st.stdout)}
+
+    @staticmethod
+    def interrupt(p: subprocess.Popen[str]) -> str:
+        """Ctrl-C; its stdout once it has exited (its stderr is its :class:`Lines`')."""
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        assert p.stdout is not None
+        return p.stdout.read()
+
+    def stop_all(self) -> None:
+        for p, _ in reversed(self.procs):
+            if p.poll() is None:
+                self.interrupt(p)
+
+
+@pytest.fixture
+def started(tmp_path: Path) -> Iterator[Started]:
+    s = Started(_env(free_endpoint()))  # no flags below: every command takes this default endpoint
+    try:
+        yield s
+    finally:
+        s.stop_all()
+
+
+@pytest.mark.timeout(240)
+def test_workers_by_hand_say_they_are_ready_and_the_stepper_prints_the_summary_and_stops_cleanly(
+        started: Started, small_mission: SmallMission) -> None:
+    ep, m = started.env["CUPPE_ZENOH_ENDPOINT"], str(small_mission.map)
+    router, router_err = started.start("router")
+    assert router.stdout is not None
+    assert router.stdout.readline() == f"router listening on {ep}\n"
+
+    # A stepper before any planner waits for the plan; Ctrl-C stops it, saying so, with 130.
+    early, early_err = started.start("stepper", "--map", m, "--tray", "3")
+    wait_for(lambda: started.alive("stepper"), timeout_s=30, what="the stepper in cuppe status")
+    out = started.interrupt(early)
+    assert (early.returncode, out, early_err.rest()) == (130, "", ["cuppe stepper: stopped by SIGINT before the mission began; no summary"])
+
+    expected = {ln.split(":", 1)[0]: ln for ln in _ready_lines(small_mission.map, ep, "-", 3)}
+    planner, planner_err = started.start("planner", "--map", m)
+    scanner, scanner_err = started.start("scanner", "--map", m)
+    quiet, quiet_err = started.start("scanner", "--map", m, "-q")
+    wait_for(lambda: bool(planner_err.lines and scanner_err.lines), timeout_s=60, what="the planner's and the scanner's ready lines")
+    assert planner_err.lines == [expected["cuppe planner"]]
+    assert scanner_err.lines == [expected["cuppe scanner"]]
+
+    # The whole mission: the summary table cuppe mission prints, the same mission's.
+    stepper = subprocess.run([CUPPE, "stepper", "--map", m, "--tray", "3"], capture_output=True, text=True, timeout=120, env=started.env)
+    assert stepper.returncode == 0, stepper.stderr
+    assert stepper.stdout.splitlines() == summary_lines(json.loads(small_mission.summary_json.read_text()))
+    assert stepper.stderr.splitlines() == [expected["cuppe stepper"]]
+
+    # Ctrl-C in the middle of a mission: one line, no summary, no traceback, 130.
+    slow, slow_err = started.start("stepper", "--map", m, "--tray", "3", "--realtime", "5")
+    wait_for(lambda: bool(slow_err.lines), timeout_s=60, what="the stepper's ready line")
+    out = started.interrupt(slow)
+    assert (slow.returncode, out) == (130, "")
+    lines = slow_err.rest()
+    assert lines[0] == expected["cuppe stepper"] and len(lines) == 2, lines
+    assert re.fullmatch(r"cuppe stepper: stopped by SIGINT after \d+\.\d min simulated; no summary", lines[1]), lines[1]
+
+    started.stop_all()
+    assert quiet.returncode == 0 and quiet_err.rest() == []
+    assert planner.returncode == scanner.returncode == 0
