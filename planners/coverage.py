@@ -172,7 +172,22 @@ def is_rectangle(v: Points | Sequence[XY]) -> bool:
                for i in range(4))
 
 
+_COSTS: dict[tuple[bytes, float], tuple[Points, Points, Points]] = {}
+""":func:`_direction_costs` of the last rings asked for: the sweep regions ask for a cell's
+direction, and its coverage then for the same costs."""
+
+
 def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Points]:
+    key = (np.ascontiguousarray(v, dtype=np.float64).tobytes(), float(spacing_m))
+    got = _COSTS.get(key)
+    if got is None:
+        if len(_COSTS) >= 4096:
+            _COSTS.clear()
+        got = _COSTS[key] = _direction_costs_of(v, spacing_m)
+    return got
+
+
+def _direction_costs_of(v: Points, spacing_m: float) -> tuple[Points, Points, Points]:
     """Per edge of a convex ring taken as the sweep lines' direction: the mean length of the two
     open paths (line 0 run forward or back: their joins take turns on the two sides), the number
     of lines, and the shorter of the first and the last line (inf, 0, 0 for an edge parallel to
