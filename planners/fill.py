@@ -34,8 +34,9 @@ XY = tuple[float, float]
 FILL_TARGET = 0.9955
 """Share of the coverable floor the detours aim for."""
 
-FILL_BUDGET = 0.02
-"""At most this share of the tour's length goes to detours."""
+FILL_BUDGET = 0.04
+"""At most this share of the tour's length goes to detours: on a scanned building whose walls
+are all nooks, 2 % left four of the real floor plans short of 99.5 %."""
 
 FILL_REACH_M = 1.2
 """A detour is at most this far from the path (there, and as far back)."""

@@ -70,9 +70,11 @@ def test_room_is_one_cell_and_its_floor_is_swept() -> None:
     assert (s.cells_total, s.cells_covered) == (1, 1)
     (path,) = p.paths()
     # one convex cell: transit is the straight line from the station to the path's first corner,
-    # the coverage distance is the path, the final return the straight line back to the station
+    # the coverage distance is the path and its detours into the pockets at the line ends, the
+    # final return the straight line back to the station
     assert s.transit_distance_m == pytest.approx(math.dist(p.cspace.start_m, path.start))
-    assert s.coverage_distance_m == pytest.approx(path.length_m)
+    assert p.fills > 0
+    assert s.coverage_distance_m == pytest.approx(path.length_m + p.fill_m)
     assert s.unload_distance_m == pytest.approx(math.dist(path.end, tuple(grid.stations_m[0])))
     assert s.detour_distance_m == 0.0
     # n lines across the room leave n - 1 wall pockets of (2 - pi/2) r^2 at the line ends
