@@ -257,6 +257,39 @@ def _loop_cut(spacing: float, gap: float) -> float:
     return h + math.sqrt((h - half) * (h + half)) if half < h - 1e-9 else h
 
 
+def _side_chains(depth: Points, base: int, top: float) -> tuple[list[int], list[int]]:
+    """The two side chains of a ring from its base edge up to the far side, as vertex indices:
+    the +u side starts at the base edge's end and runs forward in ring order, the -u side starts
+    at its start and runs back; each ends at its first vertex at ``top``."""
+    n = len(depth)
+    k = (base + 1) % n
+    plus = [k]
+    while depth[k] < top - 1e-12:
+        k = (k + 1) % n
+        plus.append(k)
+    k = base
+    minus = [k]
+    while depth[k] < top - 1e-12:
+        k = (k - 1) % n
+        minus.append(k)
+    return plus, minus
+
+
+def _short_ends(near: Points, far: Points, u: Points, spacing: float) -> Points:
+    """Where a loop's lines from ``near`` to ``far`` stop short of its corridor (see
+    :meth:`_Sweep.loop`): half a spacing where the corridor between two neighbouring lines' near
+    ends is not square to them, up to a whole one for closer lines (:func:`_loop_cut`); per line
+    the lesser of its two."""
+    d = far - near
+    ln = np.hypot(d[:, 0], d[:, 1])
+    step = np.diff(near, axis=0)
+    along = np.hypot(step[:, 0], step[:, 1])
+    square = np.abs(step @ u) <= 1e-9 * np.maximum(along, 1.0)
+    pair = [_loop_cut(spacing, g) if sq else spacing / 2 for g, sq in zip(along.tolist(), square.tolist())]
+    cut = np.minimum([pair[0], *pair], [*pair, pair[-1]])
+    return near + d * (np.minimum(cut, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
+
+
 class _Sweep:
     """The sweep lines of one convex cell and the two side chains that join them."""
 
@@ -286,19 +319,8 @@ class _Sweep:
         self.base = i
         self.u = u
         self.lines = lines = len(offsets)
-        # Two side chains from the base edge up to the far side: the +u side starts at the base
-        # edge's end and runs forward in ring order, the -u side starts at its start and runs back.
         top = float(depth.max())
-        k = (i + 1) % n
-        plus = [k]
-        while depth[k] < top - 1e-12:
-            k = (k + 1) % n
-            plus.append(k)
-        k = i
-        minus = [k]
-        while depth[k] < top - 1e-12:
-            k = (k - 1) % n
-            minus.append(k)
+        plus, minus = _side_chains(depth, i, top)
         pd, pp = _chain(v, depth, plus)
         md, mp = _chain(v, depth, minus)
         self.hi = _at(pd, pp, offsets) if len(pd) > 1 else np.repeat(pp[:1], lines, axis=0)
@@ -359,17 +381,7 @@ class _Sweep:
         if n < 2:
             k = idx[0]
             return np.stack([near[k], far[k], near[k]])
-        d = far - near
-        ln = np.hypot(d[:, 0], d[:, 1])
-        # Per pair of neighbouring lines, how far short they may stop (half a spacing where the
-        # boundary between their near ends is not square to them); per line the lesser of its two.
-        u = self.u
-        step = np.diff(near, axis=0)
-        along = np.hypot(step[:, 0], step[:, 1])
-        square = np.abs(step @ u) <= 1e-9 * np.maximum(along, 1.0)
-        pair = [_loop_cut(self.spacing, g) if sq else self.spacing / 2 for g, sq in zip(along.tolist(), square.tolist())]
-        cut = np.minimum([pair[0], *pair], [*pair, pair[-1]])
-        short = near + d * (np.minimum(cut, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
+        short = _short_ends(near, far, self.u, self.spacing)
         if self.straight:
             raw = np.concatenate([near, far, short])[self._loop_order(n, idx)]
             return _closed(raw) if clean else raw
@@ -444,16 +456,7 @@ class _MonotoneSweep(_Sweep):
         self.u = u
         self.lines = len(offsets)
         top = width
-        k = (base + 1) % n
-        plus = [k]
-        while depth[k] < top - 1e-12:
-            k = (k + 1) % n
-            plus.append(k)
-        k = base
-        minus = [k]
-        while depth[k] < top - 1e-12:
-            k = (k - 1) % n
-            minus.append(k)
+        plus, minus = _side_chains(depth, base, top)
         self.hi, ph = self._ends(v[plus], depth[plus], offsets, -1.0)
         self.lo, pl = self._ends(v[minus], depth[minus], offsets, 1.0)
         self.bodies: dict[int, Points] = {}
@@ -507,15 +510,7 @@ class _MonotoneSweep(_Sweep):
         n = self.lines
         near, far = (self.hi, self.lo) if plus_side else (self.lo, self.hi)
         idx = list(range(n))[::-1] if reverse else list(range(n))
-        d = far - near
-        ln = np.hypot(d[:, 0], d[:, 1])
-        u = self.u
-        step = np.diff(near, axis=0)
-        along = np.hypot(step[:, 0], step[:, 1])
-        square = np.abs(step @ u) <= 1e-9 * np.maximum(along, 1.0)
-        pair = [_loop_cut(self.spacing, g) if sq else self.spacing / 2 for g, sq in zip(along.tolist(), square.tolist())]
-        cut = np.minimum([pair[0], *pair], [*pair, pair[-1]])
-        short = near + d * (np.minimum(cut, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
+        short = _short_ends(near, far, self.u, self.spacing)
         out: list[Points] = []
         for p in range(n - 1, 0, -1):
             out.append(near[idx[p]][None, :])

@@ -279,7 +279,7 @@ class RoadMap:
         starts = set(start_cells)
         heapq.heapify(heap)
         done: set[int] = set()
-        pop, push, hypot = heapq.heappop, heapq.heappush, math.hypot
+        pop, push = heapq.heappop, heapq.heappush
         missing = -1.0
         while heap:
             f, gk, k = pop(heap)
