@@ -16,8 +16,10 @@ cuppe/**) is served through foxglove-sdk's WebSocket server, on its key as the t
 time. In the Foxglove app: Open connection -> Foxglove WebSocket -> ws://127.0.0.1:8765, then
 import foxglove/cuppe-layout.json. The map (cuppe/map/*) is cached by the planner, so the bridge
 gets it whenever it starts; the bridge keeps the latest sample of every topic and sends it again to
-an app that subscribes later. Listens on loopback unless --host says otherwise. Runs until SIGINT
-or SIGTERM."""
+an app that subscribes later. Listens on loopback unless --host says otherwise. Serves clients that
+offer the subprotocol foxglove.sdk.v1 (the Foxglove app) or only foxglove.websocket.v1 (Lichtblick,
+@foxglove/ws-protocol's FoxgloveClient). Says on stderr when a client connects and when it leaves,
+one line each. Runs until SIGINT or SIGTERM."""
 EPILOG = """\
 examples:
   cuppe foxglove                                   # ws://127.0.0.1:8765
@@ -57,9 +59,14 @@ def main(args: argparse.Namespace) -> int:
     for k in keys:
         check_keyexpr(k)
     stop = stop_on_signals()
-    with open_bus(zenoh_options(args), "foxglove") as bus:
-        bridge = FoxgloveBridge(args.host, args.port)
-        try:
+
+    def say(line: str) -> None:
+        print(f"cuppe foxglove: {line}", file=sys.stderr, flush=True)
+
+    # The WebSocket first: a busy --port or a bad --host is refused before the bus is opened.
+    bridge = FoxgloveBridge(args.host, args.port, on_event=say)
+    try:
+        with open_bus(zenoh_options(args), "foxglove") as bus:
             chans = [bus.channel(k, history=True) for k in keys]
             bus.token(f"cuppe/alive/foxglove/{os.getpid()}-{bridge.port}")
             print(f"Foxglove live view on {bridge.url} (Open connection -> Foxglove WebSocket)", file=sys.stderr, flush=True)
@@ -75,8 +82,8 @@ def main(args: argparse.Namespace) -> int:
                 if n == 0:
                     bridge.resend_subscribed()
                     time.sleep(0.005)
-        finally:
-            bridge.close()
+    finally:
+        bridge.close()
     st = bridge.stats
     skipped = sum(st.skipped.values())
     print(f"served {st.forwarded} samples ({st.resent} sent again to late subscribers, {skipped} without a known schema skipped)", flush=True)

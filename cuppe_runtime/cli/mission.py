@@ -51,7 +51,8 @@ scanner and stepper as separate processes connected to it, each saying on stderr
 ready; the progress while it runs; then the summary and, on the last line, the path of the MCAP
 log (one new file per run under --out, named after the map and the start time in UTC, never
 overwriting one). Ctrl-C (SIGINT) or SIGTERM stops every worker and still leaves a finished log
-(exit 130 or 143)."""
+(exit 130 or 143). A start that fails (a worker that exits before it is up) leaves no log; with
+--foxglove, a busy --port or a bad --host is refused before anything starts."""
 EPILOG = """\
 examples:
   cuppe mission                                  the bundled institute map
@@ -212,6 +213,10 @@ def main(args: argparse.Namespace) -> int:
     mission_opts = mission_options(args)
     if args.foxglove and args.port == 0:
         args.port = _free_port()  # chosen here, so that the launcher can say where to connect
+    if args.foxglove:
+        from cuppe_runtime.live import check_listen
+
+        check_listen(args.host, args.port)  # a busy --port or a bad --host: exit 2 before any process starts
     listen = _listen_endpoint(args.listen, avoid=args.port if args.foxglove else None) if args.listen else None
     preferred = default_endpoint()  # a bad $CUPPE_ZENOH_ENDPOINT is refused before anything starts
     log = _log_path(args.out, args.map)
@@ -244,6 +249,8 @@ def main(args: argparse.Namespace) -> int:
         signal.signal(s, on_signal)
     summary: dict[str, float] = {}
     last_state: dict[str, float] = {}
+    workers_up = False
+    """Whether every worker came up: a start that fails before leaves no log behind."""
     try:
         with contextlib.ExitStack() as opened:
             bus, endpoint = _open_router(opened, listen, preferred, avoid=args.port if args.foxglove else None, quiet=args.quiet)
@@ -331,6 +338,7 @@ def main(args: argparse.Namespace) -> int:
                           file=sys.stderr, flush=True)
                 start("stepper")
                 wait_up(["planner", "scanner"])
+                workers_up = True
                 wall0 = time.monotonic()
                 next_report = wall0
                 restarts = {"planner": 0, "scanner": 0, "recorder": 0}
@@ -390,6 +398,10 @@ def main(args: argparse.Namespace) -> int:
                 # Workers stop while the router still runs, so their last queries and samples get
                 # through; the recorder goes last and finishes the file.
                 _stop_all(procs)
+    except CuppeError:
+        if not workers_up:
+            _remove_parts(parts)  # it holds the map and no mission: nobody would look for it
+        raise
     except KeyboardInterrupt:
         _recover_parts(parts)
         print(f"cuppe mission: stopped by {got_signal[0].name}; the log is {log}", file=sys.stderr)
@@ -428,6 +440,13 @@ def _recover_parts(parts: list[str]) -> None:
             print(f"cuppe mission: recovered {part}: {st.messages} messages ({st.stopped_by})", file=sys.stderr, flush=True)
         except CuppeError as exc:  # LogError too
             print(f"cuppe mission: cannot recover {part}: {exc}", file=sys.stderr, flush=True)
+
+
+def _remove_parts(parts: list[str]) -> None:
+    """Remove the log's files of a mission that did not start (the recorder is stopped by now)."""
+    for part in parts:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(part)
 
 
 def _err_text(err: "IO[bytes] | None") -> str:
