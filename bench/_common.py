@@ -46,10 +46,11 @@ def free_port() -> int:
 COUNTER = r'''
 import sys, time
 from cuppe_runtime.bus import ZenohOptions, open_bus
+from cuppe_runtime.keys import alive_key
 endpoint, n, keyexpr, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
 with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
     ch = bus.channel(keyexpr)
-    bus.token(f"cuppe/alive/{kind}/0")
+    bus.token(alive_key(kind, "0"))
     got, t0 = 0, None
     deadline = time.monotonic() + 300
     while got < n and time.monotonic() < deadline:
@@ -63,7 +64,7 @@ with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
     print(got, (got - 1) / (time.perf_counter() - t0))
 '''
 """A subscriber process: ``python -c COUNTER ENDPOINT N KEYEXPR KIND`` drains a FifoChannel until it
-has N samples (or 300 s passed), declaring ``cuppe/alive/KIND/0`` once it listens; prints how many
+has N samples (or 300 s passed), declaring ``cuppe/_/alive/KIND/0`` once it listens; prints how many
 it got and their rate from the first one."""
 
 

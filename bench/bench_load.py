@@ -45,13 +45,14 @@ PUBLISH = r'''
 import sys, time
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from cuppe_runtime.bus import ZenohOptions, open_bus
+from cuppe_runtime.keys import alive_of
 endpoint, index, size, mode, seconds = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], float(sys.argv[5])
 n = size
 while len(Log(message="x" * n).SerializeToString()) > size:
     n -= 1
 data = Log(message="x" * n).SerializeToString()  # a valid foxglove.Log of (about) size bytes
 with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
-    while not bus.alive("cuppe/alive/recorder/*"):
+    while not bus.alive(alive_of("recorder")):
         time.sleep(0.05)
     pub = bus.publisher(f"cuppe/load/p{index}", "foxglove.Log", block=mode == "block")
     put = pub.put

@@ -26,7 +26,7 @@ from _common import installed_env, write_results
 INPROC = r'''
 import os, sys, time
 from cuppe_runtime.mcap_writer import McapWriter
-from cuppe_runtime import codec
+from cuppe_runtime import codec, keys
 from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.maps import load_map
 from planners.pipeline import plan
@@ -48,9 +48,9 @@ with open(out, "wb") as f:
         w.add_message(chans[topic], t, msg.SerializeToString(), t)
     def put_all(msgs):
         for topic, msg, t, _ in msgs:
-            put(f"cuppe/{topic}" if "/" in topic else f"cuppe/r1/{topic}", msg, t)
-    put("cuppe/map/grid", grid_msg(grid, start), start)
-    put("cuppe/map/scene", map_scene_msg(p, start), start)
+            put(keys.mission_key("r1", topic), msg, t)
+    put(keys.MAP_GRID, grid_msg(grid, start), start)
+    put(keys.MAP_SCENE, map_scene_msg(p, start), start)
     put_all(stream.start())
     for e in run_mission(mp, LocalRoutes(p.roadmap), GridCupSensor(grid), coverage=CoverageJudge(p.cspace)):
         put_all(stream.of(e))

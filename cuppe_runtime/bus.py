@@ -35,6 +35,7 @@ import zenoh.ext
 
 from cuppe_runtime.bus_defaults import DEFAULT_CONNECT, DEFAULT_LISTEN, default_endpoint
 from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.keys import ALIVE_ALL
 
 __all__ = [
     "ZenohOptions",
@@ -566,7 +567,7 @@ class Bus:
         self._declared.append(tok)
         return tok
 
-    def alive(self, keyexpr: str = "cuppe/alive/**", timeout_s: float = 1.0) -> list[str]:
+    def alive(self, keyexpr: str = ALIVE_ALL, timeout_s: float = 1.0) -> list[str]:
         """Keys of the liveliness tokens present now."""
         out = []
         for reply in self.session.liveliness().get(keyexpr, timeout=timeout_s):

@@ -5,7 +5,9 @@ project's generated class where the schema is one the registry knows (every own 
 message and every Foxglove schema), otherwise a message class built from the FileDescriptorSet
 stored in the file; a channel without a protobuf schema yields the raw bytes. ``keys`` is a zenoh
 key expression or a list of them, matched against the channel topics (which are the zenoh keys the
-recorder saw).
+recorder saw). A log recorded before the shared keys moved under ``cuppe/_`` reads as if recorded
+today: its topics go through :func:`cuppe_runtime.keys.current` before they are matched and
+yielded (``cuppe/map/grid`` is ``cuppe/_/map/grid``).
 
 :class:`MissionLog` gathers one robot's mission from a log: poses, cup events, states, summary,
 and the recorder's metadata.
@@ -33,6 +35,8 @@ from mcap.reader import make_reader
 from cuppe_runtime import codec
 from cuppe_runtime.bus import ATTACHMENT, key_matcher
 from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.keys import ALL, any_robot, robot_key
+from cuppe_runtime.keys import current as current_key
 from cuppe_runtime.mcap_reader import in_log_order
 from planners.errors import PlannerError
 from planners.maps import GridMap, load_map
@@ -134,7 +138,7 @@ def parts(path: str) -> list[str]:
     return out
 
 
-def messages(path: str | Sequence[str], keys: str | Sequence[str] = "cuppe/**") -> Iterator[tuple[str, int, Any]]:
+def messages(path: str | Sequence[str], keys: str | Sequence[str] = ALL) -> Iterator[tuple[str, int, Any]]:
     """``(key, log_time_ns, message)`` of every message whose key matches ``keys``, by log time.
 
     ``path``: one file, or several (the parts of one log, :func:`parts`), merged by log time. A
@@ -159,12 +163,14 @@ def _messages(path: str, keys: str | Sequence[str]) -> Iterator[tuple[str, int, 
     decoders: dict[int, Any] = {}
     wanted: dict[int, bool] = {}
     publisher: dict[int, bytes | None] = {}
+    key_of: dict[int, str] = {}
     with open_log(path) as f:
         try:
             for schema, channel, log_time, sequence, data in in_log_order(f):
                 ok = wanted.get(channel.id)
                 if ok is None:
-                    ok = wanted[channel.id] = match(channel.topic)
+                    key = key_of[channel.id] = current_key(channel.topic)
+                    ok = wanted[channel.id] = match(key)
                     pub = channel.metadata.get("publisher_id")
                     publisher[channel.id] = bytes.fromhex(pub) if pub else None
                 if not ok:
@@ -176,11 +182,11 @@ def _messages(path: str, keys: str | Sequence[str]) -> Iterator[tuple[str, int, 
                 pid = publisher[channel.id]
                 ident = (pid, sequence) if pid is not None else None
                 if cls is None:
-                    yield channel.topic, log_time, data, ident
+                    yield key_of[channel.id], log_time, data, ident
                     continue
                 m = cls()
                 m.ParseFromString(data)
-                yield channel.topic, log_time, m, ident
+                yield key_of[channel.id], log_time, m, ident
         except READ_ERRORS as exc:
             raise unreadable(path, exc) from None
 
@@ -208,21 +214,23 @@ def _zenoh_encoding(schema: Any, channel: Any) -> str:
 
 
 def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
-    """Every message whose key matches ``keys``, undecoded, as it was on the bus, by log time."""
+    """Every message whose key matches ``keys``, undecoded, as it was on the bus, by log time
+    (under its key of today: :func:`cuppe_runtime.keys.current`)."""
     match = key_matcher([keys] if isinstance(keys, str) else list(keys))
-    how: dict[int, tuple[str, bytes | None] | None] = {}
+    how: dict[int, tuple[str, str, bytes | None] | None] = {}
     pack = ATTACHMENT.pack
     with open_log(path) as f:
         try:
             for schema, channel, log_time, sequence, data in in_log_order(f):
                 if channel.id not in how:
                     pub = channel.metadata.get("publisher_id")
-                    how[channel.id] = (_zenoh_encoding(schema, channel), bytes.fromhex(pub) if pub else None) if match(channel.topic) else None
+                    key = current_key(channel.topic)
+                    how[channel.id] = (key, _zenoh_encoding(schema, channel), bytes.fromhex(pub) if pub else None) if match(key) else None
                 h = how[channel.id]
                 if h is None:
                     continue
-                att = pack(h[1], sequence, log_time) if h[1] is not None else None
-                yield Recorded(channel.topic, h[0], att, log_time, bytes(data))
+                att = pack(h[2], sequence, log_time) if h[2] is not None else None
+                yield Recorded(h[0], h[1], att, log_time, bytes(data))
         except READ_ERRORS as exc:
             raise unreadable(path, exc) from None
 
@@ -265,7 +273,7 @@ def mission_start(path: str, robot: str | None = None) -> int | None:
     A log recorded by hand begins when its recorder or planner started, which can be long before
     the stepper's first pose; ``cuppe mission`` gives the planner the mission's start, so in its
     logs both are the same. ``snapshot --at`` and ``replay --start`` count from here."""
-    for r in recorded(path, f"cuppe/{robot if robot is not None else '*'}/pose"):
+    for r in recorded(path, any_robot("pose") if robot is None else robot_key(robot, "pose")):
         return r.log_time_ns
     return first_log_time(path)
 
@@ -325,8 +333,7 @@ class MissionLog:
                 meta["cuppe.recorder"] = last["cuppe.recorder"]
         log = cls(path, robot, metadata=meta)
         log.parts = files
-        base = f"cuppe/{robot}"
-        for key, t, m in messages(files, [f"{base}/pose", f"{base}/cups", f"{base}/state", f"{base}/summary"]):
+        for key, t, m in messages(files, [robot_key(robot, topic) for topic in ("pose", "cups", "state", "summary")]):
             kind = key.rsplit("/", 1)[1]
             if kind == "pose":
                 q = m.pose.orientation
@@ -425,7 +432,7 @@ def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolera
 
 def map_files(path: str) -> Any:
     """The log's map as a ``cuppe.v1.MapFiles`` (what the planner answers on
-    ``cuppe/planner/map``), rebuilt from its attachments and ``cuppe.map``; None without one."""
+    ``cuppe/_/planner/map``), rebuilt from its attachments and ``cuppe.map``; None without one."""
     from schemas.cuppe.v1 import services_pb2
 
     meta = metadata(path).get("cuppe.map", {})

@@ -7,9 +7,9 @@ latest message of each topic. So every topic's latest message is the whole of wh
 ========================  ==============================================================  ===========
 key                       content                                                         published
 ========================  ==============================================================  ===========
-``cuppe/map/grid``        occupancy: 0 floor, 50 elevator, 100 wall (field ``occupancy``)  once
-``cuppe/map/scene``       cells (filled), soft edges, road map, stations                  once
-``cuppe/map/cups``        every cup still on the floor (``cup/<id>``); a pickup deletes   at start and
+``cuppe/_/map/grid``      occupancy: 0 floor, 50 elevator, 100 wall (field ``occupancy``)  once
+``cuppe/_/map/scene``     cells (filled), soft edges, road map, stations                  once
+``cuppe/_/map/cups``      every cup still on the floor (``cup/<id>``); a pickup deletes   at start and
                           that entity and sends the remaining ones again                  each pickup
 ``cuppe/<robot>/scene``   the body (frame ``<robot>/base_link``), the current route, the  each change of
                           swath of the cell being covered (``swath/<cell>``, later        behaviour
@@ -19,10 +19,11 @@ key                       content                                               
                                                                                           pose, live)
 ========================  ==============================================================  ===========
 
-The cups are a topic of their own, not part of ``cuppe/map/scene``: a pickup would otherwise
+The cups are a topic of their own, not part of ``cuppe/_/map/scene``: a pickup would otherwise
 have to send the whole map again to stay visible after a seek. The swath of the cells covered
 before the current one accumulates while the log plays from its start; after a seek only the
-current cell's swath is drawn until playback passes the next ones.
+current cell's swath is drawn until playback passes the next ones. The keys are
+:mod:`cuppe_runtime.keys`'.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 from google.protobuf.message import Message
 
+from cuppe_runtime import keys
 from cuppe_runtime.messages import cup_msg, log_msg, pose_msg, stamp, state_msg, summary_msg
 from planners.cells import EdgeKind
 from planners.maps import GridMap
@@ -231,7 +233,8 @@ def tf_msg(robot: str, x: float, y: float, qz: float, qw: float, t_ns: int) -> F
 
 class MissionMessages:
     """What the stepper publishes for each event of a mission: ``(topic, message, t_ns, cache)``
-    tuples, ``topic`` relative to ``cuppe/<robot>/`` (or ``map/...`` for ``cuppe/map/...``).
+    tuples, ``topic`` relative to ``cuppe/<robot>/`` (or ``map/...`` for ``cuppe/_/map/...``:
+    :func:`cuppe_runtime.keys.mission_key` makes the key).
 
     Pure: the same events give the same messages, which is what the golden logs check without a
     bus. ``cache`` > 0 marks the topics whose latest sample late joiners need.
@@ -240,6 +243,7 @@ class MissionMessages:
     def __init__(self, plan: MissionPlan, *, robot: str, tray: int, radius_m: float, map_name: str, task: str, start_ns: int,
                  every_pose_tf: bool = False) -> None:
         self.plan = plan
+        keys.check_robot(robot)
         self.every_pose_tf = every_pose_tf
         self.robot, self.tray, self.radius_m = robot, tray, radius_m
         self.map_name, self.task, self.start_ns = map_name, task, start_ns

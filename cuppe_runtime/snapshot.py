@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from cuppe_runtime import keys
 from cuppe_runtime.replay import LogError, messages, mission_start
 
 __all__ = ["Snapshot", "read_snapshot", "draw_snapshot"]
@@ -45,11 +46,11 @@ class Snapshot:
 def read_snapshot(path: str, at_s: float | None = None, robot: str = "r1") -> Snapshot:
     """Apply the log's scene messages up to ``at_s`` seconds after the mission's start (None: the
     end): the log time of the robot's first pose, or the log's first message without one."""
-    keys = ["cuppe/map/grid", "cuppe/map/scene", "cuppe/map/cups", f"cuppe/{robot}/scene", f"cuppe/{robot}/pose", f"cuppe/{robot}/state"]
+    wanted = [keys.MAP_GRID, keys.MAP_SCENE, keys.MAP_CUPS, *(keys.robot_key(robot, t) for t in ("scene", "pose", "state"))]
     start = mission_start(path, robot)
     snap: Snapshot | None = None
     until = None if at_s is None or start is None else start + int(round(at_s * 1e9))  # whole ns: a float loses them
-    for key, t, m in messages(path, keys):
+    for key, t, m in messages(path, wanted):
         if snap is None:
             snap = Snapshot(t_ns=t, start_ns=t if start is None else start)
         if until is not None and t > until:
@@ -73,7 +74,7 @@ def read_snapshot(path: str, at_s: float | None = None, robot: str = "r1") -> Sn
         else:
             snap.state = m
     if snap is None or snap.grid is None:
-        raise LogError(f"{path}: no cuppe/map/grid in the log: nothing to draw the scene on")
+        raise LogError(f"{path}: no {keys.MAP_GRID} in the log: nothing to draw the scene on")
     return snap
 
 

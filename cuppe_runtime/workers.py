@@ -1,13 +1,14 @@
 """The workers: planner, scanner and stepper, each a thin ``main(config, bus)`` around pure code.
 
-- planner: loads the map, plans it, answers ``cuppe/planner/route`` (RouteRequest -> Route) and
-  ``cuppe/planner/plan`` (PlanRequest -> Plan).
-- scanner: loads the map, answers ``cuppe/scanner/scan`` (ScanRequest -> ScanReply).
+- planner: loads the map, plans it, answers ``cuppe/_/planner/route`` (RouteRequest -> Route) and
+  ``cuppe/_/planner/plan`` (PlanRequest -> Plan).
+- scanner: loads the map, answers ``cuppe/_/scanner/scan`` (ScanRequest -> ScanReply).
 - stepper: asks the planner for the plan, runs :func:`planners.mission.run_mission` with routes and
   cup scans as queries, and publishes poses, states, cup events, log lines and the summary, each
   with the log time mission start + simulated time.
 
-Every worker declares a liveliness token ``cuppe/alive/<kind>/<id>`` while it is up.
+Every worker declares a liveliness token ``cuppe/_/alive/<kind>/<id>`` while it is up. Every
+key comes from :mod:`cuppe_runtime.keys`.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
+from cuppe_runtime import keys
 from cuppe_runtime.bus import BackgroundPuts, Bus, NoReply
 from cuppe_runtime.errors import CuppeError
 from cuppe_runtime.messages import (
@@ -132,7 +134,7 @@ class PlannerConfig:
     map_path: str
     plan: PlanOptions = PlanOptions()
     start_ns: int | None = None
-    """Log time of the map's messages (``cuppe/map/*``): the mission start; default: now."""
+    """Log time of the map's messages (``cuppe/_/map/*``): the mission start; default: now."""
 
 
 @dataclass(frozen=True)
@@ -160,8 +162,11 @@ class StepperConfig:
     when none is (the launcher is starting the successor of a dead one): the stepper's publishers
     hold the samples it missed (:data:`HANDOVER_CACHE`), and they go when the stepper does."""
 
+    def __post_init__(self) -> None:
+        keys.check_robot(self.robot)
 
-RECORDERS = "cuppe/alive/recorder/*"
+
+RECORDERS = keys.alive_of("recorder")
 
 
 def hand_over(bus: Bus, stop: threading.Event, wait_s: float, *, linger_s: float = 1.0) -> bool:
@@ -201,8 +206,8 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     # Before planning: a recorder that starts with the planner gets the map at once. The map's
     # messages are cached for viewers and recorders that come later.
     map_bytes = map_files_msg(config.map_path, grid, config.plan).SerializeToString()
-    bus.queryable("cuppe/planner/map", lambda _: (map_bytes, "cuppe.v1.MapFiles"))
-    bus.publisher("cuppe/map/grid", "foxglove.Grid", cache=1).put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
+    bus.queryable(keys.PLANNER_MAP, lambda _: (map_bytes, "cuppe.v1.MapFiles"))
+    bus.publisher(keys.MAP_GRID, "foxglove.Grid", cache=1).put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
     result = plan(grid, config.plan)
     mission = MissionPlan.from_plan(result)
     plan_bytes = plan_msg(result, mission, os.path.abspath(config.map_path)).SerializeToString()
@@ -218,15 +223,15 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
             reply = services_pb2.Route(ok=False, error=str(exc))
         return reply.SerializeToString(), "cuppe.v1.Route"
 
-    bus.queryable("cuppe/planner/route", on_route)
-    bus.queryable("cuppe/planner/plan", lambda _: (plan_bytes, "cuppe.v1.Plan"))
+    bus.queryable(keys.PLANNER_ROUTE, on_route)
+    bus.queryable(keys.PLANNER_PLAN, lambda _: (plan_bytes, "cuppe.v1.Plan"))
     # The map's scene after the plan is out (0.45 s on a full-size building): the stepper, waiting
     # for the plan, starts meanwhile. It is cached, like the grid, for whoever comes later.
-    bus.publisher("cuppe/map/scene", "foxglove.SceneUpdate", cache=1).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
+    bus.publisher(keys.MAP_SCENE, "foxglove.SceneUpdate", cache=1).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
     rm.search_hubs()  # while the stepper begins: its unload trips' routes are then looked up
-    bus.token(f"cuppe/alive/planner/{_worker_id()}")
+    bus.token(keys.alive_key("planner", _worker_id()))
     if ready:
-        ready(Ready("planner", "cuppe/planner/route, /plan, /map and cuppe/map/grid, /scene", os.path.basename(config.map_path),
+        ready(Ready("planner", f"{keys.PLANNER_ROUTE}, /plan, /map and {keys.MAP_GRID}, /scene", os.path.basename(config.map_path),
                     f"{len(result.decomposition.cells)} cells, task {config.plan.task}"))
     stop.wait()
     return 0
@@ -253,23 +258,23 @@ def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, read
         cups = sensor.scan((req.start.x, req.start.y), (req.end.x, req.end.y), req.radius_m)
         return scan_reply(keep(cups)).SerializeToString(), "cuppe.v1.ScanReply"
 
-    bus.queryable("cuppe/scanner/scan", on_scan)
-    bus.token(f"cuppe/alive/scanner/{_worker_id()}")
+    bus.queryable(keys.SCANNER_SCAN, on_scan)
+    bus.token(keys.alive_key("scanner", _worker_id()))
     if ready:
-        ready(Ready("scanner", "cuppe/scanner/scan", os.path.basename(config.map_path), f"{len(grid.cups_m)} cups"))
+        ready(Ready("scanner", keys.SCANNER_SCAN, os.path.basename(config.map_path), f"{len(grid.cups_m)} cups"))
     stop.wait()
     return 0
 
 
 class RemoteRoutes:
-    """:class:`planners.mission.RouteService` over ``cuppe/planner/route``."""
+    """:class:`planners.mission.RouteService` over ``cuppe/_/planner/route``."""
 
     def __init__(self, bus: Bus, timeout_s: float, retries: int) -> None:
         self.bus, self.timeout_s, self.retries = bus, timeout_s, retries
 
     def route(self, a: XY, b: XY) -> Route:
         req = services_pb2.RouteRequest(start=geometry_pb2.Point2(x=a[0], y=a[1]), goal=geometry_pb2.Point2(x=b[0], y=b[1]))
-        data = self.bus.query("cuppe/planner/route", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        data = self.bus.query(keys.PLANNER_ROUTE, req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
         reply = services_pb2.Route()
         reply.ParseFromString(data)
         if not reply.ok:
@@ -278,7 +283,7 @@ class RemoteRoutes:
 
 
 class RemoteSensor:
-    """:class:`planners.mission.CupSensor` over ``cuppe/scanner/scan``."""
+    """:class:`planners.mission.CupSensor` over ``cuppe/_/scanner/scan``."""
 
     def __init__(self, bus: Bus, timeout_s: float, retries: int) -> None:
         self.bus, self.timeout_s, self.retries = bus, timeout_s, retries
@@ -296,7 +301,7 @@ class RemoteSensor:
         req = services_pb2.ScanRequest(radius_m=radius_m, line_of_sight=False)
         for line in paths:
             req.paths.add(points=[geometry_pb2.Point2(x=p[0], y=p[1]) for p in line])
-        later = self.bus.query_later("cuppe/scanner/scan", req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        later = self.bus.query_later(keys.SCANNER_SCAN, req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
         return lambda: self._split(later(), paths)
 
     @staticmethod
@@ -305,7 +310,7 @@ class RemoteSensor:
         reply.ParseFromString(data)
         counts = [max(len(line) - 1, 0) for line in paths]
         if len(reply.segments) != sum(counts):
-            raise CuppeError(f"cuppe/scanner/scan: {len(reply.segments)} results for {sum(counts)} segments")
+            raise CuppeError(f"{keys.SCANNER_SCAN}: {len(reply.segments)} results for {sum(counts)} segments")
         out, k = [], 0
         for n in counts:
             out.append([seen_from_reply(s) for s in reply.segments[k : k + n]])
@@ -323,10 +328,10 @@ class Publishers:
 
     def publisher(self, topic: str, full_name: str, *, cache: int = 0) -> Any:
         """The publisher on ``cuppe/<robot>/<topic>`` (a ``topic`` with a slash: on
-        ``cuppe/<topic>``), declared on first use."""
+        ``cuppe/_/<topic>``, :func:`cuppe_runtime.keys.mission_key`), declared on first use."""
         pub = self.pubs.get(topic)
         if pub is None:
-            key = f"cuppe/{topic}" if "/" in topic else f"cuppe/{self.robot}/{topic}"
+            key = keys.mission_key(self.robot, topic)
             pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache)
         return pub
 
@@ -336,7 +341,7 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     """Run one mission; 0 when it completed, 1 when it was stopped. ``ready`` is called once the
     plan is in and the mission begins; ``on_event`` with every event of the mission once it is
     published (the last one of a completed mission is its :class:`~planners.mission.Summary`)."""
-    bus.token(f"cuppe/alive/stepper/{_worker_id()}")
+    bus.token(keys.alive_key("stepper", _worker_id()))
     # The coverage judge's configuration space is built while the planner plans (OpenCV and
     # shapely release the GIL for most of it).
     judged: dict[str, object] = {}
@@ -354,12 +359,12 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     plan_bytes = None
     while plan_bytes is None:
         try:
-            plan_bytes = bus.query("cuppe/planner/plan", b"", timeout_s=config.query_timeout_s, retries=1)
+            plan_bytes = bus.query(keys.PLANNER_PLAN, b"", timeout_s=config.query_timeout_s, retries=1)
         except CuppeError:
             if stop.is_set():
                 return 1
             if time.monotonic() > deadline:
-                raise CuppeError(f"cuppe/planner/plan: no planner answered within {config.plan_wait_s:g} s") from None
+                raise CuppeError(f"{keys.PLANNER_PLAN}: no planner answered within {config.plan_wait_s:g} s") from None
             stop.wait(0.05)
     pm = services_pb2.Plan()
     pm.ParseFromString(plan_bytes)
@@ -374,7 +379,7 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     recorded = bool(bus.alive(RECORDERS, timeout_s=0.5))  # then the end waits for a recorder, if it died
     if ready:
         r = config.robot
-        ready(Ready("stepper", f"robot {r}, publishing cuppe/{r}/pose, /tf, /scene, /state, /cups, /log, /summary",
+        ready(Ready("stepper", f"robot {r}, publishing {keys.robot_key(r, 'pose')}, /tf, /scene, /state, /cups, /log, /summary",
                     os.path.basename(config.map_path), f"{len(pm.cells)} cells, task {pm.task or config.plan.task}, tray {config.mission.tray}"))
     out = Publishers(bus, config.robot)
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()

@@ -10,6 +10,7 @@ import sys
 from typing import TYPE_CHECKING, Callable
 
 from cuppe_runtime.errors import CuppeError, OutputExistsError, UsageError
+from cuppe_runtime.keys import RESERVED, RobotNameError, check_robot
 
 if TYPE_CHECKING:  # not at run time: no zenoh for --help
     from cuppe_runtime.bus import ZenohOptions
@@ -81,14 +82,13 @@ def point(text: str) -> tuple[float, float]:
     return (x, y)
 
 
-_ROBOT = re.compile(r"[A-Za-z0-9_-]{1,64}")
-
-
 def robot_name(text: str) -> str:
-    """An argparse type: a robot name, one chunk of a zenoh key and a Foxglove frame name."""
-    if not _ROBOT.fullmatch(text):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a robot name (1 to 64 letters, digits, '_' or '-')")
-    return text
+    """An argparse type: a robot name, one chunk of a zenoh key and a Foxglove frame name, not
+    one of the reserved ones (:func:`cuppe_runtime.keys.check_robot`)."""
+    try:
+        return check_robot(text)
+    except RobotNameError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 # Zenoh's locators: <protocol>/<address>[?<metadata>][#<config>]; the IP protocols end in :port.
@@ -220,7 +220,8 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", type=robot_name, default="r1", metavar="NAME",
-                   help="robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; default: %(default)s)")
+                   help="robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; not "
+                        f"{', '.join(sorted(RESERVED))}; default: %(default)s)")
     p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
     p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius, metres (> 0)")
     p.add_argument("--tray", type=positive_int, default=20, metavar="N", help="cups the tray holds (> 0)")

@@ -7,6 +7,7 @@ import os
 import sys
 import time
 
+from cuppe_runtime import keys as key_space
 from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, zenoh_options
 
 SUMMARY = "serve what is on the bus to the Foxglove app (WebSocket, loopback)"
@@ -14,14 +15,14 @@ DESCRIPTION = """\
 A bridge from the bus to the Foxglove app: every sample on the key expressions (default
 cuppe/**) is served through foxglove-sdk's WebSocket server, on its key as the topic, with its log
 time. In the Foxglove app: Open connection -> Foxglove WebSocket -> ws://127.0.0.1:8765, then
-import foxglove/cuppe-layout.json. The map (cuppe/map/*) is cached by the planner, so the bridge
+import foxglove/cuppe-layout.json. The map (cuppe/_/map/*) is cached by the planner, so the bridge
 gets it whenever it starts; the bridge keeps the latest sample of every topic and sends it again to
 an app that subscribes later. Listens on loopback unless --host says otherwise. Runs until SIGINT
 or SIGTERM."""
 EPILOG = """\
 examples:
   cuppe foxglove                                   # ws://127.0.0.1:8765
-  cuppe foxglove --port 8766 -k 'cuppe/r1/**' -k 'cuppe/map/**'
+  cuppe foxglove --port 8766 -k 'cuppe/r1/**' -k 'cuppe/_/map/**'
   cuppe mission --foxglove --realtime 20           # the same, started by the mission
 """
 
@@ -53,7 +54,7 @@ def main(args: argparse.Namespace) -> int:
     from cuppe_runtime.live import FoxgloveBridge
     from cuppe_runtime.workers import stop_on_signals
 
-    keys = args.key or ["cuppe/**"]
+    keys = args.key or [key_space.ALL]
     for k in keys:
         check_keyexpr(k)
     stop = stop_on_signals()
@@ -61,7 +62,7 @@ def main(args: argparse.Namespace) -> int:
         bridge = FoxgloveBridge(args.host, args.port)
         try:
             chans = [bus.channel(k, history=True) for k in keys]
-            bus.token(f"cuppe/alive/foxglove/{os.getpid()}-{bridge.port}")
+            bus.token(key_space.alive_key("foxglove", f"{os.getpid()}-{bridge.port}"))
             print(f"Foxglove live view on {bridge.url} (Open connection -> Foxglove WebSocket)", file=sys.stderr, flush=True)
             while not stop.is_set():
                 n = 0

@@ -29,6 +29,7 @@ def describe(path: str) -> dict[str, Any]:
     from google.protobuf import json_format
     from mcap.reader import make_reader
 
+    from cuppe_runtime.keys import any_robot, current
     from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log, parts, unreadable
 
     with open_log(path) as f:
@@ -39,12 +40,15 @@ def describe(path: str) -> dict[str, Any]:
                 raise LogError(f"{path}: the log has no summary section (cut short? try cuppe recover)")
             stats = summary.statistics
             counts = stats.channel_message_counts
-            channels = [
-                {"key": ch.topic, "encoding": ch.message_encoding,
+            # Under the keys of today, as the replay API reads them; a log recorded before the
+            # shared keys moved says where each was ("recorded_as").
+            channels = sorted((
+                {"key": current(ch.topic), "encoding": ch.message_encoding,
                  "schema": summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else None,
-                 "messages": int(counts.get(cid, 0))}
-                for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic)
-            ]
+                 "messages": int(counts.get(cid, 0)),
+                 **({"recorded_as": ch.topic} if current(ch.topic) != ch.topic else {})}
+                for cid, ch in summary.channels.items()
+            ), key=lambda c: str(c["key"]))
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             atts = [{"name": a.name, "media_type": a.media_type, "bytes": len(a.data)} for a in reader.iter_attachments()]
         except READ_ERRORS as exc:
@@ -62,7 +66,7 @@ def describe(path: str) -> dict[str, Any]:
         "summary": None,
         "parts": parts(path),
     }
-    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary" and _is_key(ch["key"])] or ["cuppe/*/summary"]
+    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary" and _is_key(ch["key"])] or [any_robot("summary")]
     for _, _, m in messages(out["parts"], summaries):  # a log in parts has its summary in the last
         out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True)
     return out
@@ -93,7 +97,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"parts      this is part 1 of {len(d['parts'])}: " + ", ".join(d["parts"][1:]) + " (the replay API and MissionLog read them all)")
     print("channels")
     for ch in d["channels"]:
-        print(f"  {ch['key']:32s} {ch['messages']:>8d}  {ch['schema'] or ch['encoding']}")
+        was = f"  (recorded as {ch['recorded_as']})" if "recorded_as" in ch else ""
+        print(f"  {ch['key']:32s} {ch['messages']:>8d}  {ch['schema'] or ch['encoding']}{was}")
     for a in d["attachments"]:
         print(f"attachment {a['name']} ({a['bytes']} bytes, {a['media_type']})")
     for name, m in d["metadata"].items():

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING
 
 from cuppe_runtime import __version__
+from cuppe_runtime import keys as key_space
 from cuppe_runtime.cli._summary import print_summary, summary_fields
 from cuppe_runtime.cli._args import (
     add_mission_arguments,
@@ -221,7 +222,7 @@ def main(args: argparse.Namespace) -> int:
     start = ["--mission-start", str(time.time_ns())]  # one start for the map's messages and the mission's
 
     def recorder(path: str, part: int) -> list[str]:
-        return [*cuppe, "record", "-o", path, "--until-summary", "-k", "cuppe/**", *connect, "--meta", f"part={part}",
+        return [*cuppe, "record", "-o", path, "--until-summary", "-k", key_space.ALL, *connect, "--meta", f"part={part}",
                 "--meta", f"robot={args.robot}", "--meta", f"map={os.path.abspath(args.map)}",
                 "--meta", f"mission_options={json.dumps(dataclasses.asdict(mission_opts), sort_keys=True)}",
                 "--meta", f"plan_options={json.dumps(dataclasses.asdict(plan_opts), sort_keys=True)}",
@@ -275,9 +276,9 @@ def main(args: argparse.Namespace) -> int:
                         m.ParseFromString(sample.payload)
                         last_state.update(cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s)
 
-                bus.subscribe(f"cuppe/{args.robot}/summary", on_summary)
+                bus.subscribe(key_space.robot_key(args.robot, "summary"), on_summary)
                 # Only the newest state, read once a second: the stepper publishes tens of thousands.
-                states = bus.latest(f"cuppe/{args.robot}/state")
+                states = bus.latest(key_space.robot_key(args.robot, "state"))
 
                 def start(name: str) -> None:
                     # Each worker in its own process group: Ctrl-C reaches the launcher only, which
@@ -307,7 +308,7 @@ def main(args: argparse.Namespace) -> int:
                     deadline = time.monotonic() + args.startup_timeout
                     while True:
                         relay_ready()
-                        alive = {k.split("/")[2] for k in bus.alive()}
+                        alive = {kind for kind, _ in filter(None, map(key_space.parse_alive, bus.alive()))}
                         missing = [n for n in names if n not in alive]
                         if not missing:
                             return

@@ -6,14 +6,14 @@ import argparse
 
 from cuppe_runtime.cli._args import add_quiet_argument, print_ready, add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
 
-SUMMARY = "worker: plans the map, answers cuppe/planner/route and /plan, publishes cuppe/map/*"
+SUMMARY = "worker: plans the map, answers cuppe/_/planner/route and /plan, publishes cuppe/_/map/*"
 EXIT_AT_ONCE = True
 """Its session is closed when main returns; the process then leaves without tearing down its objects."""
 DESCRIPTION = """\
-Load and plan a map, then answer route queries (cuppe/planner/route), plan queries
-(cuppe/planner/plan) and map queries (cuppe/planner/map: the map's files, for recorders) until
-SIGINT or SIGTERM. Publishes the map for Foxglove once, cached for late joiners: cuppe/map/grid
-(foxglove.Grid) and cuppe/map/scene (foxglove.SceneUpdate: cells, soft edges, road map, stations)."""
+Load and plan a map, then answer route queries (cuppe/_/planner/route), plan queries
+(cuppe/_/planner/plan) and map queries (cuppe/_/planner/map: the map's files, for recorders) until
+SIGINT or SIGTERM. Publishes the map for Foxglove once, cached for late joiners: cuppe/_/map/grid
+(foxglove.Grid) and cuppe/_/map/scene (foxglove.SceneUpdate: cells, soft edges, road map, stations)."""
 EPILOG = """\
 examples:
   cuppe planner --map institute

@@ -9,6 +9,7 @@ import threading
 import time
 from typing import TYPE_CHECKING
 
+from cuppe_runtime import keys as key_space
 from cuppe_runtime.cli._args import add_quiet_argument, add_zenoh_arguments, check_output, keyexpr, nonneg_float, zenoh_options
 from cuppe_runtime.errors import CuppeError, OutputExistsError
 
@@ -41,7 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--until-summary", action="store_true", help="stop after a cuppe/<robot>/summary sample is written")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--map-wait", type=nonneg_float, default=30.0, metavar="S",
-                   help="how long to ask the planner for the map to attach (cuppe/planner/map)")
+                   help="how long to ask the planner for the map to attach (cuppe/_/planner/map)")
     p.add_argument("--no-map", action="store_true", help="do not ask for the map")
     p.add_argument("--meta", action="append", default=[], type=_meta, metavar="KEY=VALUE",
                    help="an entry of the log's metadata record cuppe.mission, repeatable")
@@ -81,7 +82,7 @@ def _fetch_map(bus: Bus, record: _MapRecord, wait_s: float, stop: threading.Even
     deadline = time.monotonic() + wait_s
     while not stop.is_set():
         try:
-            data = bus.query("cuppe/planner/map", b"", timeout_s=2.0, retries=1)
+            data = bus.query(key_space.PLANNER_MAP, b"", timeout_s=2.0, retries=1)
         except CuppeError as exc:
             if time.monotonic() >= deadline:
                 reason = f"no planner answered within {wait_s:g} s ({exc})"
@@ -106,7 +107,7 @@ def main(args: argparse.Namespace) -> int:
 
     check_output(args.output, args.force)
     stop = stop_on_signals()
-    keys = args.key or ["cuppe/**"]
+    keys = args.key or [key_space.ALL]
     done = threading.Event()
 
     def summary_written(key: str) -> None:
@@ -129,10 +130,10 @@ def main(args: argparse.Namespace) -> int:
             sink = McapSink(f, metadata=meta, watch=(lambda key: key.endswith("/summary")) if args.until_summary else None, on_watched=summary_written)
             for k in keys:
                 sink.attach(bus.channel(k, RECORDER_QUEUE, history=True))
-            bus.token(f"cuppe/alive/recorder/{os.getpid()}")
+            bus.token(key_space.alive_key("recorder", str(os.getpid())))
             if not args.quiet:
-                # The map is the planner's to say (cuppe/planner/map); the recorder attaches it when it comes.
-                map_note = "no map" if args.no_map else "the map from cuppe/planner/map"
+                # The map is the planner's to say (cuppe/_/planner/map); the recorder attaches it when it comes.
+                map_note = "no map" if args.no_map else f"the map from {key_space.PLANNER_MAP}"
                 print(f"cuppe record: ready on {options.where()}: recording {', '.join(keys)} to {args.output} (with {map_note})",
                       file=sys.stderr, flush=True)
             record = _MapRecord(sink)

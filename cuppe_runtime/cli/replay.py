@@ -8,6 +8,7 @@ import sys
 import time
 from typing import TYPE_CHECKING
 
+from cuppe_runtime import keys as key_space
 from cuppe_runtime.cli._args import add_zenoh_arguments, keyexpr, nonneg_float, zenoh_options
 
 if TYPE_CHECKING:
@@ -24,7 +25,7 @@ hand begins when its recorder or planner started, which can be long before the m
 default, 0, replays the whole log from its first message. While it runs, a status line on stderr
 shows the log time (seconds from the mission's start, of the log's end), the rate and the
 messages sent, rewritten in place on a terminal and every 10 s otherwise, as ros2 bag play does;
--q leaves it out. A replay of a log that carries its map answers cuppe/planner/map with it, as
+-q leaves it out. A replay of a log that carries its map answers cuppe/_/planner/map with it, as
 the planner did, so a recorder of the replay attaches the map too. Publishers use
 CongestionControl.BLOCK: a slow subscriber slows the replay down instead of losing messages. A
 subscriber that starts after the replay misses what came before it: start recorders and viewers
@@ -47,7 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="begin SECONDS of log time after the mission's start (the stepper's first pose, else the log's "
                         "first message); 0: the whole log")
     p.add_argument("-k", "--key", action="append", type=keyexpr, metavar="KEYEXPR", help="replay only these keys, repeatable (default: every key)")
-    p.add_argument("--no-map", action="store_true", help="do not answer cuppe/planner/map with the log's map")
+    p.add_argument("--no-map", action="store_true", help="do not answer cuppe/_/planner/map with the log's map")
     p.add_argument("-q", "--quiet", action="store_true", help="no status line on stderr")
     add_zenoh_arguments(p)
 
@@ -108,10 +109,10 @@ def main(args: argparse.Namespace) -> int:
         status.show(status_text(state, t_shown, start_ns, t_end, args.rate, n, rounds + 1))
 
     with open_bus(zenoh_options(args), "replay") as bus:
-        bus.token(f"cuppe/alive/replay/{os.getpid()}")
+        bus.token(key_space.alive_key("replay", str(os.getpid())))
         if the_map is not None:
             map_bytes = the_map.SerializeToString()
-            bus.queryable("cuppe/planner/map", lambda _: (map_bytes, "cuppe.v1.MapFiles"))
+            bus.queryable(key_space.PLANNER_MAP, lambda _: (map_bytes, "cuppe.v1.MapFiles"))
         pubs: dict[tuple[str, str], RawPublisher] = {}
         while not stop.is_set():
             wall0 = time.monotonic()

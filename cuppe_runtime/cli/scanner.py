@@ -6,10 +6,10 @@ import argparse
 
 from cuppe_runtime.cli._args import add_quiet_argument, print_ready, add_zenoh_arguments, map_path, zenoh_options
 
-SUMMARY = "worker: answers cuppe/scanner/scan (cups in a swath)"
+SUMMARY = "worker: answers cuppe/_/scanner/scan (cups in a swath)"
 EXIT_AT_ONCE = True
 """Its session is closed when main returns; the process then leaves without tearing down its objects."""
-DESCRIPTION = "Load a map and answer cup scans (cuppe/scanner/scan: the cups within a radius of a segment, with line of sight) until SIGINT or SIGTERM."
+DESCRIPTION = "Load a map and answer cup scans (cuppe/_/scanner/scan: the cups within a radius of a segment, with line of sight) until SIGINT or SIGTERM."
 EPILOG = """\
 examples:
   cuppe scanner --map institute

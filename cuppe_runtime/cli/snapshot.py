@@ -35,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from cuppe_runtime.keys import robot_key
     from cuppe_runtime.render import write_png
     from cuppe_runtime.snapshot import draw_snapshot, read_snapshot
 
@@ -46,7 +47,8 @@ def main(args: argparse.Namespace) -> int:
         raise CuppeError(f"{args.output}: cannot write: the folder {folder} is not writable")
     snap = read_snapshot(args.log, args.at, args.robot or "r1")
     if args.robot is not None and snap.base is None and snap.state is None:
-        raise CuppeError(f"{args.log}: no pose or state of robot {args.robot!r} in the log (keys cuppe/{args.robot}/pose, cuppe/{args.robot}/state)")
+        raise CuppeError(f"{args.log}: no pose or state of robot {args.robot!r} in the log "
+                         f"(keys {robot_key(args.robot, 'pose')}, {robot_key(args.robot, 'state')})")
     write_png(args.output, draw_snapshot(snap, scale=args.scale))
     t = (snap.t_ns - snap.start_ns) / 1e9
     print(f"{args.output}: {os.path.basename(args.log)} at {t:.1f} s after the mission's start", flush=True)

@@ -6,11 +6,12 @@ import argparse
 import json
 import sys
 
+from cuppe_runtime import keys as key_space
 from cuppe_runtime.cli._args import add_zenoh_arguments, positive_float, zenoh_options
 
 SUMMARY = "the workers alive now (liveliness tokens), with their kind and id"
 DESCRIPTION = """\
-List the liveliness tokens cuppe/alive/<kind>/<id> that the workers declare while they are up.
+List the liveliness tokens cuppe/_/alive/<kind>/<id> that the workers declare while they are up.
 Tells the two empty answers apart: when no router answers at the endpoint, one line on stderr
 says so and the exit status is 1; when the router is up but no worker is, it says "no worker is
 alive" and exits 0 (--json: an empty list). cuppe mission's router listens on the default
@@ -37,11 +38,11 @@ def main(args: argparse.Namespace) -> int:
     options = zenoh_options(args)
     try:
         with open_bus(options, "status") as bus:
-            keys = bus.alive("cuppe/alive/**", timeout_s=args.wait)
+            keys = bus.alive(key_space.ALIVE_ALL, timeout_s=args.wait)
     except NoRouter as exc:
         print(f"cuppe status: no router answered at {exc.endpoints} within {exc.timeout_s:g} s", file=sys.stderr)
         return NO_ROUTER
-    workers = [{"kind": k.split("/")[2], "id": "/".join(k.split("/")[3:]), "key": k} for k in keys if k.count("/") >= 3]
+    workers = [{"kind": kind, "id": ident, "key": k} for k in keys for kind, ident in [key_space.parse_alive(k) or ("", "")] if kind]
     if args.json:
         print(json.dumps(workers))
     elif not workers:

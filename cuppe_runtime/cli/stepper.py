@@ -23,7 +23,7 @@ EXIT_AT_ONCE = True
 """Its session is closed when main returns; the process then leaves without tearing down its objects."""
 DESCRIPTION = """\
 Ask the planner for the plan, run the mission in simulated time with routes and cup scans as zenoh
-queries, and publish cuppe/<robot>/pose, /tf, /scene, /state, /cups, /log, cuppe/map/cups and,
+queries, and publish cuppe/<robot>/pose, /tf, /scene, /state, /cups, /log, cuppe/_/map/cups and,
 at the end, /summary. Says on stderr when it has the plan and begins (one ready line: the robot,
 its keys, the map, the endpoint), and prints the mission summary on stdout at the end, the table
 cuppe mission prints. Exits 0 when the mission is complete; Ctrl-C (SIGINT) or SIGTERM stops it

@@ -17,6 +17,7 @@ from tests.runtime.test_cli import error_line, run
 GOLDEN = Path(__file__).parents[1] / "data" / "golden" / "sweep-tray3.mcap"
 NOBODY = ["--connect", "tcp/127.0.0.1:9", "--connect-timeout", "0.5"]  # nothing listens on port 9
 ROBOT = "is not a robot name (1 to 64 letters, digits, '_' or '-')"
+RESERVED = "is reserved (not a robot name: _, alive, clock, fleet, map, planner, scanner, traffic)"
 ENDPOINT = "is not a zenoh endpoint (<protocol>/<address>, e.g. tcp/127.0.0.1:7447)"
 
 BAD_FLAGS = [
@@ -65,6 +66,14 @@ BAD_FLAGS = [
     (["foxglove", "--port", "x", *NOBODY], "argument --port: 'x' is not a port number"),
     (["snapshot", str(GOLDEN), "-o", "{tmp}/s.png", "--at", "-1"], "argument --at: '-1' must be >= 0"),
     (["snapshot", str(GOLDEN), "-o", "{tmp}/s.png", "--robot", "r/1"], f"argument --robot: 'r/1' {ROBOT}"),
+    # Reserved: their keys would be shared ones, or were before (cuppe/map/scene with two schemas).
+    (["mission", "--robot", "map"], f"argument --robot: 'map' {RESERVED}"),
+    (["mission", "--robot", "fleet"], f"argument --robot: 'fleet' {RESERVED}"),
+    (["mission", "--robot", "_"], f"argument --robot: '_' {RESERVED}"),
+    (["stepper", *NOBODY, "--robot", "planner"], f"argument --robot: 'planner' {RESERVED}"),
+    (["stepper", *NOBODY, "--robot", "Scanner"], f"argument --robot: 'Scanner' {RESERVED}"),
+    (["stepper", *NOBODY, "--robot", "alive"], f"argument --robot: 'alive' {RESERVED}"),
+    (["snapshot", str(GOLDEN), "-o", "{tmp}/s.png", "--robot", "map"], f"argument --robot: 'map' {RESERVED}"),  # was a traceback
 ]
 
 

@@ -52,8 +52,8 @@ def test_publish_subscribe_keeps_sequence_and_log_time(router_endpoint: str) -> 
 
     with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
         b.subscribe("cuppe/**", on)
-        b.token("cuppe/alive/test/b")
-        wait_for(lambda: a.alive() == ["cuppe/alive/test/b"], what="b's token")
+        b.token("cuppe/_/alive/test/b")
+        wait_for(lambda: a.alive() == ["cuppe/_/alive/test/b"], what="b's token")
         pub = a.publisher("cuppe/r1/cups", "cuppe.v1.CupEvent")
         for i in range(3):
             pub.put(bytes([i]), log_time_ns=1000 + i)
@@ -74,7 +74,7 @@ def test_query_reply_error_and_nobody(router_endpoint: str) -> None:
             raise ValueError("bad request 42")
 
         b.queryable("cuppe/test/boom", boom)
-        b.token("cuppe/alive/test/q")
+        b.token("cuppe/_/alive/test/q")
         wait_for(lambda: bool(a.alive()), what="the queryable's token")
         assert a.query("cuppe/test/echo", b"abc", retries=20, wait_s=0.05) == b"cba"
         with pytest.raises(CuppeError, match="cuppe/test/boom: ValueError: bad request 42"):
@@ -117,7 +117,7 @@ def test_a_late_reply_is_retried_then_nobody_answered(router_endpoint: str) -> N
 
     with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
         b.queryable("cuppe/test/slow", lambda p: (_time.sleep(0.6), (p, "x.Y"))[1])
-        b.token("cuppe/alive/test/slow")
+        b.token("cuppe/_/alive/test/slow")
         wait_for(lambda: bool(a.alive()), what="the slow queryable's token")
         with pytest.raises(NoReply, match=r"cuppe/test/slow: nobody answered \(2 attempts of 0.2 s\)"):
             a.query("cuppe/test/slow", b"x", timeout_s=0.2, retries=2, wait_s=0.01)
@@ -142,7 +142,7 @@ def test_a_stopping_bus_stops_retrying(router_endpoint: str) -> None:
 def test_query_later_overlaps_the_wait_and_retries_when_nobody_answered(router_endpoint: str) -> None:
     with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
         b.queryable("cuppe/test/echo", lambda p: (p[::-1], "x.Y"))
-        b.token("cuppe/alive/test/q")
+        b.token("cuppe/_/alive/test/q")
         wait_for(lambda: bool(a.alive()), what="the queryable's token")
         first = a.query_later("cuppe/test/echo", b"abc", retries=20)
         second = a.query_later("cuppe/test/echo", b"xyz", retries=20)
@@ -157,8 +157,8 @@ def test_query_later_overlaps_the_wait_and_retries_when_nobody_answered(router_e
 def test_a_sample_channel_keeps_every_sample_in_order(router_endpoint: str) -> None:
     with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
         ch = b.channel("cuppe/**", capacity=16)
-        b.token("cuppe/alive/test/ch")
-        wait_for(lambda: a.alive() == ["cuppe/alive/test/ch"], what="b's token")
+        b.token("cuppe/_/alive/test/ch")
+        wait_for(lambda: a.alive() == ["cuppe/_/alive/test/ch"], what="b's token")
         pub = a.publisher("cuppe/r1/pose", "foxglove.PoseInFrame")
         got = []
 
@@ -198,8 +198,8 @@ def test_background_puts_keep_the_order_over_a_real_router(router_endpoint: str)
     # queued, with their sequence numbers and log times; close() returns once all are out.
     with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
         ch = b.channel("cuppe/**")
-        b.token("cuppe/alive/test/bg")
-        wait_for(lambda: a.alive() == ["cuppe/alive/test/bg"], what="b's token")
+        b.token("cuppe/_/alive/test/bg")
+        wait_for(lambda: a.alive() == ["cuppe/_/alive/test/bg"], what="b's token")
         pose, log = a.publisher("cuppe/r1/pose", "foxglove.PoseInFrame"), a.publisher("cuppe/r1/log", "foxglove.Log")
         with BackgroundPuts() as puts:
             for i in range(3000):

@@ -252,7 +252,8 @@ ZERO_DEFAULTS = {
     ("make-map", "--seed"): "--seed S random seed (>= 0) (default: 0)",
     ("mission", "--turn-cost"): ("--turn-cost M what one turn of a sweep path is worth in metres when each cell's sweep direction "
                                  "is chosen (>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)"),
-    ("mission", "--robot"): "--robot NAME robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; default: r1)",
+    ("mission", "--robot"): "--robot NAME robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; "
+                            "not _, alive, clock, fleet, map, planner, scanner, traffic; default: r1)",
 }
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 from google.protobuf import json_format
 
+from cuppe_runtime import keys
 from cuppe_runtime.replay import MissionLog, messages
 from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.mission import CoverageJudge, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, run_mission
@@ -49,11 +50,11 @@ def _expected(log: MissionLog, start_ns: int) -> list[tuple[str, int, object]]:
     robot = log.metadata["cuppe.mission"].get("robot", "r1")
     stream = MissionMessages(mp, robot=robot, tray=mopts.tray, radius_m=popts.robot_radius_m,
                              map_name=log.metadata["cuppe.map"]["map"], task=popts.task, start_ns=start_ns)
-    out: list[tuple[str, int, object]] = [("cuppe/map/grid", start_ns, grid_msg(grid, start_ns)), ("cuppe/map/scene", start_ns, map_scene_msg(p, start_ns))]
+    out: list[tuple[str, int, object]] = [(keys.MAP_GRID, start_ns, grid_msg(grid, start_ns)), (keys.MAP_SCENE, start_ns, map_scene_msg(p, start_ns))]
 
     def add(msgs):  # type: ignore[no-untyped-def]
         for topic, m, t, _ in msgs:
-            out.append((f"cuppe/{topic}" if "/" in topic else f"cuppe/{robot}/{topic}", t, m))
+            out.append((keys.mission_key(robot, topic), t, m))
 
     add(stream.start())
     for ev in run_mission(mp, LocalRoutes(p.roadmap), GridCupSensor(grid), mopts, coverage=CoverageJudge(p.cspace)):

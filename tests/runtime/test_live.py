@@ -77,15 +77,15 @@ def test_the_live_view_serves_the_map_to_a_client_that_comes_late(small_mission:
         wait_for(lambda: _alive(ep, "foxglove"), timeout_s=30, what="the bridge")
         time.sleep(1.0)  # the bridge has the map by now; the client comes after it
         client = FoxgloveClient(port)
-        client.pump_until(lambda _: {"cuppe/map/grid", "cuppe/map/scene"} <= set(client.channels))
-        ch = client.channels["cuppe/map/grid"]
+        client.pump_until(lambda _: {"cuppe/_/map/grid", "cuppe/_/map/scene"} <= set(client.channels))
+        ch = client.channels["cuppe/_/map/grid"]
         assert (ch["encoding"], ch["schemaName"]) == ("protobuf", "foxglove.Grid")
         assert base64.b64decode(ch["schema"])  # the FileDescriptorSet
-        client.subscribe("cuppe/map/grid")
+        client.subscribe("cuppe/_/map/grid")
         ((topic, t, payload),) = client.pump_until(lambda got: len(got) >= 1)
         grid = Grid()
         grid.ParseFromString(payload)
-        assert topic == "cuppe/map/grid" and t == 1000
+        assert topic == "cuppe/_/map/grid" and t == 1000
         assert (grid.column_count, len(grid.data)) == (400, 400 * 200)
     finally:
         if client is not None:
@@ -134,10 +134,10 @@ def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: 
                 return mission.poll() is not None
         wait_for(connected, timeout_s=60, what="the live view's WebSocket")
         assert client is not None, mission.stderr.read() if mission.stderr else ""
-        client.pump_until(lambda _: "cuppe/r1/pose" in client.channels and "cuppe/map/grid" in client.channels)
+        client.pump_until(lambda _: "cuppe/r1/pose" in client.channels and "cuppe/_/map/grid" in client.channels)
         client.subscribe("cuppe/r1/pose")
-        client.subscribe("cuppe/map/grid")
-        got = client.pump_until(lambda got: {"cuppe/r1/pose", "cuppe/map/grid"} <= {k for k, _, _ in got})
+        client.subscribe("cuppe/_/map/grid")
+        got = client.pump_until(lambda got: {"cuppe/r1/pose", "cuppe/_/map/grid"} <= {k for k, _, _ in got})
         poses = [t for k, t, _ in got if k == "cuppe/r1/pose"]
         assert poses == sorted(poses)
     finally:

@@ -29,7 +29,7 @@ def test_messages_are_decoded_in_log_time_order_and_filtered_by_key(small_missio
     assert times == sorted(times)
     assert {k for k, _, _ in got} == {
         "cuppe/r1/pose", "cuppe/r1/cups", "cuppe/r1/state", "cuppe/r1/summary", "cuppe/r1/log", "cuppe/r1/tf", "cuppe/r1/scene",
-        "cuppe/map/grid", "cuppe/map/scene", "cuppe/map/cups",
+        "cuppe/_/map/grid", "cuppe/_/map/scene", "cuppe/_/map/cups",
     }
     kinds = {k: type(m).DESCRIPTOR.full_name for k, _, m in got}
     assert kinds["cuppe/r1/summary"] == "cuppe.v1.MissionSummary" and kinds["cuppe/r1/pose"] == "foxglove.PoseInFrame"
@@ -220,7 +220,7 @@ def test_status_lists_the_workers_and_echo_prints_json_lines(small_mission: Smal
 
         wait_for(lambda: [w["kind"] for w in status()] == ["scanner"], timeout_s=30, what="the scanner in cuppe status")
         (w,) = status()
-        assert w["key"] == f"cuppe/alive/scanner/{w['id']}" and w["id"].startswith(f"{scanner.pid}-")
+        assert w["key"] == f"cuppe/_/alive/scanner/{w['id']}" and w["id"].startswith(f"{scanner.pid}-")
         echo = subprocess.Popen([CUPPE, "echo", "cuppe/test/**", "--count", "2", "--connect", ep], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         with open_bus(ZenohOptions(connect=(ep,))) as bus:
             known = bus.publisher("cuppe/test/summary", "cuppe.v1.MissionSummary")

@@ -296,9 +296,9 @@ def _ready_lines(m: Path, ep: str, log: str, tray: int) -> list[str]:
     grid = load_map(str(m))
     cells = len(plan(grid).decomposition.cells)
     return sorted([
-        f"cuppe record: ready on {ep}: recording cuppe/** to {log} (with the map from cuppe/planner/map)",
-        f"cuppe planner: ready on {ep}: cuppe/planner/route, /plan, /map and cuppe/map/grid, /scene for {m.name} ({cells} cells, task sweep)",
-        f"cuppe scanner: ready on {ep}: cuppe/scanner/scan for {m.name} ({len(grid.cups_m)} cups)",
+        f"cuppe record: ready on {ep}: recording cuppe/** to {log} (with the map from cuppe/_/planner/map)",
+        f"cuppe planner: ready on {ep}: cuppe/_/planner/route, /plan, /map and cuppe/_/map/grid, /scene for {m.name} ({cells} cells, task sweep)",
+        f"cuppe scanner: ready on {ep}: cuppe/_/scanner/scan for {m.name} ({len(grid.cups_m)} cups)",
         f"cuppe stepper: ready on {ep}: robot r1, publishing cuppe/r1/pose, /tf, /scene, /state, /cups, /log, /summary "
         f"for {m.name} ({cells} cells, task sweep, tray {tray})",
     ])

@@ -173,7 +173,7 @@ def test_the_log_of_a_killed_recorder_is_recovered(tmp_path: Path) -> None:
         rec = subprocess.Popen([CUPPE, "record", "-o", str(broken), "--connect", ep, "--no-map", "-k", "cuppe/t/**"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         with open_bus(ZenohOptions(connect=(ep,))) as bus:
-            wait_for(lambda: bool(bus.alive("cuppe/alive/recorder/**")), timeout_s=30, what="the recorder")  # it subscribes first
+            wait_for(lambda: bool(bus.alive("cuppe/_/alive/recorder/**")), timeout_s=30, what="the recorder")  # it subscribes first
             pub = bus.publisher("cuppe/t/n", "cuppe.v1.MissionSummary")
             n = 0
             # publish until a chunk has reached the file (the recorder ends one every second), then a little more

@@ -176,7 +176,7 @@ LATE_S = 100
 
 
 def _recorded_by_hand(src: Path, out: Path, late_ns: int = LATE_S * 10**9) -> Path:
-    """``src`` as if recorded by hand: the planner's map (cuppe/map/grid, /scene) where it was,
+    """``src`` as if recorded by hand: the planner's map (cuppe/_/map/grid, /scene) where it was,
     every other message ``late_ns`` later, as when the stepper started after the planner."""
     from mcap.reader import make_reader
     from mcap.writer import Writer
@@ -193,7 +193,7 @@ def _recorded_by_hand(src: Path, out: Path, late_ns: int = LATE_S * 10**9) -> Pa
                     schemas[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
                 channels[channel.id] = w.register_channel(channel.topic, channel.message_encoding,
                                                           schemas[schema.id] if schema is not None else 0, dict(channel.metadata))
-            t = message.log_time + (0 if channel.topic in ("cuppe/map/grid", "cuppe/map/scene") else late_ns)
+            t = message.log_time + (0 if channel.topic in ("cuppe/_/map/grid", "cuppe/_/map/scene") else late_ns)
             w.add_message(channels[channel.id], t, message.data, t, message.sequence)
         for a in reader.iter_attachments():
             w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)

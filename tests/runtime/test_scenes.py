@@ -28,7 +28,7 @@ def by_key(small_mission: SmallMission) -> dict[str, list[tuple[int, object]]]:
 
 
 def test_the_grid_is_the_map_bottom_up_at_the_mission_start(small_mission: SmallMission, by_key) -> None:  # type: ignore[no-untyped-def]
-    ((t, grid),) = by_key["cuppe/map/grid"]
+    ((t, grid),) = by_key["cuppe/_/map/grid"]
     assert t == by_key["cuppe/r1/pose"][0][0]
     g = MissionLog.read(str(small_mission.log)).map()
     assert g is not None
@@ -47,7 +47,7 @@ def test_the_grid_is_the_map_bottom_up_at_the_mission_start(small_mission: Small
 
 
 def test_the_map_scene_has_cells_soft_edges_road_map_and_stations(small_mission: SmallMission, by_key) -> None:  # type: ignore[no-untyped-def]
-    ((t, scene),) = by_key["cuppe/map/scene"]
+    ((t, scene),) = by_key["cuppe/_/map/scene"]
     assert t == by_key["cuppe/r1/pose"][0][0]
     ids = [e.id for e in scene.entities]
     g = MissionLog.read(str(small_mission.log)).map()
@@ -63,7 +63,7 @@ def test_the_map_scene_has_cells_soft_edges_road_map_and_stations(small_mission:
 
 
 def test_a_collected_cup_leaves_the_scene_when_it_is_picked_up(by_key) -> None:  # type: ignore[no-untyped-def]
-    cups_scene = by_key["cuppe/map/cups"]
+    cups_scene = by_key["cuppe/_/map/cups"]
     events = [(t, m) for t, m in by_key["cuppe/r1/cups"]]
     collected = [(t, m.cup_id) for t, m in events if m.kind == m.COLLECTED]
     unreachable = {m.cup_id for _, m in events if m.kind == m.UNREACHABLE}
@@ -170,9 +170,9 @@ def test_a_recorder_that_starts_after_the_planner_gets_the_map(small_mission: Sm
         wait_for(lambda: _alive(ep, "planner"), timeout_s=60, what="the planner in cuppe status")
         time.sleep(0.5)
         out = tmp_path / "late.mcap"
-        rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "-k", "cuppe/map/**"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "-k", "cuppe/_/map/**"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         wait_for(lambda: _alive(ep, "recorder"), timeout_s=30, what="the recorder")
-        echo = subprocess.run([CUPPE, "echo", "cuppe/map/scene", "--count", "1", "--connect", ep], capture_output=True, text=True, timeout=30)
+        echo = subprocess.run([CUPPE, "echo", "cuppe/_/map/scene", "--count", "1", "--connect", ep], capture_output=True, text=True, timeout=30)
         time.sleep(1.0)
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
@@ -181,9 +181,9 @@ def test_a_recorder_that_starts_after_the_planner_gets_the_map(small_mission: Sm
             if p is not None:
                 p.terminate()
                 p.wait(timeout=30)
-    assert echo.returncode == 0 and '"key": "cuppe/map/scene"' in echo.stdout
+    assert echo.returncode == 0 and '"key": "cuppe/_/map/scene"' in echo.stdout
     keys = [k for k, _, _ in messages(str(out))]
-    assert sorted(keys) == ["cuppe/map/grid", "cuppe/map/scene"]
+    assert sorted(keys) == ["cuppe/_/map/grid", "cuppe/_/map/scene"]
 
 
 def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: SmallMission, by_key, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
@@ -192,7 +192,7 @@ def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: Smal
     log = str(small_mission.log)
     end = read_snapshot(log)
     unreachable = {m.cup_id for _, m in by_key["cuppe/r1/cups"] if m.kind == m.UNREACHABLE}
-    assert {eid for key, eid in end.entities if key == "cuppe/map/cups"} == {f"cup/{c}" for c in unreachable}
+    assert {eid for key, eid in end.entities if key == "cuppe/_/map/cups"} == {f"cup/{c}" for c in unreachable}
     covers = [m for _, m in by_key["cuppe/r1/state"] if m.behaviour == m.COVER_CELL]
     expected, seen = set(), collections.Counter()
     for m in covers:
@@ -203,7 +203,7 @@ def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: Smal
     last = by_key["cuppe/r1/pose"][-1][1].pose.position
     assert end.base is not None and end.base[:2] == (last.x, last.y)
     start = read_snapshot(log, at_s=0.0)
-    assert len([1 for key, _ in start.entities if key == "cuppe/map/cups"]) == len(by_key["cuppe/map/cups"][0][1].entities)
+    assert len([1 for key, _ in start.entities if key == "cuppe/_/map/cups"]) == len(by_key["cuppe/_/map/cups"][0][1].entities)
     assert not any(eid.startswith("swath/") for _, eid in start.entities)
     img = draw_snapshot(end, scale=2)
     g = end.grid
@@ -242,7 +242,7 @@ def test_the_foxglove_layout_shows_what_the_log_has(small_mission: SmallMission,
     assert {p.split("!")[0] for p in panels} == {"3D", "Plot", "StateTransitions", "Log", "RawMessages"}
     three_d = panels["3D!cuppe"]
     assert set(three_d["topics"]) <= set(by_key) and three_d["followTf"] == "r1/base_link"
-    assert three_d["topics"]["cuppe/map/grid"]["colorField"] == "occupancy"
+    assert three_d["topics"]["cuppe/_/map/grid"]["colorField"] == "occupancy"
     paths = [p["value"] for cfg in panels.values() for p in cfg.get("paths", [])]
     assert paths, "no plotted paths"
     for value in paths:

@@ -49,8 +49,8 @@ def test_status_tells_no_router_from_a_router_without_workers(capsys: pytest.Cap
         code, out, err = run(["status", "--json", "--connect", ep, "--wait", "0.2"], capsys)
         assert (code, json.loads(out), err) == (0, [], "")
         with open_bus(ZenohOptions(connect=(ep,))) as worker, open_bus(ZenohOptions(connect=(ep,))) as other:
-            worker.token("cuppe/alive/scanner/42-abcdef")
-            wait_for(lambda: other.alive() == ["cuppe/alive/scanner/42-abcdef"], what="the token at the router")
+            worker.token("cuppe/_/alive/scanner/42-abcdef")
+            wait_for(lambda: other.alive() == ["cuppe/_/alive/scanner/42-abcdef"], what="the token at the router")
             code, out, err = run(["status", "--connect", ep], capsys)
             assert (code, out, err) == (0, "scanner    42-abcdef\n", "")
 
