@@ -129,7 +129,7 @@ def live_view(small_mission: SmallMission, port: int) -> Iterator[tuple[subproce
 def _check_grid(topic: str, t: int, payload: bytes) -> None:
     grid = Grid()
     grid.ParseFromString(payload)
-    assert topic == "cuppe/map/grid" and t == 1000
+    assert topic == "cuppe/_/map/grid" and t == 1000
     assert (grid.column_count, len(grid.data)) == (400, 400 * 200)
 
 
@@ -140,11 +140,11 @@ def test_the_live_view_serves_the_map_to_a_client_that_comes_late(small_mission:
     with live_view(small_mission, port) as (bridge, err):
         try:
             client = FoxgloveClient(port)
-            client.pump_until(lambda _: {"cuppe/map/grid", "cuppe/map/scene"} <= set(client.channels))
-            ch = client.channels["cuppe/map/grid"]
+            client.pump_until(lambda _: {"cuppe/_/map/grid", "cuppe/_/map/scene"} <= set(client.channels))
+            ch = client.channels["cuppe/_/map/grid"]
             assert (ch["encoding"], ch["schemaName"]) == ("protobuf", "foxglove.Grid")
             assert base64.b64decode(ch["schema"])  # the FileDescriptorSet
-            client.subscribe("cuppe/map/grid")
+            client.subscribe("cuppe/_/map/grid")
             ((topic, t, payload),) = client.pump_until(lambda got: len(got) >= 1)
             _check_grid(topic, t, payload)
             name = client.name
@@ -388,10 +388,10 @@ def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: 
                 return mission.poll() is not None
         wait_for(connected, timeout_s=60, what="the live view's WebSocket")
         assert client is not None, mission.stderr.read() if mission.stderr else ""
-        client.pump_until(lambda _: "cuppe/r1/pose" in client.channels and "cuppe/map/grid" in client.channels)
+        client.pump_until(lambda _: "cuppe/r1/pose" in client.channels and "cuppe/_/map/grid" in client.channels)
         client.subscribe("cuppe/r1/pose")
-        client.subscribe("cuppe/map/grid")
-        got = client.pump_until(lambda got: {"cuppe/r1/pose", "cuppe/map/grid"} <= {k for k, _, _ in got})
+        client.subscribe("cuppe/_/map/grid")
+        got = client.pump_until(lambda got: {"cuppe/r1/pose", "cuppe/_/map/grid"} <= {k for k, _, _ in got})
         poses = [t for k, t, _ in got if k == "cuppe/r1/pose"]
         assert poses == sorted(poses)
     finally:
@@ -496,14 +496,14 @@ def test_foxglove_s_npm_client_gets_the_map_from_the_live_view(foxglove_npm_clie
     node, folder = foxglove_npm_client
     port = _free_port()
     with live_view(small_mission, port) as (bridge, err):
-        proc = subprocess.run([node, WS_CLIENT_SCRIPT, f"ws://127.0.0.1:{port}", "cuppe/map/grid", "60"],
+        proc = subprocess.run([node, WS_CLIENT_SCRIPT, f"ws://127.0.0.1:{port}", "cuppe/_/map/grid", "60"],
                               cwd=folder, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
         assert proc.returncode == 0, proc.stderr
         wait_for(lambda: bool(err.starting("cuppe foxglove: client ") and len(err.lines) >= 3), timeout_s=30, what="the bridge to see the client leave")
     got = json.loads(proc.stdout)
     assert (got["subprotocol"], got["server"], got["errors"]) == ("foxglove.websocket.v1", "cuppe", [])
     channels = {ch["topic"]: (ch["encoding"], ch["schemaName"]) for ch in got["channels"]}
-    assert channels["cuppe/map/grid"] == ("protobuf", "foxglove.Grid") and channels["cuppe/map/scene"] == ("protobuf", "foxglove.SceneUpdate")
+    assert channels["cuppe/_/map/grid"] == ("protobuf", "foxglove.Grid") and channels["cuppe/_/map/scene"] == ("protobuf", "foxglove.SceneUpdate")
     _check_grid(got["topic"], int(got["logTime"]), base64.b64decode(got["data"]))
     lines = err.rest()
     assert lines[1].endswith(" connected (foxglove.websocket.v1)") and " left (it closed the connection; " in lines[2], lines
