@@ -43,6 +43,7 @@ __all__ = [
     "SampleChannel",
     "Attachment",
     "RawPublisher",
+    "LatestPublisher",
     "BackgroundPuts",
     "BusError",
     "EndpointInUse",
@@ -339,6 +340,35 @@ class Publisher:
         self._pub.put(payload, attachment=_pack(self.publisher_id, self.sequence, t))
 
 
+class LatestPublisher(Publisher):
+    """A :class:`Publisher` that keeps its latest sample and answers a plain ``get`` on its key
+    with it (:meth:`Bus.publisher` with ``answer_get=True``): payload, encoding and attachment as
+    they were put. For the map's keys, which a subscriber without zenoh.ext's history (the zenoh
+    CLI, ``zenoh get -s cuppe/map/grid``, a plain ``session.get``) could not get otherwise."""
+
+    __slots__ = ("key", "latest")
+
+    def __init__(self, pub: Any, publisher_id: bytes, encoding: str, key: str) -> None:
+        super().__init__(pub, publisher_id, encoding)
+        self.key = key
+        self.latest: tuple[bytes, bytes] | None = None
+        """The latest payload and its attachment; None before the first put."""
+
+    def put(self, payload: bytes, log_time_ns: int | None = None) -> None:
+        self.sequence += 1
+        t = time.time_ns() if log_time_ns is None else int(log_time_ns)
+        att = _pack(self.publisher_id, self.sequence, t)
+        self.latest = (payload, att)  # one reference swapped: a query sees the old sample or the new
+        self._pub.put(payload, attachment=att)
+
+    def answer(self, query: Any) -> None:
+        """Reply to ``query`` with the latest sample; no reply before the first put (as a key
+        nobody publishes: the asker sees no answer)."""
+        latest = self.latest
+        if latest is not None:
+            query.reply(self.key, latest[0], encoding=zenoh.Encoding(self.encoding), attachment=latest[1])
+
+
 class BackgroundPuts:
     """Puts samples from a thread of its own, in the order given: the caller only serialises and
     queues, and goes on while zenoh takes each sample.
@@ -438,10 +468,15 @@ class Bus:
         at once instead of waiting out their retries."""
         self._declared: list[Any] = []
 
-    def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0) -> Publisher:
+    def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0, answer_get: bool = False) -> Publisher:
         """A publisher of ``full_name`` messages on ``key``; ``cache`` > 0 keeps the last
         ``cache`` samples for subscribers that join later (zenoh.ext AdvancedPublisher, found by
-        the advanced subscribers of :meth:`channel` with ``history=True``)."""
+        the advanced subscribers of :meth:`channel` with ``history=True``). ``answer_get``: also
+        answer a plain ``get`` on ``key`` with the latest sample (a :class:`LatestPublisher`),
+        for zenoh tools and subscribers without zenoh.ext.
+
+        The advanced publisher's own cache answers on ``<key>/@adv/...``, which a query of ``key``
+        (or of ``cuppe/**``) does not reach: the two never answer the same query."""
         cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
         enc = encoding_of(full_name)
         if cache > 0:
@@ -452,7 +487,11 @@ class Bus:
         else:
             pub = self.session.declare_publisher(key, encoding=zenoh.Encoding(enc), congestion_control=cc)
         self._declared.append(pub)
-        return Publisher(pub, uuid.uuid4().bytes, enc)
+        if not answer_get:
+            return Publisher(pub, uuid.uuid4().bytes, enc)
+        latest = LatestPublisher(pub, uuid.uuid4().bytes, enc, key)
+        self._declared.append(self.session.declare_queryable(key, latest.answer))
+        return latest
 
     def raw_publisher(self, key: str, encoding: str) -> RawPublisher:
         """A publisher (CongestionControl.BLOCK) for payloads already serialised, with their own
@@ -471,24 +510,27 @@ class Bus:
 
         return self._declare_subscriber(keyexpr, on_sample)
 
-    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False) -> SampleChannel:
+    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False, history_depth: int | None = None) -> SampleChannel:
         """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`).
 
         ``history``: also receive what the caching publishers (``publisher(..., cache=N)``) put
         before this subscriber came, and what caching publishers that come later hold (a zenoh.ext
-        AdvancedSubscriber that detects late publishers)."""
-        return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.FifoChannel(capacity), history=history))
+        AdvancedSubscriber that detects late publishers); ``history_depth``: only the last that
+        many of each publisher's cache (None: all of it)."""
+        handler = zenoh.handlers.FifoChannel(capacity)
+        return SampleChannel(self._declare_subscriber(keyexpr, handler, history=history, history_depth=history_depth))
 
     def latest(self, keyexpr: str) -> SampleChannel:
         """Subscribe keeping only the newest sample (a ring of one, no Python per sample): for a
         progress display that looks now and then at a topic published thousands of times."""
         return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.RingChannel(1)))
 
-    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool = False) -> Any:
+    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool = False, history_depth: int | None = None) -> Any:
         try:
             if history:
                 sub = zenoh.ext.declare_advanced_subscriber(
-                    self.session, check_keyexpr(keyexpr), handler, history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
+                    self.session, check_keyexpr(keyexpr), handler,
+                    history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=history_depth),
                 )
             else:
                 sub = self.session.declare_subscriber(check_keyexpr(keyexpr), handler)

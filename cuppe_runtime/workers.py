@@ -12,11 +12,10 @@ Every worker declares a liveliness token ``cuppe/alive/<kind>/<id>`` while it is
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 import uuid
@@ -25,6 +24,15 @@ from typing import Any, Callable, Sequence
 
 from cuppe_runtime.bus import BackgroundPuts, Bus, NoReply
 from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.plan_check import (
+    PlanExpectation,
+    check_plan,
+    map_sha256,
+    map_sha256_of,
+    options_json,
+    planned_from_map_files,
+    planned_from_plan,
+)
 from cuppe_runtime.messages import (
     mission_plan_from_msg,
     plan_msg,
@@ -53,6 +61,7 @@ from schemas.cuppe.v1 import geometry_pb2, services_pb2
 __all__ = [
     "PlannerConfig", "ScannerConfig", "StepperConfig", "planner_main", "scanner_main", "stepper_main",
     "stop_on_signals", "Stop", "Ready", "PARENT_ENV", "RemoteRoutes", "RemoteSensor", "Publishers", "map_files_msg",
+    "load_map_files",
 ]
 
 XY = tuple[float, float]
@@ -142,9 +151,11 @@ class ScannerConfig:
 
 @dataclass(frozen=True)
 class StepperConfig:
-    map_path: str
+    expect: PlanExpectation = PlanExpectation()
+    """What the stepper was told of the plan (``--map`` and the plan flags): the planner's plan
+    must match it (:func:`cuppe_runtime.plan_check.check_plan`); what it was not told, the map
+    included, it takes from the planner."""
     robot: str = "r1"
-    plan: PlanOptions = PlanOptions()
     mission: MissionOptions = MissionOptions()
     realtime: float = 0.0
     """Simulated seconds per wall second (0: as fast as possible)."""
@@ -187,7 +198,7 @@ def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> service
             f"{os.path.basename(map_path)}: {grid.width_px} x {grid.height_px} px at {grid.resolution_m_per_px:g} m/px, "
             f"{len(grid.cups_m)} cups, {len(grid.stations_m)} stations"
         ),
-        plan_options_json=json.dumps(dataclasses.asdict(options), sort_keys=True),
+        plan_options_json=options_json(options),
     )
     for f in map_files(map_path):
         with open(f, "rb") as fh:
@@ -200,12 +211,17 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     t_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     # Before planning: a recorder that starts with the planner gets the map at once. The map's
     # messages are cached for viewers and recorders that come later.
-    map_bytes = map_files_msg(config.map_path, grid, config.plan).SerializeToString()
+    # The map's keys also answer a plain get with their sample (answer_get), for the zenoh tools.
+    files = map_files_msg(config.map_path, grid, config.plan)
+    map_bytes = files.SerializeToString()
     bus.queryable("cuppe/planner/map", lambda _: (map_bytes, "cuppe.v1.MapFiles"))
-    bus.publisher("cuppe/map/grid", "foxglove.Grid", cache=1).put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
+    bus.publisher("cuppe/map/grid", "foxglove.Grid", cache=1, answer_get=True).put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
     result = plan(grid, config.plan)
     mission = MissionPlan.from_plan(result)
-    plan_bytes = plan_msg(result, mission, os.path.abspath(config.map_path)).SerializeToString()
+    pm = plan_msg(result, mission, os.path.abspath(config.map_path))
+    # What the plan was made from, for the stepper to check against what it was told.
+    pm.map_sha256, pm.plan_options_json = map_sha256(f.data for f in files.files), files.plan_options_json
+    plan_bytes = pm.SerializeToString()
     rm = result.roadmap
 
     def on_route(payload: bytes) -> tuple[bytes, str]:
@@ -222,7 +238,7 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     bus.queryable("cuppe/planner/plan", lambda _: (plan_bytes, "cuppe.v1.Plan"))
     # The map's scene after the plan is out (0.45 s on a full-size building): the stepper, waiting
     # for the plan, starts meanwhile. It is cached, like the grid, for whoever comes later.
-    bus.publisher("cuppe/map/scene", "foxglove.SceneUpdate", cache=1).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
+    bus.publisher("cuppe/map/scene", "foxglove.SceneUpdate", cache=1, answer_get=True).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
     rm.search_hubs()  # while the stepper begins: its unload trips' routes are then looked up
     bus.token(f"cuppe/alive/planner/{_worker_id()}")
     if ready:
@@ -327,8 +343,38 @@ class Publishers:
         pub = self.pubs.get(topic)
         if pub is None:
             key = f"cuppe/{topic}" if "/" in topic else f"cuppe/{self.robot}/{topic}"
-            pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache)
+            # The map's keys (cuppe/map/cups: every cup still on the floor) answer a plain get too.
+            pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache, answer_get=topic.startswith("map/"))
         return pub
+
+
+def _wait_for_reply(bus: Bus, key: str, config: StepperConfig, stop: threading.Event, deadline: float) -> bytes | None:
+    """The planner's reply on ``key``, asked again until ``deadline``; None when stopped first."""
+    while True:
+        try:
+            return bus.query(key, b"", timeout_s=config.query_timeout_s, retries=1)
+        except CuppeError:
+            if stop.is_set():
+                return None
+            if time.monotonic() > deadline:
+                raise CuppeError(f"{key}: no planner answered within {config.plan_wait_s:g} s") from None
+            stop.wait(0.05)
+
+
+def load_map_files(m: services_pb2.MapFiles) -> GridMap:
+    """The map a ``cuppe.v1.MapFiles`` message carries (the planner's, for a stepper without
+    ``--map``), loaded from a temporary folder that is gone when this returns."""
+    names = [f.name for f in m.files]
+    for name in [*names, m.map]:
+        if not name or name != os.path.basename(name) or name in (".", ".."):
+            raise CuppeError(f"cuppe/planner/map: {name!r} is not a plain file name")
+    if m.map not in names:
+        raise CuppeError(f"cuppe/planner/map: the map {m.map!r} is not among its files ({', '.join(names) or 'none'})")
+    with tempfile.TemporaryDirectory(prefix="cuppe-map-") as tmp:
+        for f in m.files:
+            with open(os.path.join(tmp, f.name), "wb") as fh:
+                fh.write(f.data)
+        return load_map(os.path.join(tmp, m.map))
 
 
 def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_event: Callable[[object], None] | None = None,
@@ -337,32 +383,41 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     plan is in and the mission begins; ``on_event`` with every event of the mission once it is
     published (the last one of a completed mission is its :class:`~planners.mission.Summary`)."""
     bus.token(f"cuppe/alive/stepper/{_worker_id()}")
-    # The coverage judge's configuration space is built while the planner plans (OpenCV and
-    # shapely release the GIL for most of it).
+    expect = config.expect
+    deadline = time.monotonic() + config.plan_wait_s
+    # The planner's map and options come first: it answers them before it plans, so a plan that
+    # is not the one asked for is refused at once, and the coverage judge's configuration space
+    # is built while the planner plans (OpenCV and shapely release the GIL for most of it).
+    files_bytes = _wait_for_reply(bus, "cuppe/planner/map", config, stop, deadline)
+    if files_bytes is None:
+        return 1
+    mf = services_pb2.MapFiles()
+    mf.ParseFromString(files_bytes)
+    planned = planned_from_map_files(mf)
+    ours = map_sha256_of(expect.map_path) if expect.map_path is not None else None
+    check_plan(expect, planned, map_sha256_expected=ours)
+    options = planned.options
     judged: dict[str, object] = {}
 
     def build_judge() -> None:
         try:
-            grid = load_map(config.map_path)
-            judged["judge"] = CoverageJudge(build_cspace(grid, robot_radius_m=config.plan.robot_radius_m, start_m=config.plan.start_m))
+            grid = load_map(expect.map_path) if expect.map_path is not None else load_map_files(mf)
+            judged["judge"] = CoverageJudge(build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m))
         except BaseException as exc:  # re-raised in the stepper's thread below
             judged["error"] = exc
 
     judge_thread = threading.Thread(target=build_judge, name="coverage-judge", daemon=True)
     judge_thread.start()
-    deadline = time.monotonic() + config.plan_wait_s
-    plan_bytes = None
-    while plan_bytes is None:
-        try:
-            plan_bytes = bus.query("cuppe/planner/plan", b"", timeout_s=config.query_timeout_s, retries=1)
-        except CuppeError:
-            if stop.is_set():
-                return 1
-            if time.monotonic() > deadline:
-                raise CuppeError(f"cuppe/planner/plan: no planner answered within {config.plan_wait_s:g} s") from None
-            stop.wait(0.05)
+    plan_bytes = _wait_for_reply(bus, "cuppe/planner/plan", config, stop, deadline)
+    if plan_bytes is None:
+        return 1
     pm = services_pb2.Plan()
     pm.ParseFromString(plan_bytes)
+    of_plan = planned_from_plan(pm)
+    check_plan(expect, of_plan, map_sha256_expected=ours)  # the start point, known only now
+    if (of_plan.map_sha256, of_plan.options) != (planned.map_sha256, planned.options):
+        raise CuppeError(f"cuppe/planner/plan answered for {of_plan.map_name} ({of_plan.map_sha256[:12] or 'no hash'}), "
+                         f"cuppe/planner/map for {planned.map_name} ({planned.map_sha256[:12]}): is more than one planner on the bus?")
     mission = mission_plan_from_msg(pm)
     judge_thread.join()
     if "error" in judged:
@@ -375,12 +430,13 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     if ready:
         r = config.robot
         ready(Ready("stepper", f"robot {r}, publishing cuppe/{r}/pose, /tf, /scene, /state, /cups, /log, /summary",
-                    os.path.basename(config.map_path), f"{len(pm.cells)} cells, task {pm.task or config.plan.task}, tray {config.mission.tray}"))
+                    planned.map_name, f"{len(pm.cells)} cells, task {options.task}, tray {config.mission.tray}"))
     out = Publishers(bus, config.robot)
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     wall0 = time.monotonic()
-    stream = MissionMessages(mission, robot=config.robot, tray=config.mission.tray, radius_m=config.plan.robot_radius_m,
-                             map_name=os.path.basename(config.map_path), task=config.plan.task, start_ns=start_ns,
+    # The summary names what ran: the planner's map and task.
+    stream = MissionMessages(mission, robot=config.robot, tray=config.mission.tray, radius_m=options.robot_radius_m,
+                             map_name=planned.map_name, task=options.task, start_ns=start_ns,
                              every_pose_tf=config.realtime > 0)  # someone watches: no transform held back
 
     pubs = out.pubs

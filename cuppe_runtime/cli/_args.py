@@ -204,9 +204,26 @@ OUTLINE_HELP = ("the robot's space on an upright building: the square around its
                 "the square, and the octagon too where the square's tour misses floor, the better plan kept")
 
 
-def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> None:
+FROM_PLANNER = "; default: the planner's; given, it must be the planner's (else exit 2)"
+
+
+def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True, from_planner: bool = False) -> None:
+    """The plan's flags. ``from_planner`` (the stepper's): every default is None, the planner's;
+    what is given is checked against the planner's plan (:func:`plan_expectation`)."""
     from planners.pipeline import TASKS
 
+    if from_planner:
+        p.add_argument("--map", default=None, type=map_path, metavar="MAP",
+                       help="a .yaml or .pgm map, or a bundled map's name; default: the planner's; given, the planner's "
+                            "map must have the same files, by content (else exit 2)")
+        p.add_argument("--task", choices=TASKS, default=None, help="sweep the floor, or only hunt cups" + FROM_PLANNER)
+        p.add_argument("--robot-radius", type=positive_float, default=None, metavar="M", help="robot radius, metres (> 0)" + FROM_PLANNER)
+        p.add_argument("--spacing", type=positive_float, default=None, metavar="M", help="sweep line spacing, metres (> 0)" + FROM_PLANNER)
+        p.add_argument("--start", type=point, default=None, metavar="X,Y", help="start point, world metres" + FROM_PLANNER)
+        p.add_argument("--turn-cost", type=nonneg_float, default=None, metavar="M",
+                       help="what one turn of a sweep path is worth, metres (>= 0)" + FROM_PLANNER)
+        p.add_argument("--outline", choices=OUTLINES, default=None, help="the robot's space on an upright building" + FROM_PLANNER)
+        return
     if with_map:
         p.add_argument("--map", default="institute", type=map_path, metavar="MAP",
                        help="a .yaml or .pgm map, or a bundled map's name")
@@ -216,6 +233,14 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True) -> 
     p.add_argument("--start", type=point, default=None, metavar="X,Y", help="start point, world metres; default: the first station")
     p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
     p.add_argument("--outline", choices=OUTLINES, default="auto", help=OUTLINE_HELP)
+
+
+def plan_expectation(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """What the flags of :func:`add_plan_arguments` with ``from_planner`` say of the plan."""
+    from cuppe_runtime.plan_check import PlanExpectation
+
+    return PlanExpectation(map_path=args.map, task=args.task, robot_radius_m=args.robot_radius, spacing_m=args.spacing,
+                           turn_cost_m=args.turn_cost, outline=args.outline, start_m=args.start)
 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:

@@ -13,7 +13,9 @@ DESCRIPTION = """\
 Load and plan a map, then answer route queries (cuppe/planner/route), plan queries
 (cuppe/planner/plan) and map queries (cuppe/planner/map: the map's files, for recorders) until
 SIGINT or SIGTERM. Publishes the map for Foxglove once, cached for late joiners: cuppe/map/grid
-(foxglove.Grid) and cuppe/map/scene (foxglove.SceneUpdate: cells, soft edges, road map, stations)."""
+(foxglove.Grid) and cuppe/map/scene (foxglove.SceneUpdate: cells, soft edges, road map, stations);
+both keys also answer a plain zenoh get with that sample (zenoh get -s cuppe/map/grid). The plan
+carries the SHA-256 of the map's files and the options, which cuppe stepper checks."""
 EPILOG = """\
 examples:
   cuppe planner --map institute

@@ -172,7 +172,8 @@ def test_a_recorder_that_starts_after_the_planner_gets_the_map(small_mission: Sm
         out = tmp_path / "late.mcap"
         rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "-k", "cuppe/map/**"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         wait_for(lambda: _alive(ep, "recorder"), timeout_s=30, what="the recorder")
-        echo = subprocess.run([CUPPE, "echo", "cuppe/map/scene", "--count", "1", "--connect", ep], capture_output=True, text=True, timeout=30)
+        # echo shows live samples only, unless asked for the cached ones.
+        echo = subprocess.run([CUPPE, "echo", "cuppe/map/scene", "--latest", "--count", "1", "--connect", ep], capture_output=True, text=True, timeout=30)
         time.sleep(1.0)
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""

@@ -104,3 +104,72 @@ def test_workers_by_hand_say_they_are_ready_and_the_stepper_prints_the_summary_a
     started.stop_all()
     assert quiet.returncode == 0 and quiet_err.rest() == []
     assert planner.returncode == scanner.returncode == 0
+
+
+@pytest.mark.timeout(240)
+def test_a_stepper_runs_the_planner_plan_without_map_and_refuses_another_map_or_task(
+        started: Started, small_mission: SmallMission, tmp_path: Path) -> None:
+    from cuppe_runtime.bus import Received, ZenohOptions, open_bus
+    from cuppe_runtime.plan_check import map_sha256_of
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    from planners.buildings import generate_building
+    from planners.maps import load_map, write_pgm
+    from schemas.cuppe.v1 import mission_pb2
+
+    ep, m = started.env["CUPPE_ZENOH_ENDPOINT"], str(small_mission.map)
+    other = tmp_path / "other.pgm"
+    write_pgm(other, generate_building(400, 200, cups=5, seed=8))
+    started.start("router")
+    planner, planner_err = started.start("planner", "--map", m)
+    started.start("scanner", "--map", m)
+    wait_for(lambda: bool(planner_err.lines), timeout_s=60, what="the planner's ready line")
+
+    def stepper(*argv: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([CUPPE, "stepper", "--robot", "r7", "--tray", "3", *argv], capture_output=True, text=True, timeout=120, env=started.env)
+
+    # Another map, another task, another outline: exit 2, one line naming both sides, nothing run.
+    mine, theirs = map_sha256_of(str(other))[:12], map_sha256_of(m)[:12]
+    head = "cuppe stepper: error: the planner's plan is not the one asked for: "
+    for argv, says in [
+        (["--map", str(other)], f"--map {other} (sha256 {mine}), but the planner planned the map small.pgm (sha256 {theirs})"),
+        (["--task", "cups"], "--task cups, but the planner planned task sweep"),
+        (["--map", m, "--outline", "octagon", "--turn-cost", "0"],
+         "--turn-cost 0, but the planner planned turn cost 0.5 m; --outline octagon, but the planner planned outline auto"),
+    ]:
+        refused = stepper(*argv)
+        assert (refused.returncode, refused.stdout, refused.stderr.splitlines()) == (2, "", [head + says]), argv
+
+    # A stepper under way answers a plain get of cuppe/map/cups: the cups still on the floor.
+    slow, slow_err = started.start("stepper", "--robot", "r8", "--realtime", "1")
+    wait_for(lambda: bool(slow_err.lines), timeout_s=60, what="the stepper's ready line")
+    with open_bus(ZenohOptions(connect=(ep,))) as bus:
+        (reply,) = [r.ok for r in bus.session.get("cuppe/map/cups", timeout=10) if r.ok is not None]
+    assert (str(reply.key_expr), str(reply.encoding)) == ("cuppe/map/cups", "application/protobuf;foxglove.SceneUpdate")
+    cups = SceneUpdate()
+    cups.ParseFromString(reply.payload.to_bytes())
+    n = len(load_map(m).cups_m)
+    assert {e.id for e in cups.entities} <= {f"cup/{i}" for i in range(n)} and len(cups.entities) >= n - 1, cups.entities
+    started.interrupt(slow)
+
+    # No --map: the planner's map and options; the ready line and the summary name them.
+    with open_bus(ZenohOptions(connect=(ep,))) as bus:
+        summaries = bus.channel("cuppe/r7/summary")
+        ran = stepper()
+        assert ran.returncode == 0, ran.stderr
+        got: list[Received] = []
+
+        def summary_came() -> bool:
+            s = summaries.try_recv()
+            if s is not None:
+                got.append(s)
+            return bool(got)
+
+        wait_for(summary_came, timeout_s=30, what="the summary on cuppe/r7/summary")
+    assert ran.stdout.splitlines() == summary_lines(json.loads(small_mission.summary_json.read_text()))
+    (line,) = ran.stderr.splitlines()
+    assert line.startswith(f"cuppe stepper: ready on {ep}: robot r7, publishing cuppe/r7/pose, ") and " for small.pgm (" in line
+    assert line.endswith(", task sweep, tray 3)")
+    summary = mission_pb2.MissionSummary()
+    summary.ParseFromString(got[-1].payload)
+    assert (summary.robot, summary.map, summary.task) == ("r7", "small.pgm", "sweep")

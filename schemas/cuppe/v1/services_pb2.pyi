@@ -106,7 +106,7 @@ class CoveragePath(_message.Message):
     def __init__(self, cell: _Optional[int] = ..., points: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ...) -> None: ...
 
 class Plan(_message.Message):
-    __slots__ = ("map", "robot_radius_m", "spacing_m", "task", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "cups_reachable", "transit_m", "transit_dfs_m", "cup_approach", "cup_cell", "map_path", "transits")
+    __slots__ = ("map", "robot_radius_m", "spacing_m", "task", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "cups_reachable", "transit_m", "transit_dfs_m", "cup_approach", "cup_cell", "map_path", "transits", "map_sha256", "plan_options_json")
     MAP_FIELD_NUMBER: _ClassVar[int]
     ROBOT_RADIUS_M_FIELD_NUMBER: _ClassVar[int]
     SPACING_M_FIELD_NUMBER: _ClassVar[int]
@@ -125,6 +125,8 @@ class Plan(_message.Message):
     CUP_CELL_FIELD_NUMBER: _ClassVar[int]
     MAP_PATH_FIELD_NUMBER: _ClassVar[int]
     TRANSITS_FIELD_NUMBER: _ClassVar[int]
+    MAP_SHA256_FIELD_NUMBER: _ClassVar[int]
+    PLAN_OPTIONS_JSON_FIELD_NUMBER: _ClassVar[int]
     map: str
     robot_radius_m: float
     spacing_m: float
@@ -143,7 +145,9 @@ class Plan(_message.Message):
     cup_cell: _containers.RepeatedScalarFieldContainer[int]
     map_path: str
     transits: _containers.RepeatedCompositeFieldContainer[_geometry_pb2.Polyline]
-    def __init__(self, map: _Optional[str] = ..., robot_radius_m: _Optional[float] = ..., spacing_m: _Optional[float] = ..., task: _Optional[str] = ..., cells: _Optional[_Iterable[_Union[Cell, _Mapping]]] = ..., edges: _Optional[_Iterable[_Union[Edge, _Mapping]]] = ..., visit_order: _Optional[_Iterable[int]] = ..., coverage: _Optional[_Iterable[_Union[CoveragePath, _Mapping]]] = ..., stations: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., cups: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cups_reachable: _Optional[_Iterable[bool]] = ..., transit_m: _Optional[float] = ..., transit_dfs_m: _Optional[float] = ..., cup_approach: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cup_cell: _Optional[_Iterable[int]] = ..., map_path: _Optional[str] = ..., transits: _Optional[_Iterable[_Union[_geometry_pb2.Polyline, _Mapping]]] = ...) -> None: ...
+    map_sha256: str
+    plan_options_json: str
+    def __init__(self, map: _Optional[str] = ..., robot_radius_m: _Optional[float] = ..., spacing_m: _Optional[float] = ..., task: _Optional[str] = ..., cells: _Optional[_Iterable[_Union[Cell, _Mapping]]] = ..., edges: _Optional[_Iterable[_Union[Edge, _Mapping]]] = ..., visit_order: _Optional[_Iterable[int]] = ..., coverage: _Optional[_Iterable[_Union[CoveragePath, _Mapping]]] = ..., stations: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., start: _Optional[_Union[_geometry_pb2.Point2, _Mapping]] = ..., cups: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cups_reachable: _Optional[_Iterable[bool]] = ..., transit_m: _Optional[float] = ..., transit_dfs_m: _Optional[float] = ..., cup_approach: _Optional[_Iterable[_Union[_geometry_pb2.Point2, _Mapping]]] = ..., cup_cell: _Optional[_Iterable[int]] = ..., map_path: _Optional[str] = ..., transits: _Optional[_Iterable[_Union[_geometry_pb2.Polyline, _Mapping]]] = ..., map_sha256: _Optional[str] = ..., plan_options_json: _Optional[str] = ...) -> None: ...
 
 class MapFile(_message.Message):
     __slots__ = ("name", "data")
