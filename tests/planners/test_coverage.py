@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from planners.coverage import (_corners, _direction_costs, _loop_cut, _polygon_coverage, rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
+from planners.coverage import (CellCoverage, _corners, _direction_costs, _loop_cut, _polygon_coverage, rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
                                rectangle_directions,
                                clean_path, path_length)
 from planners.errors import ParameterError
