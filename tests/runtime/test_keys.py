@@ -148,7 +148,7 @@ def test_every_way_to_name_a_robot_refuses_the_reserved_ones() -> None:
     with pytest.raises(RobotNameError, match="'map' is reserved"):
         keys.robot_key("map", "pose")
     with pytest.raises(RobotNameError, match="'planner' is reserved"):
-        StepperConfig(map_path="m.pgm", robot="planner")
+        StepperConfig(robot="planner")
     with pytest.raises(RobotNameError, match="'alive' is reserved"):
         MissionMessages(MissionPlan.__new__(MissionPlan), robot="alive", tray=1, radius_m=0.4, map_name="m", task="sweep", start_ns=0)
     with pytest.raises(RobotNameError, match="'map' is reserved"):

@@ -27,7 +27,7 @@ from cuppe_runtime.replay import MissionLog, assert_valid_mission
 
 from .netutil import wait_for
 from .test_security import (  # procs: the fixture, shared
-    CUPPE, TRAY, Procs, alive_kinds, client_config, listening, make_ca, pure_summary, router_config, small_map, strip_timestamp,
+    CUPPE, TRAY, Procs, alive_kinds, client_config, listening, make_ca, procs, pure_summary, router_config, small_map, strip_timestamp,  # noqa: F401, F811
 )
 
 ROUTER_NAME = "router.example.lan"
