@@ -27,10 +27,10 @@ def test_the_readme_activates_the_venv_before_its_first_bare_cuppe_command() -> 
     assert README.count(".venv/bin/cuppe") == 2  # the quick start, and the note beside the activation
 
 
-def test_ci_runs_the_planner_tests_once_more_in_pure_python() -> None:
+def test_ci_runs_the_suite_once_more_in_pure_python() -> None:
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
     (line,) = [ln for ln in ci.splitlines() if "CUPPE_PURE_PYTHON=1" in ln and not ln.startswith("#")]
-    assert line.endswith(".venv/bin/pytest tests/planners planners tests/runtime/test_golden.py")
+    assert line.endswith("env CUPPE_PURE_PYTHON=1 .venv/bin/pytest")
 
 
 def test_no_c_compiler_names_the_one_that_is_missing(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
