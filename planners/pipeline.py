@@ -21,7 +21,7 @@ from shapely.geometry import LineString, Point
 from planners.cells import Decomposition, Edge, decompose
 from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, monotone_coverage, open_direction, rectangle_coverage, rectangle_directions
 from planners.cspace import ConfigSpace, build_cspace, erode_octagon
-from planners.errors import ParameterError, StationError, nonnegative_number, positive_number
+from planners.errors import ParameterError, PlannerError, StationError, nonnegative_number, positive_number
 from planners.fill import FILL_TARGET, fill_gaps
 from planners.maps import GridMap
 from planners.regions import Regions, sweep_regions
@@ -419,7 +419,11 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         if not (erode_octagon(grid.free, cs.robot_radius_m / grid.resolution_m_per_px) & ~cs.mask).any():
             return first  # no obstacle corner: the octagon's space is the square's
         t0 = time.perf_counter()
-        other = _plan(grid, options, on_stage and (lambda name: on_stage(f"octagon {name}")), "octagon", first.cspace)
+        try:
+            other = _plan(grid, options, on_stage and (lambda name: on_stage(f"octagon {name}")), "octagon", first.cspace)
+        except PlannerError:  # the octagon's space holds the square's, but should its plan fail, the square's stands
+            first.stage_s["other outline"] = time.perf_counter() - t0
+            return first
         t1 = time.perf_counter()
         keep, drop = (other, first) if _better(other, first) else (first, other)
         keep.stage_s["other outline"] = sum(drop.stage_s.values()) if keep is other else t1 - t0

@@ -310,6 +310,20 @@ class TestOptions:
         assert p.swept is not None and "other outline" in p.stage_s
         assert seen == stages + [f"octagon {s}" for s in stages]
 
+    def test_a_failing_octagon_plan_leaves_the_squares(self, pillar: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
+        import planners.pipeline as pipeline
+
+        real = pipeline._plan
+
+        def octagon_fails(grid: GridMap, options: PlanOptions, on_stage: object, erosion: str, like: object = None) -> Plan:
+            if erosion == "octagon":
+                raise ParameterError("erosion", erosion, "a plan that fails")
+            return real(grid, options, on_stage, erosion, like)  # type: ignore[arg-type]
+
+        monkeypatch.setattr(pipeline, "_plan", octagon_fails)
+        p = plan(pillar)
+        assert p.cspace.erosion == "square" and "other outline" in p.stage_s
+
     def test_outline(self, square: GridMap) -> None:
         assert plan(square, PlanOptions(outline="octagon")).cspace.erosion == "octagon"
         assert plan(square, PlanOptions(outline="square")).cspace.erosion == "square"
