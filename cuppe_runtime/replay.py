@@ -237,17 +237,8 @@ def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
 
 def first_log_time(path: str) -> int | None:
     """The log time of the log's first message (from its statistics), None for an empty log."""
-    with open_log(path) as f:
-        try:
-            summary = make_reader(f).get_summary()
-        except READ_ERRORS as exc:
-            raise unreadable(path, exc) from None
-    if summary is None or summary.statistics is None:
-        for r in recorded(path):
-            return r.log_time_ns
-        return None
-    st = summary.statistics
-    return int(st.message_start_time) if st.message_count else None
+    span = log_span(path)
+    return None if span is None else span[0]
 
 
 def log_span(path: str) -> tuple[int, int] | None:

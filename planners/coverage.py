@@ -390,7 +390,7 @@ class _Sweep:
         for p in range(n - 1, 0, -1):
             out.append(near[idx[p]][None, :])
             out.append(self.between(plus_side, idx[p], idx[p - 1]))
-        out.append(np.stack([near[idx[0]], far[idx[0]]]))
+        out.append(self._line(idx[0], plus_side, True))
         on_far = True
         if n % 2:
             out.append(short[idx[0]][None, :])
@@ -399,12 +399,18 @@ class _Sweep:
             k, last = idx[p], p == n - 1
             if on_far:
                 out.append(self.between(not plus_side, idx[p - 1], k))
-                out.append(np.stack([far[k], near[k] if last else short[k]]))
+                out.append(self._line(k, plus_side, False) if last else np.stack([far[k], short[k]]))
             else:
                 out.append(np.stack([short[k], far[k]]))
             on_far = not on_far
         raw = np.concatenate(out)
         return _closed(raw) if clean else raw
+
+    def _line(self, j: int, plus_side: bool, outward: bool) -> Points:
+        """Line ``j`` from its near end to its far end (``outward``) or back; near is the
+        ``plus_side`` end."""
+        line = np.stack([self.hi[j], self.lo[j]] if plus_side else [self.lo[j], self.hi[j]])
+        return line if outward else line[::-1]
 
     @staticmethod
     def _loop_order(n: int, idx: list[int]) -> list[int]:
@@ -492,44 +498,15 @@ class _MonotoneSweep(_Sweep):
             fwd = not fwd
         return clean_path(np.concatenate(out))
 
-    def _body(self, j: int, plus_side: bool, outward: bool) -> Points:
-        """Line ``j`` from its near end to its far end (``outward``) or back; near is the
-        ``plus_side`` end."""
+    def _line(self, j: int, plus_side: bool, outward: bool) -> Points:
+        """:meth:`_Sweep._line`; the first and last lines walk the boundary as the open paths'
+        do (:attr:`bodies`)."""
         body = self.bodies.get(j)
         if body is None:
-            body = np.stack([self.lo[j], self.hi[j]])
+            return super()._line(j, plus_side, outward)
         if plus_side:
             body = body[::-1]
         return body if outward else body[::-1]
-
-    def loop(self, plus_side: bool, reverse: bool, *, clean: bool = True) -> Points:
-        """:meth:`_Sweep.loop`, its first and last lines walking the boundary as the open
-        paths' do."""
-        if not self.bodies or self.lines < 2:
-            return super().loop(plus_side, reverse, clean=clean)
-        n = self.lines
-        near, far = (self.hi, self.lo) if plus_side else (self.lo, self.hi)
-        idx = list(range(n))[::-1] if reverse else list(range(n))
-        short = _short_ends(near, far, self.u, self.spacing)
-        out: list[Points] = []
-        for p in range(n - 1, 0, -1):
-            out.append(near[idx[p]][None, :])
-            out.append(self.between(plus_side, idx[p], idx[p - 1]))
-        out.append(self._body(idx[0], plus_side, True))
-        on_far = True
-        if n % 2:
-            out.append(short[idx[0]][None, :])
-            on_far = False
-        for p in range(1, n):
-            k, last = idx[p], p == n - 1
-            if on_far:
-                out.append(self.between(not plus_side, idx[p - 1], k))
-                out.append(self._body(k, plus_side, False) if last else np.stack([far[k], short[k]]))
-            else:
-                out.append(np.stack([short[k], far[k]]))
-            on_far = not on_far
-        raw = np.concatenate(out)
-        return _closed(raw) if clean else raw
 
     def _ends(self, pts: Points, d: Points, offsets: Points, inner: float) -> tuple[Points, list[tuple[int, int]]]:
         """Each line's end on a chain, and the chain vertices just after and just before it.
