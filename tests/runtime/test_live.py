@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import base64
 import contextlib
+import itertools
 import hashlib
 import json
 import logging
@@ -24,7 +25,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -252,45 +253,46 @@ def _bridge(events: list[str]) -> Iterator[FoxgloveBridge]:
 
 
 @contextlib.contextmanager
-def _streaming(bridge: FoxgloveBridge) -> Iterator[None]:
+def _in_background(step: Callable[[threading.Event], None]) -> Iterator[None]:
+    """``step(stop)`` in a loop on another thread until the block ends (it waits on ``stop``)."""
+    stop = threading.Event()
+
+    def run() -> None:
+        while not stop.is_set():
+            step(stop)
+
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        t.join(30)
+
+
+def _streaming(bridge: FoxgloveBridge) -> contextlib.AbstractContextManager[None]:
     """Samples of 2 kB on cuppe/r1/log, as fast as the bridge takes them, from another thread (as
     a replay feeds the bridge), until the block ends."""
-    stop = threading.Event()
+    count = itertools.count(1)
 
-    def feed() -> None:
-        i = 1
-        while not stop.is_set():
-            bridge.forward(_log_sample(i))
-            i += 1
-            if i % 100 == 0:
-                time.sleep(0.001)
+    def feed(stop: threading.Event) -> None:
+        i = next(count)
+        bridge.forward(_log_sample(i))
+        if i % 100 == 0:
+            time.sleep(0.001)
 
-    t = threading.Thread(target=feed, daemon=True)
-    t.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        t.join(30)
+    return _in_background(feed)
 
 
-@contextlib.contextmanager
-def _resending(bridge: FoxgloveBridge) -> Iterator[None]:
+def _resending(bridge: FoxgloveBridge) -> contextlib.AbstractContextManager[None]:
     """What the forwarding loop of ``cuppe foxglove`` does while no sample comes: send the latest
     sample of a channel to its new subscribers."""
-    stop = threading.Event()
 
-    def resend() -> None:
-        while not stop.wait(0.01):
+    def resend(stop: threading.Event) -> None:
+        if not stop.wait(0.01):
             bridge.resend_subscribed()
 
-    t = threading.Thread(target=resend, daemon=True)
-    t.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        t.join(30)
+    return _in_background(resend)
 
 
 @pytest.mark.timeout(60)
