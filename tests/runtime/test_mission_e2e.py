@@ -322,7 +322,10 @@ def test_a_running_mission_is_reached_without_flags_and_each_worker_says_it_is_r
         assert json.loads(echo.stdout)["encoding"] == "application/protobuf;cuppe.v1.MissionState"
     finally:
         proc.send_signal(signal.SIGINT)
-        stdout, _ = proc.communicate(timeout=60)
+        # Not communicate(): it would read stderr too, and take its last lines from under err.
+        proc.wait(timeout=60)
+    assert proc.stdout is not None
+    stdout = proc.stdout.read()
     assert proc.returncode == 130
     lines = err.rest()
     log = stdout.strip().splitlines()[-1]
