@@ -43,10 +43,10 @@ import shapely
 import cuppe_maps
 from planners.buildings import rotate_building
 from planners.maps import load_map, read_pgm, write_pgm
-from planners.mission import CoverageJudge
+from planners.metrics import CoverageJudge
 from planners.errors import PlannerError
 from planners.pipeline import PlanOptions, plan
-from planners.roadmap import Geodesics
+from planners.metrics import Geodesics
 
 from _common import maps_to_bench, write_results
 

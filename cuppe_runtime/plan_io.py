@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.floor import FloorReport
+from planners.metrics import FloorReport
 from planners.pipeline import Plan
 
 __all__ = ["plan_to_dict", "floor_to_dict", "write_json"]
@@ -21,7 +21,7 @@ def _pt(p: Any) -> list[float]:
 
 
 def floor_to_dict(report: FloorReport) -> dict[str, Any]:
-    """:class:`planners.floor.FloorReport` as JSON-ready dicts."""
+    """:class:`planners.metrics.FloorReport` as JSON-ready dicts."""
     return {
         "free_m2": report.free_m2,
         "coverable_m2": report.coverable_m2,

@@ -47,8 +47,8 @@ from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.cspace import build_cspace
 from planners.errors import RouteError
 from planners.maps import GridMap, load_map, map_files
+from planners.metrics import CoverageJudge
 from planners.mission import (
-    CoverageJudge,
     GridCupSensor,
     MissionOptions,
     MissionPlan,

@@ -5,7 +5,7 @@ cuts of the cell decomposition. setup.py builds them on install (optional: witho
 the install still works). The Python versions (:meth:`planners.roadmap.RoadMap._search`,
 :func:`planners.coverage.rectangle_coverage`, :func:`planners.cells._cut_py`) are their
 references: both give the same plans, bit for bit. Set ``CUPPE_PURE_PYTHON=1`` to use Python only
-(the whole plan of a full-size building is then about 1.5 x slower). ``cuppe --version`` says
+(slower; docs/performance.md has the figures). ``cuppe --version`` says
 which is in use; where the C parts were not built, the first ``cuppe`` command warns once
 (:mod:`cuppe_runtime.cli._c_parts`).
 """

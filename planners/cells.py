@@ -25,6 +25,7 @@ import heapq
 import math
 from collections import defaultdict
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -99,17 +100,21 @@ class Decomposition:
     faces: int
     """Faces before merging."""
 
-    def __post_init__(self) -> None:
-        # Every cell's polygon built in one call (a Polygon apiece costs a tenth of a second on a
-        # whole building).
+    @cached_property
+    def tree(self) -> STRtree:
+        """An STR-tree of the cells' polygons, whose geometries are the cells in id order."""
+        # Every cell's polygon built in one call: a Polygon apiece is slow on a whole building.
         sizes = [len(c.polygon) for c in self.cells]
         coords = np.asarray([p for c in self.cells for p in c.polygon], dtype=np.float64).reshape(-1, 2)
         shapes = shapely.polygons(shapely.linearrings(coords, indices=np.repeat(np.arange(len(sizes)), sizes))) if sizes else []
-        object.__setattr__(self, "_tree", STRtree(shapes))
+        return STRtree(shapes)
+
+    @cached_property
+    def _neighbours(self) -> list[list[tuple[int, Edge]]]:
         nbrs: list[list[tuple[int, Edge]]] = [[] for _ in self.cells]
         for cell in self.cells:
             nbrs[cell.id] = [(self.edges[e].other(cell.id), self.edges[e]) for e in cell.edges if self.edges[e].kind is EdgeKind.SOFT]
-        object.__setattr__(self, "_neighbours", nbrs)
+        return nbrs
 
     @property
     def soft_edges(self) -> tuple[Edge, ...]:
@@ -117,12 +122,11 @@ class Decomposition:
 
     def neighbours(self, cell: int) -> list[tuple[int, Edge]]:
         """``(neighbour id, soft edge)`` pairs of a cell, in edge order (a new list)."""
-        return list(self._neighbours[cell])  # type: ignore[attr-defined]
+        return list(self._neighbours[cell])
 
     def locate(self, point: XY, tolerance_m: float = 1e-6) -> int | None:
         """The id of the cell that covers ``point`` (the lowest id on a shared border), or None."""
-        tree: STRtree = self._tree  # type: ignore[attr-defined]
-        hits = tree.query(Point(point), predicate="dwithin", distance=tolerance_m)
+        hits = self.tree.query(Point(point), predicate="dwithin", distance=tolerance_m)
         return int(min(hits)) if len(hits) else None
 
 
@@ -192,8 +196,7 @@ def _first_hits(
     Batch queries of an STR-tree of the segments' boxes with every ray clipped, first at a short
     reach (most cuts cross a corridor or a room), then four times as far for the rays that met
     nothing, and so on up to ``reach``; the exact crossing is computed in numpy. (A ray's box
-    meets more segments the longer it is: with one first reach of 30 m, the full-size building's
-    rays met 410,000 segments' boxes; with 3, 12 and 48 m, 113,000.)
+    meets more segments the longer it is: short reaches first test far fewer boxes.)
     """
     tree = STRtree(shapely.linestrings(np.stack([p, q], axis=1)))
     out = np.full(len(o), np.inf)
@@ -508,7 +511,7 @@ def _drop_collinear(polys: npt.NDArray[np.object_]) -> npt.NDArray[np.object_]:
     """``shapely.simplify(polys, 0.0)``: the vertices on a straight run of their ring dropped.
 
     Rings whose edges are all upright (horizontal or vertical: nearly every cell of a building) in
-    one numpy pass, 2 x faster: their corners are the vertices where a horizontal edge meets a
+    one numpy pass, faster than GEOS: their corners are the vertices where a horizontal edge meets a
     vertical one, and a ring that starts on a straight run starts at the last corner before it, as
     GEOS's pass does (the same coordinates, checked on every cell of the benchmarks' maps). The
     others by GEOS.

@@ -18,8 +18,8 @@ within ``spacing / 2`` of the path (a line through each vertex keeps the cell's 
 between neighbouring lines). The strip between the cell and its walls is swept along the first and
 last lines and along every other stretch of the sides; at the ends of lines that stop at a wall,
 one pocket of ``(2 - pi / 2) r**2`` (0.07 m2 at r = 0.4 m) stays between every second pair of line
-ends. On the bundled map that is 0.3 % of the floor; walking those stretches too would cost about
-14 % more path (1,105 m of wall, there and back).
+ends: a small share of the floor, which walking those stretches too (there and back along the
+wall) would buy with much more path.
 
 Turning points come out in up/down order directly; repeated and collinear points are dropped in one
 linear pass (the seed sorted and then de-duplicated in quadratic time).
@@ -29,20 +29,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Collection, Sequence
+from typing import Callable, Collection, Container, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from planners import _native
+from planners.cells import Decomposition, Edge
 from planners.errors import ParameterError, nonnegative_number, positive_number
+from planners.geometry import XY, Points, along, clean_path, clean_xy, nearest_on_points, nearest_on_polyline, norm, on_line, path_length, polyline_length
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
-           "boustrophedon", "sweep_direction", "path_length", "clean_path", "nearest_on_polyline", "nearest_on_points",
-           "polyline_length", "monotone_coverage", "monotone_base", "is_monotone", "open_direction"]
+           "boustrophedon", "sweep_direction", "monotone_coverage", "monotone_base", "is_monotone", "open_direction", "share_lines", "Lines"]
 
-XY = tuple[float, float]
-Points = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -64,38 +63,6 @@ class CoveragePath:
     @property
     def end(self) -> XY:
         return self.points[-1]
-
-
-def path_length(points: Points | Sequence[XY]) -> float:
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(p) < 2:
-        return 0.0
-    return float(np.hypot(*np.diff(p, axis=0).T).sum())
-
-
-def clean_path(points: Points, tol: float = 1e-9) -> Points:
-    """Drop repeated points and points in the middle of a straight run, in O(n).
-
-    >>> clean_path(np.array([[0, 0], [0, 0], [1, 0], [2, 0], [2, 1.0]])).tolist()
-    [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]
-    """
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(p) == 0:
-        return p
-    keep = np.ones(len(p), bool)
-    keep[1:] = np.hypot(*np.diff(p, axis=0).T) > tol
-    p = p[keep]
-    if len(p) < 3:
-        return p
-    a, b, c = p[:-2], p[1:-1], p[2:]
-    ab, bc = b - a, c - b
-    cross = ab[:, 0] * bc[:, 1] - ab[:, 1] * bc[:, 0]
-    dot = (ab * bc).sum(axis=1)
-    scale = np.hypot(*ab.T) * np.hypot(*bc.T)
-    straight = (np.abs(cross) <= tol * np.maximum(scale, tol)) & (dot > 0)
-    keep = np.ones(len(p), bool)
-    keep[1:-1] = ~straight
-    return p[keep]
 
 
 def sweep_direction(ring: Points) -> tuple[int, float]:
@@ -152,12 +119,6 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
         n = int(math.ceil((b - a) / spacing_m - 1e-9))
         out.append(np.linspace(a, b, n + 1)[1:])
     return np.concatenate(out)
-
-
-def _norm(x: float, y: float) -> float:
-    """The length of ``(x, y)`` as the C parts compute it (``math.hypot`` may round otherwise): the
-    rectangles' paths here and the road map's search."""
-    return math.sqrt(x * x + y * y)
 
 
 def is_rectangle(v: Points | Sequence[XY]) -> bool:
@@ -629,17 +590,6 @@ def _closed(points: Points) -> Points:
     return path
 
 
-def nearest_on_polyline(points: Points, target: Points) -> tuple[int, float, Points]:
-    """Where the polyline ``points`` (two points or more) comes nearest to ``target``: the index
-    of the segment (the first of equally near ones), how far along it (0 to 1), and the point."""
-    a, ab = points[:-1], np.diff(points, axis=0)
-    den = np.maximum((ab * ab).sum(axis=1), 1e-24)
-    t = np.clip(((target - a) * ab).sum(axis=1) / den, 0.0, 1.0)
-    foot = a + ab * t[:, None]
-    j = int(np.argmin(np.hypot(*(foot - target).T)))
-    return j, float(t[j]), foot[j]
-
-
 def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     """Of the sweep's loops (a corridor on either side, from either end), the one with the least
     length plus way from the door's middle and back, started at its point nearest to there."""
@@ -654,45 +604,6 @@ def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     best = int(np.argmin(np.round(cost, 9)))  # equal loops: the first, whatever the rounding of their sums
     loop, (j, _, q) = loops[best], near[best]
     return _closed(np.concatenate([q[None, :], loop[j + 1 :], loop[1 : j + 1], q[None, :]]))
-
-
-def nearest_on_points(pts: Sequence[XY], px: float, py: float) -> tuple[int, float, XY, float]:
-    """:func:`nearest_on_polyline` in plain floats, for short polylines of tuples: the segment,
-    how far along it (0 to 1), the point and its distance from ``(px, py)``."""
-    best, out = math.inf, (0, 0.0, (float(pts[0][0]), float(pts[0][1])))
-    for j in range(len(pts) - 1):
-        (ax, ay), (bx, by) = pts[j], pts[j + 1]
-        dx, dy = bx - ax, by - ay
-        t = ((px - ax) * dx + (py - ay) * dy) / max(dx * dx + dy * dy, 1e-24)
-        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
-        fx, fy = ax + dx * t, ay + dy * t
-        d = _norm(fx - px, fy - py)
-        if d < best:
-            best, out = d, (j, t, (fx, fy))
-    return out[0], out[1], out[2], best
-
-
-def polyline_length(points: Sequence[XY]) -> float:
-    """:func:`path_length` in plain floats, for polylines of tuples: added up one by one, as the C
-    coverage does (``sum()`` compensates its rounding from Python 3.12 on)."""
-    total = 0.0
-    for a, b in zip(points, points[1:]):
-        total += _norm(b[0] - a[0], b[1] - a[1])
-    return total
-
-
-def _clean_xy(pts: list[XY], tol: float = 1e-9) -> list[XY]:
-    """:func:`clean_path` in plain floats."""
-    p = [pts[0]] + [b for a, b in zip(pts, pts[1:]) if _norm(b[0] - a[0], b[1] - a[1]) > tol]
-    out = [p[0]]
-    for a, b, c in zip(p, p[1:], p[2:]):
-        abx, aby, bcx, bcy = b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1]
-        scale = _norm(abx, aby) * _norm(bcx, bcy)
-        if not (abs(abx * bcy - aby * bcx) <= tol * max(scale, tol) and abx * bcx + aby * bcy > 0):
-            out.append(b)
-    if len(p) > 1:
-        out.append(p[-1])
-    return out
 
 
 def _span(width: float, spacing: float, lo_shared: bool = False, hi_shared: bool = False) -> tuple[float, float, int]:
@@ -744,7 +655,7 @@ def rectangle_directions(ring: Sequence[XY], spacing_m: float, turn_cost_m: floa
     """The direction of the lines of a rectangle's open paths and of its closed paths, as
     :func:`cell_coverage` with ``turn_cost_m`` and ``shared`` chooses them (without the paths)."""
     p = [(float(x), float(y)) for x, y in ring]
-    ln = [_norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
+    ln = [norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     bases = _rectangle_bases(p, ln, spacing_m, turn_cost_m, shared)
     return tuple((((p[i + 1][0] - p[i][0]) / ln[i], (p[i + 1][1] - p[i][1]) / ln[i])) for i in bases)  # type: ignore[return-value]
 
@@ -778,7 +689,7 @@ def _rectangle_coverage_py(v: Points | Sequence[XY], spacing: float, turn_cost_m
                            shared: Collection[int] = ()) -> CellCoverage:
     """:func:`rectangle_coverage` in Python."""
     p = [(float(x), float(y)) for x, y in v]
-    ln = [_norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
+    ln = [norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     base, loop_base = _rectangle_bases(p, ln, spacing, turn_cost_m, shared)
 
     def lines(i: int, extra: int = 0, sides: Collection[int] = ()) -> tuple[list[XY], list[XY], XY]:
@@ -841,8 +752,8 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
     if n < 2:
         return [lo[0], hi[0], lo[0]]
     mx, my = (door[0][0] + door[1][0]) / 2, (door[0][1] + door[1][1]) / 2
-    d = _norm(hi[0][0] - lo[0][0], hi[0][1] - lo[0][1])  # every line's length
-    cut = _loop_cut(spacing, _norm(lo[1][0] - lo[0][0], lo[1][1] - lo[0][1]))  # all lines equally apart
+    d = norm(hi[0][0] - lo[0][0], hi[0][1] - lo[0][1])  # every line's length
+    cut = _loop_cut(spacing, norm(lo[1][0] - lo[0][0], lo[1][1] - lo[0][1]))  # all lines equally apart
     f = min(cut, d) / (d if d > 1e-12 else 1.0)
     best: tuple[float, list[XY], int, XY] | None = None
     for plus_side in (False, True):
@@ -867,11 +778,11 @@ def _rectangle_loop(lo: list[XY], hi: list[XY], spacing: float, door: tuple[XY, 
     qx, qy = q
     out = [q, *raw[j + 1 :], *raw[1 : j + 1], q]
     if d <= cut + 1e-9:  # lines no longer than the cut: their short ends are their far ends
-        out = _clean_xy(out)
+        out = clean_xy(out)
     else:  # every other vertex is a corner: only the start may fall on a neighbour
-        if _norm(out[1][0] - qx, out[1][1] - qy) <= 1e-9:
+        if norm(out[1][0] - qx, out[1][1] - qy) <= 1e-9:
             del out[1]
-        if len(out) > 2 and _norm(out[-2][0] - qx, out[-2][1] - qy) <= 1e-9:
+        if len(out) > 2 and norm(out[-2][0] - qx, out[-2][1] - qy) <= 1e-9:
             del out[-2]
     out[-1] = q  # closed exactly, whatever the cleaning dropped at its end
     return out
@@ -888,7 +799,7 @@ class CellCoverage:
     cell: int
     p0: Points | tuple[XY, ...]
     """The points of variant 0: an array, or the tuple that :meth:`points` gives (a rectangle's,
-    built in plain floats: 15,000 small arrays fewer on a full-size building)."""
+    built in plain floats: many thousand small arrays fewer on a whole building)."""
     p1: Points | tuple[XY, ...]
     lines: int
     direction: XY
@@ -1052,3 +963,71 @@ def boustrophedon(
     if variant not in (0, 1, 2, 3):
         raise ParameterError("variant", variant, "0, 1, 2 or 3")
     return cell_coverage(ring, spacing_m, cell=cell).path(variant)
+
+
+# --------------------------------------------------------------------------- lines shared between cells
+
+
+Lines = tuple[XY, "XY | None"]
+"""The direction of a cell's open paths' lines and of its closed paths' (None: it has none)."""
+
+
+def share_lines(dec: Decomposition, cells: Collection[int], rectangles: Container[int], spacing: float,
+                lines: Callable[[int], Lines], turned: Callable[[int, frozenset[int]], XY]) -> dict[int, frozenset[int]]:
+    """The sides along which rectangles leave the sweep line to the neighbour across (``shared``
+    of :func:`cell_coverage`), per cell of ``cells``. ``lines(cell)``: a cell's
+    directions with no side shared (asked for only where needed); ``turned(cell, sides)``: the
+    direction of a rectangle's open paths with those sides shared
+    (:func:`rectangle_directions`).
+
+    Two cells on either side of a soft edge both sweep a line along it, each half a spacing into
+    the other; one of them is enough. A side can be left when it is soft from end to end, at
+    least a spacing long, and every neighbour across runs a whole line along that edge in each of
+    its paths (its lines, open and closed, run along it: the edge is on its first or last line)
+    and keeps it. Cells are taken in id order; a cell that leaves a side makes the neighbours
+    across keep their lines there. A cell no neighbour relies on yet may also turn its lines to
+    run along such sides, where that makes its path shorter. A line shorter than a spacing stays:
+    it saves less than the way it adds between the two cells (a spacing), and leaving it sweeps
+    less floor.
+    """
+    now: dict[int, Lines] = {}
+
+    def of(c: int) -> Lines:
+        got = now.get(c)
+        if got is None:
+            got = now[c] = lines(c)
+        return got
+
+    out: dict[int, frozenset[int]] = {}
+    keep: set[tuple[int, int]] = set()  # (cell, soft edge id): a neighbour leaves its line there to this cell
+    for c in sorted(cells):
+        if c not in rectangles:
+            continue
+        nbrs = dec.neighbours(c)
+        if sum(e.length_m for _, e in nbrs) < spacing - 1e-9:
+            continue  # a room behind its door, a door's passage: no side is soft from end to end
+        ring = dec.cells[c].polygon
+        free = not any((c, e.id) in keep for _, e in nbrs)  # may turn its lines
+        sides: dict[int, list[Edge]] = {}
+        for i in range(4):
+            a, b = ring[i], ring[(i + 1) % 4]
+            side = math.hypot(b[0] - a[0], b[1] - a[1])
+            if side < spacing or not (free or along(of(c)[0], a, b)):
+                continue
+            across = [(n, e) for n, e in nbrs if on_line(a, b, e.a) and on_line(a, b, e.b)]
+            if abs(sum(e.length_m for _, e in across) - side) > 1e-6:
+                continue  # partly a wall
+            if all(n in cells and (c, e.id) not in keep and along(of(n)[0], e.a, e.b)
+                   and (of(n)[1] is None or along(of(n)[1], e.a, e.b)) for n, e in across):  # type: ignore[arg-type]
+                sides[i] = [e for _, e in across]
+        if not sides:
+            continue
+        u = turned(c, frozenset(sides))
+        left = frozenset(i for i in sides if along(u, ring[i], ring[(i + 1) % 4]))
+        if not left:
+            continue
+        now[c] = (u, of(c)[1])
+        out[c] = left
+        for i in left:
+            keep.update((e.other(c), e.id) for e in sides[i])
+    return out

@@ -15,7 +15,7 @@ walls, so that its doors pass as upright ones do.
 
 A scanned wall is ragged: every pixel it sticks out is an obstacle corner, and around each the
 square keeps the robot's centre a little too far, so the floor in the wall's nooks stays unswept
-(1 to 2 % of some real floor plans, more than the sweep may miss). ``erosion="octagon"`` erodes
+(on some real floor plans more than the sweep may miss). ``erosion="octagon"`` erodes
 by the octagon that circumscribes the disc instead (the square with its corners cut at 45
 degrees): as exact along the axes, within about ``0.08 r`` of the disc everywhere. Its outline is
 simplified by at most :data:`OCTAGON_SIMPLIFY_PX` (the 45-degree staircases become straight) and
@@ -30,7 +30,7 @@ straightened outline of :func:`planners.outline.turned_outline`.
 
 What the robot's disc can really reach and sweep, by the project's definitions (the same as the
 mission judge's), is :func:`planners.floor.disc_floor`; the plan's coverage is measured against
-it, and :func:`planners.floor.floor_report` tells which passages narrower than the robot cut floor
+it, and :func:`planners.metrics.floor_report` tells which passages narrower than the robot cut floor
 off.
 """
 
@@ -48,6 +48,7 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 from shapely.ops import nearest_points
 
+from planners.floor import START_SEARCH_M, disc_floor
 from planners.errors import MapContentError, ParameterError, StationError, positive_number
 from planners.maps import GridMap
 from planners.outline import off_walls, turned_outline, wall_direction
@@ -65,8 +66,6 @@ corners lie 0.71 px off the line through their outer ones)."""
 
 EROSIONS = ("square", "octagon")
 
-START_SEARCH_M = 1.0
-"""A station too close to a wall starts the robot at the nearest free point within this distance."""
 
 
 @dataclass(frozen=True)
@@ -113,8 +112,6 @@ class ConfigSpace:
     def disc_floor(self) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
         """``(reachable, coverable)`` by the project's definitions (:func:`planners.floor.disc_floor`),
         worked out once: the plan's detours, its report and the mission's coverage all ask."""
-        from planners.floor import disc_floor
-
         return disc_floor(self.grid, self.robot_radius_m)
 
 
@@ -177,7 +174,7 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
     if not m.any():
         return MultiPolygon()
     h = m.shape[0]
-    up = cv2.resize(m, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)  # every pixel 2 x 2 (as np.repeat, 3 x faster)
+    up = cv2.resize(m, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)  # every pixel 2 x 2 (as np.repeat, faster)
     contours, hierarchy = cv2.findContours(up, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     if hierarchy is None:
         return MultiPolygon()
@@ -198,7 +195,7 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
     polys = [Polygon(shell, holes) for shell, holes in traced_rings(hierarchy, lambda i, _shell: ring(i))]
     # Traced rings can only touch themselves or each other where two pixels of the mask meet at a
     # corner alone (a pinch). Without one, the single traced polygon is valid as it is, and GEOS's
-    # validity pass (50 ms on a full-size building, twice) is skipped.
+    # validity pass (slow on a whole building, and run twice) is skipped.
     pinched = _pinched(m)
     if pinched or len(polys) > 1:
         geom = shapely.union_all([shapely.make_valid(p) for p in polys]) if len(polys) > 1 else shapely.make_valid(polys[0])

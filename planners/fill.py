@@ -35,8 +35,8 @@ FILL_TARGET = 0.9955
 """Share of the coverable floor the detours aim for."""
 
 FILL_BUDGET = 0.04
-"""At most this share of the tour's length goes to detours: on a scanned building whose walls
-are all nooks, 2 % left four of the real floor plans short of 99.5 %."""
+"""At most this share of the tour's length goes to detours: a scanned building whose walls are
+all nooks needs a few per cent of them to reach the target."""
 
 FILL_REACH_M = 1.2
 """A detour is at most this far from the path (there, and as far back)."""
@@ -105,7 +105,7 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     cxy = grid.pixel_to_world(centroids[1:, 0], centroids[1:, 1])
     centres = shapely.points(cxy)
     # (the nearest cell of the decomposition, not the whole outline, finds the nearest point fast)
-    cell_tree = cells._tree  # type: ignore[attr-defined]
+    cell_tree = cells.tree
     near_cell = cell_tree.query_nearest(centres, all_matches=False)[1]
     goals = shapely.get_point(shapely.shortest_line(cell_tree.geometries[near_cell], centres), 0)
     seg_of = tree.query_nearest(goals, all_matches=False)[1]

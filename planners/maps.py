@@ -346,7 +346,7 @@ def grid_from_image(
         start_m=start_m,
         image=img,
     )
-    rows, cols = np.divmod(np.flatnonzero(cup_mask), img.shape[1])  # row-major order (10 x faster than np.nonzero in 2-D)
+    rows, cols = np.divmod(np.flatnonzero(cup_mask), img.shape[1])  # row-major order (faster than np.nonzero in 2-D)
     cups = grid.pixel_to_world(cols, rows)
     if cups_m is not None:
         cups = np.concatenate([cups, np.asarray(cups_m, dtype=np.float64).reshape(-1, 2)])

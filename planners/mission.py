@@ -19,6 +19,7 @@ The same plan and options give the same events either way.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Iterator, Protocol, Sequence
@@ -27,9 +28,9 @@ import numpy as np
 import numpy.typing as npt
 
 from planners.cspace import ConfigSpace
-from planners.floor import swept_mask
 from planners.errors import ParameterError, RouteError
 from planners.maps import GridMap
+from planners.metrics import CoverageJudge
 from planners.pipeline import Plan
 from planners.roadmap import RoadMap, Route
 from planners.scanner import CupIndex
@@ -48,15 +49,23 @@ __all__ = [
     "Summary",
     "Event",
     "run_mission",
-    "CoverageJudge",
-    "BEHAVIOURS",
+    "Behaviour",
     "CUP_KINDS",
     "DISTANCE_KINDS",
 ]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
-BEHAVIOURS = ("select_destination", "go_to_destination", "cover_cell", "unload", "done")
+class Behaviour(enum.StrEnum):
+    """What the stepper is doing: the seed's states. Each is its string too (the log's name of it)."""
+
+    SELECT_DESTINATION = "select_destination"
+    GO_TO_DESTINATION = "go_to_destination"
+    COVER_CELL = "cover_cell"
+    UNLOAD = "unload"
+    DONE = "done"
+
+
 CUP_KINDS = ("detected", "collected", "unloaded", "unreachable")
 DISTANCE_KINDS = ("coverage", "transit", "detour", "unload")
 LOOK_AHEAD = 64
@@ -293,8 +302,7 @@ class CupEvent:
 @dataclass(frozen=True)
 class StateChange:
     t_s: float
-    behaviour: str
-    """One of :data:`BEHAVIOURS`."""
+    behaviour: Behaviour
     cell: int
     cells_done: int
     cells_total: int
@@ -350,13 +358,13 @@ class _Stepper:
         self.seen: set[int] = set()
         self.pending: set[int] = set()
         self.dist = {k: 0.0 for k in DISTANCE_KINDS}
-        self.behaviour = "select_destination"
+        self.behaviour = Behaviour.SELECT_DESTINATION
         self.cell = -1
         self.cells_done = 0
         self.cells_total = len({c for c, _ in plan.order})
         self.covered: set[int] = set()
         self.path: list[XY] = [plan.start]
-        self._paths: dict[str, tuple[XY, ...]] = {}
+        self._paths: dict[Behaviour, tuple[XY, ...]] = {}
         self._scans: dict[tuple[XY, ...], Sequence[Sequence[SeenCup]]] = {}
         """Look-ahead: scans of polylines the stepper is about to drive, asked for in batches."""
 
@@ -366,7 +374,7 @@ class _Stepper:
     def t(self) -> float:
         return self.t_ns / 1e9
 
-    def state(self, behaviour: str, path: Sequence[XY] | None = None) -> StateChange:
+    def state(self, behaviour: Behaviour, path: Sequence[XY] | None = None) -> StateChange:
         """The change to ``behaviour``, driving ``path`` (None: the path of the behaviour
         resumed, as it was when it was left)."""
         self.behaviour = behaviour
@@ -513,7 +521,7 @@ class _Stepper:
         previous = self.behaviour
         back_to = self.pos
         there = self.nearest_station()
-        yield self.state("unload", there.points)
+        yield self.state(Behaviour.UNLOAD, there.points)
         # A full tray picks up nothing on the way to the station.
         yield from self.walk(there.points, "unload", collect=False)
         self.t_ns += math.ceil(self.o.unload_s * 1e9)
@@ -577,14 +585,14 @@ class _Stepper:
                 pending()
                 nxt = i + LOOK_AHEAD
                 pending = self.look_ahead(nxt, plan.order[nxt - 1][1][-1]) if nxt < len(plan.order) else None
-            yield self.state("select_destination", ())
+            yield self.state(Behaviour.SELECT_DESTINATION, ())
             if planned and plan.transits[i] and plan.transits[i][0] == self.pos and plan.transits[i][-1] == path[0]:
                 transit: Sequence[XY] = plan.transits[i]
             else:
                 transit = self.routes.route(self.pos, path[0]).points
-            yield self.state("go_to_destination", transit)
+            yield self.state(Behaviour.GO_TO_DESTINATION, transit)
             yield from self.walk(transit, "transit")
-            yield self.state("cover_cell", path)
+            yield self.state(Behaviour.COVER_CELL, path)
             yield from self.walk(path, "coverage")
             if last_visit[cell] == i:
                 self.covered.add(cell)
@@ -599,7 +607,7 @@ class _Stepper:
         while any(c not in self.collected and self.plan.cups_reachable[c] for c in self.pending):
             yield from self.detours(final=True)
         yield from self.unload_trip(come_back=False)
-        yield self.state("done", ())
+        yield self.state(Behaviour.DONE, ())
 
 
 def run_mission(
@@ -636,31 +644,3 @@ def run_mission(
         cells_covered=s.cells_done,
         cells_total=s.cells_total,
     )
-
-
-# --------------------------------------------------------------------------- coverage on the pixel grid
-
-
-class CoverageJudge:
-    """Swept floor over coverable floor, on the map's pixel grid, by the project's definitions
-    (:func:`planners.floor.disc_floor`, the same as the mission judge's).
-
-    Coverable: every free pixel whose centre is within the robot radius of a pixel the robot's
-    disc can reach from a station. Swept: every coverable pixel whose centre is within the robot
-    radius of the driven path. Pixels surely inside are found by drawing the path thinner than
-    the disc; the rest near the path are decided exactly.
-    """
-
-    def __init__(self, cspace: ConfigSpace) -> None:
-        self.grid = cspace.grid
-        self.r_m = cspace.robot_radius_m
-        _, self.coverable = cspace.disc_floor
-        self.total = int(self.coverable.sum())
-
-    def swept(self, path: Sequence[XY]) -> npt.NDArray[np.bool_]:
-        return swept_mask(self.grid, self.coverable, path, self.r_m)
-
-    def ratio(self, path: Sequence[XY]) -> float:
-        if self.total == 0:
-            return 1.0
-        return float(self.swept(path).sum()) / self.total

@@ -19,16 +19,19 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from planners.cells import Decomposition, Edge, decompose
-from planners.coverage import CellCoverage, CoveragePath, cell_coverage, is_rectangle, monotone_coverage, open_direction, rectangle_coverage, rectangle_directions
+from planners.coverage import (CellCoverage, CoveragePath, Lines, cell_coverage, is_rectangle, monotone_coverage, open_direction, rectangle_coverage,
+                               rectangle_directions, share_lines)
 from planners.cspace import ConfigSpace, build_cspace, erode_octagon
 from planners.errors import ParameterError, PlannerError, StationError, nonnegative_number, positive_number
 from planners.fill import FILL_TARGET, fill_gaps
+from planners.geometry import to_segment
 from planners.maps import GridMap
 from planners.regions import Regions, sweep_regions
 from planners.roadmap import RoadMap, Route
-from planners.tour import Pockets, Visit, spliced_tour
+from planners.scanner import cup_access
+from planners.tour import Pockets, Visit, dfs_order, spliced_tour
 
-__all__ = ["PlanOptions", "Plan", "plan", "cup_access", "check_stations", "TASKS", "OUTLINES"]
+__all__ = ["PlanOptions", "Plan", "plan", "check_stations", "TASKS", "OUTLINES"]
 
 XY = tuple[float, float]
 Task = Literal["sweep", "cups"]
@@ -58,8 +61,8 @@ class PlanOptions:
     turn_cost_m: float = 0.5
     """What a turn costs, in metres of path, when each cell's sweep direction is chosen: the
     direction of the cell edge whose path is shortest counting each turn so. 0: the shortest path,
-    which on the bundled map zigzags across narrow corridors (1.6 times the turns, 0.33 % of the
-    floor missed in the pockets between the line ends); 0.5 keeps those corridors swept along."""
+    which zigzags across narrow corridors (many more turns, and floor missed in the pockets between
+    the line ends); 0.5 keeps those corridors swept along."""
 
     def __post_init__(self) -> None:
         positive_number("robot_radius_m", self.robot_radius_m)
@@ -188,56 +191,6 @@ class Plan:
         }
 
 
-def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None = None) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
-    """Which cups the robot can pick up, and from where.
-
-    A cup is pickable when a point of the reachable space within ``pickup_m`` sees it (no wall
-    pixel on the line between them); that point is its approach point ((nan, nan) for the others).
-    ``cells``: the decomposition of the reachable space, whose search tree finds the nearest point
-    of it without measuring against every vertex of the building's outline.
-    """
-    grid = cspace.grid
-    cups = grid.cups_m
-    ok = np.zeros(len(cups), bool)
-    approach = np.full((len(cups), 2), np.nan)
-    if len(cups) == 0:
-        return ok, approach
-    poly = cspace.polygon
-    shapely.prepare(poly)
-    pts = shapely.points(cups)
-    if cells is not None and cells.cells:
-        tree = cells._tree  # type: ignore[attr-defined]
-        hit, cell = tree.query_nearest(pts, max_distance=pickup_m + 1e-9, all_matches=False)
-        near = np.zeros(len(cups), bool)
-        near[hit] = True
-        idx = hit
-        lines = shapely.shortest_line(tree.geometries[cell], pts[idx])
-    else:
-        near = shapely.distance(poly, pts) <= pickup_m + 1e-9
-        idx = np.nonzero(near)[0]
-        lines = shapely.shortest_line(poly, pts[idx])
-    if len(idx) == 0:
-        return ok, approach
-    nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0, :]
-    seen = grid.line_of_sight(nearest, cups[idx])
-    ok[idx] = seen
-    approach[idx[seen]] = nearest[seen]
-    for i in np.nonzero(near & ~ok)[0]:
-        # The nearest point may be behind a corner: try the corners of the reachable disc.
-        region = poly.intersection(Point(cups[i]).buffer(pickup_m, 32))
-        cand = shapely.get_coordinates(region)
-        if len(cand) == 0:
-            continue
-        cand = np.concatenate([cand, shapely.get_coordinates(region.representative_point())])
-        d = np.hypot(*(cand - cups[i]).T)
-        cand = cand[d <= pickup_m + 1e-9]
-        vis = grid.line_of_sight(cand, cups[i][None, :]) if len(cand) else np.zeros(0, bool)
-        if vis.any():
-            ok[i] = True
-            approach[i] = cand[int(np.argmax(vis))]
-    return ok, approach
-
-
 def check_stations(cs: ConfigSpace) -> None:
     """:class:`StationError` when the start cannot reach every station, naming the first it
     cannot reach: a mission would find out only when its tray is full, in the middle of the
@@ -277,83 +230,6 @@ def _region_coverage(dec: Decomposition, regions: Regions, c: int, spacing: floa
     return with_loop
 
 
-def _along(u: XY, a: XY, b: XY) -> bool:
-    """Whether the segment from ``a`` to ``b`` runs along the unit vector ``u``."""
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return abs(u[0] * dy - u[1] * dx) <= 1e-9 * max(math.hypot(dx, dy), 1.0)
-
-
-def _on_line(a: XY, b: XY, p: XY) -> bool:
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return abs((p[0] - a[0]) * dy - (p[1] - a[1]) * dx) <= 1e-7 * math.hypot(dx, dy)
-
-
-Lines = tuple[XY, "XY | None"]
-"""The direction of a cell's open paths' lines and of its closed paths' (None: it has none)."""
-
-
-def share_lines(dec: Decomposition, cells: Collection[int], rectangles: Container[int], spacing: float,
-                lines: Callable[[int], Lines], turned: Callable[[int, frozenset[int]], XY]) -> dict[int, frozenset[int]]:
-    """The sides along which rectangles leave the sweep line to the neighbour across (``shared``
-    of :func:`planners.coverage.cell_coverage`), per cell of ``cells``. ``lines(cell)``: a cell's
-    directions with no side shared (asked for only where needed); ``turned(cell, sides)``: the
-    direction of a rectangle's open paths with those sides shared
-    (:func:`planners.coverage.rectangle_directions`).
-
-    Two cells on either side of a soft edge both sweep a line along it, each half a spacing into
-    the other; one of them is enough (on the bundled map 711 m of the 796 m of soft edges were
-    swept twice). A side can be left when it is soft from end to end, at least a spacing long, and
-    every neighbour across runs a whole line along that edge in each of its paths (its lines, open
-    and closed, run along it: the edge is on its first or last line) and keeps it. Cells are taken
-    in id order; a cell that leaves a side makes the neighbours across keep their lines there. A
-    cell no neighbour relies on yet may also turn its lines to run along such sides, where that
-    makes its path shorter. A line shorter than a spacing stays: it saves less than the way it
-    adds between the two cells (a spacing); leaving those too, the bundled map's sweep paths are
-    179 m shorter and its transit 179 m longer, and 0.014 % less floor is swept.
-    """
-    now: dict[int, Lines] = {}
-
-    def of(c: int) -> Lines:
-        got = now.get(c)
-        if got is None:
-            got = now[c] = lines(c)
-        return got
-
-    out: dict[int, frozenset[int]] = {}
-    keep: set[tuple[int, int]] = set()  # (cell, soft edge id): a neighbour leaves its line there to this cell
-    for c in sorted(cells):
-        if c not in rectangles:
-            continue
-        nbrs = dec.neighbours(c)
-        if sum(e.length_m for _, e in nbrs) < spacing - 1e-9:
-            continue  # a room behind its door, a door's passage: no side is soft from end to end
-        ring = dec.cells[c].polygon
-        free = not any((c, e.id) in keep for _, e in nbrs)  # may turn its lines
-        sides: dict[int, list[Edge]] = {}
-        for i in range(4):
-            a, b = ring[i], ring[(i + 1) % 4]
-            side = math.hypot(b[0] - a[0], b[1] - a[1])
-            if side < spacing or not (free or _along(of(c)[0], a, b)):
-                continue
-            across = [(n, e) for n, e in nbrs if _on_line(a, b, e.a) and _on_line(a, b, e.b)]
-            if abs(sum(e.length_m for _, e in across) - side) > 1e-6:
-                continue  # partly a wall
-            if all(n in cells and (c, e.id) not in keep and _along(of(n)[0], e.a, e.b)
-                   and (of(n)[1] is None or _along(of(n)[1], e.a, e.b)) for n, e in across):  # type: ignore[arg-type]
-                sides[i] = [e for _, e in across]
-        if not sides:
-            continue
-        u = turned(c, frozenset(sides))
-        left = frozenset(i for i in sides if _along(u, ring[i], ring[(i + 1) % 4]))
-        if not left:
-            continue
-        now[c] = (u, of(c)[1])
-        out[c] = left
-        for i in left:
-            keep.update((e.other(c), e.id) for e in sides[i])
-    return out
-
-
 def _offered(cov: CellCoverage, door: Edge | None) -> list[int]:
     """The variants the visiting order may choose from: a dead end's closed path when it is
     shorter than the best open path plus the straight way from its door and back, else the four
@@ -362,18 +238,10 @@ def _offered(cov: CellCoverage, door: Edge | None) -> list[int]:
         return list(range(VARIANTS))
 
     def there_and_back(v: int) -> float:
-        return cov.length_m(v) + _to_segment(cov.start(v), door.a, door.b) + _to_segment(cov.end(v), door.a, door.b)
+        return cov.length_m(v) + to_segment(cov.start(v), door.a, door.b) + to_segment(cov.end(v), door.a, door.b)
 
     # Variants 2 and 3 are 0 and 1 run backwards: the same way there and back.
     return [VARIANTS] if cov.length_m(VARIANTS) <= min(there_and_back(0), there_and_back(1)) else list(range(VARIANTS))
-
-
-def _to_segment(p: XY, a: XY, b: XY) -> float:
-    """Distance from ``p`` to the segment from ``a`` to ``b``."""
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    den = dx * dx + dy * dy
-    t = 0.0 if den <= 0 else min(1.0, max(0.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / den))
-    return math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy)
 
 
 def _straight(start: XY, legs: list[tuple[XY, XY]]) -> float:
@@ -405,8 +273,8 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
 
     Python's cyclic garbage collector is paused meanwhile (and restored after): the plan builds
     hundreds of thousands of small tuples and lists that live until it returns, and the collector
-    would scan them again and again to free next to nothing (13 % of the time of a full-size
-    building's plan, A/B).
+    would scan them again and again to free next to nothing (a good share of a whole building's
+    plan).
     """
     enabled = gc.isenabled()
     gc.disable()
@@ -508,12 +376,12 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3
     say("order")
-    dfs = rm.dfs_order(start_cell)
+    dfs = dfs_order(rm.decomposition, start_cell)
     offered = {c: _offered(coverage[c], doors[c]) for c in todo}
     paths = {c: [coverage[c].points(v) for v in offered[c]] for c in todo}
     # Nearest-entry-first leaves a few long jumps (from a hall's last band back to one it skipped):
-    # the legs over two and a half spacings are untangled (on the bundled map 559 m -> 530 m of
-    # transit), and what is left behind over five spacings is spliced in (530 m -> 526 m).
+    # the legs over two and a half spacings are untangled, and what is left behind over five
+    # spacings is spliced in.
     visits = spliced_tour(rm, cs.start_m, pockets, paths, offered, long_m=2.5 * spacing)
     transit, routes = _transit(rm, cs.start_m, [(v.points[0], v.points[-1]) for v in visits])
     order_name = "nearest entry, pockets spliced"

@@ -131,7 +131,7 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
     thin_m = THIN_FRACTION * spacing_m
     hug_m = HUG_FRACTION * spacing_m
     small_m2 = SMALL_FRACTION * spacing_m**2 if small else -1.0
-    shapes = dec._tree.geometries  # type: ignore[attr-defined]  # every cell's polygon, built once
+    shapes = dec.tree.geometries  # every cell's polygon, built once
     widths, lengths = _widths(shapes)
     areas = shapely.area(shapes)
     thin = {c for c in cells if widths[c] < thin_m}

@@ -1,4 +1,4 @@
-"""Road map over cells and soft edges: shortest routes and the order in which cells are visited.
+"""Road map over cells and soft edges: shortest routes, and the nearest of many entries.
 
 Nodes are cells and soft edges, as in the seed. A route between two points is found in two steps:
 
@@ -9,9 +9,8 @@ Nodes are cells and soft edges, as in the seed. A route between two points is fo
 2. The funnel algorithm pulls the string through the portals of the channel: the shortest path
    inside the channel, which touches obstacle corners and never crosses a wall.
 
-Visiting orders: :meth:`RoadMap.dfs_order` is the seed's depth-first order (children in cell-id
-order); :meth:`RoadMap.greedy_order` goes each time to the nearest entry (by road-map distance) of
-a cell not yet covered, choosing which end of its coverage path to enter by, and is the default.
+The visiting orders (:mod:`planners.tour`) ask it for the nearest entry of the cells still to
+visit: :meth:`RoadMap.nearest_entry` once, :class:`EntrySearch` step by step.
 """
 
 from __future__ import annotations
@@ -29,10 +28,10 @@ from shapely.geometry import Point, Polygon
 
 from planners import _native
 from planners.cells import Decomposition, EdgeKind
-from planners.coverage import _norm, polyline_length
+from planners.geometry import norm, polyline_length
 from planners.errors import ParameterError, RouteError
 
-__all__ = ["Route", "RoadMap", "geodesic_length", "Geodesics", "funnel"]
+__all__ = ["Route", "RoadMap", "EntrySearch", "funnel"]
 
 XY = tuple[float, float]
 
@@ -206,8 +205,8 @@ class RoadMap:
             raise RouteError(f"{what} ({point[0]:.3f}, {point[1]:.3f}) m is outside the reachable configuration space", point)
         return c
 
-    def _cells_at(self, p: XY) -> list[int]:
-        tree = self.decomposition._tree  # type: ignore[attr-defined]
+    def cells_at(self, p: XY) -> list[int]:
+        tree = self.decomposition.tree
         return sorted(int(i) for i in tree.query(Point(p), predicate="dwithin", distance=1e-6))
 
     # ------------------------------------------------------------------ search
@@ -243,7 +242,7 @@ class RoadMap:
         x0, y0, x1, y1 = box if box is not None else (0.0, 0.0, 0.0, 0.0)
 
         def to_box(x: float, y: float) -> float:
-            return _norm(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
+            return norm(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
         g = {} if g is None else g
         parent: dict[int, int] = {}
         # The cell through which each point was reached. Points of one convex cell are all joined
@@ -261,7 +260,7 @@ class RoadMap:
         sx, sy = start
         for c in start_cells:
             for k, xk, yk, _ in cell_pts[c]:
-                dk = _norm(xk - sx, yk - sy)
+                dk = norm(xk - sx, yk - sy)
                 if dk < g.get(k, math.inf):
                     g[k] = dk
                     parent[k] = -1
@@ -273,7 +272,7 @@ class RoadMap:
                     best, best_k = dk + gc, k
         for k, dk in g.items():
             if dk < best:
-                fk = dk + _norm(xs[k] - tx, ys[k] - ty) if astar else dk + to_box(xs[k], ys[k]) if many else dk
+                fk = dk + norm(xs[k] - tx, ys[k] - ty) if astar else dk + to_box(xs[k], ys[k]) if many else dk
                 if fk < best:
                     heap.append((fk, dk, k))
         starts = set(start_cells)
@@ -295,13 +294,13 @@ class RoadMap:
                 for j, xj, yj, ej in cell_pts[c]:
                     if ej == ke or j in done:
                         continue
-                    dj = gk + _norm(xj - kx, yj - ky)
+                    dj = gk + norm(xj - kx, yj - ky)
                     if dj >= best or dj >= g.get(j, math.inf):
                         continue
                     if astar:
-                        fj = dj + _norm(xj - tx, yj - ty)
+                        fj = dj + norm(xj - tx, yj - ty)
                     elif many:  # to_box, inlined in the hot loop
-                        fj = dj + _norm(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
+                        fj = dj + norm(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
                     else:
                         fj = dj
                     if fj < best:
@@ -322,7 +321,7 @@ class RoadMap:
             return self.router.route(a, b)
         a = (float(a[0]), float(a[1]))
         b = (float(b[0]), float(b[1]))
-        return self._route(a, b, self._cells_at(a), self._cells_at(b), hubs=True)
+        return self._route(a, b, self.cells_at(a), self.cells_at(b), hubs=True)
 
     def routes(self, legs: Sequence[tuple[XY, XY]]) -> list[Route]:
         """:meth:`route` for every ``(a, b)`` of ``legs``, the cells of all their points found
@@ -332,7 +331,7 @@ class RoadMap:
         pts = [(float(p[0]), float(p[1])) for leg in legs for p in leg]
         if not pts:
             return []
-        tree = self.decomposition._tree  # type: ignore[attr-defined]
+        tree = self.decomposition.tree
         hit_pt, hit_cell = tree.query(shapely.points(np.asarray(pts)), predicate="dwithin", distance=1e-6)
         cells: list[list[int]] = [[] for _ in pts]
         by = np.lexsort((hit_cell, hit_pt))  # by point, then cell
@@ -349,7 +348,7 @@ class RoadMap:
         # Neighbouring cells, the straight line crossing their shared border: that line, which
         # lies in the two convex cells, is the shortest route (most legs of a tour are such).
         for ca in start_cells:
-            for cb, edge in self.decomposition._neighbours[ca]:  # type: ignore[attr-defined]
+            for cb, edge in self.decomposition._neighbours[ca]:
                 if cb in goal_cells and _crosses(a, b, edge.a, edge.b):
                     return Route((a, b), math.hypot(b[0] - a[0], b[1] - a[1]), (ca, cb))
         return None
@@ -392,7 +391,7 @@ class RoadMap:
         none; Dijkstra)."""
         tree = self._trees.get(hub)
         if tree is None:
-            cells = self._cells_at(hub)
+            cells = self.cells_at(hub)
             if not cells:
                 self.locate(hub, what="hub")
             if self._graph is not None:
@@ -474,119 +473,12 @@ class RoadMap:
         pts = funnel(a, b, portals)
         return Route(tuple(pts), polyline_length(pts), tuple(seq))
 
-    # ------------------------------------------------------------------ visiting orders
-
-    def dfs_order(self, start_cell: int) -> list[int]:
-        """The seed's order: depth first from ``start_cell``, children in cell-id order."""
-        order = [start_cell]
-        seen = {start_cell}
-        stack = [iter(sorted({n for n, _ in self.decomposition.neighbours(start_cell)}))]
-        while stack:
-            nxt = next(stack[-1], None)
-            if nxt is None:
-                stack.pop()
-                continue
-            if nxt in seen:
-                continue
-            seen.add(nxt)
-            order.append(nxt)
-            stack.append(iter(sorted({n for n, _ in self.decomposition.neighbours(nxt)})))
-        return order
-
-    def greedy_order(
-        self,
-        start: XY,
-        entries: Mapping[int, Sequence[XY]],
-        exits: Mapping[int, Sequence[XY]],
-        *,
-        pocket_cells: int = 8,
-        within: Container[int] | None = None,
-        limit: int | None = None,
-    ) -> list[tuple[int, int]]:
-        """Nearest-entry-first order over the cells of ``entries``, as ``(cell, variant)`` pairs,
-        that leaves no pocket behind.
-
-        ``entries[c][v]`` and ``exits[c][v]`` are where variant ``v`` of cell ``c``'s coverage path
-        starts and ends. Each step is a Dijkstra from the current point that stops once nothing
-        nearer than the best entry found can remain, so most steps look only at neighbouring cells.
-
-        A *pocket* is a group of at most ``pocket_cells`` cells still to visit, next to the cell
-        just covered, that no other cell still to visit touches: a room behind its door, say.
-        Leaving it for later means coming back for it, so while there are pockets next to the
-        robot, the nearest entry is looked for among them only; when the pockets are all that is
-        left, the largest of them waits until the others are done. On the bundled map this cuts the
-        transit by 28 % (4,086 m to 2,960 m) against plain nearest-entry-first, whose long jumps
-        back to forgotten rooms were half of it.
-
-        ``within``: the cells the searches may pass through besides the one they start in (default:
-        all; the cells of ``entries`` are added). The cells of a block between bridges, say: a
-        shortest way between two of them never leaves it, and the rooms hanging off it need not be
-        searched (nor the points of their doors). ``limit``: stop after that many
-        cells (the order's first cells; every step depends only on where the last one ended and
-        what is left).
-        """
-        if pocket_cells < 0:
-            raise ParameterError("pocket_cells", pocket_cells, "0 or more")
-        ncells = len(self.decomposition.cells)
-        bad = next((c for c in entries if not (isinstance(c, (int, np.integer)) and 0 <= c < ncells)), None)
-        if bad is not None:
-            raise ParameterError("entries", bad, f"cell ids 0 .. {ncells - 1}")
-        ent = {c: [(float(p[0]), float(p[1])) for p in pts] for c, pts in entries.items()}
-        todo = set(ent)
-        region = None if within is None else _Region(self, {*within, *todo})
-        # For the C search: the entries in arrays, and a byte per cell for the cells that count.
-        ents = _Entries(ncells, ent) if self._graph is not None else None
-        todo_mask, pool_mask = _mask(ncells, todo), bytearray(ncells)
-        nbrs = {c: sorted({n for n, _ in self.decomposition.neighbours(c)}) for c in todo}
-        here = (float(start[0]), float(start[1]))
-        cells_here = self._cells_at(here) or [self.locate(here, what="start")]
-
-        def pocket(first: int) -> set[int] | None:
-            """The cells still to visit connected to ``first`` through such cells, if few."""
-            group, stack = {first}, [first]
-            while stack:
-                for z in nbrs[stack.pop()]:
-                    if z in todo and z not in group:
-                        if len(group) == pocket_cells:
-                            return None
-                        group.add(z)
-                        stack.append(z)
-            return group
-
-        out: list[tuple[int, int]] = []
-        while todo and (limit is None or len(out) < limit):
-            groups: list[set[int]] = []
-            near = {n for c in cells_here for n, _ in self.decomposition.neighbours(c)} if pocket_cells else set()
-            for n in sorted(near & todo):
-                if not any(n in g for g in groups):
-                    group = pocket(n)
-                    if group is not None:
-                        groups.append(group)
-            if sum(map(len, groups)) == len(todo):
-                # Nothing else is left: the largest pocket goes last, and nobody comes back from it.
-                groups.remove(max(groups, key=len))
-            pool = set().union(*groups)
-            if pool:
-                for p in pool:
-                    pool_mask[p] = 1
-                c, v, _ = self._nearest_entry(here, cells_here, pool, ent, region, ents, pool_mask)
-                for p in pool:
-                    pool_mask[p] = 0
-            else:
-                c, v, _ = self._nearest_entry(here, cells_here, todo, ent, region, ents, todo_mask)
-            out.append((c, v))
-            todo.discard(c)
-            todo_mask[c] = 0
-            ex = exits[c][v]
-            here, cells_here = (float(ex[0]), float(ex[1])), [c]
-        return out
-
     def nearest_entry(
         self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]],
         *, within: Container[int] | None = None,
     ) -> tuple[int, int, float]:
         """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost),
-        searching ``within`` those cells (default: all; see :meth:`greedy_order`)."""
+        searching ``within`` those cells (default: all; see :class:`EntrySearch`)."""
         ncells = len(self.decomposition.cells)
         bad = next((c for c in todo if c not in entries), None)
         if bad is not None:
@@ -604,7 +496,7 @@ class RoadMap:
         def nearest(c: int, x: float, y: float) -> tuple[float, int]:
             best_d, best_v = math.inf, -1
             for v, (ex, ey) in enumerate(entries[c]):
-                dv = _norm(ex - x, ey - y)
+                dv = norm(ex - x, ey - y)
                 if dv < best_d:
                     best_d, best_v = dv, v
             return best_d, best_v
@@ -647,6 +539,49 @@ class RoadMap:
         if found[1] < 0:
             raise RouteError("no cell left to visit is reachable from here", here)
         return found[1], found[2], found[0]
+
+
+
+class EntrySearch:
+    """Nearest-entry searches, step by step, over the cells of ``entries`` still to visit.
+
+    ``entries[c][v]`` is where variant ``v`` of cell ``c``'s coverage path starts. Each search is a
+    Dijkstra from the current point that stops once nothing nearer than the best entry found can
+    remain, so most look only at neighbouring cells. ``within``: the cells the searches may pass
+    through besides the one they start in (default: all; the cells of ``entries`` are added).
+    """
+
+    def __init__(self, roadmap: RoadMap, entries: Mapping[int, Sequence[XY]], *, within: Container[int] | None = None) -> None:
+        ncells = len(roadmap.decomposition.cells)
+        bad = next((c for c in entries if not (isinstance(c, (int, np.integer)) and 0 <= c < ncells)), None)
+        if bad is not None:
+            raise ParameterError("entries", bad, f"cell ids 0 .. {ncells - 1}")
+        self.roadmap = roadmap
+        self.entries = {c: [(float(p[0]), float(p[1])) for p in pts] for c, pts in entries.items()}
+        self.todo = set(self.entries)
+        """The cells not yet visited."""
+        self._region = None if within is None else _Region(roadmap, {*within, *self.todo})
+        # For the C search: the entries in arrays, and a byte per cell for the cells that count.
+        self._ents = _Entries(ncells, self.entries) if roadmap._graph is not None else None
+        self._todo_mask, self._pool_mask = _mask(ncells, self.todo), bytearray(ncells)
+
+    def nearest(self, here: XY, cells_here: Sequence[int], among: set[int] | None = None) -> tuple[int, int, float]:
+        """The cell still to visit (of ``among``, default: all) whose entry is nearest to ``here``
+        by road map: (cell, variant, cost). ``cells_here``: the cells ``here`` lies in."""
+        if not among:
+            return self.roadmap._nearest_entry(here, cells_here, self.todo, self.entries, self._region, self._ents, self._todo_mask)
+        for p in among:
+            self._pool_mask[p] = 1
+        try:
+            return self.roadmap._nearest_entry(here, cells_here, among, self.entries, self._region, self._ents, self._pool_mask)
+        finally:
+            for p in among:
+                self._pool_mask[p] = 0
+
+    def visited(self, cell: int) -> None:
+        """``cell`` is done: later searches no longer look for it."""
+        self.todo.discard(cell)
+        self._todo_mask[cell] = 0
 
 
 def _mask(ncells: int, cells: Container[int]) -> bytearray:
@@ -701,135 +636,3 @@ class _Region:
             rm, cells = self._rm, self.cells
             got = self._nodes[cell] = [p for p in rm._cell_pts[cell] if any(x != cell and x in cells for x in rm._edge_cells[p[3]])]
         return got
-
-
-def geodesic_length(polygon: Polygon, a: XY, b: XY) -> float:
-    """Length of the true shortest path from ``a`` to ``b`` inside ``polygon`` (visibility graph).
-
-    Quadratic in the number of vertices: a reference for tests and benchmarks, not for planning.
-    """
-    verts = [a, b]
-    for ring in [polygon.exterior, *polygon.interiors]:
-        verts.extend(tuple(c) for c in list(ring.coords)[:-1])
-    pts = np.asarray(verts, dtype=np.float64)
-    n = len(pts)
-    ii, jj = np.triu_indices(n, 1)
-    lines = shapely.linestrings(np.stack([pts[ii], pts[jj]], axis=1))
-    shapely.prepare(polygon)
-    ok = shapely.covers(polygon, lines)
-    w = np.hypot(*(pts[ii] - pts[jj]).T)
-    adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
-    for i, j, o, wt in zip(ii.tolist(), jj.tolist(), ok.tolist(), w.tolist()):
-        if o:
-            adj[i].append((j, wt))
-            adj[j].append((i, wt))
-    dist = [math.inf] * n
-    dist[0] = 0.0
-    heap = [(0.0, 0)]
-    while heap:
-        d, i = heapq.heappop(heap)
-        if i == 1:
-            return d
-        if d > dist[i]:
-            continue
-        for j, wt in adj[i]:
-            if d + wt < dist[j]:
-                dist[j] = d + wt
-                heapq.heappush(heap, (d + wt, j))
-    return math.inf
-
-
-class Geodesics:
-    """Exact shortest paths inside a polygon with holes, for many queries: a visibility graph over
-    its reflex vertices only (a shortest path bends nowhere else), built once.
-
-    Building tests the pairs of reflex vertices that a shortest path could join (tangent at both)
-    for visibility, vectorised; each query then adds its two ends and runs a Dijkstra. A reference
-    for benchmarks, like :func:`geodesic_length`.
-    """
-
-    def __init__(self, polygon: Polygon) -> None:
-        from shapely.geometry.polygon import orient
-
-        poly = orient(polygon, 1.0)  # exterior counter-clockwise, holes clockwise: free space on the left
-        pts, before, after = [], [], []
-        for ring in [poly.exterior, *poly.interiors]:
-            v = np.asarray(ring.coords)[:-1]
-            if len(v) < 3:
-                continue
-            prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
-            cross = (v[:, 0] - prev[:, 0]) * (nxt[:, 1] - v[:, 1]) - (v[:, 1] - prev[:, 1]) * (nxt[:, 0] - v[:, 0])
-            reflex = cross < -1e-12  # a right turn: the free space bends around it
-            pts.append(v[reflex])
-            before.append(prev[reflex])
-            after.append(nxt[reflex])
-        self.polygon = polygon
-        shapely.prepare(polygon)
-        self.nodes = np.concatenate(pts) if pts else np.empty((0, 2))
-        self._before = np.concatenate(before) if before else np.empty((0, 2))
-        self._after = np.concatenate(after) if after else np.empty((0, 2))
-        n = len(self.nodes)
-        self._adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
-        if n >= 2:
-            ii, jj = np.triu_indices(n, 1)
-            # A shortest path turns at a reflex vertex only around it: both of the vertex's
-            # neighbours lie on one side of the line it leaves along. Other pairs are never used.
-            keep = self._tangent(ii, self.nodes[jj]) & self._tangent(jj, self.nodes[ii])
-            ii, jj = ii[keep], jj[keep]
-            ok = self._visible(self.nodes[ii], self.nodes[jj])
-            w = np.hypot(*(self.nodes[ii] - self.nodes[jj]).T)
-            for i, j, wt in zip(ii[ok].tolist(), jj[ok].tolist(), w[ok].tolist()):
-                self._adj[i].append((j, wt))
-                self._adj[j].append((i, wt))
-
-    def _tangent(self, idx: npt.NDArray[np.int64], other: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        """Whether the line from node ``idx`` to ``other`` has both of the node's neighbours on one side."""
-        v = self.nodes[idx]
-        d = other - v
-        p, q = self._before[idx] - v, self._after[idx] - v
-        s1 = d[:, 0] * p[:, 1] - d[:, 1] * p[:, 0]
-        s2 = d[:, 0] * q[:, 1] - d[:, 1] * q[:, 0]
-        return s1 * s2 >= -1e-12
-
-    def _visible(self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        out = np.zeros(len(a), bool)
-        step = 200_000  # lines at a time: bounded memory
-        for k in range(0, len(a), step):
-            lines = shapely.linestrings(np.stack([a[k : k + step], b[k : k + step]], axis=1))
-            out[k : k + step] = shapely.covers(self.polygon, lines)
-        return out
-
-    def length(self, a: XY, b: XY) -> float:
-        """The length of the shortest path from ``a`` to ``b`` inside the polygon (inf: none)."""
-        pa, pb = np.asarray([a], np.float64), np.asarray([b], np.float64)
-        if self._visible(pa, pb)[0]:
-            return float(math.hypot(b[0] - a[0], b[1] - a[1]))
-        n = len(self.nodes)
-        if n == 0:
-            return math.inf
-        every = np.arange(n)
-        from_a = self._tangent(every, np.repeat(pa, n, axis=0))
-        to_b = self._tangent(every, np.repeat(pb, n, axis=0))
-        from_a[from_a] = self._visible(np.repeat(pa, int(from_a.sum()), axis=0), self.nodes[from_a])
-        to_b[to_b] = self._visible(self.nodes[to_b], np.repeat(pb, int(to_b.sum()), axis=0))
-        da = np.hypot(*(self.nodes - pa).T)
-        db = np.hypot(*(self.nodes - pb).T)
-        dist = np.where(from_a, da, np.inf).tolist()
-        goal = np.where(to_b, db, np.inf).tolist()
-        heap = [(d, i) for i, d in enumerate(dist) if d < math.inf]
-        heapq.heapify(heap)
-        best = math.inf
-        done = [False] * n
-        while heap:
-            d, i = heapq.heappop(heap)
-            if d >= best:
-                break
-            if done[i]:
-                continue
-            done[i] = True
-            best = min(best, d + goal[i])
-            for j, wt in self._adj[i]:
-                if d + wt < dist[j]:
-                    dist[j] = d + wt
-                    heapq.heappush(heap, (d + wt, j))
-        return best

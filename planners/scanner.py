@@ -16,9 +16,13 @@ import numpy.typing as npt
 import shapely
 from shapely import STRtree
 
+from shapely.geometry import Point
+
+from planners.cells import Decomposition
+from planners.cspace import ConfigSpace
 from planners.errors import ParameterError
 
-__all__ = ["CupIndex", "distance_to_segments"]
+__all__ = ["CupIndex", "distance_to_segments", "cup_access"]
 
 XY = tuple[float, float]
 
@@ -93,3 +97,53 @@ class CupIndex:
             return self.in_swath(tuple(p[0]), tuple(p[0]), radius_m)
         _, ci = self.in_swaths(np.stack([p[:-1], p[1:]], axis=1), radius_m)
         return np.unique(ci)
+
+
+def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None = None) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
+    """Which cups the robot can pick up, and from where.
+
+    A cup is pickable when a point of the reachable space within ``pickup_m`` sees it (no wall
+    pixel on the line between them); that point is its approach point ((nan, nan) for the others).
+    ``cells``: the decomposition of the reachable space, whose search tree finds the nearest point
+    of it without measuring against every vertex of the building's outline.
+    """
+    grid = cspace.grid
+    cups = grid.cups_m
+    ok = np.zeros(len(cups), bool)
+    approach = np.full((len(cups), 2), np.nan)
+    if len(cups) == 0:
+        return ok, approach
+    poly = cspace.polygon
+    shapely.prepare(poly)
+    pts = shapely.points(cups)
+    if cells is not None and cells.cells:
+        tree = cells.tree
+        hit, cell = tree.query_nearest(pts, max_distance=pickup_m + 1e-9, all_matches=False)
+        near = np.zeros(len(cups), bool)
+        near[hit] = True
+        idx = hit
+        lines = shapely.shortest_line(tree.geometries[cell], pts[idx])
+    else:
+        near = shapely.distance(poly, pts) <= pickup_m + 1e-9
+        idx = np.nonzero(near)[0]
+        lines = shapely.shortest_line(poly, pts[idx])
+    if len(idx) == 0:
+        return ok, approach
+    nearest = shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 0, :]
+    seen = grid.line_of_sight(nearest, cups[idx])
+    ok[idx] = seen
+    approach[idx[seen]] = nearest[seen]
+    for i in np.nonzero(near & ~ok)[0]:
+        # The nearest point may be behind a corner: try the corners of the reachable disc.
+        region = poly.intersection(Point(cups[i]).buffer(pickup_m, 32))
+        cand = shapely.get_coordinates(region)
+        if len(cand) == 0:
+            continue
+        cand = np.concatenate([cand, shapely.get_coordinates(region.representative_point())])
+        d = np.hypot(*(cand - cups[i]).T)
+        cand = cand[d <= pickup_m + 1e-9]
+        vis = grid.line_of_sight(cand, cups[i][None, :]) if len(cand) else np.zeros(0, bool)
+        if vis.any():
+            ok[i] = True
+            approach[i] = cand[int(np.argmax(vis))]
+    return ok, approach

@@ -1,13 +1,14 @@
-"""The visiting tour: dead-end pockets spliced into the path of the cell they hang off.
+"""The visiting tour: the orders of the cells, and dead-end pockets spliced into the path of the cell
+they hang off.
 
 A *pocket* is what lies behind a bridge of the cell graph, seen from the start: a room behind its
 door, a closet behind the room, a wing behind its one entrance. Every tour enters a pocket and
 leaves it through that door, so the only choice is where. The nearest-entry order
-(:meth:`planners.roadmap.RoadMap.greedy_order`) visits the rooms along a corridor one after the
-other and walks the corridor between their doors once more: on the bundled map that walk was 956 m
-of its 1,566 m of transit. The corridor's own coverage path passes every one of those doors, so
-here the corridor is cut where its path passes a door, and the room's tour goes in between: out of
-the corridor's path, through the door, the room, back to the same point, on along the path.
+(:func:`greedy_order`) visits the rooms along a corridor one after the other and walks the corridor
+between their doors once more, for much of its transit. The corridor's own coverage path passes
+every one of those doors, so here the corridor is cut where its path passes a door, and the room's
+tour goes in between: out of the corridor's path, through the door, the room, back to the same
+point, on along the path.
 
 Algorithm:
 
@@ -23,7 +24,7 @@ Algorithm:
 
 The pipeline gives every dead end (a block of one cell, whatever hangs off it) a closed path from
 its door as well, so that a room, the passage to it, or a corridor with rooms along it is left
-where it was entered. On the bundled map the transit fell from 1,566 m to 610 m.
+where it was entered.
 
 The result is a list of :class:`Visit` s: a cell, its path's variant, and the piece of that path
 driven on this visit. A cell with no pocket is one visit with its whole path.
@@ -33,16 +34,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterator, Mapping, Sequence
+from typing import Container, Iterator, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from planners.cells import Decomposition, Edge
-from planners.coverage import nearest_on_points
-from planners.roadmap import RoadMap
+from planners.errors import ParameterError
+from planners.geometry import nearest_on_points
+from planners.roadmap import EntrySearch, RoadMap
 
-__all__ = ["Visit", "Pockets", "spliced_tour", "untangle", "splice_left_behind", "cut_at", "cuts_at"]
+__all__ = ["Visit", "Pockets", "dfs_order", "greedy_order", "spliced_tour", "untangle", "splice_left_behind", "cut_at", "cuts_at"]
 
 XY = tuple[float, float]
 
@@ -397,8 +399,8 @@ def spliced_tour(
 
     def greedy(here: XY, cells: Sequence[int], limit: int | None = None) -> Order:
         # A block is bounded by bridges: the shortest way between two of its cells stays inside.
-        return rm.greedy_order(here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells},
-                               within=set(pockets.members[pockets.block_of[cells[0]]]), limit=limit)
+        return greedy_order(rm, here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells},
+                            within=set(pockets.members[pockets.block_of[cells[0]]]), limit=limit)
 
     def legs(here: XY, order: Order, inner: Inner, back: XY) -> list[tuple[XY, XY]]:
         """The transits of ``order`` from ``here`` and back, as (from, to) pairs."""
@@ -499,4 +501,95 @@ def spliced_tour(
             stack.pop()
         else:
             stack.append(block_tour(*step))
+    return out
+
+
+# --------------------------------------------------------------------------- visiting orders
+
+
+def dfs_order(decomposition: Decomposition, start_cell: int) -> list[int]:
+    """The seed's order: depth first from ``start_cell``, children in cell-id order."""
+    order = [start_cell]
+    seen = {start_cell}
+    stack = [iter(sorted({n for n, _ in decomposition.neighbours(start_cell)}))]
+    while stack:
+        nxt = next(stack[-1], None)
+        if nxt is None:
+            stack.pop()
+            continue
+        if nxt in seen:
+            continue
+        seen.add(nxt)
+        order.append(nxt)
+        stack.append(iter(sorted({n for n, _ in decomposition.neighbours(nxt)})))
+    return order
+
+
+def greedy_order(
+    rm: RoadMap,
+    start: XY,
+    entries: Mapping[int, Sequence[XY]],
+    exits: Mapping[int, Sequence[XY]],
+    *,
+    pocket_cells: int = 8,
+    within: Container[int] | None = None,
+    limit: int | None = None,
+) -> list[tuple[int, int]]:
+    """Nearest-entry-first order over the cells of ``entries``, as ``(cell, variant)`` pairs,
+    that leaves no pocket behind.
+
+    ``entries[c][v]`` and ``exits[c][v]`` are where variant ``v`` of cell ``c``'s coverage path
+    starts and ends; the nearest entry is the road map's (:class:`planners.roadmap.EntrySearch`).
+
+    A *pocket* is a group of at most ``pocket_cells`` cells still to visit, next to the cell
+    just covered, that no other cell still to visit touches: a room behind its door, say.
+    Leaving it for later means coming back for it, so while there are pockets next to the
+    robot, the nearest entry is looked for among them only; when the pockets are all that is
+    left, the largest of them waits until the others are done. Plain nearest-entry-first jumps
+    back to forgotten rooms, a long way each.
+
+    ``within``: the cells the searches may pass through besides the one they start in (default:
+    all; the cells of ``entries`` are added). The cells of a block between bridges, say: a
+    shortest way between two of them never leaves it, and the rooms hanging off it need not be
+    searched (nor the points of their doors). ``limit``: stop after that many cells (the order's
+    first cells; every step depends only on where the last one ended and what is left).
+    """
+    if pocket_cells < 0:
+        raise ParameterError("pocket_cells", pocket_cells, "0 or more")
+    search = EntrySearch(rm, entries, within=within)
+    todo = search.todo
+    dec = rm.decomposition
+    nbrs = {c: sorted({n for n, _ in dec.neighbours(c)}) for c in todo}
+    here = (float(start[0]), float(start[1]))
+    cells_here = rm.cells_at(here) or [rm.locate(here, what="start")]
+
+    def pocket(first: int) -> set[int] | None:
+        """The cells still to visit connected to ``first`` through such cells, if few."""
+        group, stack = {first}, [first]
+        while stack:
+            for z in nbrs[stack.pop()]:
+                if z in todo and z not in group:
+                    if len(group) == pocket_cells:
+                        return None
+                    group.add(z)
+                    stack.append(z)
+        return group
+
+    out: list[tuple[int, int]] = []
+    while todo and (limit is None or len(out) < limit):
+        groups: list[set[int]] = []
+        near = {n for c in cells_here for n, _ in dec.neighbours(c)} if pocket_cells else set()
+        for n in sorted(near & todo):
+            if not any(n in g for g in groups):
+                group = pocket(n)
+                if group is not None:
+                    groups.append(group)
+        if sum(map(len, groups)) == len(todo):
+            # Nothing else is left: the largest pocket goes last, and nobody comes back from it.
+            groups.remove(max(groups, key=len))
+        c, v, _ = search.nearest(here, cells_here, set().union(*groups))
+        out.append((c, v))
+        search.visited(c)
+        ex = exits[c][v]
+        here, cells_here = (float(ex[0]), float(ex[1])), [c]
     return out

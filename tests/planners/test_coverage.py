@@ -14,8 +14,8 @@ from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
 from planners.coverage import (CellCoverage, _corners, _direction_costs, _loop_cut, _polygon_coverage, rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
-                               rectangle_directions,
-                               clean_path, path_length)
+                               rectangle_directions)
+from planners.geometry import clean_path, path_length
 from planners.errors import ParameterError
 
 RECT_4x1 = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (0.0, 1.0)]

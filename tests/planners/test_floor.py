@@ -15,11 +15,13 @@ from hypothesis import strategies as st
 
 from planners.buildings import generate_building, rotate_building
 from planners.cspace import build_cspace
-from planners.floor import PASSAGE_MIN_M2, disc_floor, floor_report
+from planners.floor import disc_floor
+from planners.metrics import PASSAGE_MIN_M2, floor_report
 from planners.raster import beyond, disc_space, wall_distance_px, within
 from planners.errors import ParameterError, StationError
 from planners.maps import grid_from_image
-from planners.mission import CoverageJudge, MissionPlan
+from planners.metrics import CoverageJudge
+from planners.mission import MissionPlan
 from planners.pipeline import PlanOptions, plan
 from tests.conftest import CUP, FREE, STATION, WALL, two_rooms_image
 

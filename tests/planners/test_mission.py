@@ -10,8 +10,8 @@ from shapely.geometry import LineString
 
 from planners.errors import ParameterError
 from planners.maps import GridMap, grid_from_image
+from planners.metrics import CoverageJudge
 from planners.mission import (
-    CoverageJudge,
     CupEvent,
     GridCupSensor,
     LocalRoutes,

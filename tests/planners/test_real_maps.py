@@ -11,10 +11,10 @@ import pytest
 import shapely
 from shapely.geometry import LineString
 
-from planners.floor import floor_report
+from planners.metrics import floor_report
 from planners.raster import wall_distance_px
 from planners.maps import load_map
-from planners.mission import CoverageJudge
+from planners.metrics import CoverageJudge
 from planners.pipeline import plan
 
 CORPUS = Path(__file__).resolve().parents[3] / "shared" / "real-maps"

@@ -1,4 +1,4 @@
-"""planners.roadmap: routes through the cells, the exact geodesic, and cell visiting orders."""
+"""planners.roadmap: routes through the cells, and the nearest of many entries."""
 
 from __future__ import annotations
 
@@ -17,7 +17,9 @@ from planners.cspace import build_cspace
 from planners.errors import ParameterError, PlannerError, RouteError
 from planners.maps import GridMap, grid_from_image
 from planners.pipeline import Plan, plan
-from planners.roadmap import Geodesics, RoadMap, geodesic_length
+from planners.metrics import geodesic_length
+from planners.roadmap import EntrySearch, RoadMap
+from planners.tour import greedy_order
 from tests.planners.random_maps import Case, random_cspace, rectilinear_maps
 
 
@@ -99,137 +101,6 @@ class TestLocate:
             roadmap(two_rooms).locate((5.5, 4.0))
 
 
-class TestGeodesic:
-    def test_straight(self) -> None:
-        square = Polygon([(0, 0), (4, 0), (4, 4), (0, 4)])
-        assert geodesic_length(square, (1, 1), (3, 4)) == pytest.approx(math.sqrt(13))
-
-    def test_around_a_hole(self) -> None:
-        ring = Polygon([(0, 0), (6, 0), (6, 6), (0, 6)], [[(2, 2), (2, 4), (4, 4), (4, 2)]])
-        assert geodesic_length(ring, (1, 3), (5, 3)) == pytest.approx(2 * math.hypot(1, 1) + 2)
-
-    def test_l_corner(self, l_shape: GridMap) -> None:
-        poly = build_cspace(l_shape).polygon
-        assert geodesic_length(poly, (2.0, 6.0), (6.0, 2.0)) == pytest.approx(2 * math.hypot(0.6, 3.4))
-
-
-class TestDfsOrder:
-    def test_two_rooms(self, two_rooms: GridMap) -> None:
-        rm = roadmap(two_rooms)
-        assert rm.dfs_order(0) == [0, 1, 2]
-        assert rm.dfs_order(1) == [1, 0, 2]  # children in cell-id order
-        assert rm.dfs_order(2) == [2, 1, 0]
-
-    def test_pillar_children_in_id_order(self, pillar: GridMap) -> None:
-        rm = roadmap(pillar)
-        d = rm.decomposition
-        for start in range(len(d.cells)):
-            assert rm.dfs_order(start) == reference_dfs(d, start)
-
-    def test_single_cell(self, square: GridMap) -> None:
-        assert roadmap(square).dfs_order(0) == [0]
-
-
-def _routes(rm: RoadMap, start: tuple[float, float], legs: list) -> list:
-    out, here = [], start
-    for entry, exit_ in legs:
-        out.append(rm.route(here, entry))
-        here = exit_
-    return out
-
-
-def reference_dfs(d: Decomposition, start: int) -> list[int]:
-    order, seen = [], set()
-
-    def visit(c: int) -> None:
-        seen.add(c)
-        order.append(c)
-        for n in sorted({n for n, _ in d.neighbours(c)}):
-            if n not in seen:
-                visit(n)
-
-    visit(start)
-    return order
-
-
-class TestGreedyOrder:
-    def test_nearest_entry_first(self, two_rooms: GridMap) -> None:
-        rm = roadmap(two_rooms)
-        entries = {0: np.array([[1.5, 1.5]]), 1: np.array([[5.0, 3.0]]), 2: np.array([[9.5, 4.5]])}
-        exits = {0: np.array([[4.5, 4.5]]), 1: np.array([[6.0, 3.0]]), 2: np.array([[7.0, 2.0]])}
-        assert rm.greedy_order((2.0, 2.0), entries, exits) == [(0, 0), (1, 0), (2, 0)]
-
-    def test_picks_the_nearer_variant_and_goes_by_road_distance(self, two_rooms: GridMap) -> None:
-        rm = roadmap(two_rooms)
-        # The start (2.1, 2.0) is 0.1 m from variant 1 of cell 0. From that variant's end
-        # (4.5, 4.5) the right room's entry (6.5, 4.5) is 2.0 m away as the crow flies but 4.6 m by
-        # road (down to the door), the passage's entry (6.3, 2.95) 2.4 m and 3.1 m.
-        entries = {
-            0: np.array([[4.0, 1.5], [2.0, 2.0]]),
-            1: np.array([[6.3, 2.95]]),
-            2: np.array([[6.5, 4.5]]),
-        }
-        exits = {0: np.array([[1.5, 1.5], [4.5, 4.5]]), 1: np.array([[6.3, 2.95]]), 2: np.array([[6.5, 4.5]])}
-        assert rm.greedy_order((2.1, 2.0), entries, exits) == [(0, 1), (1, 0), (2, 0)]
-
-    @staticmethod
-    def corridor_with_rooms() -> GridMap:
-        """Corridor A (10 x 2 m) from the station, room R above it (door near A's far end),
-        corridor B (10 x 3 m) beyond A, and room S below B.
-
-        Cells: 0 R, 1 R's door, 2 A, 3 B, 4 S's door, 5 S. A's sweep ends at its far end, where
-        B's entry is nearer than R's door: nearest-entry-first goes on into B and must come back
-        for R; R's door and R are a pocket (nothing else still to visit touches them).
-        """
-        img = np.zeros((120, 220), np.uint8)
-        img[40:60, 10:110] = 255
-        img[40:70, 110:210] = 255
-        img[10:30, 60:100] = 255
-        img[30:40, 80:90] = 255
-        img[80:110, 150:200] = 255
-        img[70:80, 170:180] = 255
-        img[50, 20] = 100
-        return grid_from_image(img, source="corridor.pgm")
-
-    def test_leaves_no_pocket_behind(self) -> None:
-        p = plan(self.corridor_with_rooms())
-        cov = p.coverage
-        ent = {c: [cov[c].start(v) for v in range(4)] for c in p.cells_to_cover}
-        ex = {c: [cov[c].end(v) for v in range(4)] for c in p.cells_to_cover}
-
-        def transit(order: list[tuple[int, int]]) -> float:
-            legs = [(cov[c].start(v), cov[c].end(v)) for c, v in order]
-            return sum(r.length_m for r in _routes(p.roadmap, p.cspace.start_m, legs))
-
-        plain = p.roadmap.greedy_order(p.cspace.start_m, ent, ex, pocket_cells=0)
-        assert [c for c, _ in plain] == [2, 3, 1, 0, 4, 5]
-        # With pockets, R is covered through its door before the robot moves on; B and S, the
-        # largest pocket left, come last and nobody returns from them.
-        pocketed = p.roadmap.greedy_order(p.cspace.start_m, ent, ex)
-        assert [c for c, _ in pocketed] == [2, 1, 0, 3, 4, 5]
-        assert transit(plain) == pytest.approx(21.497, abs=0.001)
-        assert transit(pocketed) == pytest.approx(19.995, abs=0.001)
-        # The plan does better: everything is a pocket of A here (the cell graph is a tree), so
-        # A's path is cut where it passes B's door and where it passes R's door, and each pocket
-        # goes in there, swept by closed paths from its doors (B with S spliced into its own
-        # path), so nothing walks back along a corridor or from a room's far side.
-        assert p.order == ((2, 2), (3, 1), (4, 4), (5, 4), (1, 4), (0, 4))
-        assert [v.cell for v in p.visits] == [2, 3, 4, 5, 4, 3, 2, 1, 0, 1, 2]
-        # Each closed path starts at the middle of its door, where the path it hangs off is cut:
-        # the only transit left is to A's start, into B, and from A's sweep back to R's door.
-        assert [round(r.length_m, 3) for r in p.transit_routes] == [0.851, 0.6, 0, 0, 0, 0, 1.6, 0, 0, 0, 0]
-        assert p.transit_m == pytest.approx(3.051, abs=0.001)
-        assert p.coverage_length_m + p.transit_m == pytest.approx(112.372, abs=0.001)  # 123.595 by the order above
-
-    def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
-        with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):
-            roadmap(two_rooms).greedy_order((2.0, 2.0), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])}, pocket_cells=-1)
-
-    def test_start_outside(self, two_rooms: GridMap) -> None:
-        with pytest.raises(RouteError, match="start .* is outside"):
-            roadmap(two_rooms).greedy_order((0.5, 0.5), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])})
-
-
 # --------------------------------------------------------------------------- properties
 
 
@@ -252,31 +123,6 @@ def test_property_routes_stay_inside_and_are_short(case: Case, fractions: list[t
         assert r.length_m == pytest.approx(line.length)
         best = geodesic_length(poly, a, b)
         assert best - 1e-6 <= r.length_m <= best + max(0.05 * best, 0.5), (a, b, r.length_m, best)
-
-
-@settings(max_examples=25)
-@given(rectilinear_maps(), st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=2, max_size=5))
-def test_property_the_reflex_visibility_graph_gives_the_geodesic(case: Case, fractions: list[tuple[float, float]]) -> None:
-    """Geodesics (reflex vertices only, built once) against geodesic_length (every vertex)."""
-    poly = random_cspace(case).polygon
-    x0, y0, x1, y1 = poly.bounds
-    points = [(x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)) for fx, fy in fractions]
-    points = [p for p in points if poly.contains(Point(p))]
-    assume(len(points) >= 2)
-    g = Geodesics(poly)
-    for a, b in zip(points, points[1:]):
-        assert g.length(a, b) == pytest.approx(geodesic_length(poly, a, b), abs=1e-9)
-
-
-def test_geodesics_around_a_pillar_and_the_corner_of_an_l() -> None:
-    ring = Polygon([(0, 0), (6, 0), (6, 6), (0, 6)], [[(2, 2), (4, 2), (4, 4), (2, 4)]])
-    g = Geodesics(ring)
-    assert sorted(map(tuple, g.nodes.tolist())) == [(2.0, 2.0), (2.0, 4.0), (4.0, 2.0), (4.0, 4.0)]  # the pillar's corners
-    assert g.length((1, 3), (5, 3)) == pytest.approx(2 * math.hypot(1, 1) + 2)
-    el = Geodesics(Polygon([(0, 0), (8, 0), (8, 2), (2, 2), (2, 8), (0, 8)]))
-    assert el.nodes.tolist() == [[2.0, 2.0]]  # the inner corner, the only reflex vertex
-    assert el.length((1, 7), (7, 1)) == pytest.approx(2 * math.hypot(1, 5))
-    assert el.length((1, 1), (1, 7)) == pytest.approx(6.0)
 
 
 # --------------------------------------------------------------------------- shortcuts that must not change the answer
@@ -329,7 +175,7 @@ def test_a_hubs_tree_holds_the_searched_cost_of_every_point(institute_plan: Plan
         assert all(parent[k] >= -1 for k in reached) and all(parent[k] == -2 for k, cost in enumerate(g) if cost == math.inf)
         for k in rng.choice(reached, size=40, replace=False).tolist():
             xy = (rm._x[k], rm._y[k])
-            best, last, _ = rm._search(hub, rm._cells_at(hub), lambda j, k=k: 0.0 if j == k else None, xy)
+            best, last, _ = rm._search(hub, rm.cells_at(hub), lambda j, k=k: 0.0 if j == k else None, xy)
             assert best == pytest.approx(g[k], abs=1e-9) and last >= 0
 
 
@@ -354,7 +200,7 @@ def test_routes_to_and_from_a_hub(institute_plan: Plan) -> None:
             assert free.covers(LineString(there.points))
             for a, b in zip(there.cells, there.cells[1:]):
                 assert b in {nb for nb, _ in rm.decomposition.neighbours(a)}
-            searched = rm._search_route(q, hub, rm._cells_at(q), rm._cells_at(hub))
+            searched = rm._search_route(q, hub, rm.cells_at(q), rm.cells_at(hub))
             total_tree += there.length_m
             total_searched += searched.length_m
             far += len(there.cells) > 2
@@ -389,7 +235,7 @@ def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan:
             for r in (there, back):
                 assert all(b in nb[a] for a, b in zip(r.cells, r.cells[1:])), (q, hub, r.cells)
             if len(there.cells) > 2:
-                searched = rm._search_route(q, hub, rm._cells_at(q), rm._cells_at(hub))
+                searched = rm._search_route(q, hub, rm.cells_at(q), rm.cells_at(hub))
                 assert there.length_m <= searched.length_m + 0.1
                 assert back.length_m == pytest.approx(there.length_m, abs=1e-9)
                 checked += 1
@@ -487,12 +333,12 @@ def test_property_the_c_search_gives_the_python_searchs_routes(case: Case, fract
     assert fast._tree(points[0]) == slow._tree(points[0])
     n = len(fast.decomposition.cells)
     entries = {c: [cell.centroid] for c, cell in enumerate(fast.decomposition.cells)}
-    assert fast.greedy_order(points[0], entries, entries) == slow.greedy_order(points[0], entries, entries)
+    assert greedy_order(fast, points[0], entries, entries) == greedy_order(slow, points[0], entries, entries)
     todo = set(range(0, n, 2))
     got = []
     for rm in (fast, slow):
         try:
-            got.append(rm.nearest_entry(points[-1], rm._cells_at(points[-1]), todo, entries))
+            got.append(rm.nearest_entry(points[-1], rm.cells_at(points[-1]), todo, entries))
         except RouteError as e:
             got.append(str(e))
     assert got[0] == got[1]
@@ -507,14 +353,6 @@ def test_a_road_map_asked_for_a_c_search_that_is_not_built(two_rooms: GridMap, m
         RoadMap(dec, native=True)
     assert e.value.value is True
     assert RoadMap(dec, native=False)._graph is None
-
-
-def test_greedy_order_with_entries_of_a_cell_not_on_the_map(two_rooms: GridMap) -> None:
-    rm = roadmap(two_rooms)
-    for bad in (-1, len(rm.decomposition.cells)):
-        with pytest.raises(ParameterError, match="entries") as e:
-            rm.greedy_order((2.0, 2.0), {0: [(2.0, 2.0)], bad: [(3.0, 3.0)]}, {0: [(2.0, 2.0)], bad: [(3.0, 3.0)]})
-        assert e.value.value == bad
 
 
 @pytest.mark.c_parts
@@ -616,11 +454,11 @@ def test_the_c_graph_survives_python_code_that_runs_while_it_reads() -> None:
             line.entry(0.0, 0.0, [1], math.inf, bad[0], None, bad[1], bad[2], bad[3])
 
 
-def test_nearest_entry_and_greedy_order_refuse_cells_without_entries_or_ids(two_rooms: GridMap) -> None:
+def test_nearest_entry_and_an_entry_search_refuse_cells_without_entries_or_ids(two_rooms: GridMap) -> None:
     rm = roadmap(two_rooms)
     with pytest.raises(ParameterError, match="todo") as e:
         rm.nearest_entry((2.0, 2.0), [0], {0, 1}, {0: [(2.0, 2.0)]})
     assert e.value.value == 1
     with pytest.raises(ParameterError, match="entries") as e:
-        rm.greedy_order((2.0, 2.0), {0.0: [(2.0, 2.0)]}, {0.0: [(2.0, 2.0)]})  # type: ignore[dict-item]
+        EntrySearch(rm, {0.0: [(2.0, 2.0)]})  # type: ignore[dict-item]
     assert e.value.value == 0.0

@@ -11,12 +11,149 @@ from hypothesis import strategies as st
 
 from planners.maps import GridMap, grid_from_image
 from planners.pipeline import Plan, PlanOptions, plan
-from planners.tour import Pockets, cut_at, cuts_at, splice_left_behind, spliced_tour, untangle
-from tests.planners.test_roadmap import TestGreedyOrder
+from planners.cells import Decomposition, decompose
+from planners.cspace import build_cspace
+from planners.errors import ParameterError, RouteError
+from planners.roadmap import RoadMap
+from planners.tour import Pockets, cut_at, cuts_at, dfs_order, greedy_order, splice_left_behind, spliced_tour, untangle
+
+
+def roadmap(grid: GridMap) -> RoadMap:
+    return RoadMap(decompose(build_cspace(grid).polygon))
+
+
+class TestDfsOrder:
+    def test_two_rooms(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        assert dfs_order(rm.decomposition, 0) == [0, 1, 2]
+        assert dfs_order(rm.decomposition, 1) == [1, 0, 2]  # children in cell-id order
+        assert dfs_order(rm.decomposition, 2) == [2, 1, 0]
+
+    def test_pillar_children_in_id_order(self, pillar: GridMap) -> None:
+        rm = roadmap(pillar)
+        d = rm.decomposition
+        for start in range(len(d.cells)):
+            assert dfs_order(rm.decomposition, start) == reference_dfs(d, start)
+
+    def test_single_cell(self, square: GridMap) -> None:
+        assert dfs_order(roadmap(square).decomposition, 0) == [0]
+
+
+def _routes(rm: RoadMap, start: tuple[float, float], legs: list) -> list:
+    out, here = [], start
+    for entry, exit_ in legs:
+        out.append(rm.route(here, entry))
+        here = exit_
+    return out
+
+
+def reference_dfs(d: Decomposition, start: int) -> list[int]:
+    order, seen = [], set()
+
+    def visit(c: int) -> None:
+        seen.add(c)
+        order.append(c)
+        for n in sorted({n for n, _ in d.neighbours(c)}):
+            if n not in seen:
+                visit(n)
+
+    visit(start)
+    return order
+
+
+def corridor_with_rooms() -> GridMap:
+    """Corridor A (10 x 2 m) from the station, room R above it (door near A's far end),
+    corridor B (10 x 3 m) beyond A, and room S below B.
+
+    Cells: 0 R, 1 R's door, 2 A, 3 B, 4 S's door, 5 S. A's sweep ends at its far end, where
+    B's entry is nearer than R's door: nearest-entry-first goes on into B and must come back
+    for R; R's door and R are a pocket (nothing else still to visit touches them).
+    """
+    img = np.zeros((120, 220), np.uint8)
+    img[40:60, 10:110] = 255
+    img[40:70, 110:210] = 255
+    img[10:30, 60:100] = 255
+    img[30:40, 80:90] = 255
+    img[80:110, 150:200] = 255
+    img[70:80, 170:180] = 255
+    img[50, 20] = 100
+    return grid_from_image(img, source="corridor.pgm")
+
+
+class TestGreedyOrder:
+    def test_nearest_entry_first(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        entries = {0: np.array([[1.5, 1.5]]), 1: np.array([[5.0, 3.0]]), 2: np.array([[9.5, 4.5]])}
+        exits = {0: np.array([[4.5, 4.5]]), 1: np.array([[6.0, 3.0]]), 2: np.array([[7.0, 2.0]])}
+        assert greedy_order(rm, (2.0, 2.0), entries, exits) == [(0, 0), (1, 0), (2, 0)]
+
+    def test_picks_the_nearer_variant_and_goes_by_road_distance(self, two_rooms: GridMap) -> None:
+        rm = roadmap(two_rooms)
+        # The start (2.1, 2.0) is 0.1 m from variant 1 of cell 0. From that variant's end
+        # (4.5, 4.5) the right room's entry (6.5, 4.5) is 2.0 m away as the crow flies but 4.6 m by
+        # road (down to the door), the passage's entry (6.3, 2.95) 2.4 m and 3.1 m.
+        entries = {
+            0: np.array([[4.0, 1.5], [2.0, 2.0]]),
+            1: np.array([[6.3, 2.95]]),
+            2: np.array([[6.5, 4.5]]),
+        }
+        exits = {0: np.array([[1.5, 1.5], [4.5, 4.5]]), 1: np.array([[6.3, 2.95]]), 2: np.array([[6.5, 4.5]])}
+        assert greedy_order(rm, (2.1, 2.0), entries, exits) == [(0, 1), (1, 0), (2, 0)]
+
+    def test_leaves_no_pocket_behind(self) -> None:
+        p = plan(corridor_with_rooms())
+        cov = p.coverage
+        ent = {c: [cov[c].start(v) for v in range(4)] for c in p.cells_to_cover}
+        ex = {c: [cov[c].end(v) for v in range(4)] for c in p.cells_to_cover}
+
+        def transit(order: list[tuple[int, int]]) -> float:
+            legs = [(cov[c].start(v), cov[c].end(v)) for c, v in order]
+            return sum(r.length_m for r in _routes(p.roadmap, p.cspace.start_m, legs))
+
+        plain = greedy_order(p.roadmap, p.cspace.start_m, ent, ex, pocket_cells=0)
+        assert [c for c, _ in plain] == [2, 3, 1, 0, 4, 5]
+        # With pockets, R is covered through its door before the robot moves on; B and S, the
+        # largest pocket left, come last and nobody returns from them.
+        pocketed = greedy_order(p.roadmap, p.cspace.start_m, ent, ex)
+        assert [c for c, _ in pocketed] == [2, 1, 0, 3, 4, 5]
+        assert transit(plain) == pytest.approx(21.497, abs=0.001)
+        assert transit(pocketed) == pytest.approx(19.995, abs=0.001)
+        # The plan does better: everything is a pocket of A here (the cell graph is a tree), so
+        # A's path is cut where it passes B's door and where it passes R's door, and each pocket
+        # goes in there, swept by closed paths from its doors (B with S spliced into its own
+        # path), so nothing walks back along a corridor or from a room's far side.
+        assert p.order == ((2, 2), (3, 1), (4, 4), (5, 4), (1, 4), (0, 4))
+        assert [v.cell for v in p.visits] == [2, 3, 4, 5, 4, 3, 2, 1, 0, 1, 2]
+        # Each closed path starts at the middle of its door, where the path it hangs off is cut:
+        # the only transit left is to A's start, into B, and from A's sweep back to R's door.
+        assert [round(r.length_m, 3) for r in p.transit_routes] == [0.851, 0.6, 0, 0, 0, 0, 1.6, 0, 0, 0, 0]
+        assert p.transit_m == pytest.approx(3.051, abs=0.001)
+        assert p.coverage_length_m + p.transit_m == pytest.approx(112.372, abs=0.001)  # 123.595 by the order above
+
+    def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
+        with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):
+            greedy_order(roadmap(two_rooms), (2.0, 2.0), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])}, pocket_cells=-1)
+
+    def test_start_outside(self, two_rooms: GridMap) -> None:
+        with pytest.raises(RouteError, match="start .* is outside"):
+            greedy_order(roadmap(two_rooms), (0.5, 0.5), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])})
+
+
+
+
+def test_greedy_order_with_entries_of_a_cell_not_on_the_map(two_rooms: GridMap) -> None:
+    rm = roadmap(two_rooms)
+    for bad in (-1, len(rm.decomposition.cells)):
+        with pytest.raises(ParameterError, match="entries") as e:
+            greedy_order(rm, (2.0, 2.0), {0: [(2.0, 2.0)], bad: [(3.0, 3.0)]}, {0: [(2.0, 2.0)], bad: [(3.0, 3.0)]})
+        assert e.value.value == bad
+
+
+# --------------------------------------------------------------------------- pockets
 
 
 def test_the_pockets_of_a_tree_of_cells_are_every_cell_but_the_start() -> None:
-    p = plan(TestGreedyOrder.corridor_with_rooms())  # 0 R, 1 R's door, 2 A (start), 3 B, 4 S's door, 5 S
+    p = plan(corridor_with_rooms())  # 0 R, 1 R's door, 2 A (start), 3 B, 4 S's door, 5 S
     d = p.decomposition
     pk = Pockets.of(d, p.cells_to_cover, p.start_cell)
     assert p.start_cell == 2
@@ -143,9 +280,9 @@ def test_a_search_that_stays_in_its_block_finds_what_a_search_of_everything_find
         ent = {c: [cov[c].start(v) for v in range(4)] for c in cells}
         ex = {c: [cov[c].end(v) for v in range(4)] for c in cells}
         here = p.cspace.start_m if root == p.start_cell else pockets.door(root).midpoint
-        everywhere = p.roadmap.greedy_order(here, ent, ex)
-        assert p.roadmap.greedy_order(here, ent, ex, within=set(cells)) == everywhere
-        assert p.roadmap.greedy_order(here, ent, ex, within=set(cells), limit=3) == everywhere[:3]
+        everywhere = greedy_order(p.roadmap, here, ent, ex)
+        assert greedy_order(p.roadmap, here, ent, ex, within=set(cells)) == everywhere
+        assert greedy_order(p.roadmap, here, ent, ex, within=set(cells), limit=3) == everywhere[:3]
 
 
 # --------------------------------------------------------------------------- untangling long legs

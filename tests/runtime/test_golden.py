@@ -21,7 +21,8 @@ from google.protobuf import json_format
 from cuppe_runtime import keys
 from cuppe_runtime.replay import MissionLog, messages
 from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
-from planners.mission import CoverageJudge, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, run_mission
+from planners.metrics import CoverageJudge
+from planners.mission import GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, run_mission
 from planners.pipeline import PlanOptions, plan
 
 GOLDEN = Path(__file__).parents[1] / "data" / "golden"

@@ -19,7 +19,8 @@ from cuppe_runtime import codec
 from cuppe_runtime.cli._summary import summary_lines
 from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
 from planners.maps import load_map
-from planners.mission import CoverageJudge, CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
+from planners.metrics import CoverageJudge
+from planners.mission import CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
 from planners.pipeline import plan
 
 from .conftest import SmallMission

@@ -207,7 +207,8 @@ def pure_summary(map_path: str, tray: int = TRAY) -> bytes:
     """The mission summary of the pure in-process run (no zenoh), serialised, without its timestamp."""
     from cuppe_runtime.messages import summary_msg
     from planners.maps import load_map
-    from planners.mission import CoverageJudge, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Summary, run_mission
+    from planners.metrics import CoverageJudge
+    from planners.mission import GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Summary, run_mission
     from planners.pipeline import plan
 
     grid = load_map(map_path)
