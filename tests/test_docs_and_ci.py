@@ -14,17 +14,35 @@ ROOT = Path(__file__).parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 
 
-def test_the_quick_start_of_a_mission_needs_no_test_extra() -> None:
-    (line,) = [ln for ln in README.splitlines() if "pip install" in ln and "cuppe mission" in ln]
-    assert line == "python3 -m venv .venv && .venv/bin/pip install -e . && .venv/bin/cuppe mission"
+def _console_blocks() -> list[list[str]]:
+    """The lines of the README's console blocks, in order."""
+    return [block.split("```", 1)[0].splitlines() for block in README.split("```console\n")[1:]]
+
+
+def test_the_quick_start_makes_and_activates_a_venv_and_needs_no_test_extra() -> None:
+    assert _console_blocks()[0] == [
+        "$ python3 -m venv .venv && . .venv/bin/activate && pip install -e .",
+        "$ cuppe mission",
+    ]
 
 
 def test_the_readme_activates_the_venv_before_its_first_bare_cuppe_command() -> None:
     bare = re.search(r"^(\$ )?cuppe [a-z]", README, re.MULTILINE)  # a command line of a code block
     assert bare is not None
-    activate = README.find("`source .venv/bin/activate`")
+    activate = README.find(". .venv/bin/activate")
     assert 0 <= activate < bare.start(), README[bare.start() : bare.start() + 80]
-    assert README.count(".venv/bin/cuppe") == 2  # the quick start, and the note beside the activation
+    assert ".venv/bin/cuppe" not in README  # once active, the venv's commands are on the PATH
+
+
+def test_ci_runs_the_readmes_test_command() -> None:
+    (readme,) = [b[0] for b in _console_blocks() if b[0].endswith("pytest")]
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    # The command CI runs first, in a venv of its own: the README's, with the venv's commands
+    # spelled out and any environment settings (such as a stricter build) taken off.
+    (line,) = [ln for ln in ci.splitlines() if "pip install" in ln and not ln.lstrip().startswith("#")]
+    command = re.sub(r"\b[A-Z][A-Z0-9_]*=\S+ ", "", line.replace(".venv/bin/", ""))
+    assert readme.startswith("$ ")
+    assert f"python3 -m venv .venv && {readme[2:]}" in command, (readme, line)
 
 
 def test_ci_runs_the_suite_once_more_in_pure_python() -> None:
