@@ -16,19 +16,17 @@ zstd or none) is read by the ``mcap`` package's reader, with the same result.
 from __future__ import annotations
 
 import heapq
-import struct
 from typing import Any, BinaryIO, Iterator
 
 import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from cuppe_runtime.mcap_writer import _CHUNK, _CHUNK_HEAD, _MESSAGE, _RECORD, _U32, _U64
+from cuppe_runtime.mcap_format import CHUNK_HEAD, MESSAGE_FIELDS, RECORD, U32, U64, Opcode
 
 __all__ = ["in_log_order"]
 
-_MESSAGE_HEAD = struct.Struct("<HIQQ")
-"""A message's fields before its payload: channel, sequence, log time, publish time."""
+_MESSAGE = int(Opcode.MESSAGE)  # a plain int: compared once per record
 _MAX_CHUNK = 1 << 31
 """The largest uncompressed chunk read (a corrupted size field must not allocate gigabytes)."""
 
@@ -74,17 +72,17 @@ def _messages(stream: BinaryIO, ci: Any, zstd: zstandard.ZstdDecompressor) -> li
     """The message records of the chunk that ``ci`` indexes, as heap rows."""
     stream.seek(ci.chunk_start_offset)
     rec = stream.read(ci.chunk_length)
-    if len(rec) < 9 + _CHUNK_HEAD.size + 4:
+    if len(rec) < 9 + CHUNK_HEAD.size + 4:
         raise McapError(f"the chunk at {ci.chunk_start_offset} is cut short")
-    opcode, length = _RECORD.unpack_from(rec, 0)
-    if opcode != _CHUNK:
+    opcode, length = RECORD.unpack_from(rec, 0)
+    if opcode != Opcode.CHUNK:
         raise McapError(f"no chunk at offset {ci.chunk_start_offset} (opcode {opcode:#x})")
-    _, _, size, _ = _CHUNK_HEAD.unpack_from(rec, 9)
-    at = 9 + _CHUNK_HEAD.size
-    (n,) = _U32.unpack_from(rec, at)
+    _, _, size, _ = CHUNK_HEAD.unpack_from(rec, 9)
+    at = 9 + CHUNK_HEAD.size
+    (n,) = U32.unpack_from(rec, at)
     compression = rec[at + 4:at + 4 + n].decode()
     at += 4 + n
-    (n,) = _U64.unpack_from(rec, at)
+    (n,) = U64.unpack_from(rec, at)
     data = rec[at + 8:at + 8 + n]
     if len(data) != n:
         raise McapError(f"the chunk at {ci.chunk_start_offset} is cut short")
@@ -96,7 +94,7 @@ def _messages(stream: BinaryIO, ci: Any, zstd: zstandard.ZstdDecompressor) -> li
         body = data
     rows = []
     off, end, chunk = 0, len(body), ci.chunk_start_offset
-    unpack_record, unpack_head = _RECORD.unpack_from, _MESSAGE_HEAD.unpack_from
+    unpack_record, unpack_head = RECORD.unpack_from, MESSAGE_FIELDS.unpack_from
     while off < end:
         opcode, length = unpack_record(body, off)
         start = off + 9
@@ -105,6 +103,6 @@ def _messages(stream: BinaryIO, ci: Any, zstd: zstandard.ZstdDecompressor) -> li
             raise McapError(f"a record in the chunk at {chunk} runs past its end")
         if opcode == _MESSAGE:
             cid, seq, log_time, _ = unpack_head(body, start)
-            rows.append((log_time, chunk, off, cid, seq, body[start + _MESSAGE_HEAD.size:stop]))
+            rows.append((log_time, chunk, off, cid, seq, body[start + MESSAGE_FIELDS.size:stop]))
         off = stop
     return rows

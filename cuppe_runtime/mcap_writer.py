@@ -27,36 +27,29 @@ from typing import BinaryIO, Mapping
 
 import zstandard
 
+from cuppe_runtime.mcap_format import CHUNK_HEAD, MAGIC, MESSAGE_FIXED, RECORD, U16, U32, U64, Opcode
+
 __all__ = ["McapWriter"]
 
-MAGIC = b"\x89MCAP0\r\n"
-
-_HEADER, _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _CHUNK_INDEX = 1, 2, 3, 4, 5, 6, 7, 8
-_ATTACHMENT, _ATTACHMENT_INDEX, _STATISTICS, _METADATA, _METADATA_INDEX, _SUMMARY_OFFSET, _DATA_END = 9, 10, 11, 12, 13, 14, 15
-
-_RECORD = struct.Struct("<BQ")
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 """Opcode, content length, channel id, sequence, log time, publish time: the payload follows."""
-_MESSAGE_FIXED = 2 + 4 + 8 + 8
-_CHUNK_HEAD = struct.Struct("<QQQI")
-"""A chunk's first fields: message start and end time, uncompressed size, uncompressed CRC."""
+_MESSAGE = int(Opcode.MESSAGE)  # a plain int: packed once per message
 _ENTRY = struct.Struct("<QQ")
-_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 _COMPRESSION = "zstd"
 
 
 def _str(s: str) -> bytes:
     b = s.encode()
-    return _U32.pack(len(b)) + b
+    return U32.pack(len(b)) + b
 
 
 def _str_map(m: Mapping[str, str]) -> bytes:
     body = b"".join(_str(k) + _str(v) for k, v in m.items())
-    return _U32.pack(len(body)) + body
+    return U32.pack(len(body)) + body
 
 
 def _record(opcode: int, content: bytes) -> bytes:
-    return _RECORD.pack(opcode, len(content)) + content
+    return RECORD.pack(opcode, len(content)) + content
 
 
 class McapWriter:
@@ -85,7 +78,7 @@ class McapWriter:
         self._start: int | None = None
         self._end = 0
         self._finished = False
-        self._out(MAGIC + _record(_HEADER, _str(profile) + _str(library)))
+        self._out(MAGIC + _record(Opcode.HEADER, _str(profile) + _str(library)))
 
     def _out(self, data: bytes) -> None:
         self._stream.write(data)
@@ -95,7 +88,7 @@ class McapWriter:
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
         """A new schema's id (1, 2, ...)."""
         sid = len(self._schemas) + 1
-        rec = _record(_SCHEMA, _U16.pack(sid) + _str(name) + _str(encoding) + _U32.pack(len(data)) + data)
+        rec = _record(Opcode.SCHEMA, U16.pack(sid) + _str(name) + _str(encoding) + U32.pack(len(data)) + data)
         self._schemas.append(rec)
         self._chunk += rec
         return sid
@@ -105,7 +98,7 @@ class McapWriter:
         cid = len(self._channels)
         if cid > 0xFFFF:
             raise ValueError(f"more than 65,536 channels in one MCAP file ({topic!r} would be the next)")
-        rec = _record(_CHANNEL, struct.pack("<HH", cid, schema_id) + _str(topic) + _str(message_encoding) + _str_map(metadata or {}))
+        rec = _record(Opcode.CHANNEL, struct.pack("<HH", cid, schema_id) + _str(topic) + _str(message_encoding) + _str_map(metadata or {}))
         self._channels.append(rec)
         self._channel_counts[cid] = 0
         self._chunk += rec
@@ -115,7 +108,7 @@ class McapWriter:
         """Raises :class:`ValueError` for a channel never registered and ``struct.error`` for a
         time or sequence outside its field (both before anything is written)."""
         chunk = self._chunk
-        head = _MESSAGE_HEAD.pack(_MESSAGE, _MESSAGE_FIXED + len(data), channel_id, sequence, log_time, publish_time)
+        head = _MESSAGE_HEAD.pack(_MESSAGE, MESSAGE_FIXED + len(data), channel_id, sequence, log_time, publish_time)
         entry = _ENTRY.pack(log_time, len(chunk))
         index = self._index.get(channel_id)
         if index is None:
@@ -129,18 +122,18 @@ class McapWriter:
             self.flush()
 
     def add_attachment(self, log_time: int, create_time: int, name: str, media_type: str, data: bytes) -> None:
-        head = _U64.pack(log_time) + _U64.pack(create_time) + _str(name) + _str(media_type) + _U64.pack(len(data))
+        head = U64.pack(log_time) + U64.pack(create_time) + _str(name) + _str(media_type) + U64.pack(len(data))
         crc = zlib.crc32(data, zlib.crc32(head))
-        rec = _record(_ATTACHMENT, head + data + _U32.pack(crc))
+        rec = _record(Opcode.ATTACHMENT, head + data + U32.pack(crc))
         offset = self._pos
         self._out(rec)
-        self._attachment_indexes.append(_record(_ATTACHMENT_INDEX, struct.pack("<QQQQQ", offset, len(rec), log_time, create_time, len(data)) + _str(name) + _str(media_type)))
+        self._attachment_indexes.append(_record(Opcode.ATTACHMENT_INDEX, struct.pack("<QQQQQ", offset, len(rec), log_time, create_time, len(data)) + _str(name) + _str(media_type)))
 
     def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
-        rec = _record(_METADATA, _str(name) + _str_map(metadata))
+        rec = _record(Opcode.METADATA, _str(name) + _str_map(metadata))
         offset = self._pos
         self._out(rec)
-        self._metadata_indexes.append(_record(_METADATA_INDEX, struct.pack("<QQ", offset, len(rec)) + _str(name)))
+        self._metadata_indexes.append(_record(Opcode.METADATA_INDEX, struct.pack("<QQ", offset, len(rec)) + _str(name)))
 
     def flush(self) -> None:
         """End the open chunk (if it holds anything) and write it with its message indexes."""
@@ -157,7 +150,7 @@ class McapWriter:
             self._start = start if self._start is None else min(self._start, start)
             self._end = max(self._end, end)
         compressed = self._zstd.compress(records)
-        chunk = _record(_CHUNK, _CHUNK_HEAD.pack(start, end, len(records), zlib.crc32(records)) + _str(_COMPRESSION) + _U64.pack(len(compressed)) + compressed)
+        chunk = _record(Opcode.CHUNK, CHUNK_HEAD.pack(start, end, len(records), zlib.crc32(records)) + _str(_COMPRESSION) + U64.pack(len(compressed)) + compressed)
         chunk_offset = self._pos
         self._out(chunk)
         offsets = bytearray()
@@ -166,12 +159,12 @@ class McapWriter:
             entries = index[cid]
             self._channel_counts[cid] += len(entries) // _ENTRY.size
             offsets += struct.pack("<HQ", cid, self._pos)
-            self._out(_record(_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(entries)) + bytes(entries)))
+            self._out(_record(Opcode.MESSAGE_INDEX, U16.pack(cid) + U32.pack(len(entries)) + bytes(entries)))
         self._stream.flush()
         self._chunk_indexes.append(_record(
-            _CHUNK_INDEX,
-            struct.pack("<QQQQ", start, end, chunk_offset, len(chunk)) + _U32.pack(len(offsets)) + bytes(offsets)
-            + _U64.pack(self._pos - index_start) + _str(_COMPRESSION) + struct.pack("<QQ", len(compressed), len(records)),
+            Opcode.CHUNK_INDEX,
+            struct.pack("<QQQQ", start, end, chunk_offset, len(chunk)) + U32.pack(len(offsets)) + bytes(offsets)
+            + U64.pack(self._pos - index_start) + _str(_COMPRESSION) + struct.pack("<QQ", len(compressed), len(records)),
         ))
 
     def finish(self) -> None:
@@ -180,28 +173,28 @@ class McapWriter:
             return
         self.flush()
         self._finished = True
-        self._out(_record(_DATA_END, _U32.pack(self._crc)))
+        self._out(_record(Opcode.DATA_END, U32.pack(self._crc)))
         summary_start = self._pos
         parts: list[bytes] = []
         groups: list[bytes] = []
         at = summary_start
         counts = b"".join(struct.pack("<HQ", cid, n) for cid, n in sorted(self._channel_counts.items()))
-        statistics = _record(_STATISTICS, struct.pack(
+        statistics = _record(Opcode.STATISTICS, struct.pack(
             "<QHIIIIQQ", self._messages, len(self._schemas), len(self._channels), len(self._attachment_indexes),
             len(self._metadata_indexes), len(self._chunk_indexes), self._start or 0, self._end,
-        ) + _U32.pack(len(counts)) + counts)
-        for opcode, records in ((_SCHEMA, self._schemas), (_CHANNEL, self._channels), (_STATISTICS, [statistics]),
-                                (_CHUNK_INDEX, self._chunk_indexes), (_ATTACHMENT_INDEX, self._attachment_indexes),
-                                (_METADATA_INDEX, self._metadata_indexes)):
+        ) + U32.pack(len(counts)) + counts)
+        for opcode, records in ((Opcode.SCHEMA, self._schemas), (Opcode.CHANNEL, self._channels), (Opcode.STATISTICS, [statistics]),
+                                (Opcode.CHUNK_INDEX, self._chunk_indexes), (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
+                                (Opcode.METADATA_INDEX, self._metadata_indexes)):
             if not records:
                 continue
             group = b"".join(records)
             parts.append(group)
-            groups.append(_record(_SUMMARY_OFFSET, struct.pack("<BQQ", opcode, at, len(group))))
+            groups.append(_record(Opcode.SUMMARY_OFFSET, struct.pack("<BQQ", opcode, at, len(group))))
             at += len(group)
         summary_offset_start = at
         summary = b"".join(parts) + b"".join(groups)
-        footer_head = _RECORD.pack(_FOOTER, 20) + struct.pack("<QQ", summary_start, summary_offset_start)
+        footer_head = RECORD.pack(Opcode.FOOTER, 20) + struct.pack("<QQ", summary_start, summary_offset_start)
         summary_crc = zlib.crc32(footer_head, zlib.crc32(summary))
-        self._stream.write(summary + footer_head + _U32.pack(summary_crc) + MAGIC)
+        self._stream.write(summary + footer_head + U32.pack(summary_crc) + MAGIC)
         self._stream.flush()

@@ -12,7 +12,8 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, DataEnd, MessageIndex
 from mcap.stream_reader import CRCValidationError, StreamReader
 
-from cuppe_runtime.mcap_writer import MAGIC, McapWriter
+from cuppe_runtime.mcap_format import MAGIC
+from cuppe_runtime.mcap_writer import McapWriter
 
 
 def written(chunk_size: int = 600) -> tuple[bytes, list[tuple[int, int, bytes, int, int]]]:
