@@ -1,5 +1,5 @@
 """Benchmark of reading logs back: messages per second of the replay API
-(``cuppe_runtime.replay.messages``, every message decoded into its class) and of ``cuppe replay
+(``cuppe_runtime.logs.messages``, every message decoded into its class) and of ``cuppe replay
 --rate 0`` (every message put back on the bus through a router, counted by a subscriber process
 that drains a FifoChannel), on the log of a mission on the bundled map. Beside them, in the same
 run, the raw readers without decoding: the mcap package's (``iter_messages``) and the project's
@@ -20,8 +20,8 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
+from cuppe_runtime.logs import messages
 from cuppe_runtime.mcap_reader import in_log_order
-from cuppe_runtime.replay import messages
 
 from _common import COUNTER, free_port, write_results
 

@@ -22,7 +22,7 @@ from mcap.writer import CompressionType, Writer
 
 from cuppe_runtime import __version__
 from cuppe_runtime.errors import CuppeError, OutputExistsError
-from cuppe_runtime.replay import READ_ERRORS, LogError, open_log
+from cuppe_runtime.logs import READ_ERRORS, LogError, open_log
 
 __all__ = ["RecoverStats", "recover", "recover_file", "why_stopped"]
 
@@ -48,7 +48,7 @@ class RecoverStats:
 def recover(path: str, out: BinaryIO) -> RecoverStats:
     """Copy every complete record of the log at ``path`` into a new MCAP file written to ``out``.
 
-    Raises :class:`~cuppe_runtime.replay.LogError` when ``path`` is no MCAP file at all (its
+    Raises :class:`~cuppe_runtime.logs.LogError` when ``path`` is no MCAP file at all (its
     magic is missing); a file that merely ends early is what this is for.
     """
     st = RecoverStats(bytes_total=os.path.getsize(path) if os.path.isfile(path) else 0)

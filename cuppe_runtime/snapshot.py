@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cuppe_runtime import keys
-from cuppe_runtime.replay import LogError, messages, mission_start
+from cuppe_runtime.logs import LogError, messages, mission_start
 
 __all__ = ["Snapshot", "read_snapshot", "draw_snapshot"]
 
@@ -33,7 +33,7 @@ class Snapshot:
 
     t_ns: int
     start_ns: int
-    """The mission's start (:func:`cuppe_runtime.replay.mission_start`): the times shown count from it."""
+    """The mission's start (:func:`cuppe_runtime.logs.mission_start`): the times shown count from it."""
     grid: Any = None
     entities: dict[tuple[str, str], Any] = field(default_factory=dict)
     """(key, entity id) -> the latest ``foxglove.SceneEntity``."""

@@ -30,7 +30,7 @@ def describe(path: str) -> dict[str, Any]:
     from mcap.reader import make_reader
 
     from cuppe_runtime.keys import any_robot, current
-    from cuppe_runtime.replay import READ_ERRORS, LogError, messages, open_log, parts, unreadable
+    from cuppe_runtime.logs import READ_ERRORS, LogError, messages, open_log, parts, unreadable
 
     with open_log(path) as f:
         try:

@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from cuppe_runtime.recover import recover_file
-    from cuppe_runtime.replay import open_log
+    from cuppe_runtime.logs import open_log
 
     check_output(args.output, args.force)
     open_log(args.log).close()  # missing or a directory: say so before making the output

@@ -31,8 +31,7 @@ from mcap.writer import CompressionType, Writer
 
 from cuppe_runtime.cli.info import describe
 from cuppe_runtime.errors import CuppeError
-from cuppe_runtime.recover import recover, recover_file
-from cuppe_runtime.replay import (
+from cuppe_runtime.logs import (
     LogError,
     MissionLog,
     attachments,
@@ -43,6 +42,7 @@ from cuppe_runtime.replay import (
     parts,
     recorded,
 )
+from cuppe_runtime.recover import recover, recover_file
 from cuppe_runtime.snapshot import read_snapshot
 from planners.errors import PlannerError
 

@@ -19,7 +19,7 @@ import pytest
 from google.protobuf import json_format
 
 from cuppe_runtime import keys
-from cuppe_runtime.replay import MissionLog, messages
+from cuppe_runtime.logs import MissionLog, messages
 from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.metrics import CoverageJudge
 from planners.mission import GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, run_mission

@@ -41,9 +41,9 @@ from mcap.records import Chunk, DataEnd
 from mcap.stream_reader import StreamReader
 
 from cuppe_runtime.bus import ATTACHMENT, Received
+from cuppe_runtime.logs import attachments, metadata
 from cuppe_runtime.recorder import McapSink
 from cuppe_runtime.recover import RecoverStats, recover
-from cuppe_runtime.replay import attachments, metadata
 from schemas.cuppe.v1.mission_pb2 import MissionSummary
 
 from .conftest import SmallMission
@@ -160,7 +160,7 @@ def node_reader() -> NodeReader:
 def python_view(path: Path) -> dict[str, Any]:
     """What the Python side says the file holds, in the shape of read_mcap.mjs's output: message
     counts from the summary's statistics (per channel, summed per topic), the summary's schemas,
-    and the attachment and metadata names from :mod:`cuppe_runtime.replay`."""
+    and the attachment and metadata names from :mod:`cuppe_runtime.logs`."""
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics is not None, f"{path}: no summary or no statistics"

@@ -19,7 +19,8 @@ from cuppe_runtime import keys
 from cuppe_runtime.cli.info import describe
 from cuppe_runtime.errors import CuppeError
 from cuppe_runtime.keys import RobotNameError, check_robot
-from cuppe_runtime.replay import MissionLog, assert_valid_mission, messages, recorded
+from cuppe_runtime.logs import MissionLog, messages, recorded
+from cuppe_runtime.pytest_plugin import assert_valid_mission
 from cuppe_runtime.scenes import MissionMessages
 from cuppe_runtime.snapshot import read_snapshot
 from cuppe_runtime.workers import StepperConfig

@@ -28,7 +28,7 @@ import pytest
 from foxglove_schemas_protobuf.Log_pb2 import Log
 
 from cuppe_runtime.bus import Attachment
-from cuppe_runtime.replay import messages, metadata, recorded
+from cuppe_runtime.logs import messages, metadata, recorded
 
 BENCH = Path(__file__).parents[2] / "bench" / "bench_load.py"
 

@@ -16,7 +16,8 @@ import pytest
 from google.protobuf import descriptor_pb2
 from mcap.writer import Writer
 
-from cuppe_runtime.replay import LogError, MissionLog, Pose, assert_valid_mission, messages, metadata
+from cuppe_runtime.logs import LogError, MissionLog, Pose, messages, metadata
+from cuppe_runtime.pytest_plugin import assert_valid_mission
 from planners.maps import load_map
 from schemas.cuppe.v1 import mission_pb2
 

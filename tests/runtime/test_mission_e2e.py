@@ -14,10 +14,11 @@ import pytest
 from mcap.reader import make_reader
 
 import cuppe_maps
-from cuppe_runtime.replay import MissionLog, assert_valid_mission, metadata
 from cuppe_runtime import codec
 from cuppe_runtime.cli._summary import summary_lines
+from cuppe_runtime.logs import MissionLog, metadata
 from cuppe_runtime.messages import cup_msg, pose_msg, state_msg, summary_msg
+from cuppe_runtime.pytest_plugin import assert_valid_mission
 from planners.maps import load_map
 from planners.metrics import CoverageJudge
 from planners.mission import CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission

@@ -23,7 +23,8 @@ from typing import Iterator
 
 import pytest
 
-from cuppe_runtime.replay import MissionLog, assert_valid_mission
+from cuppe_runtime.logs import MissionLog
+from cuppe_runtime.pytest_plugin import assert_valid_mission
 
 from .netutil import wait_for
 from .test_security import (  # procs: the fixture, shared

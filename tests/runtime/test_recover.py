@@ -16,8 +16,8 @@ from mcap.stream_reader import StreamReader
 from mcap.records import Chunk, DataEnd
 from mcap.writer import CompressionType, Writer
 
+from cuppe_runtime.logs import LogError, attachments, metadata, recorded
 from cuppe_runtime.recover import recover
-from cuppe_runtime.replay import LogError, attachments, metadata, recorded
 
 from .conftest import CUPPE
 from .netutil import free_endpoint, wait_for

@@ -11,7 +11,7 @@ from typing import Iterator
 
 import pytest
 
-from cuppe_runtime.replay import Recorded, attachments, first_log_time, metadata, recorded
+from cuppe_runtime.logs import Recorded, attachments, first_log_time, metadata, recorded
 
 from .conftest import CUPPE, SmallMission
 from .netutil import free_endpoint, wait_for
@@ -209,7 +209,7 @@ def by_hand(small_mission: SmallMission, tmp_path_factory: pytest.TempPathFactor
 
 
 def test_the_mission_starts_at_the_stepper_s_first_pose_else_at_the_log_s_start(small_mission: SmallMission, by_hand: Path, tmp_path: Path) -> None:
-    from cuppe_runtime.replay import mission_start
+    from cuppe_runtime.logs import mission_start
 
     log = str(small_mission.log)
     first_pose = next(recorded(log, "cuppe/r1/pose")).log_time_ns
@@ -241,7 +241,7 @@ def test_a_snapshot_at_counts_from_the_mission_s_start(small_mission: SmallMissi
 
 @pytest.mark.timeout(120)
 def test_replay_start_counts_from_the_mission_s_start(router: str, small_mission: SmallMission, by_hand: Path) -> None:
-    from cuppe_runtime.replay import mission_start
+    from cuppe_runtime.logs import mission_start
 
     start = mission_start(str(by_hand))
     assert start is not None

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cuppe_runtime.replay import MissionLog, messages
+from cuppe_runtime.logs import MissionLog, messages
 from cuppe_runtime.scenes import OCCUPANCY
 
 from .conftest import CUPPE, SmallMission

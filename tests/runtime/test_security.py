@@ -22,7 +22,8 @@ from typing import Iterator, Sequence
 
 import pytest
 
-from cuppe_runtime.replay import MissionLog, assert_valid_mission
+from cuppe_runtime.logs import MissionLog
+from cuppe_runtime.pytest_plugin import assert_valid_mission
 
 from .netutil import free_endpoint, wait_for
 
