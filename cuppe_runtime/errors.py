@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["CuppeError", "OutputExistsError", "UsageError"]
+__all__ = ["CuppeError", "OptionError", "OutputExistsError", "UsageError"]
 
 
 class CuppeError(RuntimeError):
@@ -26,3 +26,14 @@ class UsageError(CuppeError):
         self.flag = flag
         self.value = value
         super().__init__(f"{flag}: {problem}")
+
+
+class OptionError(CuppeError, ValueError):
+    """A field of a runtime component's options has a bad value: ``name`` names the field,
+    ``value`` is what was given, ``expected`` what it must be."""
+
+    def __init__(self, name: str, value: Any, expected: str) -> None:
+        self.name = name
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{name} must be {expected}, got {value!r}")
