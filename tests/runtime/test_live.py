@@ -409,7 +409,7 @@ def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: 
 def test_the_launchers_router_never_takes_the_live_views_port(monkeypatch: pytest.MonkeyPatch) -> None:
     # The system may hand out, for the router, the very port the user gave --port: it is free
     # until the bridge binds it. The launcher asks again.
-    from cuppe_runtime.cli import mission
+    from cuppe_runtime import launcher as mission
 
     handed = iter([8765, 8765, 40001])
 
