@@ -37,9 +37,10 @@ def test_the_readme_activates_the_venv_before_its_first_bare_cuppe_command() -> 
 def test_ci_runs_the_readmes_test_command() -> None:
     (readme,) = [b[0] for b in _console_blocks() if b[0].endswith("pytest")]
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
-    # The command CI runs first, in a venv of its own: the README's, with the venv's commands
-    # spelled out and any environment settings (such as a stricter build) taken off.
-    (line,) = [ln for ln in ci.splitlines() if "pip install" in ln and not ln.lstrip().startswith("#")]
+    # The command that installs and runs the suite: the README's, with the venv's commands spelled
+    # out and any environment settings (such as a stricter build) taken off. (The lint step before
+    # it installs too, but runs no tests.)
+    (line,) = [ln for ln in ci.splitlines() if "pip install" in ln and "pytest" in ln and not ln.lstrip().startswith("#")]
     command = re.sub(r"\b[A-Z][A-Z0-9_]*=\S+ ", "", line.replace(".venv/bin/", ""))
     assert readme.startswith("$ ")
     assert f"python3 -m venv .venv && {readme[2:]}" in command, (readme, line)

@@ -25,7 +25,6 @@ the default zenoh endpoint, so that no example meets another program's router.
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 import signal
@@ -42,19 +41,6 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 COMMAND_LANGUAGES = ("console", "python", "sh")
 MARKER = re.compile(r"^<!-- (runnable(?:: (?:exit (?P<exit>\d+)|file (?P<file>\S+)))?|not runnable: (?P<why>.+\S)) -->$")
 COMMAND_TIMEOUT_S = 120
-
-# Names that branches of issue 21 introduce at the same time as these docs (the docs already use
-# them). A python block that imports one is skipped, naming the branch, until it has been merged;
-# once every branch is in, this table is inert and can go.
-ARRIVING = {
-    ("cuppe_runtime.logs", None): "issue21-runtime",
-    ("cuppe_runtime.player", None): "issue21-runtime",
-    ("cuppe_runtime.launcher", None): "issue21-runtime",
-    ("cuppe_runtime.pytest_plugin", "assert_valid_mission"): "issue21-runtime",
-    ("planners.metrics", None): "issue21-planners",
-    ("planners.geometry", None): "issue21-planners",
-}
-
 
 @dataclass(frozen=True)
 class Block:
@@ -168,33 +154,12 @@ def _stop(process: subprocess.Popen[bytes]) -> None:
             process.wait()
 
 
-def _missing_name(text: str) -> str | None:
-    """The first name of ARRIVING that the block imports and that is not there yet, with its branch."""
-    for (module, name), branch in ARRIVING.items():
-        imports = rf"^\s*(from {re.escape(module)} import .*\b{name}\b|from {re.escape(module)} import|import {re.escape(module)}\b)"
-        if name is None:
-            imports = rf"^\s*(from {re.escape(module)} import|import {re.escape(module)}\b)"
-        if not re.search(imports, text, re.MULTILINE):
-            continue
-        try:
-            found = importlib.import_module(module)
-        except ImportError:
-            return f"{module} arrives with {branch}"
-        if name is not None and not hasattr(found, name):
-            return f"{module}.{name} arrives with {branch}"
-    return None
-
-
 def run_block(block: Block, cwd: Path, env: dict[str, str]) -> str | None:
-    """Run one runnable block in cwd; None when it did what it shows, else what went wrong.
-    Raises pytest's skip for a python block that needs a name still to be merged."""
+    """Run one runnable block in cwd; None when it did what it shows, else what went wrong."""
     if block.file is not None:
         (cwd / block.file).write_text(block.text, encoding="utf-8")
         return None
     if block.language == "python":
-        missing = _missing_name(block.text)
-        if missing is not None:
-            return f"skip: {missing}"
         script = cwd / f"_block_{block.line}.py"
         script.write_text(block.text, encoding="utf-8")
         proc = subprocess.run(
@@ -254,17 +219,12 @@ def test_the_runnable_blocks_are_most_of_the_readme() -> None:
 @pytest.mark.parametrize("path", [p for p in DOCS if any(b.runnable for b in blocks(p))], ids=lambda p: p.name)
 def test_the_runnable_blocks_do_what_they_show(path: Path, tmp_path: Path) -> None:
     env = _environment()
-    skipped = []
     for block in blocks(path):
         if not block.runnable:
             continue
         problem = run_block(block, tmp_path, env)
-        if problem is not None and problem.startswith("skip: "):
-            skipped.append(f"{block.where}: {problem[6:]}")
-        elif problem is not None:
+        if problem is not None:
             pytest.fail(f"{block.where}: {problem}", pytrace=False)
-    if skipped:
-        pytest.skip("; ".join(skipped))
 
 
 # The runner itself, on hand-made blocks.
