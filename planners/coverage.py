@@ -28,16 +28,27 @@ linear pass (the seed sorted and then de-duplicated in quadratic time).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Collection, Container, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Collection, Container, Sequence
 
 import numpy as np
-import numpy.typing as npt
 
 from planners import _native
 from planners.cells import Decomposition, Edge
 from planners.errors import ParameterError, nonnegative_number, positive_number
-from planners.geometry import XY, Points, along, clean_path, clean_xy, nearest_on_points, nearest_on_polyline, norm, on_line, path_length, polyline_length
+from planners.geometry import (
+    XY,
+    Points,
+    along,
+    clean_path,
+    clean_xy,
+    nearest_on_points,
+    nearest_on_polyline,
+    norm,
+    on_line,
+    path_length,
+    polyline_length,
+)
 
 __all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
            "boustrophedon", "sweep_direction", "monotone_coverage", "monotone_base", "is_monotone", "open_direction", "share_lines", "Lines"]

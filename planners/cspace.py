@@ -48,8 +48,8 @@ from shapely.geometry import MultiPolygon, Point, Polygon
 from shapely.geometry.polygon import orient
 from shapely.ops import nearest_points
 
-from planners.floor import START_SEARCH_M, disc_floor
 from planners.errors import MapContentError, ParameterError, StationError, positive_number
+from planners.floor import START_SEARCH_M, disc_floor
 from planners.maps import GridMap
 from planners.outline import off_walls, turned_outline, wall_direction
 from planners.raster import traced_rings

@@ -13,8 +13,9 @@ first, until the tour sweeps ``target`` of the coverable floor, or their length 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import cv2
 import numpy as np

@@ -10,9 +10,7 @@ mission judge's).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
-from typing import Sequence
+from collections.abc import Sequence
 
 import cv2
 import numpy as np

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import cv2
 import numpy as np
@@ -20,8 +20,8 @@ from shapely.geometry import Polygon
 
 from planners.cspace import ConfigSpace
 from planners.floor import swept_mask
-from planners.raster import within
 from planners.geometry import XY
+from planners.raster import within
 
 __all__ = ["CoverageJudge", "floor_report", "FloorReport", "Passage", "PASSAGE_MIN_M2", "UNREACHABLE_WARN", "geodesic_length", "Geodesics"]
 

@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Iterator, Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from planners.cspace import ConfigSpace
 from planners.errors import ParameterError, RouteError
 from planners.maps import GridMap
 from planners.metrics import CoverageJudge
@@ -129,7 +129,7 @@ class MissionPlan:
     first from :attr:`start`); empty: the stepper asks its :class:`RouteService` for every one."""
 
     @classmethod
-    def from_plan(cls, plan: Plan) -> "MissionPlan":
+    def from_plan(cls, plan: Plan) -> MissionPlan:
         rm = plan.roadmap
         approach: list[XY | None] = []
         cells: list[int] = []
@@ -616,7 +616,7 @@ def run_mission(
     sensor: CupSensor,
     options: MissionOptions = MissionOptions(),
     *,
-    coverage: "CoverageJudge | None" = None,
+    coverage: CoverageJudge | None = None,
 ) -> Iterator[Event]:
     """Run the mission; yields poses, cup events and state changes, and last a :class:`Summary`.
 

@@ -217,7 +217,7 @@ class _Unsafe:
 
 
 def _square_up(xy: npt.NDArray[np.float64], keep: npt.NDArray[np.int64], angle_world: float, out_m: float, in_m: float,
-               step_m: float, unsafe: "_Unsafe | None" = None) -> npt.NDArray[np.float64]:
+               step_m: float, unsafe: _Unsafe | None = None) -> npt.NDArray[np.float64]:
     """The straightened ring (the points ``xy[keep]`` of the traced ring ``xy``) with every chord
     whose traced points fit a band of the same ``out_m``/``in_m`` along the building's axes
     (``angle_world`` and square to it) laid exactly along them, in the middle of that band; the

@@ -9,18 +9,28 @@ from __future__ import annotations
 import gc
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Callable, Collection, Container, Literal
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-import shapely
-from shapely.geometry import LineString, Point
+from shapely.geometry import LineString
 
 from planners.cells import Decomposition, Edge, decompose
-from planners.coverage import (CellCoverage, CoveragePath, Lines, cell_coverage, is_rectangle, monotone_coverage, open_direction, rectangle_coverage,
-                               rectangle_directions, share_lines)
+from planners.coverage import (
+    CellCoverage,
+    CoveragePath,
+    Lines,
+    cell_coverage,
+    is_rectangle,
+    monotone_coverage,
+    open_direction,
+    rectangle_coverage,
+    rectangle_directions,
+    share_lines,
+)
 from planners.cspace import ConfigSpace, build_cspace, erode_octagon
 from planners.errors import ParameterError, PlannerError, StationError, nonnegative_number, positive_number
 from planners.fill import FILL_TARGET, fill_gaps

@@ -9,7 +9,7 @@ the morphology here (:func:`beyond`, :func:`within`) against the exact distance 
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import cv2
 import numpy as np

@@ -27,8 +27,8 @@ cells (:attr:`planners.roadmap.RoadMap.router`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Mapping
 
 import numpy as np
 import shapely

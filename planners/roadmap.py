@@ -18,18 +18,17 @@ from __future__ import annotations
 import heapq
 import math
 from array import array
+from collections.abc import Callable, Container, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Callable, Container, Mapping, Sequence
 
 import numpy as np
-import numpy.typing as npt
 import shapely
-from shapely.geometry import Point, Polygon
+from shapely.geometry import Point
 
 from planners import _native
 from planners.cells import Decomposition, EdgeKind
-from planners.geometry import norm, polyline_length
 from planners.errors import ParameterError, RouteError
+from planners.geometry import norm, polyline_length
 
 __all__ = ["Route", "RoadMap", "EntrySearch", "funnel"]
 
@@ -118,7 +117,7 @@ class RoadMap:
     """
 
     def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0, short_edge_m: float = 1.0,
-                 native: bool | None = None, router: "RoadMap | None" = None) -> None:
+                 native: bool | None = None, router: RoadMap | None = None) -> None:
         self.decomposition = d = decomposition
         self.router = router
         """Where :meth:`route` and :meth:`routes` are searched, when not here: the road map of the
@@ -168,7 +167,7 @@ class RoadMap:
         cells are left to choose from, else in all directions (Dijkstra); the same answer."""
 
     @property
-    def routing(self) -> "RoadMap":
+    def routing(self) -> RoadMap:
         """The road map whose cells the routes go through (a :class:`Route`'s ``cells`` are
         its cells): :attr:`router`, or this one."""
         return self.router if self.router is not None else self

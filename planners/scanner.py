@@ -9,13 +9,12 @@ GEOS, for one segment or a whole batch at once. Points exactly at distance ``r``
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 import shapely
 from shapely import STRtree
-
 from shapely.geometry import Point
 
 from planners.cells import Decomposition

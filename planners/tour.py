@@ -33,8 +33,8 @@ driven on this visit. A cell with no pocket is one visit with its whole path.
 from __future__ import annotations
 
 import math
+from collections.abc import Container, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Container, Iterator, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -74,7 +74,7 @@ class Pockets:
     """Cell -> the roots of the blocks that hang off it."""
 
     @classmethod
-    def of(cls, dec: Decomposition, cells: Sequence[int], start_cell: int) -> "Pockets":
+    def of(cls, dec: Decomposition, cells: Sequence[int], start_cell: int) -> Pockets:
         """The blocks of ``cells`` (connected, containing ``start_cell``). Iterative (Tarjan's
         bridges), so that deep chains of cells do not hit Python's recursion limit."""
         inside = set(cells)
