@@ -203,7 +203,7 @@ def generate_building(
     rest = max(0, n_cups - len(cup_pixels))
     if rest:
         pick = rng.choice(len(fy), size=min(rest, len(fy)), replace=False)
-        cup_pixels.extend(zip(fy[pick].tolist(), fx[pick].tolist()))
+        cup_pixels.extend(zip(fy[pick].tolist(), fx[pick].tolist(), strict=True))
     for cy, cx in cup_pixels[:n_cups]:
         img[cy, cx] = CUP
     return img
@@ -240,7 +240,7 @@ def rotate_building(image: npt.NDArray[np.uint8], degrees: float) -> npt.NDArray
         return int(round(px)), int(round(py))
 
     rows, cols = np.nonzero(img == CUP)
-    for r, c in zip(rows.tolist(), cols.tolist()):
+    for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
         x, y = place(c, r)
         if 0 <= x < nw and 0 <= y < nh:
             out[y, x] = CUP

@@ -285,7 +285,7 @@ def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArr
     # The sequential pass in plain floats: a numpy call per vertex costs more than its arithmetic.
     vl, ul, wl, cdl = v.tolist(), u.tolist(), w.tolist(), cd.tolist()
     tbl, starts_l, ib_l, ta_l, tba_l = tb.tolist(), starts.tolist(), ib.tolist(), ta.tolist(), tb_along.tolist()
-    index = dict(zip(map(tuple, np.round(v * 1e7).astype(np.int64).tolist()), range(nv)))  # as _key, at once
+    index = dict(zip(map(tuple, np.round(v * 1e7).astype(np.int64).tolist()), range(nv), strict=True))  # as _key, at once
     incident: dict[int, list[tuple[float, float]]] = defaultdict(list)
     chosen_len = [-math.inf] * (2 * nv)  # length of the cut made from a candidate, -inf: not made
     ends_out: list[tuple[float, float, float, float]] = []
@@ -349,10 +349,10 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
     # inside the polygon.
     holes = shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors))))
     hole_area: dict[tuple[float, ...], list[float]] = defaultdict(list)
-    for box, ha in zip(map(tuple, shapely.bounds(holes).tolist()), shapely.area(holes).tolist()):
+    for box, ha in zip(map(tuple, shapely.bounds(holes).tolist()), shapely.area(holes).tolist(), strict=True):
         hole_area[box].append(ha)
     inside = [not any(abs(fa - ha) <= 1e-9 * max(fa, 1.0) for ha in hole_area.get(tuple(box), ()))
-              for box, fa in zip(shapely.bounds(arr).tolist(), area.tolist())]
+              for box, fa in zip(shapely.bounds(arr).tolist(), area.tolist(), strict=True)]
     if len(holes):
         suspects, _ = STRtree(shapely.envelope(holes)).query(arr, predicate="within")
         suspects = np.unique(suspects)
@@ -360,12 +360,12 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
         if len(suspects):
             shapely.prepare(polygon)
             ok = shapely.contains(polygon, shapely.point_on_surface(arr[suspects])).tolist()
-            for k, keep in zip(suspects.tolist(), ok):
+            for k, keep in zip(suspects.tolist(), ok, strict=True):
                 inside[k] = keep
     convex = (shapely.get_num_interior_rings(arr) == 0) & (hull - area <= 1e-9 * np.maximum(hull, 1.0) + 1e-12)  # is_convex, at once
     out: list[Polygon] = []
     exact = True
-    for f, ok, cvx in zip(faces, inside, convex.tolist()):
+    for f, ok, cvx in zip(faces, inside, convex.tolist(), strict=True):
         if not ok:
             continue
         if cvx:
@@ -449,7 +449,7 @@ def _merge(
     face_arr = np.array(faces, dtype=object)
     coords, idx = shapely.get_coordinates(shapely.convex_hull(face_arr), return_index=True)  # no straight-run vertices
     corners: dict[int, list[tuple[float, float]]] = defaultdict(list)
-    for i, xy in zip(idx.tolist(), coords.tolist()):
+    for i, xy in zip(idx.tolist(), coords.tolist(), strict=True):
         corners[i].append((xy[0], xy[1]))
     area: dict[int, float] = dict(enumerate(shapely.area(face_arr).tolist()))
     # Two upright rectangles (most faces of a building) make a convex union only when it fills
@@ -458,7 +458,7 @@ def _merge(
     upright = {i: _fills(box[i], area[i]) for i in box}
     both = (left >= 0) & (right >= 0) & (left != right)
     shared: dict[int, dict[int, float]] = defaultdict(dict)
-    for a, b, ln in zip(left[both].tolist(), right[both].tolist(), length[both].tolist()):
+    for a, b, ln in zip(left[both].tolist(), right[both].tolist(), length[both].tolist(), strict=True):
         shared[a][b] = shared[a].get(b, 0.0) + ln
         shared[b][a] = shared[b].get(a, 0.0) + ln
     heap = [(-ln, a, b) for a, nb in shared.items() for b, ln in nb.items() if a < b]
@@ -557,7 +557,7 @@ def _owners_by_query(cells: Sequence[Polygon]) -> tuple[npt.NDArray[np.float64],
     si, ci = STRtree(list(cells)).query(mids, predicate="dwithin", distance=1e-7)
     o0 = np.full(len(segs), -1, np.int64)
     o1 = np.full(len(segs), -1, np.int64)
-    for sg, c in zip(si.tolist(), ci.tolist()):
+    for sg, c in zip(si.tolist(), ci.tolist(), strict=True):
         if o0[sg] < 0:
             o0[sg] = c
         else:
@@ -593,7 +593,7 @@ def _edges(segs: npt.NDArray[np.float64], o0: npt.NDArray[np.int64], o1: npt.NDA
     first = np.nonzero(start)[0]
     last = np.append(first[1:], len(segs)) - 1
     out = []
-    for (ax, ay), (bx, by), c0, c1 in zip(segs[first, 0].tolist(), segs[last, 1].tolist(), lo[first].tolist(), hi[first].tolist()):
+    for (ax, ay), (bx, by), c0, c1 in zip(segs[first, 0].tolist(), segs[last, 1].tolist(), lo[first].tolist(), hi[first].tolist(), strict=True):
         out.append(((ax, ay), (bx, by), (c0,) if c1 < 0 else (c0, c1)))
     return out
 

@@ -27,6 +27,7 @@ linear pass (the seed sorted and then de-duplicated in quadratic time).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Collection, Container, Sequence
 from dataclasses import dataclass, field
@@ -126,7 +127,7 @@ def _offsets(depth: Points, width: float, spacing_m: float) -> Points:
     # A vertex within a hair of an even line would only add a needless line.
     stops = np.concatenate([[0.0], marks, [width]])
     out = [np.array([0.0])]
-    for a, b in zip(stops[:-1], stops[1:]):
+    for a, b in itertools.pairwise(stops):
         n = int(math.ceil((b - a) / spacing_m - 1e-9))
         out.append(np.linspace(a, b, n + 1)[1:])
     return np.concatenate(out)
@@ -257,7 +258,7 @@ def _short_ends(near: Points, far: Points, u: Points, spacing: float) -> Points:
     step = np.diff(near, axis=0)
     along = np.hypot(step[:, 0], step[:, 1])
     square = np.abs(step @ u) <= 1e-9 * np.maximum(along, 1.0)
-    pair = [_loop_cut(spacing, g) if sq else spacing / 2 for g, sq in zip(along.tolist(), square.tolist())]
+    pair = [_loop_cut(spacing, g) if sq else spacing / 2 for g, sq in zip(along.tolist(), square.tolist(), strict=True)]
     cut = np.minimum([pair[0], *pair], [*pair, pair[-1]])
     return near + d * (np.minimum(cut, ln) / np.where(ln > 1e-12, ln, 1.0))[:, None]
 
@@ -611,7 +612,7 @@ def _door_loop(sweep: _Sweep, door: tuple[XY, XY]) -> Points:
     if len(loops[0]) < 2 or sweep.lines < 2:
         return sweep.loop(*sides[0])
     near = [nearest_on_polyline(lp, mid) for lp in loops]
-    cost = [path_length(lp) + 2.0 * float(np.hypot(*(q - mid))) for lp, (_, _, q) in zip(loops, near)]
+    cost = [path_length(lp) + 2.0 * float(np.hypot(*(q - mid))) for lp, (_, _, q) in zip(loops, near, strict=True)]
     best = int(np.argmin(np.round(cost, 9)))  # equal loops: the first, whatever the rounding of their sums
     loop, (j, _, q) = loops[best], near[best]
     return _closed(np.concatenate([q[None, :], loop[j + 1 :], loop[1 : j + 1], q[None, :]]))
@@ -690,7 +691,7 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
     p0, p1, u, loops, loop_lines, loop_u, length, loop_lengths = _native.rectangle(v, spacing, turn_cost_m, doors, bits)
     lengths = {0: length, 1: length}
     points = {0: p0, 1: p1}
-    for k, (lp, ll) in enumerate(zip(loops, loop_lengths)):
+    for k, (lp, ll) in enumerate(zip(loops, loop_lengths, strict=True)):
         lengths[4 + k] = ll
         points[4 + k] = lp
     return CellCoverage(cell, p0, p1, len(p0) // 2, u, loops, loop_lines, loop_u, lengths, points)
@@ -713,10 +714,10 @@ def _rectangle_coverage_py(v: Points | Sequence[XY], spacing: float, turn_cost_m
 
     lo, hi, u = lines(base, sides=shared)
     p0: list[XY] = []
-    for j, (a, b) in enumerate(zip(lo, hi)):
+    for j, (a, b) in enumerate(zip(lo, hi, strict=True)):
         p0 += (a, b) if j % 2 == 0 else (b, a)
     p1: list[XY] = []  # line 0 from its other end
-    for j, (a, b) in enumerate(zip(lo, hi)):
+    for j, (a, b) in enumerate(zip(lo, hi, strict=True)):
         p1 += (b, a) if j % 2 == 0 else (a, b)
     length = polyline_length(p0)
     loops: list[list[XY]] = []
@@ -943,7 +944,7 @@ def _polygon_coverage(v: Points, spacing: float, turn_cost_m: float | None, door
         # length alone decides: :func:`_rectangle_loop_cost`).
         def cost(sw: _Sweep, lps: Sequence[Points]) -> float:
             return turn_cost_m * (sw.lines - 1) + sum(
-                path_length(lp) + 2.0 * math.hypot(lp[0][0] - (a[0] + b[0]) / 2, lp[0][1] - (a[1] + b[1]) / 2) for lp, (a, b) in zip(lps, doors))
+                path_length(lp) + 2.0 * math.hypot(lp[0][0] - (a[0] + b[0]) / 2, lp[0][1] - (a[1] + b[1]) / 2) for lp, (a, b) in zip(lps, doors, strict=True))
 
         more = _Sweep(v, spacing, loop_sweep.base, extra=1)
         more_loops = tuple(_door_loop(more, door) for door in doors)

@@ -12,6 +12,7 @@ first, until the tour sweeps ``target`` of the coverable floor, or their length 
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import replace
@@ -64,7 +65,7 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     total = int(coverable.sum())
     tour: list[XY] = []
     length = 0.0
-    for v, route in zip(visits, routes):
+    for v, route in zip(visits, routes, strict=True):
         tour.extend(route.points)
         tour.extend(v.points)
         length += route.length_m + _length(v.points)
@@ -165,4 +166,4 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
 
 
 def _length(points: Sequence[XY]) -> float:
-    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(points, points[1:]))
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(points))

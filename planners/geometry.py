@@ -7,6 +7,7 @@ figures are the same with and without them.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -89,16 +90,16 @@ def polyline_length(points: Sequence[XY]) -> float:
     """:func:`path_length` in plain floats, for polylines of tuples: added up one by one, as the C
     coverage does (``sum()`` compensates its rounding from Python 3.12 on)."""
     total = 0.0
-    for a, b in zip(points, points[1:]):
+    for a, b in itertools.pairwise(points):
         total += norm(b[0] - a[0], b[1] - a[1])
     return total
 
 
 def clean_xy(pts: list[XY], tol: float = 1e-9) -> list[XY]:
     """:func:`clean_path` in plain floats."""
-    p = [pts[0]] + [b for a, b in zip(pts, pts[1:]) if norm(b[0] - a[0], b[1] - a[1]) > tol]
+    p = [pts[0]] + [b for a, b in itertools.pairwise(pts) if norm(b[0] - a[0], b[1] - a[1]) > tol]
     out = [p[0]]
-    for a, b, c in zip(p, p[1:], p[2:]):
+    for a, b, c in zip(p, p[1:], p[2:], strict=False):  # each point with its two successors
         abx, aby, bcx, bcy = b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1]
         scale = norm(abx, aby) * norm(bcx, bcy)
         if not (abs(abx * bcy - aby * bcx) <= tol * max(scale, tol) and abx * bcx + aby * bcy > 0):

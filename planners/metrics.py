@@ -204,7 +204,7 @@ def geodesic_length(polygon: Polygon, a: XY, b: XY) -> float:
     ok = shapely.covers(polygon, lines)
     w = np.hypot(*(pts[ii] - pts[jj]).T)
     adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
-    for i, j, o, wt in zip(ii.tolist(), jj.tolist(), ok.tolist(), w.tolist()):
+    for i, j, o, wt in zip(ii.tolist(), jj.tolist(), ok.tolist(), w.tolist(), strict=True):
         if o:
             adj[i].append((j, wt))
             adj[j].append((i, wt))
@@ -263,7 +263,7 @@ class Geodesics:
             ii, jj = ii[keep], jj[keep]
             ok = self._visible(self.nodes[ii], self.nodes[jj])
             w = np.hypot(*(self.nodes[ii] - self.nodes[jj]).T)
-            for i, j, wt in zip(ii[ok].tolist(), jj[ok].tolist(), w[ok].tolist()):
+            for i, j, wt in zip(ii[ok].tolist(), jj[ok].tolist(), w[ok].tolist(), strict=True):
                 self._adj[i].append((j, wt))
                 self._adj[j].append((i, wt))
 

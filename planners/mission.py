@@ -20,6 +20,7 @@ The same plan and options give the same events either way.
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -133,7 +134,7 @@ class MissionPlan:
         rm = plan.roadmap
         approach: list[XY | None] = []
         cells: list[int] = []
-        for ok, a in zip(plan.cups_reachable, plan.cup_approach_m):
+        for ok, a in zip(plan.cups_reachable, plan.cup_approach_m, strict=True):
             if ok:
                 pt = (float(a[0]), float(a[1]))
                 approach.append(pt)
@@ -248,7 +249,7 @@ class GridCupSensor:
         near = pa + t[:, None] * ab
         dist = np.hypot(*(cups - near).T)
         vis = self.grid.line_of_sight(near, cups)
-        for s_, i, c, d, tt, v in zip(si.tolist(), ci.tolist(), cups.tolist(), dist.tolist(), t.tolist(), vis.tolist()):
+        for s_, i, c, d, tt, v in zip(si.tolist(), ci.tolist(), cups.tolist(), dist.tolist(), t.tolist(), vis.tolist(), strict=True):
             out[s_].append(SeenCup(i, (c[0], c[1]), d, tt, bool(v)))
         return out
 
@@ -421,7 +422,7 @@ class _Stepper:
         scans = self._scans.pop(tuple(pts), None)
         if scans is None:
             scans = self.sensor.scan_path(pts, self.o.sight_m) if len(pts) > 1 else []
-        for (a, b), found in zip(zip(pts, pts[1:]), scans):
+        for (a, b), found in zip(itertools.pairwise(pts), scans, strict=True):
             yield from self.segment(a, b, kind, found, collect=collect)
 
     @staticmethod
@@ -452,7 +453,7 @@ class _Stepper:
         later = self.sensor.scan_paths_later(polylines, self.o.sight_m)
 
         def keep() -> None:
-            for pts, scans in zip(polylines, later()):
+            for pts, scans in zip(polylines, later(), strict=True):
                 self._scans[tuple(pts)] = scans
 
         return keep

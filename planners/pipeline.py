@@ -265,8 +265,8 @@ def _straight(start: XY, legs: list[tuple[XY, XY]]) -> float:
 
 def _transit(roadmap: RoadMap, start: XY, legs: list[tuple[XY, XY]]) -> tuple[float, tuple[Route, ...]]:
     """Total length and the routes from ``start`` to the first entry and from each exit to the next entry."""
-    ends = [start] + [exit_ for _, exit_ in legs[:-1]]
-    routes = roadmap.routes([(here, entry) for here, (entry, _) in zip(ends, legs)])
+    ends = [start] + [exit_ for _, exit_ in legs[:-1]]  # one more than the legs when there are none
+    routes = roadmap.routes([(here, entry) for here, (entry, _) in zip(ends, legs, strict=False)])
     return sum(r.length_m for r in routes), tuple(routes)
 
 

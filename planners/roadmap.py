@@ -334,7 +334,7 @@ class RoadMap:
         hit_pt, hit_cell = tree.query(shapely.points(np.asarray(pts)), predicate="dwithin", distance=1e-6)
         cells: list[list[int]] = [[] for _ in pts]
         by = np.lexsort((hit_cell, hit_pt))  # by point, then cell
-        for i, c in zip(hit_pt[by].tolist(), hit_cell[by].tolist()):
+        for i, c in zip(hit_pt[by].tolist(), hit_cell[by].tolist(), strict=True):
             cells[i].append(c)
         return [self._route(pts[2 * i], pts[2 * i + 1], cells[2 * i], cells[2 * i + 1]) for i in range(len(legs))]
 

@@ -173,7 +173,7 @@ def _cuts(points: Sequence[XY], targets: Sequence[XY]) -> list[tuple[int, float,
     k = np.arange(len(tg))
     tj = t[j, k]
     return [(int(i), float(before[i] + s * seg[i]), (float(x), float(y)))
-            for i, s, x, y in zip(j.tolist(), tj.tolist(), fx[j, k].tolist(), fy[j, k].tolist())]
+            for i, s, x, y in zip(j.tolist(), tj.tolist(), fx[j, k].tolist(), fy[j, k].tolist(), strict=True)]
 
 
 def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
@@ -319,14 +319,15 @@ def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, 
         n = len(order)
         ent = [paths[c][k][0] for c, k in order]
         ext = [paths[c][k][-1] for c, k in order]
-        prev = [here] + ext[:-1]
-        leg = [math.dist(a, b) for a, b in zip(prev, ent)]
+        prev = [here] + ext[:-1]  # one more than the entries when the order is empty
+        leg = [math.dist(a, b) for a, b in zip(prev, ent, strict=False)]
         long_legs = [i for i in sorted(range(1, n), key=lambda i: -leg[i]) if leg[i] > long_m][:legs_per_try]
         if not long_legs:
             break
-        # every segment of every cell's path, with the index of its cell in the order
+        # every segment of every cell's path, with the index of its cell in the order (a path of
+        # one point: one segment of no length)
         segs = [(t, p, q) for t, (c, k) in enumerate(order) if c not in inner
-                for p, q in zip(paths[c][k], list(paths[c][k][1:]) or [paths[c][k][0]])]
+                for p, q in zip(paths[c][k], list(paths[c][k][1:]) or [paths[c][k][0]], strict=False)]
         owner = np.array([t for t, _, _ in segs])
         a0 = np.array([p for _, p, _ in segs], dtype=np.float64).reshape(-1, 2)
         ab = np.array([q for _, _, q in segs], dtype=np.float64).reshape(-1, 2) - a0
@@ -345,12 +346,9 @@ def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, 
             q = (float(foot[s0, 0]), float(foot[s0, 1]))
             ends = [t for t in range(i + 1, n) if leg[t] > long_m] + [n]
 
-            def gain(j: int) -> float:
-                old = leg[i] + (leg[j] if j < n else 0.0)
-                return old - math.dist(q, ent[i]) - math.dist(ext[j - 1], q) - (math.dist(prev[i], ent[j]) if j < n else 0.0)
-
-            j = max(ends, key=gain)
-            if gain(j) <= 1e-6:
+            gain = {end: _splice_gain(i, end, q, leg, prev, ent, ext) for end in ends}
+            j = max(ends, key=gain.__getitem__)
+            if gain[j] <= 1e-6:
                 continue
             old = [(prev[i], ent[i])] + ([(ext[j - 1], ent[j])] if j < n else [])
             new = [(q, ent[i]), (ext[j - 1], q)] + ([(prev[i], ent[j])] if j < n else [])
@@ -362,6 +360,14 @@ def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, 
         if not done:
             break
     return order, inner
+
+
+def _splice_gain(i: int, j: int, q: XY, leg: Sequence[float], prev: Sequence[XY], ent: Sequence[XY], ext: Sequence[XY]) -> float:
+    """What :func:`splice_left_behind` gains by straight lines when the stretch of entries ``i``
+    to ``j`` (exclusive; ``len(leg)``: to the end) goes into a path at ``q``."""
+    n = len(leg)
+    old = leg[i] + (leg[j] if j < n else 0.0)
+    return old - math.dist(q, ent[i]) - math.dist(ext[j - 1], q) - (math.dist(prev[i], ent[j]) if j < n else 0.0)
 
 
 def _extend(piece: list[XY], points: Sequence[XY]) -> None:
@@ -447,7 +453,7 @@ def spliced_tour(
             v = offered[c][k]
             cuts: list[tuple[float, int, XY, int, Order]] = []
             children = pockets.children.get(c, ())
-            for child, (i, along, q) in zip(children, cuts_at(pts, [pockets.door(ch).midpoint for ch in children])):
+            for child, (i, along, q) in zip(children, cuts_at(pts, [pockets.door(ch).midpoint for ch in children]), strict=True):
                 cuts.append((along, i, q, child, []))
             if c in inner:
                 target, sub = inner[c]
