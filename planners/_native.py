@@ -13,19 +13,18 @@ which is in use; where the C parts were not built, the first ``cuppe`` command w
 from __future__ import annotations
 
 import os
-from typing import Any
 
-Graph: Any
-rectangle: Any
-cuts: Any
+__all__ = ["BUILT", "ENABLED", "Graph", "cuts", "rectangle"]
+
+BUILT = True
+"""Whether the C parts are importable."""
 try:
     from planners._cells import cuts
     from planners._coverage import rectangle
     from planners._roadmap import Graph
 except ImportError:  # pragma: no cover - no C compiler where it was installed
-    Graph = rectangle = cuts = None
-
-BUILT = Graph is not None and rectangle is not None and cuts is not None
-"""Whether the C parts are importable."""
+    # Typed as the C parts (their .pyi), not as optional: only called where BUILT or ENABLED holds.
+    Graph = rectangle = cuts = None  # type: ignore[assignment, misc]
+    BUILT = False
 ENABLED = BUILT and not os.environ.get("CUPPE_PURE_PYTHON")
 """Whether the planners use them (new road maps, each rectangle's coverage, the cuts)."""

@@ -160,8 +160,8 @@ def generate_building(
     for ty in range(Y0 + 40, Y1 - 30, 45):
         for tx in range(X0 + 45, cx1 - 25, 40):
             carve(tx, ty, tx + 12, ty + 8, WALL)
-    for fy in (0.3, 0.7):
-        sy = int(Y0 + fy * (Y1 - Y0))
+    for share in (0.3, 0.7):
+        sy = int(Y0 + share * (Y1 - Y0))
         carve(X0 + 8, sy - 1, X0 + 11, sy + 2, STATION)
     # Hall: a grid of pillars.
     for py in range(Y0 + 50, Y1 - 40, 70):
@@ -233,7 +233,8 @@ def rotate_building(image: npt.NDArray[np.uint8], degrees: float) -> npt.NDArray
     hi = np.ceil(corners.max(axis=0) - 1e-6)
     nw, nh = int(hi[0] - lo[0]) + 1, int(hi[1] - lo[1]) + 1
     m[:, 2] -= lo
-    out = cv2.warpAffine(base, m, (nw, nh), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=WALL)
+    out = np.asarray(cv2.warpAffine(base, m, (nw, nh), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=WALL),
+                     dtype=np.uint8)
 
     def place(x: float, y: float) -> tuple[int, int]:
         px, py = m @ np.array([x, y, 1.0])

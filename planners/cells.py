@@ -27,7 +27,7 @@ from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -107,8 +107,10 @@ class Decomposition:
         # Every cell's polygon built in one call: a Polygon apiece is slow on a whole building.
         sizes = [len(c.polygon) for c in self.cells]
         coords = np.asarray([p for c in self.cells for p in c.polygon], dtype=np.float64).reshape(-1, 2)
-        shapes = shapely.polygons(shapely.linearrings(coords, indices=np.repeat(np.arange(len(sizes)), sizes))) if sizes else []
-        return STRtree(shapes)
+        if not sizes:
+            return STRtree([])
+        rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(sizes)), sizes))
+        return STRtree(np.asarray(shapely.polygons(rings), dtype=np.object_))
 
     @cached_property
     def _neighbours(self) -> list[list[tuple[int, Edge]]]:
@@ -199,7 +201,7 @@ def _first_hits(
     nothing, and so on up to ``reach``; the exact crossing is computed in numpy. (A ray's box
     meets more segments the longer it is: short reaches first test far fewer boxes.)
     """
-    tree = STRtree(shapely.linestrings(np.stack([p, q], axis=1)))
+    tree = STRtree(np.asarray(shapely.linestrings(np.stack([p, q], axis=1)), dtype=np.object_))
     out = np.full(len(o), np.inf)
     todo = np.arange(len(o))
     for r in (*(x for x in (3.0, 12.0, 48.0) if x < reach), reach):
@@ -249,7 +251,7 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     if _native.ENABLED:  # the same cuts, in C (planners/_cells.c); from here on below in Python
         ends = np.frombuffer(_native.cuts(v, u, w, cd, np.ascontiguousarray(seg_p), np.ascontiguousarray(seg_q), reach, _SWEEP_ABOVE),
                              np.float64)
-        return (list(shapely.linestrings(ends.reshape(-1, 2, 2))) if len(ends) else []), nv
+        return (list(np.asarray(shapely.linestrings(ends.reshape(-1, 2, 2)), dtype=np.object_)) if len(ends) else []), nv
     return _cut_py(v, u, w, cd, seg_p, seg_q, reach), nv
 
 
@@ -268,7 +270,7 @@ def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArr
     tb[~np.isfinite(tb)] = 0.0  # cannot happen inside a closed outline; such a candidate is never cut
     ends = co + cd * tb[:, None]
     # Crossings between candidates: (a, b, t along a, t along b).
-    ctree = STRtree(shapely.linestrings(np.stack([co, ends], axis=1)))
+    ctree = STRtree(np.asarray(shapely.linestrings(np.stack([co, ends], axis=1)), dtype=np.object_))
     ia, ib = ctree.query(shapely.linestrings(np.stack([co, ends], axis=1)), predicate=None)
     keep = (ia % nv) != (ib % nv)
     ia, ib = ia[keep], ib[keep]
@@ -319,7 +321,9 @@ def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArr
             incident[j].append((vx - ex, vy - ey))
         # Overshoot by a hair so that noding always finds the crossing.
         ends_out.append((vx, vy, vx + dx * (best_t + 1e-6), vy + dy * (best_t + 1e-6)))
-    return list(shapely.linestrings(np.asarray(ends_out, dtype=np.float64).reshape(-1, 2, 2))) if ends_out else []
+    if not ends_out:
+        return []
+    return list(np.asarray(shapely.linestrings(np.asarray(ends_out, dtype=np.float64).reshape(-1, 2, 2)), dtype=np.object_))
 
 
 # --------------------------------------------------------------------------- faces and merging
@@ -347,7 +351,7 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
     # extreme vertices) and area. A cut that grazes a hole's vertex can run on through it and
     # split it: every other face within a hole's box is kept only when a point inside it lies
     # inside the polygon.
-    holes = shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors))))
+    holes = np.asarray(shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors)))), dtype=np.object_)
     hole_area: dict[tuple[float, ...], list[float]] = defaultdict(list)
     for box, ha in zip(map(tuple, shapely.bounds(holes).tolist()), shapely.area(holes).tolist(), strict=True):
         hole_area[box].append(ha)
@@ -454,7 +458,7 @@ def _merge(
     area: dict[int, float] = dict(enumerate(shapely.area(face_arr).tolist()))
     # Two upright rectangles (most faces of a building) make a convex union only when it fills
     # their bounding box: that box is the test for them, a few float operations.
-    box: dict[int, tuple[float, float, float, float]] = {i: tuple(b) for i, b in enumerate(shapely.bounds(face_arr).tolist())}  # type: ignore[misc]
+    box: dict[int, tuple[float, float, float, float]] = {i: tuple(b) for i, b in enumerate(shapely.bounds(face_arr).tolist())}
     upright = {i: _fills(box[i], area[i]) for i in box}
     both = (left >= 0) & (right >= 0) & (left != right)
     shared: dict[int, dict[int, float]] = defaultdict(dict)
@@ -481,7 +485,7 @@ def _merge(
         new = next_id
         next_id += 1
         cells[new] = union
-        corners[new] = [(x, y) for x, y in union.convex_hull.exterior.coords]
+        corners[new] = [(x, y) for x, y in cast(Polygon, union.convex_hull).exterior.coords]  # a convex polygon's own hull
         area[new] = union.area
         box[new] = union.bounds
         upright[new] = _fills(box[new], area[new])
@@ -592,7 +596,7 @@ def _edges(segs: npt.NDArray[np.float64], o0: npt.NDArray[np.int64], o1: npt.NDA
     start[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1]) | (ang[1:] != ang[:-1]) | (off[1:] != off[:-1]) | (t0[1:] > t1[:-1] + 1e-7)
     first = np.nonzero(start)[0]
     last = np.append(first[1:], len(segs)) - 1
-    out = []
+    out: list[tuple[XY, XY, tuple[int, ...]]] = []
     for (ax, ay), (bx, by), c0, c1 in zip(segs[first, 0].tolist(), segs[last, 1].tolist(), lo[first].tolist(), hi[first].tolist(), strict=True):
         out.append(((ax, ay), (bx, by), (c0,) if c1 < 0 else (c0, c1)))
     return out

@@ -33,6 +33,7 @@ from collections.abc import Callable, Collection, Container, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from planners import _native
 from planners.cells import Decomposition, Edge
@@ -145,12 +146,15 @@ def is_rectangle(v: Points | Sequence[XY]) -> bool:
                for i in range(4))
 
 
-_COSTS: dict[tuple[bytes, float], tuple[Points, Points, Points]] = {}
+_Costs = tuple[Points, npt.NDArray[np.int64], Points]
+"""Per edge of a ring: the paths' length, the line count, the shorter end line (:func:`_direction_costs_of`)."""
+
+_COSTS: dict[tuple[bytes, float], _Costs] = {}
 """:func:`_direction_costs` of the last rings asked for: the sweep regions ask for a cell's
 direction, and its coverage then for the same costs."""
 
 
-def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Points]:
+def _direction_costs(v: Points, spacing_m: float) -> _Costs:
     key = (np.ascontiguousarray(v, dtype=np.float64).tobytes(), float(spacing_m))
     got = _COSTS.get(key)
     if got is None:
@@ -160,7 +164,7 @@ def _direction_costs(v: Points, spacing_m: float) -> tuple[Points, Points, Point
     return got
 
 
-def _direction_costs_of(v: Points, spacing_m: float) -> tuple[Points, Points, Points]:
+def _direction_costs_of(v: Points, spacing_m: float) -> _Costs:
     """Per edge of a convex ring taken as the sweep lines' direction: the mean length of the two
     open paths (line 0 run forward or back: their joins take turns on the two sides), the number
     of lines, and the shorter of the first and the last line (inf, 0, 0 for an edge parallel to
@@ -318,11 +322,11 @@ class _Sweep:
         """The open path: line 0 from its -u end (``first_forward``) or its +u end, each join
         along the side just reached."""
         if self.straight:
-            fwd = np.ones(self.lines, bool)
-            fwd[1::2] = False
+            forward = np.ones(self.lines, bool)
+            forward[1::2] = False
             if not first_forward:
-                fwd = ~fwd
-            ends = np.where(fwd[:, None, None], np.stack([self.lo, self.hi], axis=1), np.stack([self.hi, self.lo], axis=1))
+                forward = ~forward
+            ends = np.where(forward[:, None, None], np.stack([self.lo, self.hi], axis=1), np.stack([self.hi, self.lo], axis=1))
             return clean_path(ends.reshape(-1, 2))
         out: list[Points] = []
         fwd = first_forward
@@ -422,17 +426,17 @@ class _MonotoneSweep(_Sweep):
         n = len(v)
         if u is None:  # along the base edge
             e = v[(base + 1) % n] - v[base]
-            u = e / np.hypot(e[0], e[1])
+            uv = e / np.hypot(e[0], e[1])
         else:  # a base of no length: a corner
-            u = np.asarray(u, dtype=np.float64)
-        nrm = np.array([-u[1], u[0]])
+            uv = np.asarray(u, dtype=np.float64)
+        nrm = np.array([-uv[1], uv[0]])
         depth = (v - v[base]) @ nrm
         depth[base] = depth[(base + 1) % n] = 0.0
         width = float(depth.max())
         offsets = _even_lines(width, spacing_m) if width > 1e-9 else np.array([0.0])
         self.spacing = spacing_m
         self.base = base
-        self.u = u
+        self.u = uv
         self.lines = len(offsets)
         top = width
         plus, minus = _side_chains(depth, base, top)
@@ -589,8 +593,9 @@ def monotone_coverage(ring: Sequence[XY] | Points, spacing_m: float, u: XY, *, c
     else:
         sweep = _MonotoneSweep(v, float(spacing_m), base, hug)
     loops = tuple(_door_loop(sweep, door) for door in doors)
-    d = (float(sweep.u[0]), float(sweep.u[1]))
-    return CellCoverage(cell, sweep.boustrophedon(True), sweep.boustrophedon(False), sweep.lines, d, loops, sweep.lines, d)
+    direction = (float(sweep.u[0]), float(sweep.u[1]))
+    return CellCoverage(cell, sweep.boustrophedon(True), sweep.boustrophedon(False), sweep.lines, direction, loops, sweep.lines,
+                        direction)
 
 
 def _closed(points: Points) -> Points:
@@ -663,13 +668,14 @@ def _rectangle_bases(p: Sequence[XY], ln: Sequence[float], spacing: float, turn_
     return (0 if cost[0] <= cost[1] else 1), (0 if odd[0] <= odd[1] else 1)
 
 
-def rectangle_directions(ring: Sequence[XY], spacing_m: float, turn_cost_m: float, shared: Collection[int] = ()) -> tuple[XY, XY]:
+def rectangle_directions(ring: Sequence[XY] | Points, spacing_m: float, turn_cost_m: float, shared: Collection[int] = ()) -> tuple[XY, XY]:
     """The direction of the lines of a rectangle's open paths and of its closed paths, as
     :func:`cell_coverage` with ``turn_cost_m`` and ``shared`` chooses them (without the paths)."""
     p = [(float(x), float(y)) for x, y in ring]
     ln = [norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     bases = _rectangle_bases(p, ln, spacing_m, turn_cost_m, shared)
-    return tuple((((p[i + 1][0] - p[i][0]) / ln[i], (p[i + 1][1] - p[i][1]) / ln[i])) for i in bases)  # type: ignore[return-value]
+    (ux, uy), (lx, ly) = (((p[i + 1][0] - p[i][0]) / ln[i], (p[i + 1][1] - p[i][1]) / ln[i]) for i in bases)
+    return (ux, uy), (lx, ly)
 
 
 def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int,
@@ -1010,6 +1016,11 @@ def share_lines(dec: Decomposition, cells: Collection[int], rectangles: Containe
             got = now[c] = lines(c)
         return got
 
+    def runs_along(c: int, e: Edge) -> bool:
+        """Whether every line of cell ``c``, open and closed, runs along edge ``e``."""
+        u, loop_u = of(c)
+        return along(u, e.a, e.b) and (loop_u is None or along(loop_u, e.a, e.b))
+
     out: dict[int, frozenset[int]] = {}
     keep: set[tuple[int, int]] = set()  # (cell, soft edge id): a neighbour leaves its line there to this cell
     for c in sorted(cells):
@@ -1029,8 +1040,7 @@ def share_lines(dec: Decomposition, cells: Collection[int], rectangles: Containe
             across = [(n, e) for n, e in nbrs if on_line(a, b, e.a) and on_line(a, b, e.b)]
             if abs(sum(e.length_m for _, e in across) - side) > 1e-6:
                 continue  # partly a wall
-            if all(n in cells and (c, e.id) not in keep and along(of(n)[0], e.a, e.b)
-                   and (of(n)[1] is None or along(of(n)[1], e.a, e.b)) for n, e in across):  # type: ignore[arg-type]
+            if all(n in cells and (c, e.id) not in keep and runs_along(n, e) for n, e in across):
                 sides[i] = [e for _, e in across]
         if not sides:
             continue

@@ -126,7 +126,7 @@ def erode_square(free: npt.NDArray[np.bool_], radius_px: float, angle: float) ->
     lim = radius_px + 1e-9
     kernel = ((np.abs(u) <= lim) & (np.abs(v) <= lim)).astype(np.uint8)
     padded = np.pad(free.astype(np.uint8), k + 1, constant_values=0)
-    padded = cv2.erode(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    padded = np.asarray(cv2.erode(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0), dtype=np.uint8)
     return padded[k + 1 : -(k + 1), k + 1 : -(k + 1)].astype(bool)
 
 
@@ -135,7 +135,7 @@ def erode_free(free: npt.NDArray[np.bool_], k: int) -> npt.NDArray[np.bool_]:
     padded = np.pad(free.astype(np.uint8), k + 1, constant_values=0)
     if k > 0:
         kernel = np.ones((2 * k + 1, 2 * k + 1), np.uint8)
-        padded = cv2.erode(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        padded = np.asarray(cv2.erode(padded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0), dtype=np.uint8)
     out = padded[k + 1 : -(k + 1), k + 1 : -(k + 1)].astype(bool)
     return out
 
@@ -151,7 +151,7 @@ def erode_octagon(free: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[
     m = int(l1[ii * ii + jj * jj <= radius_px * radius_px + 1e-9].max())
     padded = np.pad(free.astype(np.uint8), k + 1, constant_values=0)
     if k > 0:
-        padded = cv2.erode(padded, (l1 <= m).astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        padded = np.asarray(cv2.erode(padded, (l1 <= m).astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0), dtype=np.uint8)
     return padded[k + 1 : -(k + 1), k + 1 : -(k + 1)].astype(bool)
 
 
@@ -192,7 +192,7 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
             return None
         return np.column_stack([x0 + c[:, 0] * res, y0 + (h - c[:, 1]) * res])
 
-    polys = [Polygon(shell, holes) for shell, holes in traced_rings(hierarchy, lambda i, _shell: ring(i))]
+    polys = [Polygon(shell, holes) for shell, holes in traced_rings(np.asarray(hierarchy, dtype=np.int32), lambda i, _shell: ring(i))]
     # Traced rings can only touch themselves or each other where two pixels of the mask meet at a
     # corner alone (a pinch). Without one, the single traced polygon is valid as it is, and GEOS's
     # validity pass (slow on a whole building, and run twice) is skipped.
@@ -310,6 +310,7 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
         mask = erode_free(grid.free, k) if erosion == "square" else erode_octagon(grid.free, r_px)
     (pc, pr), start, station = _resolve_start(grid, mask, start_m)
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4 if angle == 0.0 else 8)
+    labels = np.asarray(labels, dtype=np.int32)  # CV_32S
     lab = int(labels[pr, pc])
     reachable = labels == lab
     if erosion == "square":

@@ -80,7 +80,8 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     if need <= 0:
         return Filled(list(visits), 0.0, 0, have / total)
     missed = coverable & ~swept
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(missed.astype(np.uint8), connectivity=8)
+    n, cc, stats, centroids = cv2.connectedComponentsWithStats(missed.astype(np.uint8), connectivity=8)
+    labels = np.asarray(cc, dtype=np.int32)  # CV_32S
     if n <= 1:
         return Filled(list(visits), 0.0, 0, have / total)
     # The visits' segments, to find where each detour leaves from.
@@ -96,12 +97,12 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
                 ends.append((a, b))
     if not ends:
         return Filled(list(visits), 0.0, 0, have / total)
-    tree = shapely.STRtree(shapely.linestrings(np.asarray(ends, dtype=np.float64)))
+    tree = shapely.STRtree(np.asarray(shapely.linestrings(np.asarray(ends, dtype=np.float64)), dtype=np.object_))
     space = cs.polygon
     shapely.prepare(space)
     ring_xy, ring_id = shapely.get_coordinates(shapely.get_rings(space), return_index=True)
     same = ring_id[1:] == ring_id[:-1]
-    walls = shapely.STRtree(shapely.linestrings(np.stack([ring_xy[:-1][same], ring_xy[1:][same]], axis=1)))
+    walls = shapely.STRtree(np.asarray(shapely.linestrings(np.stack([ring_xy[:-1][same], ring_xy[1:][same]], axis=1)), dtype=np.object_))
     # One detour per gap, all at once: its goal is the gap's centroid, or the point of the space
     # nearest to it; it leaves from the nearest point of a visit's path.
     cxy = grid.pixel_to_world(centroids[1:, 0], centroids[1:, 1])
@@ -113,7 +114,8 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     seg_of = tree.query_nearest(goals, all_matches=False)[1]
     lines = tree.geometries[seg_of]
     leaves = shapely.line_interpolate_point(lines, shapely.line_locate_point(lines, goals))
-    legs = shapely.linestrings(np.stack([shapely.get_coordinates(leaves), shapely.get_coordinates(goals)], axis=1))
+    legs = np.asarray(shapely.linestrings(np.stack([shapely.get_coordinates(leaves), shapely.get_coordinates(goals)], axis=1)),
+                      dtype=np.object_)
     d = shapely.length(legs)
     ok = (d > 1e-6) & (d <= reach_m)
     # A leg must not cross the outline (it starts inside a cell and ends on one; its midpoint is
@@ -140,12 +142,12 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     candidates.sort(key=lambda c: -c[0])
     chosen: dict[int, list[tuple[float, XY, XY]]] = {}
     got, spent = 0, 0.0
-    for _, s, leave, goal, gain, cost in candidates:
+    for _, s, leave, goal, gain_px, cost in candidates:
         if got >= need or spent + cost > budget * length:
             break
         a, _ = ends[s]
         chosen.setdefault(s, []).append((math.hypot(leave[0] - a[0], leave[1] - a[1]), leave, goal))
-        got += gain
+        got += gain_px
         spent += cost
     if not chosen:
         return Filled(list(visits), 0.0, 0, have / total)

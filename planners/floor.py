@@ -43,7 +43,8 @@ def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.boo
     res = grid.resolution_m_per_px
     r_px = positive_number("robot_radius_m", robot_radius_m) / res
     space = beyond(grid.free, r_px)
-    _, labels = cv2.connectedComponents(space.astype(np.uint8), connectivity=8)
+    _, cc = cv2.connectedComponents(space.astype(np.uint8), connectivity=8)
+    labels = np.asarray(cc, dtype=np.int32)  # CV_32S
     keep: set[int] = set()
     reach = int(math.ceil(START_SEARCH_M / res))
     for col, row in grid.world_to_index(np.asarray(grid.stations_m, dtype=np.float64).reshape(-1, 2)):
@@ -77,13 +78,13 @@ def swept_mask(grid: GridMap, coverable: npt.NDArray[np.bool_], path: Sequence[t
     outer = int(2 * math.ceil(r_px + 1.0)) + 1
     cv2.polylines(sure, [px], False, 1, inner, cv2.LINE_8, 3)
     cv2.polylines(near, [px], False, 1, outer, cv2.LINE_8, 3)
-    out = sure.astype(bool) & coverable
+    out: npt.NDArray[np.bool_] = sure.astype(bool) & coverable
     if exact is not None:
         out |= near.astype(bool) & coverable & ~exact
     rows, cols = np.nonzero(near.astype(bool) & coverable & ~out)
     if len(rows) and len(pts) >= 2:
         centres = grid.pixel_to_world(cols, rows)
-        tree = shapely.STRtree(shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1)))
+        tree = shapely.STRtree(np.asarray(shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1)), dtype=np.object_))
         hit = tree.query(shapely.points(centres), predicate="dwithin", distance=radius_m + 1e-9)
         ok = np.zeros(len(rows), bool)
         ok[np.unique(hit[0])] = True

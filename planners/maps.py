@@ -367,7 +367,7 @@ def _station_centres(grid: GridMap, mask: BoolGrid) -> Points:
     m = mask.astype(np.uint8)
     c0, r0, w, h = cv2.boundingRect(m)
     n, labels = cv2.connectedComponents(m[r0 : r0 + h, c0 : c0 + w], connectivity=8)
-    flat = labels.ravel()
+    flat = np.asarray(labels, dtype=np.int32).ravel()  # connectedComponents' labels are CV_32S
     nz = np.nonzero(flat)[0]
     lab = flat[nz]
     first = np.full(n, np.iinfo(np.int64).max)
@@ -430,7 +430,7 @@ def _is_number(v: Any) -> bool:
 def _points(path: str, name: str, value: Any) -> Points:
     # The shape is checked before numpy sees the value: numpy would walk every element of nested
     # YAML aliases, exponentially many.
-    arr = np.empty((0,))
+    arr: npt.NDArray[np.float64] = np.empty((0,))
     if isinstance(value, list) and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in value):
         try:
             arr = np.asarray(value, dtype=np.float64)
@@ -569,7 +569,7 @@ def _read_image(path: str) -> npt.NDArray[np.uint8]:
         raise MapFormatError(path, f"{img.dtype} pixels are not supported: expected 8-bit grey", str(img.dtype))
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
-    return img
+    return np.asarray(img, dtype=np.uint8)
 
 
 def bundled_maps() -> list[str]:
@@ -579,7 +579,8 @@ def bundled_maps() -> list[str]:
         import cuppe_maps
     except ImportError:  # planners/ copied on its own
         return []
-    return cuppe_maps.names()
+    names: list[str] = cuppe_maps.names()
+    return names
 
 
 def _is_bare_name(p: str) -> bool:

@@ -193,13 +193,13 @@ def geodesic_length(polygon: Polygon, a: XY, b: XY) -> float:
 
     Quadratic in the number of vertices: a reference for tests and benchmarks, not for planning.
     """
-    verts = [a, b]
+    verts: list[tuple[float, ...]] = [a, b]
     for ring in [polygon.exterior, *polygon.interiors]:
         verts.extend(tuple(c) for c in list(ring.coords)[:-1])
     pts = np.asarray(verts, dtype=np.float64)
     n = len(pts)
     ii, jj = np.triu_indices(n, 1)
-    lines = shapely.linestrings(np.stack([pts[ii], pts[jj]], axis=1))
+    lines = np.asarray(shapely.linestrings(np.stack([pts[ii], pts[jj]], axis=1)), dtype=np.object_)
     shapely.prepare(polygon)
     ok = shapely.covers(polygon, lines)
     w = np.hypot(*(pts[ii] - pts[jj]).T)
@@ -274,7 +274,8 @@ class Geodesics:
         p, q = self._before[idx] - v, self._after[idx] - v
         s1 = d[:, 0] * p[:, 1] - d[:, 1] * p[:, 0]
         s2 = d[:, 0] * q[:, 1] - d[:, 1] * q[:, 0]
-        return s1 * s2 >= -1e-12
+        tangent: npt.NDArray[np.bool_] = s1 * s2 >= -1e-12
+        return tangent
 
     def _visible(self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         out = np.zeros(len(a), bool)

@@ -74,10 +74,8 @@ LOOK_AHEAD = 64
 
 
 def _positive(name: str, value: object, *, integer: bool = False, zero_ok: bool = False) -> None:
-    bad = isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
-    if integer:
-        bad = bad or not isinstance(value, int)
-    if bad or (value < 0 if zero_ok else value <= 0):  # type: ignore[operator]
+    if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+            or (integer and not isinstance(value, int)) or (value < 0 if zero_ok else value <= 0)):
         what = "a whole number" if integer else "a number"
         raise ParameterError(name, value, f"{what} {'>= 0' if zero_ok else '> 0'}")
 
@@ -553,6 +551,7 @@ class _Stepper:
         back_to = self.pos
         while todo:
             here = self.pos
+            # todo holds reachable cups only: each has an approach point, not None
             cup = min(todo, key=lambda c: (math.dist(here, self.plan.cup_approach[c]), c))  # type: ignore[arg-type]
             todo.discard(cup)
             if cup in self.collected:

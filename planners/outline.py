@@ -350,7 +350,7 @@ def straight_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], out_px: float,
             return xy
         return kept
 
-    polys = [shapely.make_valid(Polygon(shell, holes)) for shell, holes in traced_rings(hierarchy, ring)]
+    polys = [shapely.make_valid(Polygon(shell, holes)) for shell, holes in traced_rings(np.asarray(hierarchy, dtype=np.int32), ring)]
     geom = shapely.union_all(polys) if len(polys) > 1 else (polys[0] if polys else MultiPolygon())
     parts = [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and g.area > 0]
     return MultiPolygon(parts)

@@ -364,9 +364,9 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     doors = {c: pockets.dead_end_door(c) for c in todo}
     # Rectangles (all but a few cells) are built once their neighbours' lines are known.
     rects = {c for c in todo if is_rectangle(dec.cells[c].polygon)}
-    swept = {c for c in todo if c in regions.directions and c not in rects}
-    built = {c: _region_coverage(dec, regions, c, spacing, doors[c]) for c in swept}
-    built.update({c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects and c not in swept})
+    region_cells = {c for c in todo if c in regions.directions and c not in rects}
+    built = {c: _region_coverage(dec, regions, c, spacing, doors[c]) for c in region_cells}
+    built.update({c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects and c not in region_cells})
 
     def lines(c: int) -> Lines:
         if c in built:
@@ -376,7 +376,7 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
         return u, lu if doors[c] is not None else None
 
     # A region's sides step: its lines do not run along every side they are parallel to.
-    shared = share_lines(dec, set(todo) - swept, rects, spacing, lines,
+    shared = share_lines(dec, set(todo) - region_cells, rects, spacing, lines,
                          lambda c, sides: rectangle_directions(dec.cells[c].polygon, spacing, turn, sides)[0])
     for c in rects:
         door = doors[c]

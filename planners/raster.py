@@ -22,7 +22,7 @@ def wall_distance_px(free: npt.NDArray[np.bool_]) -> npt.NDArray[np.float32]:
     """Per pixel, the distance from its centre to the nearest wall pixel's centre, in pixels
     (exact Euclidean; outside the image is wall, so a border pixel is 1 from it)."""
     padded = np.pad(free.astype(np.uint8), 1, constant_values=0)
-    return cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1]
+    return np.asarray(cv2.distanceTransform(padded, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)[1:-1, 1:-1], dtype=np.float32)
 
 
 def disc_space(distance_px: npt.NDArray[np.float32], radius_px: float) -> npt.NDArray[np.bool_]:
@@ -44,7 +44,8 @@ def disc_kernel(radius_px: float) -> npt.NDArray[np.uint8]:
     against the radius squared), as a structuring element."""
     k = int(math.floor(radius_px + 1e-9))
     dy, dx = np.mgrid[-k : k + 1, -k : k + 1]
-    return ((dx * dx + dy * dy) <= radius_px * radius_px + 1e-9).astype(np.uint8)
+    kernel: npt.NDArray[np.uint8] = ((dx * dx + dy * dy) <= radius_px * radius_px + 1e-9).astype(np.uint8)
+    return kernel
 
 
 def beyond(free: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool_]:

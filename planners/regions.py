@@ -212,9 +212,9 @@ def _coarse(dec: Decomposition, region_of: dict[int, int], members: dict[int, li
         if e.kind is EdgeKind.HARD:
             hard.append((e.a, e.b, owner[e.cells[0]]))
             continue
-        a, b = owner[e.cells[0]], owner[e.cells[1]]
-        if a != b:
-            soft.setdefault((min(a, b), max(a, b)), []).append((e.a, e.b))
+        ca, cb = owner[e.cells[0]], owner[e.cells[1]]
+        if ca != cb:
+            soft.setdefault((min(ca, cb), max(ca, cb)), []).append((e.a, e.b))
     edges: list[Edge] = []
     by_cell: list[list[int]] = [[] for _ in head]
     for pair in sorted(soft):
@@ -251,7 +251,7 @@ def _coarse(dec: Decomposition, region_of: dict[int, int], members: dict[int, li
 def _joined(segs: list[tuple[XY, XY]]) -> list[tuple[XY, XY]]:
     """Collinear pieces of one border that touch, joined: one door, one edge (two edges between
     the same two cells would hide a bridge from the tour's pockets)."""
-    out = [tuple(s) for s in segs]
+    out = list(segs)
     merged = True
     while merged and len(out) > 1:
         merged = False
@@ -265,7 +265,7 @@ def _joined(segs: list[tuple[XY, XY]]) -> list[tuple[XY, XY]]:
                     break
             if merged:
                 break
-    return [(a, b) for a, b in out]  # type: ignore[misc]
+    return out
 
 
 def _join(s: tuple[XY, XY], t: tuple[XY, XY]) -> tuple[XY, XY] | None:

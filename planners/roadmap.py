@@ -18,7 +18,7 @@ from __future__ import annotations
 import heapq
 import math
 from array import array
-from collections.abc import Callable, Container, Mapping, Sequence
+from collections.abc import Callable, Collection, Container, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -217,7 +217,7 @@ class RoadMap:
         goal_cost: Callable[[int], float | None],
         target: XY | None,
         bound: float = math.inf,
-        within: Container[int] | None = None,
+        within: Container[int] | _Region | None = None,
         box: tuple[float, float, float, float] | None = None,
         g: dict[int, float] | None = None,
     ) -> tuple[float, int, dict[int, int]]:
@@ -487,7 +487,7 @@ class RoadMap:
 
     def _nearest_entry(
         self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]],
-        within: Container[int] | None, ents: _Entries | None, todo_mask: bytearray,
+        within: Container[int] | _Region | None, ents: _Entries | None, todo_mask: bytearray,
     ) -> tuple[int, int, float]:
         """:meth:`nearest_entry`, with ``todo`` also as a byte per cell and ``entries`` as the C
         search takes them (None: the Python search)."""
@@ -550,7 +550,7 @@ class EntrySearch:
     through besides the one they start in (default: all; the cells of ``entries`` are added).
     """
 
-    def __init__(self, roadmap: RoadMap, entries: Mapping[int, Sequence[XY]], *, within: Container[int] | None = None) -> None:
+    def __init__(self, roadmap: RoadMap, entries: Mapping[int, Sequence[XY]], *, within: Collection[int] | None = None) -> None:
         ncells = len(roadmap.decomposition.cells)
         bad = next((c for c in entries if not (isinstance(c, (int, np.integer)) and 0 <= c < ncells)), None)
         if bad is not None:

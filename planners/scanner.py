@@ -47,7 +47,8 @@ def distance_to_segments(points: npt.ArrayLike, a: npt.ArrayLike, b: npt.ArrayLi
         t = np.where(den > 0, ((p - a) * ab).sum(axis=2) / den, 0.0)
     t = np.clip(t, 0.0, 1.0)
     near = a + ab * t[..., None]
-    return np.hypot(*(p - near).transpose(2, 0, 1))
+    dist: npt.NDArray[np.float64] = np.hypot(*(p - near).transpose(2, 0, 1))
+    return dist
 
 
 class CupIndex:
@@ -60,7 +61,7 @@ class CupIndex:
 
     def __init__(self, cups_m: npt.ArrayLike) -> None:
         self.cups_m = np.asarray(cups_m, dtype=np.float64).reshape(-1, 2)
-        self._tree = STRtree(shapely.points(self.cups_m)) if len(self.cups_m) else None
+        self._tree = STRtree(np.asarray(shapely.points(self.cups_m), dtype=np.object_)) if len(self.cups_m) else None
 
     def __len__(self) -> int:
         return len(self.cups_m)
@@ -114,7 +115,7 @@ def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None
         return ok, approach
     poly = cspace.polygon
     shapely.prepare(poly)
-    pts = shapely.points(cups)
+    pts = np.asarray(shapely.points(cups), dtype=np.object_)
     if cells is not None and cells.cells:
         tree = cells.tree
         hit, cell = tree.query_nearest(pts, max_distance=pickup_m + 1e-9, all_matches=False)

@@ -33,7 +33,7 @@ driven on this visit. A cell with no pocket is one visit with its whole path.
 from __future__ import annotations
 
 import math
-from collections.abc import Container, Iterator, Mapping, Sequence
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -207,7 +207,8 @@ def _best(gain: npt.NDArray[np.float64], k: int = 3) -> list[int]:
     if len(good) > k:
         kth = np.partition(flat[good], len(good) - k)[len(good) - k]
         good = good[flat[good] >= kth]
-    return good[np.argsort(-flat[good], kind="stable")][:k].tolist()  # type: ignore[no-any-return]
+    best: list[int] = good[np.argsort(-flat[good], kind="stable")][:k].tolist()
+    return best
 
 
 def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[Sequence[XY]]],
@@ -262,6 +263,7 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
                 old = [(prev[i], entries[i])] + ([(ext[jj - 1], entries[jj])] if jj < len(entries) else [])
                 new = [(prev[i], ext[jj - 1])] + ([(entries[i], entries[jj])] if jj < len(entries) else [])
                 if _shorter(rm, old, new):
+                    # can[] holds for every cell of the stretch: its reversed path is not None
                     order[i:jj] = [(c, reverse[c][k]) for c, k in reversed(order[i:jj])]  # type: ignore[misc]
                     ent[i:jj], ext[i:jj] = ext[i:jj][::-1].copy(), ent[i:jj][::-1].copy()
                     can[i:jj] = can[i:jj][::-1]
@@ -538,7 +540,7 @@ def greedy_order(
     exits: Mapping[int, Sequence[XY]],
     *,
     pocket_cells: int = 8,
-    within: Container[int] | None = None,
+    within: Collection[int] | None = None,
     limit: int | None = None,
 ) -> list[tuple[int, int]]:
     """Nearest-entry-first order over the cells of ``entries``, as ``(cell, variant)`` pairs,
