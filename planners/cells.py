@@ -287,7 +287,8 @@ def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArr
     # The sequential pass in plain floats: a numpy call per vertex costs more than its arithmetic.
     vl, ul, wl, cdl = v.tolist(), u.tolist(), w.tolist(), cd.tolist()
     tbl, starts_l, ib_l, ta_l, tba_l = tb.tolist(), starts.tolist(), ib.tolist(), ta.tolist(), tb_along.tolist()
-    index = dict(zip(map(tuple, np.round(v * 1e7).astype(np.int64).tolist()), range(nv), strict=True))  # as _key, at once
+    # as _key, at once
+    index = dict(zip(map(tuple, np.round(v * 1e7).astype(np.int64).tolist()), range(nv), strict=True))
     incident: dict[int, list[tuple[float, float]]] = defaultdict(list)
     chosen_len = [-math.inf] * (2 * nv)  # length of the cut made from a candidate, -inf: not made
     ends_out: list[tuple[float, float, float, float]] = []

@@ -364,7 +364,9 @@ def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, 
     return order, inner
 
 
-def _splice_gain(i: int, j: int, q: XY, leg: Sequence[float], prev: Sequence[XY], ent: Sequence[XY], ext: Sequence[XY]) -> float:
+def _splice_gain(
+    i: int, j: int, q: XY, leg: Sequence[float], prev: Sequence[XY], ent: Sequence[XY], ext: Sequence[XY]
+) -> float:
     """What :func:`splice_left_behind` gains by straight lines when the stretch of entries ``i``
     to ``j`` (exclusive; ``len(leg)``: to the end) goes into a path at ``q``."""
     n = len(leg)
@@ -455,7 +457,8 @@ def spliced_tour(
             v = offered[c][k]
             cuts: list[tuple[float, int, XY, int, Order]] = []
             children = pockets.children.get(c, ())
-            for child, (i, along, q) in zip(children, cuts_at(pts, [pockets.door(ch).midpoint for ch in children]), strict=True):
+            doors = [pockets.door(ch).midpoint for ch in children]
+            for child, (i, along, q) in zip(children, cuts_at(pts, doors), strict=True):
                 cuts.append((along, i, q, child, []))
             if c in inner:
                 target, sub = inner[c]
