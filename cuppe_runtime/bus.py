@@ -28,7 +28,7 @@ import uuid
 from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator
+from typing import Callable, Iterable, Iterator, Protocol, TypeAlias, overload
 
 import zenoh
 import zenoh.ext
@@ -217,6 +217,20 @@ class Attachment:
 RawSample = tuple[str, bytes, str, "bytes | None", int]
 """A sample as the recorder takes it: key, payload, encoding, raw attachment, receive time (ns)."""
 
+_SampleQueue: TypeAlias = "zenoh.handlers.FifoChannel[zenoh.Sample] | zenoh.handlers.RingChannel[zenoh.Sample]"
+"""A channel zenoh fills itself (no Python callback per sample)."""
+_QueuedSubscriber: TypeAlias = (
+    "zenoh.Subscriber[zenoh.Handler[zenoh.Sample]] | zenoh.ext.AdvancedSubscriber[zenoh.Handler[zenoh.Sample]]"
+)
+_CallbackSubscriber: TypeAlias = "zenoh.Subscriber[None] | zenoh.ext.AdvancedSubscriber[None]"
+_ZenohPublisher: TypeAlias = "zenoh.Publisher | zenoh.ext.AdvancedPublisher"
+
+
+class _Declared(Protocol):
+    """What :meth:`Bus.close` undeclares: publishers, subscribers, queryables, tokens."""
+
+    def undeclare(self) -> object: ...
+
 
 class Received:
     """A sample as received: key, payload bytes, encoding, the raw attachment, receive time."""
@@ -231,7 +245,7 @@ class Received:
         self.receive_time_ns = receive_time_ns
 
     @classmethod
-    def of(cls, sample: Any) -> "Received":
+    def of(cls, sample: zenoh.Sample) -> "Received":
         att = sample.attachment
         return cls(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), att.to_bytes() if att is not None else None, time.time_ns())
 
@@ -259,7 +273,7 @@ class SampleChannel:
     sample): the fastest way for Python to take samples in. A full channel holds zenoh back, so a
     publisher with CongestionControl.BLOCK waits instead of losing samples."""
 
-    def __init__(self, sub: Any) -> None:
+    def __init__(self, sub: _QueuedSubscriber) -> None:
         self._sub = sub
 
     def try_recv(self) -> Received | None:
@@ -329,7 +343,7 @@ class Publisher:
 
     __slots__ = ("_pub", "publisher_id", "encoding", "sequence")
 
-    def __init__(self, pub: Any, publisher_id: bytes, encoding: str) -> None:
+    def __init__(self, pub: _ZenohPublisher, publisher_id: bytes, encoding: str) -> None:
         self._pub = pub
         self.publisher_id = publisher_id
         self.encoding = encoding
@@ -349,7 +363,7 @@ class LatestPublisher(Publisher):
 
     __slots__ = ("key", "latest")
 
-    def __init__(self, pub: Any, publisher_id: bytes, encoding: str, key: str) -> None:
+    def __init__(self, pub: _ZenohPublisher, publisher_id: bytes, encoding: str, key: str) -> None:
         super().__init__(pub, publisher_id, encoding)
         self.key = key
         self.latest: tuple[bytes, bytes] | None = None
@@ -362,7 +376,7 @@ class LatestPublisher(Publisher):
         self.latest = (payload, att)  # one reference swapped: a query sees the old sample or the new
         self._pub.put(payload, attachment=att)
 
-    def answer(self, query: Any) -> None:
+    def answer(self, query: zenoh.Query) -> None:
         """Reply to ``query`` with the latest sample; no reply before the first put (as a key
         nobody publishes: the asker sees no answer)."""
         latest = self.latest
@@ -452,7 +466,7 @@ class BackgroundPuts:
 class RawPublisher:
     """Puts payloads as they are, with whatever attachment the caller brings (a replay)."""
 
-    _pub: Any
+    _pub: zenoh.Publisher
 
     def put(self, payload: bytes, attachment: bytes | None = None) -> None:
         self._pub.put(payload, attachment=attachment)
@@ -461,13 +475,13 @@ class RawPublisher:
 class Bus:
     """A zenoh session with the project's conventions."""
 
-    def __init__(self, session: Any, name: str) -> None:
+    def __init__(self, session: zenoh.Session, name: str) -> None:
         self.session = session
         self.name = name
         self.stopping = threading.Event()
         """Set it (a signal handler does) and queries stop retrying: they raise :class:`NoReply`
         at once instead of waiting out their retries."""
-        self._declared: list[Any] = []
+        self._declared: list[_Declared] = []
 
     def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0, answer_get: bool = False) -> Publisher:
         """A publisher of ``full_name`` messages on ``key``; ``cache`` > 0 keeps the last
@@ -480,6 +494,7 @@ class Bus:
         (or of ``cuppe/**``) does not reach: the two never answer the same query."""
         cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
         enc = encoding_of(full_name)
+        pub: _ZenohPublisher
         if cache > 0:
             pub = zenoh.ext.declare_advanced_publisher(
                 self.session, key, encoding=zenoh.Encoding(enc), congestion_control=cc,
@@ -505,8 +520,8 @@ class Bus:
         self._declared.append(pub)
         return RawPublisher(pub)
 
-    def subscribe(self, keyexpr: str, callback: Callable[[Received], None]) -> Any:
-        def on_sample(sample: Any) -> None:
+    def subscribe(self, keyexpr: str, callback: Callable[[Received], None]) -> _CallbackSubscriber:
+        def on_sample(sample: zenoh.Sample) -> None:
             callback(Received.of(sample))
 
         return self._declare_subscriber(keyexpr, on_sample)
@@ -518,15 +533,27 @@ class Bus:
         before this subscriber came, and what caching publishers that come later hold (a zenoh.ext
         AdvancedSubscriber that detects late publishers); ``history_depth``: only the last that
         many of each publisher's cache (None: all of it)."""
-        handler = zenoh.handlers.FifoChannel(capacity)
+        handler: zenoh.handlers.FifoChannel[zenoh.Sample] = zenoh.handlers.FifoChannel(capacity)
         return SampleChannel(self._declare_subscriber(keyexpr, handler, history=history, history_depth=history_depth))
 
     def latest(self, keyexpr: str) -> SampleChannel:
         """Subscribe keeping only the newest sample (a ring of one, no Python per sample): for a
         progress display that looks now and then at a topic published thousands of times."""
-        return SampleChannel(self._declare_subscriber(keyexpr, zenoh.handlers.RingChannel(1)))
+        ring: zenoh.handlers.RingChannel[zenoh.Sample] = zenoh.handlers.RingChannel(1)
+        return SampleChannel(self._declare_subscriber(keyexpr, ring))
 
-    def _declare_subscriber(self, keyexpr: str, handler: Any, *, history: bool = False, history_depth: int | None = None) -> Any:
+    @overload
+    def _declare_subscriber(self, keyexpr: str, handler: _SampleQueue, *, history: bool = False,
+                            history_depth: int | None = None) -> _QueuedSubscriber: ...
+
+    @overload
+    def _declare_subscriber(self, keyexpr: str, handler: Callable[[zenoh.Sample], None], *, history: bool = False,
+                            history_depth: int | None = None) -> _CallbackSubscriber: ...
+
+    def _declare_subscriber(self, keyexpr: str, handler: _SampleQueue | Callable[[zenoh.Sample], None], *,
+                            history: bool = False,
+                            history_depth: int | None = None) -> _QueuedSubscriber | _CallbackSubscriber:
+        sub: _QueuedSubscriber | _CallbackSubscriber
         try:
             if history:
                 sub = zenoh.ext.declare_advanced_subscriber(
@@ -540,14 +567,14 @@ class Bus:
         self._declared.append(sub)
         return sub
 
-    def queryable(self, key: str, handler: Callable[[bytes], tuple[bytes, str]]) -> Any:
+    def queryable(self, key: str, handler: Callable[[bytes], tuple[bytes, str]]) -> zenoh.Queryable[None]:
         """Answer queries on ``key``: ``handler(request bytes) -> (reply bytes, full name)``.
 
         Replies go out on the concrete key, not the query's wildcard. A handler that raises
         replies with an error carrying the message.
         """
 
-        def on_query(query: Any) -> None:
+        def on_query(query: zenoh.Query) -> None:
             payload = query.payload.to_bytes() if query.payload is not None else b""
             try:
                 data, full_name = handler(payload)
@@ -594,7 +621,7 @@ class Bus:
         return result
 
     @staticmethod
-    def _first_reply(key: str, replies: Any) -> bytes | None:
+    def _first_reply(key: str, replies: Iterable[zenoh.Reply]) -> bytes | None:
         for reply in replies:
             if reply.ok is not None:
                 return bytes(reply.ok.payload.to_bytes())
@@ -604,7 +631,7 @@ class Bus:
             raise CuppeError(f"{key}: {err}")
         return None
 
-    def token(self, key: str) -> Any:
+    def token(self, key: str) -> zenoh.LivelinessToken:
         tok = self.session.liveliness().declare_token(key)
         self._declared.append(tok)
         return tok
