@@ -247,7 +247,10 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=logs["router"], stderr=subprocess.STDOUT)
     procs: list[subprocess.Popen[Any]] = [router]
     t_start = time.monotonic()
-    say = lambda text: print(f"  {size} B {mode} ({time.monotonic() - t_start:4.1f} s): {text}", file=sys.stderr, flush=True)  # noqa: E731
+
+    def say(text: str) -> None:
+        print(f"  {size} B {mode} ({time.monotonic() - t_start:4.1f} s): {text}", file=sys.stderr, flush=True)
+
     try:
         rec = subprocess.Popen([cuppe, "record", "-o", out, "-k", KEYS, "--no-map", "--connect", ep], stdout=logs["recorder"], stderr=subprocess.STDOUT)
         procs.insert(0, rec)

@@ -17,6 +17,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TypedDict
 
 from planners.maps import load_map
 from planners.pipeline import plan
@@ -26,9 +27,20 @@ from _common import installed_env, machine, maps_to_bench, write_results
 SIZES = [(1300, 375, 100), (2600, 750, 200), (3900, 1125, 300), (5200, 1500, 400)]
 
 
-def bench_map(path: str, runs: int) -> dict[str, object]:
+class MapResult(TypedDict):
+    """One map's figures, as bench_map measures them."""
+
+    map: str
+    size_px: list[int]
+    floor_m2: float
+    median_s: dict[str, float]
+    process_median_s: float
+    stats: dict[str, float | int | str | None]
+
+
+def bench_map(path: str, runs: int) -> MapResult:
     stages: dict[str, list[float]] = {}
-    stats = {}
+    stats: dict[str, float | int | str | None] = {}
     for i in range(runs + 1):
         t0 = time.perf_counter()
         grid = load_map(path)
@@ -65,7 +77,7 @@ STAGES = ["load", "cspace", "cells", "roadmap", "coverage", "order", "cups"]
 _COLOURS = [(120, 120, 120), (200, 120, 40), (40, 160, 40), (200, 60, 200), (30, 110, 230), (40, 40, 200), (160, 160, 0)]
 
 
-def plot(results: list[dict[str, object]], path: str) -> None:
+def plot(results: list[MapResult], path: str) -> None:
     """A PNG of time against floor area: one line per stage, the in-process total and the whole
     process, on linear axes (a straight line is linear growth)."""
     import cv2
@@ -73,9 +85,9 @@ def plot(results: list[dict[str, object]], path: str) -> None:
 
     w, h, m = 900, 560, 70
     img = np.full((h, w, 3), 255, np.uint8)
-    xs = [float(r["floor_m2"]) for r in results]  # type: ignore[arg-type]
-    series = {k: [float(r["median_s"][k]) for r in results] for k in STAGES + ["total"]}  # type: ignore[index]
-    series["whole process"] = [float(r["process_median_s"]) for r in results]  # type: ignore[arg-type]
+    xs = [float(r["floor_m2"]) for r in results]
+    series = {k: [float(r["median_s"][k]) for r in results] for k in STAGES + ["total"]}
+    series["whole process"] = [float(r["process_median_s"]) for r in results]
     xmax, ymax = max(xs) * 1.05, max(max(v) for v in series.values()) * 1.1
 
     def pt(x: float, y: float) -> tuple[int, int]:
@@ -120,10 +132,10 @@ def main() -> int:
     print(f"median of {args.runs} runs after a warm-up; seconds")
     print(f"{'map':28s} {'px':>11s} {'floor m2':>9s} {'cells':>6s} " + " ".join(f"{c:>8s}" for c in cols) + f" {'process':>8s}")
     for r in results:
-        size = "x".join(map(str, r["size_px"]))  # type: ignore[arg-type]
+        size = "x".join(map(str, r["size_px"]))
         med = r["median_s"]
-        print(f"{r['map']:28s} {size:>11s} {r['floor_m2']:>9.0f} {r['stats']['cells']:>6d} "  # type: ignore[index]
-              + " ".join(f"{med[c]:>8.3f}" for c in cols) + f" {r['process_median_s']:>8.3f}")  # type: ignore[index]
+        print(f"{r['map']:28s} {size:>11s} {r['floor_m2']:>9.0f} {r['stats']['cells']:>6d} "
+              + " ".join(f"{med[c]:>8.3f}" for c in cols) + f" {r['process_median_s']:>8.3f}")
     write_results(args.out, {"runs": args.runs, "results": results})
     plot(results, args.png)
     print(f"wrote {args.png}")

@@ -37,23 +37,21 @@ import sys
 import tempfile
 import time
 
-
 import shapely
 
 import cuppe_maps
 from planners.buildings import rotate_building
-from planners.maps import load_map, read_pgm, write_pgm
-from planners.metrics import CoverageJudge
 from planners.errors import PlannerError
-from planners.pipeline import PlanOptions, plan
-from planners.metrics import Geodesics
+from planners.maps import load_map, read_pgm, write_pgm
+from planners.metrics import CoverageJudge, Geodesics
+from planners.pipeline import Plan, PlanOptions, plan
 
 from _common import maps_to_bench, write_results
 
 SIZES = [(1300, 375, 100), (2600, 750, 200), (5200, 1500, 400)]
 
 
-def floor_m(p) -> float:
+def floor_m(p: Plan) -> float:
     """Sum over cells of the shortest of its paths, for a dead end (one soft edge) with the way
     from that edge to the path's start and from its end back."""
     total = 0.0
@@ -69,7 +67,7 @@ def floor_m(p) -> float:
     return total
 
 
-def against_geodesic(p) -> dict[str, object]:
+def against_geodesic(p: Plan) -> dict[str, object]:
     """Every transit route of the default order against the geodesic between its ends."""
     t0 = time.perf_counter()
     g = Geodesics(p.cspace.polygon)

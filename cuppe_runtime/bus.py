@@ -22,13 +22,14 @@ import json
 import os
 import re
 import struct
-import time
 import threading
+import time
 import uuid
 from collections import deque
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Iterator, Protocol, TypeAlias, overload
+from typing import Protocol, TypeAlias, overload
 
 import zenoh
 import zenoh.ext
@@ -207,7 +208,7 @@ class Attachment:
         return ATTACHMENT.pack(self.publisher, self.sequence, self.log_time_ns)
 
     @classmethod
-    def unpack(cls, data: bytes | None) -> "Attachment | None":
+    def unpack(cls, data: bytes | None) -> Attachment | None:
         if data is None or len(data) != ATTACHMENT.size:
             return None
         pub, seq, t = ATTACHMENT.unpack(data)
@@ -245,7 +246,7 @@ class Received:
         self.receive_time_ns = receive_time_ns
 
     @classmethod
-    def of(cls, sample: zenoh.Sample) -> "Received":
+    def of(cls, sample: zenoh.Sample) -> Received:
         att = sample.attachment
         return cls(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), att.to_bytes() if att is not None else None, time.time_ns())
 
@@ -455,7 +456,7 @@ class BackgroundPuts:
             self._wake.set()
             self._thread.join(timeout_s)
 
-    def __enter__(self) -> "BackgroundPuts":
+    def __enter__(self) -> BackgroundPuts:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -9,12 +9,17 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
-from functools import lru_cache
-from typing import Any
+from functools import cache, lru_cache
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 from google.protobuf import descriptor_pb2
-from google.protobuf.descriptor import Descriptor, FileDescriptor
+from google.protobuf.descriptor import FileDescriptor
 from google.protobuf.message import Message
+
+if TYPE_CHECKING:  # the upb runtime's own class, which the stubs name apart (a private module)
+    from google._upb._message import FileDescriptor as _UpbFileDescriptor
+
+    _AnyFileDescriptor: TypeAlias = FileDescriptor | _UpbFileDescriptor
 
 __all__ = ["message_class", "file_descriptor_set", "known_names", "decode"]
 
@@ -46,17 +51,17 @@ def message_class(full_name: str) -> type[Message] | None:
     return _registry().get(full_name)
 
 
-@lru_cache(maxsize=None)
+@cache
 def file_descriptor_set(full_name: str) -> bytes:
     """The serialised FileDescriptorSet of a known message (its file and all it imports)."""
     cls = message_class(full_name)
     if cls is None:
         raise KeyError(full_name)
-    desc: Descriptor = cls.DESCRIPTOR
+    desc = cls.DESCRIPTOR
     fds = descriptor_pb2.FileDescriptorSet()
     seen: set[str] = set()
 
-    def add(fd: FileDescriptor) -> None:
+    def add(fd: _AnyFileDescriptor) -> None:
         if fd.name in seen:
             return
         seen.add(fd.name)

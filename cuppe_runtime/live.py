@@ -298,7 +298,7 @@ class _FrontDoor:
                         why = "connection lost"
                 else:
                     why = "the server dropped it"
-        except (OSError, WebSocketException, asyncio.TimeoutError) as exc:
+        except (TimeoutError, OSError, WebSocketException) as exc:
             why = f"cannot reach foxglove-sdk's server: {exc}"
         finally:
             self._say(f"client {peer} left ({why}; {sent} messages sent)")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
@@ -106,7 +106,7 @@ def summary_msg(s: Summary, t_ns: int, robot: str, map_name: str, task: str) -> 
     return m
 
 
-def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: int = Log.INFO) -> Log:
+def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: Log.Level.ValueType = Log.INFO) -> Log:
     m = Log(level=level, message=text, name=name)
     m.timestamp.CopyFrom(stamp(t_ns))
     return m

@@ -21,8 +21,9 @@ import json
 import math
 import os
 import struct
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 from cuppe_runtime import keys
 from cuppe_runtime.errors import CuppeError

@@ -23,8 +23,9 @@ import json
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import BinaryIO, Callable
+from typing import BinaryIO, Protocol
 
 from cuppe_runtime import __version__, codec
 from cuppe_runtime.bus import ATTACHMENT, RawSample, Received, schema_of
@@ -51,7 +52,7 @@ class RecorderStats:
     unwritten: int = 0
 
 
-class SampleSource:
+class SampleSource(Protocol):
     """What :meth:`McapSink.attach` drains: :class:`cuppe_runtime.bus.SampleChannel` is one."""
 
     def take(self, n: int) -> list[RawSample]:  # pragma: no cover - an interface

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 import cv2
+import cv2.typing
 import numpy as np
 import numpy.typing as npt
 
@@ -29,13 +30,20 @@ _CUP_NO = (30, 30, 220)
 _STATION = (200, 90, 0)
 
 
+def _u8(image: cv2.typing.MatLike) -> npt.NDArray[np.uint8]:
+    """An OpenCV result as the 8-bit image it is (OpenCV's stubs type any image as any numeric
+    array): the same array, not a copy."""
+    return np.asarray(image, dtype=np.uint8)
+
+
 def _palette(n: int) -> npt.NDArray[np.uint8]:
     rng = np.random.default_rng(7)
     hue = (np.arange(n) * 0.618034 % 1.0 * 180).astype(np.uint8)
     sat = rng.integers(50, 90, n).astype(np.uint8)
     val = np.full(n, 250, np.uint8)
     hsv = np.stack([hue, sat, val], axis=1)[None]
-    return cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)[0]
+    bgr: npt.NDArray[np.uint8] = _u8(cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR))[0]
+    return bgr
 
 
 def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8]:
@@ -45,7 +53,7 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
     img = np.empty((grid.height_px, grid.width_px, 3), np.uint8)
     img[:] = _WALL
     img[grid.free] = _FLOOR
-    img = cv2.resize(img, (grid.width_px * s, grid.height_px * s), interpolation=cv2.INTER_NEAREST)
+    img = _u8(cv2.resize(img, (grid.width_px * s, grid.height_px * s), interpolation=cv2.INTER_NEAREST))
 
     def px(xy: npt.ArrayLike) -> npt.NDArray[np.int32]:
         p = grid.world_to_pixel(xy)
@@ -56,7 +64,7 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
     overlay = img.copy()
     for c in dec.cells:
         cv2.fillPoly(overlay, [px(c.polygon)], tuple(int(v) for v in colours[c.id]), cv2.LINE_AA, _SHIFT)
-    img = cv2.addWeighted(overlay, 0.55, img, 0.45, 0)
+    img = _u8(cv2.addWeighted(overlay, 0.55, img, 0.45, 0))
     blocked = ~np.repeat(np.repeat(grid.free, s, 0), s, 1)
     img[blocked] = _WALL
     if grid.image is not None:
@@ -71,8 +79,8 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
             edge = dec.edges[e]
             if edge.kind is EdgeKind.SOFT:
                 cv2.line(img, tuple(cen), tuple(px([edge.midpoint])[0]), _ROAD, 1, cv2.LINE_AA, _SHIFT)
-    for e in dec.soft_edges:
-        a, b = px([e.a, e.b])
+    for edge in dec.soft_edges:
+        a, b = px([edge.a, edge.b])
         cv2.line(img, tuple(a), tuple(b), _SOFT, s, cv2.LINE_AA, _SHIFT)
     # The visiting order: the transit routes from each visit's end to the next one's start.
     for r in plan.transit_routes:

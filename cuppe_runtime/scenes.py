@@ -29,7 +29,7 @@ current cell's swath is drawn until playback passes the next ones. The keys are
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
@@ -42,7 +42,6 @@ from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-
 from google.protobuf.message import Message
 
 from cuppe_runtime import keys
@@ -141,8 +140,8 @@ def map_scene_msg(plan: Plan, t_ns: int) -> SceneUpdate:
     line = soft.lines.add(type=LinePrimitive.LINE_LIST, thickness=0.12, scale_invariant=False)
     _pose_at(line, 0, 0, 0.02)
     line.color.CopyFrom(_color(_SOFT))
-    for e in dec.soft_edges:
-        line.points.extend([_p(*e.a), _p(*e.b)])
+    for soft_edge in dec.soft_edges:
+        line.points.extend([_p(*soft_edge.a), _p(*soft_edge.b)])
     up.entities.append(soft)
     road = _entity("road_map", t_ns)
     line = road.lines.add(type=LinePrimitive.LINE_LIST, thickness=1.0, scale_invariant=True)

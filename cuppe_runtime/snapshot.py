@@ -85,7 +85,8 @@ def _bgr(c: Any) -> tuple[int, int, int]:
 def draw_snapshot(snap: Snapshot, *, scale: int | None = None) -> npt.NDArray[np.uint8]:
     """A BGR image of the snapshot: the grid, then the entities from the bottom up."""
     g = snap.grid
-    w, cs = g.column_count, g.cell_size.x
+    w: int = g.column_count
+    cs: float = g.cell_size.x
     h = len(g.data) // g.row_stride
     occ = np.frombuffer(g.data, np.uint8).reshape(h, g.row_stride)[::-1, :w]
     s = scale or (2 if w <= 2000 else 1)
@@ -94,7 +95,8 @@ def draw_snapshot(snap: Snapshot, *, scale: int | None = None) -> npt.NDArray[np
     img[occ >= 100] = (70, 70, 70)
     img[(occ >= 25) & (occ < 100)] = (210, 170, 200)
     img = cv2.resize(img, (w * s, h * s), interpolation=cv2.INTER_NEAREST)
-    ox, oy = g.pose.position.x, g.pose.position.y
+    ox: float = g.pose.position.x
+    oy: float = g.pose.position.y
     robot = snap.base or (0.0, 0.0, 0.0)
 
     def px(points: Any, frame: str) -> npt.NDArray[np.int32]:

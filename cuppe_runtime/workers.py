@@ -20,12 +20,21 @@ import tempfile
 import threading
 import time
 import uuid
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from cuppe_runtime import keys
-from cuppe_runtime.bus import BackgroundPuts, Bus, NoReply
+from cuppe_runtime.bus import BackgroundPuts, Bus, NoReply, Publisher
 from cuppe_runtime.errors import CuppeError
+from cuppe_runtime.messages import (
+    mission_plan_from_msg,
+    plan_msg,
+    route_from_msg,
+    route_msg,
+    scan_reply,
+    seen_from_reply,
+)
 from cuppe_runtime.plan_check import (
     PlanExpectation,
     check_plan,
@@ -34,14 +43,6 @@ from cuppe_runtime.plan_check import (
     options_json,
     planned_from_map_files,
     planned_from_plan,
-)
-from cuppe_runtime.messages import (
-    mission_plan_from_msg,
-    plan_msg,
-    route_from_msg,
-    route_msg,
-    scan_reply,
-    seen_from_reply,
 )
 from cuppe_runtime.scenes import MissionMessages, grid_msg, map_scene_msg
 from planners.cspace import build_cspace
@@ -340,9 +341,9 @@ class Publishers:
 
     bus: Bus
     robot: str
-    pubs: dict[str, object] = field(default_factory=dict)
+    pubs: dict[str, Publisher] = field(default_factory=dict)
 
-    def publisher(self, topic: str, full_name: str, *, cache: int = 0) -> Any:
+    def publisher(self, topic: str, full_name: str, *, cache: int = 0) -> Publisher:
         """The publisher on ``cuppe/<robot>/<topic>`` (a ``topic`` with a slash: on
         ``cuppe/_/<topic>``, :func:`cuppe_runtime.keys.mission_key`), declared on first use."""
         pub = self.pubs.get(topic)

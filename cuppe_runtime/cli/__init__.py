@@ -9,12 +9,28 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Sequence
 from types import ModuleType
-from typing import Sequence
 
 from cuppe_runtime import __version__
-from cuppe_runtime.cli import _c_parts
-from cuppe_runtime.cli import echo, foxglove, info, make_map, mission, plan, planner, record, recover, replay, router, scanner, snapshot, status, stepper
+from cuppe_runtime.cli import (
+    _c_parts,
+    echo,
+    foxglove,
+    info,
+    make_map,
+    mission,
+    plan,
+    planner,
+    record,
+    recover,
+    replay,
+    router,
+    scanner,
+    snapshot,
+    status,
+    stepper,
+)
 from cuppe_runtime.errors import CuppeError
 from planners.errors import PlannerError
 

@@ -7,7 +7,8 @@ import math
 import os
 import re
 import sys
-from typing import TYPE_CHECKING, Callable
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from cuppe_runtime.errors import CuppeError, OutputExistsError, UsageError
 from cuppe_runtime.keys import RESERVED, RobotNameError, check_robot
@@ -174,7 +175,8 @@ def print_ready(args: argparse.Namespace, options: ZenohOptions) -> Callable[[Re
 def default_endpoint() -> str:
     """The default endpoint (``$CUPPE_ZENOH_ENDPOINT``, else tcp/127.0.0.1:7447); a bad value of
     the variable is a :class:`UsageError` naming it."""
-    from cuppe_runtime.bus_defaults import ENDPOINT_ENV, default_endpoint as current
+    from cuppe_runtime.bus_defaults import ENDPOINT_ENV
+    from cuppe_runtime.bus_defaults import default_endpoint as current
 
     value = current()
     try:

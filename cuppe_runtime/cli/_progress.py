@@ -4,7 +4,8 @@ a whole line now and then otherwise (a pipe or a file gets no carriage returns).
 from __future__ import annotations
 
 import time
-from typing import Callable, TextIO
+from collections.abc import Callable
+from typing import TextIO
 
 __all__ = ["StatusLine"]
 

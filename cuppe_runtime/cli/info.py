@@ -6,7 +6,7 @@ import argparse
 import json
 import os
 import sys
-from typing import Any
+from typing import Any, NotRequired, TypedDict
 
 SUMMARY = "what a log holds: channels, schemas, counts, time span, the mission summary"
 DESCRIPTION = """\
@@ -23,6 +23,16 @@ examples:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG", help="an MCAP log")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+class _Channel(TypedDict):
+    """A channel as :func:`describe` lists it."""
+
+    key: str
+    encoding: str
+    schema: str | None
+    messages: int
+    recorded_as: NotRequired[str]
 
 
 def describe(path: str) -> dict[str, Any]:
@@ -42,13 +52,17 @@ def describe(path: str) -> dict[str, Any]:
             counts = stats.channel_message_counts
             # Under the keys of today, as the replay API reads them; a log recorded before the
             # shared keys moved says where each was ("recorded_as").
-            channels = sorted((
-                {"key": current(ch.topic), "encoding": ch.message_encoding,
-                 "schema": summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else None,
-                 "messages": int(counts.get(cid, 0)),
-                 **({"recorded_as": ch.topic} if current(ch.topic) != ch.topic else {})}
-                for cid, ch in summary.channels.items()
-            ), key=lambda c: str(c["key"]))
+            channels: list[_Channel] = []
+            for cid, ch in summary.channels.items():
+                row: _Channel = {
+                    "key": current(ch.topic), "encoding": ch.message_encoding,
+                    "schema": summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else None,
+                    "messages": int(counts.get(cid, 0)),
+                }
+                if current(ch.topic) != ch.topic:
+                    row["recorded_as"] = ch.topic
+                channels.append(row)
+            channels.sort(key=lambda c: c["key"])
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
             atts = [{"name": a.name, "media_type": a.media_type, "bytes": len(a.data)} for a in reader.iter_attachments()]
         except READ_ERRORS as exc:

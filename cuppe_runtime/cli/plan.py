@@ -7,7 +7,16 @@ import gc
 import sys
 import time
 
-from cuppe_runtime.cli._args import OUTLINE_HELP, OUTLINES, TURN_COST_HELP, check_output, map_path, nonneg_float, point, positive_float
+from cuppe_runtime.cli._args import (
+    OUTLINE_HELP,
+    OUTLINES,
+    TURN_COST_HELP,
+    check_output,
+    map_path,
+    nonneg_float,
+    point,
+    positive_float,
+)
 from planners.pipeline import TASKS
 
 EXIT_AT_ONCE = True
@@ -75,7 +84,11 @@ def main(args: argparse.Namespace) -> int:
     # Progress only where a person watches: on a terminal, so that scripts and logs see only the
     # result on stdout and, on failure, the one error line on stderr.
     show = not args.quiet and sys.stderr.isatty()
-    progress = (lambda stage: print(f"  {stage} ...", file=sys.stderr, flush=True)) if show else (lambda stage: None)
+
+    def progress(stage: str) -> None:
+        if show:
+            print(f"  {stage} ...", file=sys.stderr, flush=True)
+
     progress("load")
     t0 = time.perf_counter()
     grid = load_map(args.map)

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.cli._args import add_quiet_argument, print_ready, add_mission_start_argument, add_plan_arguments, add_zenoh_arguments, plan_options, zenoh_options
+from cuppe_runtime.cli._args import (
+    add_mission_start_argument,
+    add_plan_arguments,
+    add_quiet_argument,
+    add_zenoh_arguments,
+    plan_options,
+    print_ready,
+    zenoh_options,
+)
 
 SUMMARY = "worker: plans the map, answers cuppe/_/planner/route and /plan, publishes cuppe/_/map/*"
 EXIT_AT_ONCE = True

@@ -10,7 +10,14 @@ import time
 from typing import TYPE_CHECKING
 
 from cuppe_runtime import keys as key_space
-from cuppe_runtime.cli._args import add_quiet_argument, add_zenoh_arguments, check_output, keyexpr, nonneg_float, zenoh_options
+from cuppe_runtime.cli._args import (
+    add_quiet_argument,
+    add_zenoh_arguments,
+    check_output,
+    keyexpr,
+    nonneg_float,
+    zenoh_options,
+)
 from cuppe_runtime.errors import CuppeError, OutputExistsError
 
 if TYPE_CHECKING:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cuppe_runtime.cli._args import add_quiet_argument, print_ready, add_zenoh_arguments, map_path, zenoh_options
+from cuppe_runtime.cli._args import add_quiet_argument, add_zenoh_arguments, map_path, print_ready, zenoh_options
 
 SUMMARY = "worker: answers cuppe/_/scanner/scan (cups in a swath)"
 EXIT_AT_ONCE = True
