@@ -24,7 +24,8 @@ def machine() -> dict[str, object]:
     from planners import _native
 
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform(),
-            "c_parts": "used" if _native.ENABLED else "built, not used (CUPPE_PURE_PYTHON)" if _native.BUILT else "not built"}
+            "c_parts": ("used" if _native.ENABLED
+                        else "built, not used (CUPPE_PURE_PYTHON)" if _native.BUILT else "not built")}
 
 
 def write_results(path: str, payload: dict[str, object]) -> None:

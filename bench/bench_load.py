@@ -215,7 +215,9 @@ def check_file(path: str, flooded: dict[str, int]) -> dict[str, Any]:
         for _, ch, m in reader.iter_messages(log_time_order=False):
             p = of_channel.get(ch.id)
             if p is None:
-                p = of_channel[ch.id] = pubs.setdefault(ch.metadata["publisher_id"], {"count": 0, "first": 0, "last": 0, "missing": 0, "out_of_order": 0})
+                p = of_channel[ch.id] = pubs.setdefault(ch.metadata["publisher_id"],
+                                                        {"count": 0, "first": 0, "last": 0, "missing": 0,
+                                                         "out_of_order": 0})
             s = m.sequence
             if p["count"] == 0:
                 p["first"] = s
@@ -235,7 +237,8 @@ def check_file(path: str, flooded: dict[str, int]) -> dict[str, Any]:
         meta = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
     read_s = time.perf_counter() - t0
     span = (t_last - t_first) / 1e9 if t_first is not None and t_last is not None else 0.0
-    return {"messages": n, "publishers": pubs, "metadata": meta.get("cuppe.recorder", {}), "read_msg_s": n / read_s if read_s else 0.0,
+    return {"messages": n, "publishers": pubs, "metadata": meta.get("cuppe.recorder", {}),
+            "read_msg_s": n / read_s if read_s else 0.0,
             "receive_msg_s": (n_flood - 1) / span if span else 0.0, "delay_max_s": delay_max / 1e9}
 
 
@@ -243,7 +246,8 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
     """One run: router, recorder and the publishers started, the flood, the file checked."""
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = os.path.join(tmp, f"load-{size}B-{mode}-{time.strftime('%Y%m%dT%H%M%S')}.mcap")
-    logs = {name: open(os.path.join(tmp, f"{name}-{os.getpid()}.log"), "w+") for name in ("router", "recorder", "publishers")}
+    logs = {name: open(os.path.join(tmp, f"{name}-{os.getpid()}.log"), "w+")
+            for name in ("router", "recorder", "publishers")}
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=logs["router"], stderr=subprocess.STDOUT)
     procs: list[subprocess.Popen[Any]] = [router]
     t_start = time.monotonic()
@@ -252,10 +256,13 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
         print(f"  {size} B {mode} ({time.monotonic() - t_start:4.1f} s): {text}", file=sys.stderr, flush=True)
 
     try:
-        rec = subprocess.Popen([cuppe, "record", "-o", out, "-k", KEYS, "--no-map", "--connect", ep], stdout=logs["recorder"], stderr=subprocess.STDOUT)
+        rec = subprocess.Popen([cuppe, "record", "-o", out, "-k", KEYS, "--no-map", "--connect", ep],
+                               stdout=logs["recorder"], stderr=subprocess.STDOUT)
         procs.insert(0, rec)
-        pubs = [subprocess.Popen([sys.executable, "-c", PUBLISH, ep, str(i), str(size), mode, str(seconds)], stdin=subprocess.PIPE,
-                                 stdout=subprocess.PIPE, stderr=logs["publishers"], text=True) for i in range(PUBLISHERS)]
+        pubs = [subprocess.Popen([sys.executable, "-c", PUBLISH, ep, str(i), str(size), mode, str(seconds)],
+                                 stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, stderr=logs["publishers"],
+                                 text=True) for i in range(PUBLISHERS)]
         procs[:0] = pubs
         ready = [_line(p, "ready", time.monotonic() + 60) for p in pubs]
         ids = [w[1] for w in ready]
@@ -286,18 +293,21 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
     if status != 0:
         raise RuntimeError(f"cuppe record exited {status}: {Path(logs['recorder'].name).read_text()[-2000:]}")
     say(f"recorder done (caught up {t_idle - t_done:.1f} s after the flood); reading the file back")
-    got = check_file(out, dict(zip(ids, flood)))
+    got = check_file(out, dict(zip(ids, flood, strict=True)))
     say(f"{got['messages']:,} messages read back")
     meta = got["metadata"]
     gaps = json.loads(meta.get("gaps", "{}"))
     per = []
-    for pid, n_flood, n_pub, dt in zip(ids, flood, published, flood_s):
+    for pid, n_flood, n_pub, dt in zip(ids, flood, published, flood_s, strict=True):
         f = got["publishers"].get(pid, {"count": 0, "first": 0, "last": 0, "missing": 0, "out_of_order": 0})
         g = int(gaps.get(pid, 0))
-        per.append({"id": pid, "flooded": n_flood, "published": n_pub, "publish_msg_s": n_flood / dt, "recorded": f["count"],
-                    "first": f["first"], "last": f["last"], "missing_in_file": f["missing"], "out_of_order": f["out_of_order"],
+        per.append({"id": pid, "flooded": n_flood, "published": n_pub, "publish_msg_s": n_flood / dt,
+                    "recorded": f["count"],
+                    "first": f["first"], "last": f["last"], "missing_in_file": f["missing"],
+                    "out_of_order": f["out_of_order"],
                     "gaps_metadata": g, "head": max(f["first"] - 1, 0), "tail": n_pub - f["last"],
-                    "complete": f["count"] == n_pub and f["first"] == 1 and f["last"] == n_pub and f["out_of_order"] == 0,
+                    "complete": (f["count"] == n_pub and f["first"] == 1 and f["last"] == n_pub
+                                 and f["out_of_order"] == 0),
                     "recorded_plus_gaps_eq_published": f["count"] + g == n_pub})
     mid = t_go + (t_done - t_go) / 2
     return {
@@ -321,7 +331,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=60.0, help="how long every publisher floods, s (default 60)")
     ap.add_argument("--sizes", default="100,10000", help="payload bytes, comma-separated (default 100,10000)")
-    ap.add_argument("--modes", default="block,drop", help="congestion controls, comma-separated: block, drop (default both)")
+    ap.add_argument("--modes", default="block,drop",
+                    help="congestion controls, comma-separated: block, drop (default both)")
     ap.add_argument("--out", default="bench/results/load.json")
     ap.add_argument("--keep", metavar="DIR", help="keep the MCAP files in DIR (default: a temporary folder, removed)")
     args = ap.parse_args()
@@ -340,13 +351,15 @@ def main() -> int:
                 if not args.keep:
                     os.remove(rows[-1].pop("file"))
     print(f"{PUBLISHERS} publishers, {args.seconds:g} s each")
-    print(f"{'size B':>7s} {'cc':>5s} {'published':>10s} {'pub msg/s':>10s} {'recorded':>10s} {'rec msg/s':>10s} {'gaps':>9s} "
-          f"{'rec+gaps=pub':>12s} {'complete':>8s} {'head/tail':>9s} {'catch-up s':>10s} {'peak RSS MB':>11s} {'file MB':>8s} {'read msg/s':>10s}")
+    print(f"{'size B':>7s} {'cc':>5s} {'published':>10s} {'pub msg/s':>10s} {'recorded':>10s} {'rec msg/s':>10s} "
+          f"{'gaps':>9s} {'rec+gaps=pub':>12s} {'complete':>8s} {'head/tail':>9s} {'catch-up s':>10s} "
+          f"{'peak RSS MB':>11s} {'file MB':>8s} {'read msg/s':>10s}")
     for r in rows:
         ht = f"{sum(p['head'] for p in r['publishers'])}/{sum(p['tail'] for p in r['publishers'])}"
-        print(f"{r['size_b']:>7d} {r['congestion_control']:>5s} {r['published']:>10d} {r['publish_msg_s']:>10.0f} {r['recorded']:>10d} "
-              f"{r['recorder_receive_msg_s']:>10.0f} {r['gaps_metadata']:>9d} {str(r['recorded_plus_gaps_eq_published']):>12s} "
-              f"{str(r['all_complete']):>8s} {ht:>9s} {r['catch_up_s']:>10.1f} {r['peak_rss_mb']:>11.0f} {r['file_mb']:>8.1f} {r['read_back_msg_s']:>10.0f}")
+        print(f"{r['size_b']:>7d} {r['congestion_control']:>5s} {r['published']:>10d} {r['publish_msg_s']:>10.0f} "
+              f"{r['recorded']:>10d} {r['recorder_receive_msg_s']:>10.0f} {r['gaps_metadata']:>9d} "
+              f"{str(r['recorded_plus_gaps_eq_published']):>12s} {str(r['all_complete']):>8s} {ht:>9s} "
+              f"{r['catch_up_s']:>10.1f} {r['peak_rss_mb']:>11.0f} {r['file_mb']:>8.1f} {r['read_back_msg_s']:>10.0f}")
     write_results(args.out, {"seconds": args.seconds, "publishers": PUBLISHERS, "results": rows})
     return 0
 

@@ -36,7 +36,8 @@ grid = load_map(path)
 start = time.time_ns()
 p = plan(grid)
 mp = MissionPlan.from_plan(p)
-stream = MissionMessages(mp, robot="r1", tray=20, radius_m=0.4, map_name=os.path.basename(path), task="sweep", start_ns=start)
+stream = MissionMessages(mp, robot="r1", tray=20, radius_m=0.4, map_name=os.path.basename(path), task="sweep",
+                         start_ns=start)
 with open(out, "wb") as f:
     w = McapWriter(f)  # the recorder's writer, so that only zenoh and the processes differ
     chans = {}
@@ -96,11 +97,13 @@ def main() -> int:
                 inproc.append(timed(inproc_cmd(path), env))
                 print(f"  {name}: cuppe mission ...", file=sys.stderr, flush=True)
                 dist.append(timed(mission_cmd(path), env))
-            rows.append({"map": name, "runs": runs, "in_process_s": statistics.median(inproc), "distributed_s": statistics.median(dist),
+            rows.append({"map": name, "runs": runs, "in_process_s": statistics.median(inproc),
+                         "distributed_s": statistics.median(dist),
                          "ratio": statistics.median(dist) / statistics.median(inproc)})
     print(f"{'map':22s} {'runs':>4s} {'in-process s':>13s} {'cuppe mission s':>16s} {'ratio':>6s}")
     for r in rows:
-        print(f"{r['map']:22s} {r['runs']:>4d} {r['in_process_s']:>13.2f} {r['distributed_s']:>16.2f} {r['ratio']:>6.2f}")
+        print(f"{r['map']:22s} {r['runs']:>4d} {r['in_process_s']:>13.2f} {r['distributed_s']:>16.2f} "
+              f"{r['ratio']:>6.2f}")
     write_results(args.out, {"results": rows})
     return 0
 

@@ -74,7 +74,8 @@ def bench_map(path: str, runs: int) -> MapResult:
 
 
 STAGES = ["load", "cspace", "cells", "roadmap", "coverage", "order", "cups"]
-_COLOURS = [(120, 120, 120), (200, 120, 40), (40, 160, 40), (200, 60, 200), (30, 110, 230), (40, 40, 200), (160, 160, 0)]
+_COLOURS = [(120, 120, 120), (200, 120, 40), (40, 160, 40), (200, 60, 200), (30, 110, 230), (40, 40, 200),
+            (160, 160, 0)]
 
 
 def plot(results: list[MapResult], path: str) -> None:
@@ -103,8 +104,8 @@ def plot(results: list[MapResult], path: str) -> None:
         cv2.line(img, (m, pt(0, y)[1]), (w - m, pt(0, y)[1]), (230, 230, 230), 1)
     cv2.putText(img, "floor area, m2", (w // 2 - 50, h - 20), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
     cv2.putText(img, "seconds (median)", (10, m - 15), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
-    colours = dict(zip(STAGES, _COLOURS)) | {"total": (0, 0, 0), "whole process": (0, 0, 140)}
-    order = sorted(zip(xs, range(len(xs))))
+    colours = dict(zip(STAGES, _COLOURS, strict=True)) | {"total": (0, 0, 0), "whole process": (0, 0, 140)}
+    order = sorted(zip(xs, range(len(xs)), strict=True))
     for k, (name, ys) in enumerate(series.items()):
         pts = np.array([pt(x, ys[i]) for x, i in order], np.int32)
         thick = 2 if name in ("total", "whole process") else 1
@@ -112,7 +113,8 @@ def plot(results: list[MapResult], path: str) -> None:
         for p_ in pts:
             cv2.circle(img, tuple(int(v) for v in p_), 3, colours[name], -1, cv2.LINE_AA)
         cv2.putText(img, name, (m + 20, m + 18 * k), font, 0.45, colours[name], 1, cv2.LINE_AA)
-    cv2.putText(img, "offline plan, stage by stage, against floor area", (m + 150, 25), font, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, "offline plan, stage by stage, against floor area", (m + 150, 25), font, 0.55, (0, 0, 0), 1,
+                cv2.LINE_AA)
     if not cv2.imwrite(path, img):
         raise SystemExit(f"cannot write {path}")
 
@@ -130,7 +132,8 @@ def main() -> int:
             results.append(bench_map(m, args.runs))
     cols = [*STAGES, "total"]
     print(f"median of {args.runs} runs after a warm-up; seconds")
-    print(f"{'map':28s} {'px':>11s} {'floor m2':>9s} {'cells':>6s} " + " ".join(f"{c:>8s}" for c in cols) + f" {'process':>8s}")
+    print(f"{'map':28s} {'px':>11s} {'floor m2':>9s} {'cells':>6s} " + " ".join(f"{c:>8s}" for c in cols)
+          + f" {'process':>8s}")
     for r in results:
         size = "x".join(map(str, r["size_px"]))
         med = r["median_s"]

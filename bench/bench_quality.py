@@ -62,7 +62,8 @@ def floor_m(p: Plan) -> float:
             total += min(cov.length_m(v) for v in range(cov.variants))
             continue
         door = shapely.LineString([edges[0][1].a, edges[0][1].b])
-        total += min(cov.length_m(v) + door.distance(shapely.Point(cov.start(v))) + door.distance(shapely.Point(cov.end(v)))
+        total += min(cov.length_m(v) + door.distance(shapely.Point(cov.start(v)))
+                     + door.distance(shapely.Point(cov.end(v)))
                      for v in range(cov.variants))
     return total
 
@@ -98,7 +99,7 @@ def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m, repeat: i
     plan_s = sorted(times)[len(times) // 2]
     judge = CoverageJudge(p.cspace)
     pts: list[tuple[float, float]] = []
-    for visit, route in zip(p.visits, p.transit_routes):
+    for visit, route in zip(p.visits, p.transit_routes, strict=True):
         pts.extend(route.points)
         pts.extend(visit.points)
     ratio = judge.ratio(pts)
@@ -130,12 +131,16 @@ def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m, repeat: i
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="bench/results/quality.json")
-    ap.add_argument("--geodesic", action="store_true", help="also compare the bundled map's routes with the geodesic (minutes)")
-    ap.add_argument("--turn-cost", default="", metavar="M,...", help="also plan the bundled map with these turn costs (metres, >= 0)")
+    ap.add_argument("--geodesic", action="store_true",
+                    help="also compare the bundled map's routes with the geodesic (minutes)")
+    ap.add_argument("--turn-cost", default="", metavar="M,...",
+                    help="also plan the bundled map with these turn costs (metres, >= 0)")
     default_corpus = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "real-maps")
     ap.add_argument("--corpus", default=default_corpus if os.path.isdir(default_corpus) else "", metavar="DIR",
-                    help="also plan every .yaml map of this folder (default: ../shared/real-maps when present; '' for none)")
-    ap.add_argument("--rotate", default="7,30,45", metavar="DEG,...", help="also plan the bundled building turned by these angles ('' for none)")
+                    help="also plan every .yaml map of this folder "
+                         "(default: ../shared/real-maps when present; '' for none)")
+    ap.add_argument("--rotate", default="7,30,45", metavar="DEG,...",
+                    help="also plan the bundled building turned by these angles ('' for none)")
     ap.add_argument("--repeat", type=int, default=1, metavar="N", help="plan each map N times, the time is the median")
     args = ap.parse_args()
     try:
@@ -162,7 +167,8 @@ def main() -> int:
         for x in costs:
             print(f"  {os.path.basename(bundled)}, turn cost {x:g} m ...", file=sys.stderr, flush=True)
             rows.append(quality(bundled, x))
-    cols = ["turn_cost_m", "cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound", "transit_over_dfs", "turns",
+    cols = ["turn_cost_m", "cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound",
+            "transit_over_dfs", "turns",
             "closed_paths", "plan_s"]
     print(f"{'map':28s} " + " ".join(f"{c:>16s}" for c in cols))
     for r in rows:

@@ -33,13 +33,14 @@ import numpy.typing as npt
 
 from planners.buildings import generate_building
 from planners.maps import GridMap, load_map, write_pgm
-from planners.pipeline import plan
+from planners.pipeline import Plan, plan
 from planners.scanner import CupIndex
 
 from _common import write_results
 
 
-def seed_cups_between(img: npt.NDArray[np.uint8], grid: GridMap, a: tuple[float, float], b: tuple[float, float], r: float, cup_value: int = 150) -> list[tuple[int, int]]:
+def seed_cups_between(img: npt.NDArray[np.uint8], grid: GridMap, a: tuple[float, float], b: tuple[float, float],
+                      r: float, cup_value: int = 150) -> list[tuple[int, int]]:
     """The seed's cupsBetweenPoints: pixel (col, row) of every cup in the region it scans."""
     res = grid.resolution_m_per_px
     # In pixels, rows growing down as in the image.
@@ -100,10 +101,10 @@ def seed_cups_between(img: npt.NDArray[np.uint8], grid: GridMap, a: tuple[float,
     return out
 
 
-def mission_segments(p) -> npt.NDArray[np.float64]:  # type: ignore[no-untyped-def]
+def mission_segments(p: Plan) -> npt.NDArray[np.float64]:
     """(N, 2, 2): every straight segment of the transit routes and coverage paths, in order."""
     segs = []
-    for visit, route in zip(p.visits, p.transit_routes):
+    for visit, route in zip(p.visits, p.transit_routes, strict=True):
         for poly in (route.points, visit.points):
             pts = np.asarray(poly, dtype=np.float64).reshape(-1, 2)
             if len(pts) >= 2:
@@ -134,7 +135,7 @@ def main() -> int:
 
     def ours() -> set[tuple[int, int]]:
         seg_i, cup_i = idx.in_swaths(segs, r)
-        return set(zip(seg_i.tolist(), cup_i.tolist()))
+        return set(zip(seg_i.tolist(), cup_i.tolist(), strict=True))
 
     def seed() -> set[tuple[int, int]]:
         cup_at = {}
@@ -162,8 +163,8 @@ def main() -> int:
     extra, missed = len(seed_set - ours_set), len(ours_set - seed_set)
     med = {k: statistics.median(v) for k, v in times.items()}
     speedup = med["seed"] / med["project"]
-    print(f"speed-up {speedup:.0f} x; the seed's region reports {extra} (segment, cup) pairs farther than {r:g} m and misses {missed} within it "
-          f"(of {len(ours_set)})")
+    print(f"speed-up {speedup:.0f} x; the seed's region reports {extra} (segment, cup) pairs farther than {r:g} m "
+          f"and misses {missed} within it (of {len(ours_set)})")
     write_results(args.out, {
         "segments": len(segs), "cups": len(grid.cups_m), "radius_m": r, "runs": args.runs,
         "median_s": {k: round(v, 4) for k, v in med.items()}, "speedup": round(speedup, 1),

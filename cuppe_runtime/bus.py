@@ -173,7 +173,8 @@ class ZenohOptions:
                 conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
             # A config file's own list of listen endpoints (a TLS router's) wins over the router's
             # default loopback endpoint, as its connect endpoints win over the client's default.
-            if self.listen and (self.config_file is None or self.listen != (default_endpoint(),) or not _endpoints(conf, "listen/endpoints")):
+            if self.listen and (self.config_file is None or self.listen != (default_endpoint(),)
+                                or not _endpoints(conf, "listen/endpoints")):
                 conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
             elif self.config_file is None and self.mode != "router":
                 conf.insert_json5("listen/endpoints", "[]")
@@ -238,7 +239,8 @@ class Received:
 
     __slots__ = ("key", "payload", "encoding", "raw_attachment", "receive_time_ns")
 
-    def __init__(self, key: str, payload: bytes, encoding: str, raw_attachment: bytes | None, receive_time_ns: int) -> None:
+    def __init__(self, key: str, payload: bytes, encoding: str, raw_attachment: bytes | None,
+                 receive_time_ns: int) -> None:
         self.key = key
         self.payload = payload
         self.encoding = encoding
@@ -248,7 +250,8 @@ class Received:
     @classmethod
     def of(cls, sample: zenoh.Sample) -> Received:
         att = sample.attachment
-        return cls(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding), att.to_bytes() if att is not None else None, time.time_ns())
+        return cls(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding),
+                   att.to_bytes() if att is not None else None, time.time_ns())
 
     def raw(self) -> RawSample:
         return (self.key, self.payload, self.encoding, self.raw_attachment, self.receive_time_ns)
@@ -296,7 +299,8 @@ class SampleChannel:
                 if s is None:
                     break
                 att = s.attachment
-                append((str(s.key_expr), s.payload.to_bytes(), str(s.encoding), None if att is None else att.to_bytes(), now()))
+                append((str(s.key_expr), s.payload.to_bytes(), str(s.encoding), None if att is None else att.to_bytes(),
+                        now()))
         except Exception:  # undeclared: nothing more will come
             pass
         return out
@@ -484,7 +488,8 @@ class Bus:
         at once instead of waiting out their retries."""
         self._declared: list[_Declared] = []
 
-    def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0, answer_get: bool = False) -> Publisher:
+    def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0,
+                  answer_get: bool = False) -> Publisher:
         """A publisher of ``full_name`` messages on ``key``; ``cache`` > 0 keeps the last
         ``cache`` samples for subscribers that join later (zenoh.ext AdvancedPublisher, found by
         the advanced subscribers of :meth:`channel` with ``history=True``). ``answer_get``: also
@@ -527,7 +532,8 @@ class Bus:
 
         return self._declare_subscriber(keyexpr, on_sample)
 
-    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False, history_depth: int | None = None) -> SampleChannel:
+    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False,
+                history_depth: int | None = None) -> SampleChannel:
         """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`).
 
         ``history``: also receive what the caching publishers (``publisher(..., cache=N)``) put
@@ -588,7 +594,8 @@ class Bus:
         self._declared.append(q)
         return q
 
-    def query(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3, wait_s: float = 0.5) -> bytes:
+    def query(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3,
+              wait_s: float = 0.5) -> bytes:
         """One reply's payload; retries when nobody answers, :class:`NoReply` after the last try.
 
         A get with no queryable returns no reply at once (not an error), so "no reply" is
@@ -603,7 +610,8 @@ class Bus:
                 raise NoReply(key, i + 1, timeout_s)
         raise NoReply(key, attempts, timeout_s)
 
-    def query_later(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3, wait_s: float = 0.5) -> Callable[[], bytes]:
+    def query_later(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3,
+                    wait_s: float = 0.5) -> Callable[[], bytes]:
         """Send a query now; the returned function waits for its reply (then as :meth:`query`,
         with the retries left). The asker works while the answer is computed."""
         replies = self.session.get(key, payload=payload, timeout=timeout_s)

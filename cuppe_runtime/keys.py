@@ -92,7 +92,7 @@ def check_robot(name: str) -> str:
     Traceback (most recent call last):
     ...
     cuppe_runtime.keys.RobotNameError: 'map' is reserved (not a robot name: _, alive, clock, fleet, map, planner, scanner, traffic)
-    """
+    """  # noqa: E501 - a doctest's exception is one line
     if not (0 < len(name) <= _NAME_MAX) or not set(name) <= _NAME_OK:
         raise RobotNameError(name, f"is not a robot name (1 to {_NAME_MAX} letters, digits, '_' or '-')")
     if name.lower() in RESERVED:

@@ -59,11 +59,13 @@ def _listen_error(host: str, port: int, exc: OSError) -> UsageError:
     if isinstance(exc, socket.gaierror):
         return UsageError("--host", host, f"{host!r} is neither an address nor a known host name ({exc.strerror})")
     if exc.errno == errno.EADDRINUSE:
-        return UsageError("--port", port, f"{port} is in use on {host} by another process; give another port, or 0 for a free one")
+        return UsageError("--port", port,
+                          f"{port} is in use on {host} by another process; give another port, or 0 for a free one")
     if exc.errno == errno.EADDRNOTAVAIL:
         return UsageError("--host", host, f"{host} is not an address of this machine ({exc.strerror})")
     if exc.errno == errno.EACCES:
-        return UsageError("--port", port, f"{port}: no permission to listen there on {host} (ports below 1024 need privileges)")
+        return UsageError("--port", port,
+                          f"{port}: no permission to listen there on {host} (ports below 1024 need privileges)")
     return UsageError("--host", host, f"cannot listen on {host} port {port}: {exc.strerror or exc}")
 
 
@@ -137,7 +139,8 @@ class FoxgloveBridge:
         except Exception as exc:  # foxglove-sdk raises its own error type
             raise CuppeError(f"foxglove-sdk cannot start its WebSocket server on loopback: {exc}") from None
         try:
-            self._door = _FrontDoor(host, port, f"ws://127.0.0.1:{int(self._sdk.port)}", on_event or (lambda line: None), self.stats)
+            self._door = _FrontDoor(host, port, f"ws://127.0.0.1:{int(self._sdk.port)}",
+                                    on_event or (lambda line: None), self.stats)
         except BaseException:
             self._sdk.stop()
             raise
@@ -196,7 +199,7 @@ class FoxgloveBridge:
             self._sdk.stop()
 
 
-class _QuietLog(logging.LoggerAdapter):  # type: ignore[type-arg]
+class _QuietLog(logging.LoggerAdapter[logging.Logger]):
     """The front door's log, for ``websockets``: a warning or an error is one line through
     ``say`` (with its exception's message, never a traceback); the rest is dropped. Without it,
     ``websockets`` would print a traceback for, say, a port scanner's garbled handshake."""
@@ -252,13 +255,15 @@ class _FrontDoor:
 
     async def _open(self, host: str, port: int) -> Any:
         from websockets.asyncio.server import serve
+        from websockets.typing import Subprotocol
 
-        return await serve(self._relay, host or None, port, subprotocols=list(SUBPROTOCOLS),  # type: ignore[arg-type]
+        return await serve(self._relay, host or None, port, subprotocols=[Subprotocol(p) for p in SUBPROTOCOLS],
                            compression=None, logger=self._log)  # foxglove-sdk compresses no frame either
 
     async def _relay(self, client: Any) -> None:
         from websockets.asyncio.client import connect
         from websockets.exceptions import ConnectionClosed, WebSocketException
+        from websockets.typing import Subprotocol
 
         peer = _peer(client.remote_address)
         offered = str(client.subprotocol)
@@ -284,7 +289,7 @@ class _FrontDoor:
 
         why = "it closed the connection"
         try:
-            async with connect(self._upstream, subprotocols=[_SDK_NAME.get(offered, offered)],  # type: ignore[list-item]
+            async with connect(self._upstream, subprotocols=[Subprotocol(_SDK_NAME.get(offered, offered))],
                                compression=None, max_size=None, ping_interval=None, logger=self._log) as sdk:
                 tasks = [asyncio.create_task(up(sdk)), asyncio.create_task(down(sdk))]
                 done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)

@@ -115,7 +115,8 @@ def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: Log.Level.Val
 def plan_msg(plan: Plan, mission: MissionPlan, map_path: str) -> services_pb2.Plan:
     m = services_pb2.Plan(
         map=plan.grid.source, robot_radius_m=plan.options.robot_radius_m, spacing_m=plan.options.spacing,
-        task=plan.options.task, transit_m=plan.transit_m, transit_dfs_m=plan.transit_dfs_known or 0.0, map_path=map_path,
+        task=plan.options.task, transit_m=plan.transit_m, transit_dfs_m=plan.transit_dfs_known or 0.0,
+                          map_path=map_path,
     )
     for c in plan.decomposition.cells:
         m.cells.add(id=c.id, polygon=[_pt(p) for p in c.polygon])

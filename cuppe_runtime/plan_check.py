@@ -11,7 +11,7 @@ naming both sides of every difference.
 Traceback (most recent call last):
 ...
 cuppe_runtime.plan_check.PlanMismatch: the planner's plan is not the one asked for: --task cups, but the planner planned task sweep
-"""
+"""  # noqa: E501 - a doctest's exception is one line
 
 from __future__ import annotations
 
@@ -30,7 +30,8 @@ from cuppe_runtime.errors import CuppeError
 from planners.maps import map_files
 from planners.pipeline import PlanOptions
 
-__all__ = ["map_sha256", "map_sha256_of", "PlanExpectation", "Planned", "PlanMismatch", "check_plan", "options_from_json", "options_json"]
+__all__ = ["map_sha256", "map_sha256_of", "PlanExpectation", "Planned", "PlanMismatch", "check_plan",
+           "options_from_json", "options_json"]
 
 XY = tuple[float, float]
 
@@ -149,7 +150,8 @@ def check_plan(expect: PlanExpectation, planned: Planned, *, map_sha256_expected
     if expect.map_path is not None:
         ours = map_sha256_expected if map_sha256_expected is not None else map_sha256_of(expect.map_path)
         if ours != planned.map_sha256:
-            bad.append(("--map", f"{expect.map_path} ({_short(ours)})", f"the map {planned.map_name} ({_short(planned.map_sha256)})"))
+            bad.append(("--map", f"{expect.map_path} ({_short(ours)})",
+                        f"the map {planned.map_name} ({_short(planned.map_sha256)})"))
     if expect.task is not None and expect.task != o.task:
         bad.append(("--task", expect.task, f"task {o.task}"))
     if expect.robot_radius_m is not None and not _same(expect.robot_radius_m, o.robot_radius_m):
@@ -164,7 +166,8 @@ def check_plan(expect: PlanExpectation, planned: Planned, *, map_sha256_expected
     if expect.start_m is not None:
         theirs = o.start_m if o.start_m is not None else planned.start_m
         if theirs is not None and not (_same(expect.start_m[0], theirs[0]) and _same(expect.start_m[1], theirs[1])):
-            bad.append(("--start", f"{_num(expect.start_m[0])},{_num(expect.start_m[1])}", f"start {_num(theirs[0])},{_num(theirs[1])}"))
+            bad.append(("--start", f"{_num(expect.start_m[0])},{_num(expect.start_m[1])}",
+                        f"start {_num(theirs[0])},{_num(theirs[1])}"))
     if bad:
         raise PlanMismatch(bad)
 

@@ -8,9 +8,10 @@ Samples are queued by zenoh itself (each key expression is a FIFO channel, :meth
 no Python runs per sample until the writer takes it), or by :meth:`McapSink.put` from a callback,
 which only appends. One writer thread drains both, writes zstd chunks (the project's own
 :class:`~cuppe_runtime.mcap_writer.McapWriter`, five to six times as fast as the ``mcap``
-package's writer) and ends a chunk at least every second, so a recorder that is killed loses at most the last second. The per-publisher
-sequence numbers go into the MCAP message's ``sequence`` field (modulo 2**32, the field's size);
-the gaps seen per publisher are written into the log's metadata (``cuppe.recorder``) at the end.
+package's writer) and ends a chunk at least every second, so a recorder that is killed loses at
+most the last second. The per-publisher sequence numbers go into the MCAP message's ``sequence``
+field (modulo 2**32, the field's size); the gaps seen per publisher are written into the log's
+metadata (``cuppe.recorder``) at the end.
 
 A channel is one (key, encoding, publisher): its metadata keeps the sample's zenoh encoding
 (``zenoh_encoding``) and the publisher's id (``publisher_id``, hex), so that ``cuppe replay`` can

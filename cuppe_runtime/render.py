@@ -87,14 +87,16 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
         if len(r.points) > 1:
             cv2.polylines(img, [px(r.points)], False, _TRANSIT, s, cv2.LINE_AA, _SHIFT)
     rad = 3 * s
-    for xy, ok in zip(grid.cups_m, plan.cups_reachable):
+    for xy, ok in zip(grid.cups_m, plan.cups_reachable, strict=True):
         p = px([xy])[0]
         if ok:
             cv2.circle(img, tuple(p), rad << _SHIFT, _CUP_OK, -1, cv2.LINE_AA, _SHIFT)
         else:
             d = rad << _SHIFT
-            cv2.line(img, (int(p[0] - d), int(p[1] - d)), (int(p[0] + d), int(p[1] + d)), _CUP_NO, s, cv2.LINE_AA, _SHIFT)
-            cv2.line(img, (int(p[0] - d), int(p[1] + d)), (int(p[0] + d), int(p[1] - d)), _CUP_NO, s, cv2.LINE_AA, _SHIFT)
+            cv2.line(img, (int(p[0] - d), int(p[1] - d)), (int(p[0] + d), int(p[1] + d)), _CUP_NO, s, cv2.LINE_AA,
+                     _SHIFT)
+            cv2.line(img, (int(p[0] - d), int(p[1] + d)), (int(p[0] + d), int(p[1] - d)), _CUP_NO, s, cv2.LINE_AA,
+                     _SHIFT)
     for xy in grid.stations_m:
         p = px([xy])[0] >> _SHIFT
         cv2.rectangle(img, (int(p[0] - 5 * s), int(p[1] - 5 * s)), (int(p[0] + 5 * s), int(p[1] + 5 * s)), _STATION, -1)
@@ -117,7 +119,9 @@ def _legend(img: npt.NDArray[np.uint8], plan: Plan, s: int) -> npt.NDArray[np.ui
     ]
     text = (
         f"{st['cells']} cells, {st['soft_edges']} soft edges | coverage {st['coverage_length_m']:.0f} m | "
-        f"transit {st['transit_m']:.0f} m" + ("" if st["transit_dfs_m"] is None else f" (seed DFS {st['transit_dfs_m']:.0f} m)") + " | "
+        f"transit {st['transit_m']:.0f} m"
+        + ("" if st["transit_dfs_m"] is None else f" (seed DFS {st['transit_dfs_m']:.0f} m)")
+        + " | "
         f"cups {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable"
     )
     font = cv2.FONT_HERSHEY_SIMPLEX

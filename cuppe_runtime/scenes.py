@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
@@ -48,10 +49,21 @@ from cuppe_runtime import keys
 from cuppe_runtime.messages import cup_msg, log_msg, pose_msg, stamp, state_msg, summary_msg
 from planners.cells import EdgeKind
 from planners.maps import GridMap
-from planners.mission import CupEvent, MissionPlan, Pose, StateChange, Summary
+from planners.mission import CupEvent, Event, MissionPlan, Pose, StateChange, Summary
 from planners.pipeline import Plan
 
-__all__ = ["grid_msg", "map_scene_msg", "cups_scene_msg", "robot_scene_msg", "tf_msg", "OCCUPANCY", "base_frame", "MissionMessages"]
+if TYPE_CHECKING:
+    from foxglove_schemas_protobuf.Pose_pb2 import Pose as PoseMsg
+
+
+class _Placed(Protocol):
+    """A scene primitive: anything with a ``pose`` (cube, cylinder, line, sphere, text...)."""
+
+    @property
+    def pose(self) -> PoseMsg: ...
+
+__all__ = ["grid_msg", "map_scene_msg", "cups_scene_msg", "robot_scene_msg", "tf_msg", "OCCUPANCY", "base_frame",
+           "MissionMessages"]
 
 XY = tuple[float, float]
 
@@ -65,7 +77,8 @@ _CUP = (0.16, 0.67, 0.16, 1.0)
 _CUP_UNREACHABLE = (0.86, 0.12, 0.12, 1.0)
 _BODY = (0.95, 0.75, 0.1, 1.0)
 _SWATH = (0.2, 0.5, 1.0, 0.25)
-_ROUTE = {"go_to_destination": (0.55, 0.0, 0.85, 1.0), "cover_cell": (0.85, 0.0, 0.45, 1.0), "unload": (0.9, 0.1, 0.1, 1.0)}
+_ROUTE = {"go_to_destination": (0.55, 0.0, 0.85, 1.0), "cover_cell": (0.85, 0.0, 0.45, 1.0),
+          "unload": (0.9, 0.1, 0.1, 1.0)}
 
 
 def base_frame(robot: str) -> str:
@@ -88,8 +101,8 @@ def _entity(eid: str, t_ns: int, frame: str = "map", **meta: str) -> SceneEntity
     return e
 
 
-def _pose_at(prim: object, x: float, y: float, z: float) -> None:
-    pose = prim.pose  # type: ignore[attr-defined]
+def _pose_at(prim: _Placed, x: float, y: float, z: float) -> None:
+    pose = prim.pose
     pose.position.x, pose.position.y, pose.position.z = float(x), float(y), float(z)
     pose.orientation.w = 1.0
 
@@ -126,7 +139,7 @@ def map_scene_msg(plan: Plan, t_ns: int) -> SceneUpdate:
     cells = _entity("cells", t_ns, cells=str(len(dec.cells)))
     tri = cells.triangles.add()
     _pose_at(tri, 0, 0, 0.01)
-    for c, col in zip(dec.cells, _palette(len(dec.cells))):
+    for c, col in zip(dec.cells, _palette(len(dec.cells)), strict=True):
         poly = np.asarray(c.polygon, dtype=np.float64)
         if len(poly) > 1 and np.allclose(poly[0], poly[-1]):
             poly = poly[:-1]
@@ -165,7 +178,8 @@ def map_scene_msg(plan: Plan, t_ns: int) -> SceneUpdate:
     return up
 
 
-def cups_scene_msg(cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequence[int], t_ns: int, picked: int | None = None) -> SceneUpdate:
+def cups_scene_msg(cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequence[int], t_ns: int,
+                   picked: int | None = None) -> SceneUpdate:
     """Every cup still on the floor as entity ``cup/<id>``; ``picked``: the cup just picked up,
     whose entity is deleted."""
     up = SceneUpdate()
@@ -183,7 +197,8 @@ def cups_scene_msg(cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequ
     return up
 
 
-def robot_scene_msg(robot: str, radius_m: float, behaviour: str, path: Sequence[XY], t_ns: int, cell: int = -1, piece: int = 0) -> SceneUpdate:
+def robot_scene_msg(robot: str, radius_m: float, behaviour: str, path: Sequence[XY], t_ns: int, cell: int = -1,
+                    piece: int = 0) -> SceneUpdate:
     """The body (in the robot's frame), the route of the current behaviour and, while a cell is
     covered, its swath (the coverage path as a band of the robot's width): ``swath/<cell>``, and
     ``swath/<cell>/<piece>`` for the later pieces of a cell covered in several visits, so that
@@ -239,7 +254,8 @@ class MissionMessages:
     bus. ``cache`` > 0 marks the topics whose latest sample late joiners need.
     """
 
-    def __init__(self, plan: MissionPlan, *, robot: str, tray: int, radius_m: float, map_name: str, task: str, start_ns: int,
+    def __init__(self, plan: MissionPlan, *, robot: str, tray: int, radius_m: float, map_name: str, task: str,
+                 start_ns: int,
                  every_pose_tf: bool = False) -> None:
         self.plan = plan
         keys.check_robot(robot)
@@ -256,7 +272,8 @@ class MissionMessages:
         return self.start_ns + int(round(t_s * 1e9))
 
     def _cups(self, t_ns: int, picked: int | None = None) -> tuple[str, Message, int, int]:
-        return ("map/cups", cups_scene_msg(self.plan.cups, self.plan.cups_reachable, self.on_floor, t_ns, picked), t_ns, 1)
+        return ("map/cups",
+                cups_scene_msg(self.plan.cups, self.plan.cups_reachable, self.on_floor, t_ns, picked), t_ns, 1)
 
     def start(self) -> list[tuple[str, Message, int, int]]:
         t = self.start_ns
@@ -267,8 +284,8 @@ class MissionMessages:
         t = self.t_ns(t_s)
         return [*self._flush(), ("log", log_msg("stopped before the end", t, level=Log.WARNING), t, 0)]
 
-    def of(self, ev: object) -> list[tuple[str, Message, int, int]]:
-        t = self.t_ns(ev.t_s)  # type: ignore[attr-defined]
+    def of(self, ev: Event) -> list[tuple[str, Message, int, int]]:
+        t = self.t_ns(ev.t_s)
         robot = self.robot
         if isinstance(ev, Pose):
             pm = pose_msg(ev, t)
@@ -289,7 +306,8 @@ class MissionMessages:
                 if ev.behaviour == "cover_cell":
                     piece = self._pieces.get(ev.cell, 0)
                     self._pieces[ev.cell] = piece + 1
-                out.append(("scene", robot_scene_msg(robot, self.radius_m, ev.behaviour, ev.path, t, ev.cell, piece), t, 1))
+                out.append(("scene",
+                            robot_scene_msg(robot, self.radius_m, ev.behaviour, ev.path, t, ev.cell, piece), t, 1))
             out.append(("log", log_msg(f"{ev.behaviour} cell {ev.cell}", t), t, 0))
             return out
         if isinstance(ev, Summary):

@@ -201,7 +201,8 @@ def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> service
     m = services_pb2.MapFiles(
         map=os.path.basename(map_path),
         description=(
-            f"{os.path.basename(map_path)}: {grid.width_px} x {grid.height_px} px at {grid.resolution_m_per_px:g} m/px, "
+            f"{os.path.basename(map_path)}: {grid.width_px} x {grid.height_px} px "
+            f"at {grid.resolution_m_per_px:g} m/px, "
             f"{len(grid.cups_m)} cups, {len(grid.stations_m)} stations"
         ),
         plan_options_json=options_json(options),
@@ -212,7 +213,8 @@ def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> service
     return m
 
 
-def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[Ready], None] | None = None) -> int:
+def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *,
+                 ready: Callable[[Ready], None] | None = None) -> int:
     grid = load_map(config.map_path)
     t_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     # Before planning: a recorder that starts with the planner gets the map at once. The map's
@@ -221,7 +223,8 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     files = map_files_msg(config.map_path, grid, config.plan)
     map_bytes = files.SerializeToString()
     bus.queryable(keys.PLANNER_MAP, lambda _: (map_bytes, "cuppe.v1.MapFiles"))
-    bus.publisher(keys.MAP_GRID, "foxglove.Grid", cache=1, answer_get=True).put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
+    grid_pub = bus.publisher(keys.MAP_GRID, "foxglove.Grid", cache=1, answer_get=True)
+    grid_pub.put(grid_msg(grid, t_ns).SerializeToString(), t_ns)
     result = plan(grid, config.plan)
     mission = MissionPlan.from_plan(result)
     pm = plan_msg(result, mission, os.path.abspath(config.map_path))
@@ -244,17 +247,20 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *, read
     bus.queryable(keys.PLANNER_PLAN, lambda _: (plan_bytes, "cuppe.v1.Plan"))
     # The map's scene after the plan is out (0.45 s on a full-size building): the stepper, waiting
     # for the plan, starts meanwhile. It is cached, like the grid, for whoever comes later.
-    bus.publisher(keys.MAP_SCENE, "foxglove.SceneUpdate", cache=1, answer_get=True).put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
+    scene_pub = bus.publisher(keys.MAP_SCENE, "foxglove.SceneUpdate", cache=1, answer_get=True)
+    scene_pub.put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)
     rm.search_hubs()  # while the stepper begins: its unload trips' routes are then looked up
     bus.token(keys.alive_key("planner", _worker_id()))
     if ready:
-        ready(Ready("planner", f"{keys.PLANNER_ROUTE}, /plan, /map and {keys.MAP_GRID}, /scene", os.path.basename(config.map_path),
+        ready(Ready("planner", f"{keys.PLANNER_ROUTE}, /plan, /map and {keys.MAP_GRID}, /scene",
+                    os.path.basename(config.map_path),
                     f"{len(result.decomposition.cells)} cells, task {config.plan.task}"))
     stop.wait()
     return 0
 
 
-def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[Ready], None] | None = None) -> int:
+def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *,
+                 ready: Callable[[Ready], None] | None = None) -> int:
     grid = load_map(config.map_path)
     sensor = GridCupSensor(grid)
 
@@ -266,7 +272,8 @@ def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *, read
             return [c for c in cups if c.visible] if req.line_of_sight else cups
 
         if len(req.paths) or len(req.path) >= 2:
-            lines = [[(p.x, p.y) for p in line.points] for line in req.paths] if len(req.paths) else [[(p.x, p.y) for p in req.path]]
+            lines = ([[(p.x, p.y) for p in line.points] for line in req.paths] if len(req.paths)
+                     else [[(p.x, p.y) for p in req.path]])
             reply = services_pb2.ScanReply()
             for per in sensor.scan_paths(lines, req.radius_m):
                 for cups in per:
@@ -290,8 +297,10 @@ class RemoteRoutes:
         self.bus, self.timeout_s, self.retries = bus, timeout_s, retries
 
     def route(self, a: XY, b: XY) -> Route:
-        req = services_pb2.RouteRequest(start=geometry_pb2.Point2(x=a[0], y=a[1]), goal=geometry_pb2.Point2(x=b[0], y=b[1]))
-        data = self.bus.query(keys.PLANNER_ROUTE, req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        req = services_pb2.RouteRequest(start=geometry_pb2.Point2(x=a[0], y=a[1]),
+                                        goal=geometry_pb2.Point2(x=b[0], y=b[1]))
+        data = self.bus.query(keys.PLANNER_ROUTE, req.SerializeToString(), timeout_s=self.timeout_s,
+                              retries=self.retries)
         reply = services_pb2.Route()
         reply.ParseFromString(data)
         if not reply.ok:
@@ -314,11 +323,13 @@ class RemoteSensor:
     def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> list[list[list[SeenCup]]]:
         return self.scan_paths_later(paths, radius_m)()
 
-    def scan_paths_later(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Callable[[], list[list[list[SeenCup]]]]:
+    def scan_paths_later(self, paths: Sequence[Sequence[XY]],
+                         radius_m: float) -> Callable[[], list[list[list[SeenCup]]]]:
         req = services_pb2.ScanRequest(radius_m=radius_m, line_of_sight=False)
         for line in paths:
             req.paths.add(points=[geometry_pb2.Point2(x=p[0], y=p[1]) for p in line])
-        later = self.bus.query_later(keys.SCANNER_SCAN, req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries)
+        later = self.bus.query_later(keys.SCANNER_SCAN, req.SerializeToString(), timeout_s=self.timeout_s,
+                                     retries=self.retries)
         return lambda: self._split(later(), paths)
 
     @staticmethod
@@ -350,7 +361,8 @@ class Publishers:
         if pub is None:
             key = keys.mission_key(self.robot, topic)
             # The map's keys (cuppe/_/map/cups: every cup still on the floor) answer a plain get too.
-            pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache, answer_get=topic.startswith("map/"))
+            pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache,
+                                                        answer_get=topic.startswith("map/"))
         return pub
 
 
@@ -383,7 +395,8 @@ def load_map_files(m: services_pb2.MapFiles) -> GridMap:
         return load_map(os.path.join(tmp, m.map))
 
 
-def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_event: Callable[[object], None] | None = None,
+def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
+                 on_event: Callable[[object], None] | None = None,
                  ready: Callable[[Ready], None] | None = None) -> int:
     """Run one mission; 0 when it completed, 1 when it was stopped. ``ready`` is called once the
     plan is in and the mission begins; ``on_event`` with every event of the mission once it is
@@ -408,7 +421,8 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     def build_judge() -> None:
         try:
             grid = load_map(expect.map_path) if expect.map_path is not None else load_map_files(mf)
-            judged["judge"] = CoverageJudge(build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m))
+            judged["judge"] = CoverageJudge(build_cspace(grid, robot_radius_m=options.robot_radius_m,
+                                                         start_m=options.start_m))
         except BaseException as exc:  # re-raised in the stepper's thread below
             judged["error"] = exc
 
@@ -422,12 +436,14 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     of_plan = planned_from_plan(pm)
     check_plan(expect, of_plan, map_sha256_expected=ours)  # the start point, known only now
     if (of_plan.map_sha256, of_plan.options) != (planned.map_sha256, planned.options):
-        raise CuppeError(f"{keys.PLANNER_PLAN} answered for {of_plan.map_name} ({of_plan.map_sha256[:12] or 'no hash'}), "
-                         f"{keys.PLANNER_MAP} for {planned.map_name} ({planned.map_sha256[:12]}): is more than one planner on the bus?")
+        raise CuppeError(f"{keys.PLANNER_PLAN} answered for {of_plan.map_name} "
+                         f"({of_plan.map_sha256[:12] or 'no hash'}), {keys.PLANNER_MAP} for {planned.map_name} "
+                         f"({planned.map_sha256[:12]}): is more than one planner on the bus?")
     mission = mission_plan_from_msg(pm)
     judge_thread.join()
-    if "error" in judged:
-        raise judged["error"]  # type: ignore[misc]
+    error = judged.get("error")
+    if isinstance(error, BaseException):
+        raise error
     judge = judged["judge"]
     assert isinstance(judge, CoverageJudge)
     routes = RemoteRoutes(bus, config.query_timeout_s, config.query_retries)
@@ -435,7 +451,8 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
     recorded = bool(bus.alive(RECORDERS, timeout_s=0.5))  # then the end waits for a recorder, if it died
     if ready:
         r = config.robot
-        ready(Ready("stepper", f"robot {r}, publishing {keys.robot_key(r, 'pose')}, /tf, /scene, /state, /cups, /log, /summary",
+        ready(Ready("stepper",
+                    f"robot {r}, publishing {keys.robot_key(r, 'pose')}, /tf, /scene, /state, /cups, /log, /summary",
                     planned.map_name, f"{len(pm.cells)} cells, task {options.task}, tray {config.mission.tray}"))
     out = Publishers(bus, config.robot)
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
@@ -453,7 +470,8 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
 
         def put(msgs: list[tuple[str, Any, int, int]]) -> None:
             for topic, msg, t_ns, cache in msgs:
-                pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name, cache=max(cache, HANDOVER_CACHE))
+                pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name,
+                                                       cache=max(cache, HANDOVER_CACHE))
                 sender.put(pub, msg.SerializeToString(), t_ns)
 
         put(stream.start())
@@ -472,8 +490,8 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *, on_e
                 if recorded and isinstance(ev, Summary) and not hand_over(bus, stop, config.handover_wait_s):
                     # Asked before the summary goes out: a recorder with --until-summary leaves once it
                     # has it, and that must not look like a dead one.
-                    print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; the log misses the end of the mission",
-                          file=sys.stderr, flush=True)
+                    print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; "
+                          "the log misses the end of the mission", file=sys.stderr, flush=True)
                 put(stream.of(ev))
                 if on_event is not None:
                     on_event(ev)

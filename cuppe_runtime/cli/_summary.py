@@ -30,7 +30,8 @@ def summary_lines(s: Mapping[str, float]) -> list[str]:
         ("  unload trips", f"{s['unload_distance_m']:.1f} m ({s['unload_trips']:.0f} trips)"),
         ("cells", f"{s['cells_covered']:.0f} of {s['cells_total']:.0f} covered"),
         ("coverage", f"{100 * s['coverage_ratio']:.2f} % of the coverable floor"),
-        ("cups", f"{s['cups_total']:.0f} on the map, {s['cups_reachable']:.0f} reachable, {s['cups_collected']:.0f} collected, {s['cups_unloaded']:.0f} unloaded"),
+        ("cups", f"{s['cups_total']:.0f} on the map, {s['cups_reachable']:.0f} reachable, "
+                 f"{s['cups_collected']:.0f} collected, {s['cups_unloaded']:.0f} unloaded"),
         ("simulated time", f"{s['sim_duration_s'] / 3600:.2f} h"),
     ]
     w = max(len(k) for k, _ in rows)

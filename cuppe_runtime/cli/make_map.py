@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
 from cuppe_runtime.cli._args import angle, check_output, nonneg_int
 from planners.buildings import MIN_HEIGHT_PX, MIN_WIDTH_PX
@@ -22,7 +23,7 @@ examples:
 """
 
 
-def _size(lo: int):  # type: ignore[no-untyped-def]
+def _size(lo: int) -> Callable[[str], int]:
     def parse(text: str) -> int:
         v = nonneg_int(text)
         if v < lo:
@@ -42,9 +43,12 @@ def _pgm_name(text: str) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-o", "--output", required=True, type=_pgm_name, metavar="FILE.pgm", help="the PGM file to write (*.pgm)")
-    p.add_argument("--width-px", type=_size(MIN_WIDTH_PX), default=1500, metavar="W", help=f"image width, pixels (>= {MIN_WIDTH_PX})")
-    p.add_argument("--height-px", type=_size(MIN_HEIGHT_PX), default=800, metavar="H", help=f"image height, pixels (>= {MIN_HEIGHT_PX})")
+    p.add_argument("-o", "--output", required=True, type=_pgm_name, metavar="FILE.pgm",
+                   help="the PGM file to write (*.pgm)")
+    p.add_argument("--width-px", type=_size(MIN_WIDTH_PX), default=1500, metavar="W",
+                   help=f"image width, pixels (>= {MIN_WIDTH_PX})")
+    p.add_argument("--height-px", type=_size(MIN_HEIGHT_PX), default=800, metavar="H",
+                   help=f"image height, pixels (>= {MIN_HEIGHT_PX})")
     p.add_argument("--cups", type=nonneg_int, default=150, metavar="N", help="number of cups (>= 0)")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="S", help="random seed (>= 0)")
     p.add_argument("--rotate", type=angle, default=0.0, metavar="DEG",
@@ -65,7 +69,8 @@ def main(args: argparse.Namespace) -> int:
         img = rotate_building(img, args.rotate)
         turned = f" --rotate {args.rotate:g}"
     comment = (
-        f"cuppe make-map --width-px {args.width_px} --height-px {args.height_px} --cups {args.cups} --seed {args.seed}{turned}\n"
+        f"cuppe make-map --width-px {args.width_px} --height-px {args.height_px} --cups {args.cups} "
+        f"--seed {args.seed}{turned}\n"
         "10 px per metre; 0 wall, 255 free, 150 cup, 100 unload station, 128-132 elevator"
     )
     write_pgm(args.output, img, comment)

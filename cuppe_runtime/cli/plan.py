@@ -6,6 +6,7 @@ import argparse
 import gc
 import sys
 import time
+from typing import Any
 
 from cuppe_runtime.cli._args import (
     OUTLINE_HELP,
@@ -41,22 +42,26 @@ examples:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("map", nargs="?", default="institute", type=map_path, metavar="MAP",
-                   help="a map: .yaml (ROS map_server sidecar) or .pgm (the assignment's format, 10 px/m), or a bundled map's name")
+                   help="a map: .yaml (ROS map_server sidecar) or .pgm (the assignment's format, 10 px/m), "
+                        "or a bundled map's name")
     p.add_argument("--robot-radius", type=positive_float, default=0.4, metavar="M",
                    help="robot radius, metres (> 0)")
     p.add_argument("--task", choices=TASKS, default="sweep",
-                   help="sweep: lines 2 x robot radius apart (the floor is swept); cups: 2 x sight radius apart (cups only)")
+                   help="sweep: lines 2 x robot radius apart (the floor is swept); "
+                        "cups: 2 x sight radius apart (cups only)")
     p.add_argument("--spacing", type=positive_float, default=None, metavar="M",
                    help="distance between sweep lines, metres (> 0); default: from --task")
     p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
-    p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius for cups, metres (> 0)")
+    p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M",
+                   help="pickup radius for cups, metres (> 0)")
     p.add_argument("--start", type=point, default=None, metavar="X,Y",
                    help="start point, world metres; default: the map's start, else its first station")
     p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
     p.add_argument("--outline", choices=OUTLINES, default="auto", help=OUTLINE_HELP)
     p.add_argument("--compare-dfs", action="store_true",
                    help="also route the seed's depth-first visiting order and print its transit beside the default "
-                        "order's (on a large building about 20 %% more time; the JSON's transit_dfs_m is null without it)")
+                        "order's (on a large building about 20 %% more time; "
+                        "the JSON's transit_dfs_m is null without it)")
     p.add_argument("--json", default=None, metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--png", default=None, metavar="PLAN.png", help="draw the plan as a PNG")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -101,8 +106,9 @@ def main(args: argparse.Namespace) -> int:
     doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json), dfs=args.compare_dfs, floor=floor)
     _print_stats(doc)
     if floor.unreachable_share > UNREACHABLE_WARN:
-        print(f"cuppe plan: warning: {floor.unreachable_share:.1%} of the free floor of {grid.source} is out of the robot's reach "
-              f"({floor.free_m2 - floor.coverable_m2:.1f} of {floor.free_m2:.1f} m2)", file=sys.stderr)
+        print(f"cuppe plan: warning: {floor.unreachable_share:.1%} of the free floor of {grid.source} "
+              f"is out of the robot's reach ({floor.free_m2 - floor.coverable_m2:.1f} of {floor.free_m2:.1f} m2)",
+              file=sys.stderr)
     if args.json:
         write_json(args.json, doc)
         print(f"wrote {args.json}")
@@ -114,7 +120,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _floor_lines(floor: dict | None) -> list[str]:  # type: ignore[type-arg]
+def _floor_lines(floor: dict[str, Any] | None) -> list[str]:
     if floor is None:
         return []
     lines = [f"floor          {floor['free_m2']:.1f} m2 free, {floor['coverable_m2']:.1f} m2 within the robot's reach "
@@ -125,24 +131,32 @@ def _floor_lines(floor: dict | None) -> list[str]:  # type: ignore[type-arg]
     return lines
 
 
-def _print_stats(doc: dict) -> None:  # type: ignore[type-arg]
+def _print_stats(doc: dict[str, Any]) -> None:
     st = doc["stats"]
     m = doc["map"]
     lines = [
-        f"map            {m['source']}  ({m['width_px']} x {m['height_px']} px, {m['size_m'][0]:g} x {m['size_m'][1]:g} m)",
-        f"robot          radius {doc['robot']['radius_m']:g} m, task {doc['robot']['task']}, spacing {st['spacing_m']:g} m",
+        f"map            {m['source']}  ({m['width_px']} x {m['height_px']} px, "
+        f"{m['size_m'][0]:g} x {m['size_m'][1]:g} m)",
+        f"robot          radius {doc['robot']['radius_m']:g} m, task {doc['robot']['task']}, "
+        f"spacing {st['spacing_m']:g} m",
         f"start          ({doc['start'][0]:.2f}, {doc['start'][1]:.2f}) m",
         f"space          the {st['outline']} around the robot's disc",
-        f"cells          {st['cells']} cells, sweep regions of {st['convex_cells']} convex cells ({st['reflex_vertices']} reflex vertices), "
-        f"{st['soft_edges']} soft and {st['hard_edges']} hard edges",
-        f"reachable      {st['cspace_area_m2']:.1f} m2 of configuration space; {st['unreachable_regions']} unreachable regions ({st['unreachable_area_m2']:.1f} m2)",
-        f"coverage       {st['coverage_length_m']:.1f} m of sweep paths, {st['coverage_turns']} turns; {st['closed_paths']} dead ends by a loop from their door, "
-        f"{st['lines_shared']} lines left to the neighbour across a soft edge; {st['fills']} detours into gaps of the sweep ({st['fill_m']:.1f} m)"
+        f"cells          {st['cells']} cells, sweep regions of {st['convex_cells']} convex cells "
+        f"({st['reflex_vertices']} reflex vertices), {st['soft_edges']} soft and {st['hard_edges']} hard edges",
+        f"reachable      {st['cspace_area_m2']:.1f} m2 of configuration space; "
+        f"{st['unreachable_regions']} unreachable regions ({st['unreachable_area_m2']:.1f} m2)",
+        f"coverage       {st['coverage_length_m']:.1f} m of sweep paths, {st['coverage_turns']} turns; "
+        f"{st['closed_paths']} dead ends by a loop from their door, "
+        f"{st['lines_shared']} lines left to the neighbour across a soft edge; "
+        f"{st['fills']} detours into gaps of the sweep ({st['fill_m']:.1f} m)"
         + ("" if st["swept"] is None else f"; {100 * st['swept']:.2f} % of the floor within the robot's reach swept"),
         f"transit        {st['transit_m']:.1f} m in the default order ({st['order']})"
-        + ("" if st["transit_dfs_m"] is None else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"),
-        f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, {st['cups_unreachable']} unreachable",
+        + ("" if st["transit_dfs_m"] is None
+           else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"),
+        f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, "
+        f"{st['cups_unreachable']} unreachable",
         *_floor_lines(doc.get("floor")),
-        "time per stage " + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items()) + f"  (total {sum(st['stage_s'].values()):.3f} s)",
+        "time per stage " + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items())
+        + f"  (total {sum(st['stage_s'].values()):.3f} s)",
     ]
     print("\n".join(lines))

@@ -26,11 +26,13 @@ examples:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG", help="an MCAP log")
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
-    p.add_argument("--at", type=nonneg_float, default=None, metavar="SECONDS", help="seconds of log time after the mission's start (the robot's first pose, else the log's first message); "
-                        "default: the end")
+    p.add_argument("--at", type=nonneg_float, default=None, metavar="SECONDS",
+                   help="seconds of log time after the mission's start (the robot's first pose, "
+                        "else the log's first message); default: the end")
     p.add_argument("--robot", type=robot_name, default=None, metavar="NAME",
                    help="the robot whose scene to draw (default: r1, and none if the log has no r1)")
-    p.add_argument("--scale", type=int, choices=(1, 2, 3, 4), default=None, help="pixels per map pixel (default: 2 up to 2,000 px wide, else 1)")
+    p.add_argument("--scale", type=int, choices=(1, 2, 3, 4), default=None,
+                   help="pixels per map pixel (default: 2 up to 2,000 px wide, else 1)")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
 
 

@@ -60,7 +60,8 @@ def main(args: argparse.Namespace) -> int:
     if args.map is not None:
         load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
-    config = StepperConfig(plan_expectation(args), robot=args.robot, mission=mission_options(args), realtime=args.realtime,
+    config = StepperConfig(plan_expectation(args), robot=args.robot, mission=mission_options(args),
+                           realtime=args.realtime,
                            start_ns=args.mission_start)
     last: dict[str, object] = {}
 
@@ -85,7 +86,8 @@ def main(args: argparse.Namespace) -> int:
         print_summary(summary_fields(summary))
         sys.stdout.flush()
         return 0
-    t = float(last.get("t_s", 0.0))  # type: ignore[arg-type]
+    t_s = last.get("t_s", 0.0)
+    t = float(t_s) if isinstance(t_s, (int, float)) else 0.0
     when = f"after {t / 60:.1f} min simulated" if "t_s" in last else "before the mission began"
     if stop.signum is not None:
         name = signal.Signals(stop.signum).name
