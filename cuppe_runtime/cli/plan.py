@@ -70,8 +70,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from cuppe_runtime.plan_io import plan_to_dict, write_json
-    from planners.metrics import UNREACHABLE_WARN, floor_report
     from planners.maps import load_map
+    from planners.metrics import UNREACHABLE_WARN, floor_report
     from planners.pipeline import PlanOptions, plan
 
     check_output(args.json, args.force)
