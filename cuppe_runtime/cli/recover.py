@@ -28,8 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cuppe_runtime.recover import recover_file
     from cuppe_runtime.logs import open_log
+    from cuppe_runtime.recover import recover_file
 
     check_output(args.output, args.force)
     open_log(args.log).close()  # missing or a directory: say so before making the output
