@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
@@ -106,7 +106,7 @@ def summary_msg(s: Summary, t_ns: int, robot: str, map_name: str, task: str) -> 
     return m
 
 
-def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: int = Log.INFO) -> Log:
+def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: Log.Level.ValueType = Log.INFO) -> Log:
     m = Log(level=level, message=text, name=name)
     m.timestamp.CopyFrom(stamp(t_ns))
     return m
@@ -115,7 +115,8 @@ def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: int = Log.INF
 def plan_msg(plan: Plan, mission: MissionPlan, map_path: str) -> services_pb2.Plan:
     m = services_pb2.Plan(
         map=plan.grid.source, robot_radius_m=plan.options.robot_radius_m, spacing_m=plan.options.spacing,
-        task=plan.options.task, transit_m=plan.transit_m, transit_dfs_m=plan.transit_dfs_known or 0.0, map_path=map_path,
+        task=plan.options.task, transit_m=plan.transit_m, transit_dfs_m=plan.transit_dfs_known or 0.0,
+                          map_path=map_path,
     )
     for c in plan.decomposition.cells:
         m.cells.add(id=c.id, polygon=[_pt(p) for p in c.polygon])

@@ -4,7 +4,8 @@ a whole line now and then otherwise (a pipe or a file gets no carriage returns).
 from __future__ import annotations
 
 import time
-from typing import Callable, TextIO
+from collections.abc import Callable
+from typing import TextIO
 
 __all__ = ["StatusLine"]
 
@@ -29,7 +30,8 @@ class StatusLine:
     'half way\\ndone\\n'
     """
 
-    def __init__(self, stream: TextIO | None, *, tty: bool | None = None, every_s: float = 10.0, tty_every_s: float = 0.1,
+    def __init__(self, stream: TextIO | None, *, tty: bool | None = None, every_s: float = 10.0,
+                 tty_every_s: float = 0.1,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.stream = stream
         """None: a quiet status line (``-q``), which shows nothing."""

@@ -6,7 +6,7 @@ import argparse
 import json
 import os
 import sys
-from typing import Any
+from typing import Any, NotRequired, TypedDict
 
 SUMMARY = "what a log holds: channels, schemas, counts, time span, the mission summary"
 DESCRIPTION = """\
@@ -23,6 +23,16 @@ examples:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG", help="an MCAP log")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+class _Channel(TypedDict):
+    """A channel as :func:`describe` lists it."""
+
+    key: str
+    encoding: str
+    schema: str | None
+    messages: int
+    recorded_as: NotRequired[str]
 
 
 def describe(path: str) -> dict[str, Any]:
@@ -42,15 +52,20 @@ def describe(path: str) -> dict[str, Any]:
             counts = stats.channel_message_counts
             # Under the keys of today, as the replay API reads them; a log recorded before the
             # shared keys moved says where each was ("recorded_as").
-            channels = sorted((
-                {"key": current(ch.topic), "encoding": ch.message_encoding,
-                 "schema": summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else None,
-                 "messages": int(counts.get(cid, 0)),
-                 **({"recorded_as": ch.topic} if current(ch.topic) != ch.topic else {})}
-                for cid, ch in summary.channels.items()
-            ), key=lambda c: str(c["key"]))
+            channels: list[_Channel] = []
+            for cid, ch in summary.channels.items():
+                row: _Channel = {
+                    "key": current(ch.topic), "encoding": ch.message_encoding,
+                    "schema": summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else None,
+                    "messages": int(counts.get(cid, 0)),
+                }
+                if current(ch.topic) != ch.topic:
+                    row["recorded_as"] = ch.topic
+                channels.append(row)
+            channels.sort(key=lambda c: c["key"])
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-            atts = [{"name": a.name, "media_type": a.media_type, "bytes": len(a.data)} for a in reader.iter_attachments()]
+            atts = [{"name": a.name, "media_type": a.media_type, "bytes": len(a.data)}
+                    for a in reader.iter_attachments()]
         except READ_ERRORS as exc:
             raise unreadable(path, exc) from None
     out: dict[str, Any] = {
@@ -66,9 +81,11 @@ def describe(path: str) -> dict[str, Any]:
         "summary": None,
         "parts": parts(path),
     }
-    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary" and _is_key(ch["key"])] or [any_robot("summary")]
+    summaries = ([ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary" and _is_key(ch["key"])]
+                 or [any_robot("summary")])
     for _, _, m in messages(out["parts"], summaries):  # a log in parts has its summary in the last
-        out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True)
+        out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True,
+                                                   always_print_fields_with_no_presence=True)
     return out
 
 
@@ -94,7 +111,8 @@ def main(args: argparse.Namespace) -> int:
     print(f"log        {d['log']} ({d['bytes'] / 1e6:.1f} MB)")
     print(f"messages   {d['messages']} over {d['span_s']:.1f} s of log time ({d['span_s'] / 3600:.2f} h)")
     if len(d["parts"]) > 1:
-        print(f"parts      this is part 1 of {len(d['parts'])}: " + ", ".join(d["parts"][1:]) + " (the replay API and MissionLog read them all)")
+        print(f"parts      this is part 1 of {len(d['parts'])}: " + ", ".join(d["parts"][1:])
+              + " (the replay API and MissionLog read them all)")
     print("channels")
     for ch in d["channels"]:
         was = f"  (recorded as {ch['recorded_as']})" if "recorded_as" in ch else ""
@@ -103,7 +121,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"attachment {a['name']} ({a['bytes']} bytes, {a['media_type']})")
     for name, m in d["metadata"].items():
         # Long values (a record's whole options) are cut, not left out; --json has them whole.
-        print(f"metadata   {name}: " + ", ".join(f"{k}={v if len(v) <= 160 else v[:157] + '...'}" for k, v in m.items()))
+        print(f"metadata   {name}: "
+              + ", ".join(f"{k}={v if len(v) <= 160 else v[:157] + '...'}" for k, v in m.items()))
     s = d["summary"]
     if s is None:
         print("summary    none (the mission did not end, or this is not a mission log)")

@@ -28,8 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cuppe_runtime.recover import recover_file
     from cuppe_runtime.logs import open_log
+    from cuppe_runtime.recover import recover_file
 
     check_output(args.output, args.force)
     open_log(args.log).close()  # missing or a directory: say so before making the output
@@ -43,5 +43,6 @@ def main(args: argparse.Namespace) -> int:
         how = st.stopped_by
     else:
         how = f"dropped the last {lost} byte{'' if lost == 1 else 's'}: {st.stopped_by}"
-    print(f"recovered {st.messages} messages on {st.channels} channel{'' if st.channels == 1 else 's'} to {args.output}; {how}", flush=True)
+    print(f"recovered {st.messages} messages on {st.channels} channel{'' if st.channels == 1 else 's'} "
+          f"to {args.output}; {how}", flush=True)
     return 0
