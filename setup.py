@@ -13,5 +13,9 @@ from setuptools import Extension, setup
 
 # No fused multiply-adds: the C search must round exactly as the Python one does.
 flags = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
-setup(ext_modules=[Extension(f"planners.{name}", [f"planners/{name}.c"], extra_compile_args=flags, optional=True)
-                   for name in ("_roadmap", "_coverage", "_cells")])
+setup(
+    ext_modules=[
+        Extension(f"planners.{name}", [f"planners/{name}.c"], extra_compile_args=flags, optional=True)
+        for name in ("_roadmap", "_coverage", "_cells")
+    ]
+)

@@ -23,9 +23,15 @@ def machine() -> dict[str, object]:
         pass
     from planners import _native
 
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform(),
-            "c_parts": ("used" if _native.ENABLED
-                        else "built, not used (CUPPE_PURE_PYTHON)" if _native.BUILT else "not built")}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "c_parts": (
+            "used" if _native.ENABLED else "built, not used (CUPPE_PURE_PYTHON)" if _native.BUILT else "not built"
+        ),
+    }
 
 
 def write_results(path: str, payload: dict[str, object]) -> None:
@@ -44,7 +50,7 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-COUNTER = r'''
+COUNTER = r"""
 import sys, time
 from cuppe_runtime.bus import ZenohOptions, open_bus
 from cuppe_runtime.keys import alive_key
@@ -63,7 +69,7 @@ with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
             t0 = time.perf_counter()
         got += 1
     print(got, (got - 1) / (time.perf_counter() - t0))
-'''
+"""
 """A subscriber process: ``python -c COUNTER ENDPOINT N KEYEXPR KIND`` drains a FifoChannel until it
 has N samples (or 300 s passed), declaring ``cuppe/_/alive/KIND/0`` once it listens; prints how many
 it got and their rate from the first one."""

@@ -41,7 +41,7 @@ from _common import free_port, write_results
 PUBLISHERS = 3
 KEYS = "cuppe/load/**"
 
-PUBLISH = r'''
+PUBLISH = r"""
 import sys, time
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from cuppe_runtime.bus import ZenohOptions, open_bus
@@ -70,7 +70,7 @@ with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
             print("sent", pub.sequence, 0.0, flush=True)
         else:
             break
-'''
+"""
 """A publisher process: ``python -c PUBLISH ENDPOINT INDEX SIZE block|drop SECONDS``. Prints
 ``ready ID SIZE`` once the recorder is up, floods on ``go``, puts one message on ``last``, exits
 on ``exit``; after each put command it prints ``sent SEQUENCE SECONDS``."""
@@ -215,9 +215,9 @@ def check_file(path: str, flooded: dict[str, int]) -> dict[str, Any]:
         for _, ch, m in reader.iter_messages(log_time_order=False):
             p = of_channel.get(ch.id)
             if p is None:
-                p = of_channel[ch.id] = pubs.setdefault(ch.metadata["publisher_id"],
-                                                        {"count": 0, "first": 0, "last": 0, "missing": 0,
-                                                         "out_of_order": 0})
+                p = of_channel[ch.id] = pubs.setdefault(
+                    ch.metadata["publisher_id"], {"count": 0, "first": 0, "last": 0, "missing": 0, "out_of_order": 0}
+                )
             s = m.sequence
             if p["count"] == 0:
                 p["first"] = s
@@ -237,17 +237,24 @@ def check_file(path: str, flooded: dict[str, int]) -> dict[str, Any]:
         meta = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
     read_s = time.perf_counter() - t0
     span = (t_last - t_first) / 1e9 if t_first is not None and t_last is not None else 0.0
-    return {"messages": n, "publishers": pubs, "metadata": meta.get("cuppe.recorder", {}),
-            "read_msg_s": n / read_s if read_s else 0.0,
-            "receive_msg_s": (n_flood - 1) / span if span else 0.0, "delay_max_s": delay_max / 1e9}
+    return {
+        "messages": n,
+        "publishers": pubs,
+        "metadata": meta.get("cuppe.recorder", {}),
+        "read_msg_s": n / read_s if read_s else 0.0,
+        "receive_msg_s": (n_flood - 1) / span if span else 0.0,
+        "delay_max_s": delay_max / 1e9,
+    }
 
 
 def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[str, Any]:
     """One run: router, recorder and the publishers started, the flood, the file checked."""
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = os.path.join(tmp, f"load-{size}B-{mode}-{time.strftime('%Y%m%dT%H%M%S')}.mcap")
-    logs = {name: open(os.path.join(tmp, f"{name}-{os.getpid()}.log"), "w+")
-            for name in ("router", "recorder", "publishers")}
+    logs = {
+        name: open(os.path.join(tmp, f"{name}-{os.getpid()}.log"), "w+")
+        for name in ("router", "recorder", "publishers")
+    }
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=logs["router"], stderr=subprocess.STDOUT)
     procs: list[subprocess.Popen[Any]] = [router]
     t_start = time.monotonic()
@@ -256,13 +263,22 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
         print(f"  {size} B {mode} ({time.monotonic() - t_start:4.1f} s): {text}", file=sys.stderr, flush=True)
 
     try:
-        rec = subprocess.Popen([cuppe, "record", "-o", out, "-k", KEYS, "--no-map", "--connect", ep],
-                               stdout=logs["recorder"], stderr=subprocess.STDOUT)
+        rec = subprocess.Popen(
+            [cuppe, "record", "-o", out, "-k", KEYS, "--no-map", "--connect", ep],
+            stdout=logs["recorder"],
+            stderr=subprocess.STDOUT,
+        )
         procs.insert(0, rec)
-        pubs = [subprocess.Popen([sys.executable, "-c", PUBLISH, ep, str(i), str(size), mode, str(seconds)],
-                                 stdin=subprocess.PIPE,
-                                 stdout=subprocess.PIPE, stderr=logs["publishers"],
-                                 text=True) for i in range(PUBLISHERS)]
+        pubs = [
+            subprocess.Popen(
+                [sys.executable, "-c", PUBLISH, ep, str(i), str(size), mode, str(seconds)],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=logs["publishers"],
+                text=True,
+            )
+            for i in range(PUBLISHERS)
+        ]
         procs[:0] = pubs
         ready = [_line(p, "ready", time.monotonic() + 60) for p in pubs]
         ids = [w[1] for w in ready]
@@ -301,29 +317,50 @@ def one_run(cuppe: str, tmp: str, size: int, mode: str, seconds: float) -> dict[
     for pid, n_flood, n_pub, dt in zip(ids, flood, published, flood_s, strict=True):
         f = got["publishers"].get(pid, {"count": 0, "first": 0, "last": 0, "missing": 0, "out_of_order": 0})
         g = int(gaps.get(pid, 0))
-        per.append({"id": pid, "flooded": n_flood, "published": n_pub, "publish_msg_s": n_flood / dt,
-                    "recorded": f["count"],
-                    "first": f["first"], "last": f["last"], "missing_in_file": f["missing"],
-                    "out_of_order": f["out_of_order"],
-                    "gaps_metadata": g, "head": max(f["first"] - 1, 0), "tail": n_pub - f["last"],
-                    "complete": (f["count"] == n_pub and f["first"] == 1 and f["last"] == n_pub
-                                 and f["out_of_order"] == 0),
-                    "recorded_plus_gaps_eq_published": f["count"] + g == n_pub})
+        per.append(
+            {
+                "id": pid,
+                "flooded": n_flood,
+                "published": n_pub,
+                "publish_msg_s": n_flood / dt,
+                "recorded": f["count"],
+                "first": f["first"],
+                "last": f["last"],
+                "missing_in_file": f["missing"],
+                "out_of_order": f["out_of_order"],
+                "gaps_metadata": g,
+                "head": max(f["first"] - 1, 0),
+                "tail": n_pub - f["last"],
+                "complete": (f["count"] == n_pub and f["first"] == 1 and f["last"] == n_pub and f["out_of_order"] == 0),
+                "recorded_plus_gaps_eq_published": f["count"] + g == n_pub,
+            }
+        )
     mid = t_go + (t_done - t_go) / 2
     return {
-        "size_b": size, "congestion_control": mode.upper(), "seconds": seconds, "publishers": per,
-        "published": sum(p["published"] for p in per), "recorded": got["messages"],
-        "publish_msg_s": sum(p["publish_msg_s"] for p in per), "recorder_receive_msg_s": got["receive_msg_s"],
-        "gaps_metadata": int(meta.get("gaps_total", "0")), "gaps_in_file": sum(p["missing_in_file"] for p in per),
+        "size_b": size,
+        "congestion_control": mode.upper(),
+        "seconds": seconds,
+        "publishers": per,
+        "published": sum(p["published"] for p in per),
+        "recorded": got["messages"],
+        "publish_msg_s": sum(p["publish_msg_s"] for p in per),
+        "recorder_receive_msg_s": got["receive_msg_s"],
+        "gaps_metadata": int(meta.get("gaps_total", "0")),
+        "gaps_in_file": sum(p["missing_in_file"] for p in per),
         "all_complete": all(p["complete"] for p in per),
         "recorded_plus_gaps_eq_published": all(p["recorded_plus_gaps_eq_published"] for p in per),
         "metadata_messages_eq_file": meta.get("messages") == str(got["messages"]),
-        "catch_up_s": t_idle - t_done, "delay_max_s": got["delay_max_s"],
+        "catch_up_s": t_idle - t_done,
+        "delay_max_s": got["delay_max_s"],
         "peak_rss_mb": max((hwm for _, _, hwm in sampler.samples), default=0) / 1024,
         "rss_idle_mb": rss_idle_mb,
-        "rss_max_first_half_mb": sampler.max_mb(t_go, mid), "rss_max_second_half_mb": sampler.max_mb(mid, t_done),
-        "rss_mb_by_s": sampler.by_second(t_go), "vmhwm_mb_by_s": sampler.by_second(t_go, 2),
-        "file_mb": os.path.getsize(out) / 1e6, "read_back_msg_s": got["read_msg_s"], "file": out,
+        "rss_max_first_half_mb": sampler.max_mb(t_go, mid),
+        "rss_max_second_half_mb": sampler.max_mb(mid, t_done),
+        "rss_mb_by_s": sampler.by_second(t_go),
+        "vmhwm_mb_by_s": sampler.by_second(t_go, 2),
+        "file_mb": os.path.getsize(out) / 1e6,
+        "read_back_msg_s": got["read_msg_s"],
+        "file": out,
     }
 
 
@@ -331,8 +368,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=60.0, help="how long every publisher floods, s (default 60)")
     ap.add_argument("--sizes", default="100,10000", help="payload bytes, comma-separated (default 100,10000)")
-    ap.add_argument("--modes", default="block,drop",
-                    help="congestion controls, comma-separated: block, drop (default both)")
+    ap.add_argument(
+        "--modes", default="block,drop", help="congestion controls, comma-separated: block, drop (default both)"
+    )
     ap.add_argument("--out", default="bench/results/load.json")
     ap.add_argument("--keep", metavar="DIR", help="keep the MCAP files in DIR (default: a temporary folder, removed)")
     args = ap.parse_args()
@@ -351,15 +389,19 @@ def main() -> int:
                 if not args.keep:
                     os.remove(rows[-1].pop("file"))
     print(f"{PUBLISHERS} publishers, {args.seconds:g} s each")
-    print(f"{'size B':>7s} {'cc':>5s} {'published':>10s} {'pub msg/s':>10s} {'recorded':>10s} {'rec msg/s':>10s} "
-          f"{'gaps':>9s} {'rec+gaps=pub':>12s} {'complete':>8s} {'head/tail':>9s} {'catch-up s':>10s} "
-          f"{'peak RSS MB':>11s} {'file MB':>8s} {'read msg/s':>10s}")
+    print(
+        f"{'size B':>7s} {'cc':>5s} {'published':>10s} {'pub msg/s':>10s} {'recorded':>10s} {'rec msg/s':>10s} "
+        f"{'gaps':>9s} {'rec+gaps=pub':>12s} {'complete':>8s} {'head/tail':>9s} {'catch-up s':>10s} "
+        f"{'peak RSS MB':>11s} {'file MB':>8s} {'read msg/s':>10s}"
+    )
     for r in rows:
         ht = f"{sum(p['head'] for p in r['publishers'])}/{sum(p['tail'] for p in r['publishers'])}"
-        print(f"{r['size_b']:>7d} {r['congestion_control']:>5s} {r['published']:>10d} {r['publish_msg_s']:>10.0f} "
-              f"{r['recorded']:>10d} {r['recorder_receive_msg_s']:>10.0f} {r['gaps_metadata']:>9d} "
-              f"{str(r['recorded_plus_gaps_eq_published']):>12s} {str(r['all_complete']):>8s} {ht:>9s} "
-              f"{r['catch_up_s']:>10.1f} {r['peak_rss_mb']:>11.0f} {r['file_mb']:>8.1f} {r['read_back_msg_s']:>10.0f}")
+        print(
+            f"{r['size_b']:>7d} {r['congestion_control']:>5s} {r['published']:>10d} {r['publish_msg_s']:>10.0f} "
+            f"{r['recorded']:>10d} {r['recorder_receive_msg_s']:>10.0f} {r['gaps_metadata']:>9d} "
+            f"{str(r['recorded_plus_gaps_eq_published']):>12s} {str(r['all_complete']):>8s} {ht:>9s} "
+            f"{r['catch_up_s']:>10.1f} {r['peak_rss_mb']:>11.0f} {r['file_mb']:>8.1f} {r['read_back_msg_s']:>10.0f}"
+        )
     write_results(args.out, {"seconds": args.seconds, "publishers": PUBLISHERS, "results": rows})
     return 0
 

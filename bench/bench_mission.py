@@ -23,7 +23,7 @@ from planners.maps import write_pgm
 
 from _common import installed_env, write_results
 
-INPROC = r'''
+INPROC = r"""
 import os, sys, time
 from cuppe_runtime.mcap_writer import McapWriter
 from cuppe_runtime import codec, keys
@@ -56,7 +56,7 @@ with open(out, "wb") as f:
     for e in run_mission(mp, LocalRoutes(p.roadmap), GridCupSensor(grid), coverage=CoverageJudge(p.cspace)):
         put_all(stream.of(e))
     w.finish()
-'''
+"""
 
 
 def timed(cmd: list[str], env: dict[str, str]) -> float:
@@ -97,13 +97,20 @@ def main() -> int:
                 inproc.append(timed(inproc_cmd(path), env))
                 print(f"  {name}: cuppe mission ...", file=sys.stderr, flush=True)
                 dist.append(timed(mission_cmd(path), env))
-            rows.append({"map": name, "runs": runs, "in_process_s": statistics.median(inproc),
-                         "distributed_s": statistics.median(dist),
-                         "ratio": statistics.median(dist) / statistics.median(inproc)})
+            rows.append(
+                {
+                    "map": name,
+                    "runs": runs,
+                    "in_process_s": statistics.median(inproc),
+                    "distributed_s": statistics.median(dist),
+                    "ratio": statistics.median(dist) / statistics.median(inproc),
+                }
+            )
     print(f"{'map':22s} {'runs':>4s} {'in-process s':>13s} {'cuppe mission s':>16s} {'ratio':>6s}")
     for r in rows:
-        print(f"{r['map']:22s} {r['runs']:>4d} {r['in_process_s']:>13.2f} {r['distributed_s']:>16.2f} "
-              f"{r['ratio']:>6.2f}")
+        print(
+            f"{r['map']:22s} {r['runs']:>4d} {r['in_process_s']:>13.2f} {r['distributed_s']:>16.2f} {r['ratio']:>6.2f}"
+        )
     write_results(args.out, {"results": rows})
     return 0
 

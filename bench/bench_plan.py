@@ -74,8 +74,15 @@ def bench_map(path: str, runs: int) -> MapResult:
 
 
 STAGES = ["load", "cspace", "cells", "roadmap", "coverage", "order", "cups"]
-_COLOURS = [(120, 120, 120), (200, 120, 40), (40, 160, 40), (200, 60, 200), (30, 110, 230), (40, 40, 200),
-            (160, 160, 0)]
+_COLOURS = [
+    (120, 120, 120),
+    (200, 120, 40),
+    (40, 160, 40),
+    (200, 60, 200),
+    (30, 110, 230),
+    (40, 40, 200),
+    (160, 160, 0),
+]
 
 
 def plot(results: list[MapResult], path: str) -> None:
@@ -113,8 +120,9 @@ def plot(results: list[MapResult], path: str) -> None:
         for p_ in pts:
             cv2.circle(img, tuple(int(v) for v in p_), 3, colours[name], -1, cv2.LINE_AA)
         cv2.putText(img, name, (m + 20, m + 18 * k), font, 0.45, colours[name], 1, cv2.LINE_AA)
-    cv2.putText(img, "offline plan, stage by stage, against floor area", (m + 150, 25), font, 0.55, (0, 0, 0), 1,
-                cv2.LINE_AA)
+    cv2.putText(
+        img, "offline plan, stage by stage, against floor area", (m + 150, 25), font, 0.55, (0, 0, 0), 1, cv2.LINE_AA
+    )
     if not cv2.imwrite(path, img):
         raise SystemExit(f"cannot write {path}")
 
@@ -132,13 +140,19 @@ def main() -> int:
             results.append(bench_map(m, args.runs))
     cols = [*STAGES, "total"]
     print(f"median of {args.runs} runs after a warm-up; seconds")
-    print(f"{'map':28s} {'px':>11s} {'floor m2':>9s} {'cells':>6s} " + " ".join(f"{c:>8s}" for c in cols)
-          + f" {'process':>8s}")
+    print(
+        f"{'map':28s} {'px':>11s} {'floor m2':>9s} {'cells':>6s} "
+        + " ".join(f"{c:>8s}" for c in cols)
+        + f" {'process':>8s}"
+    )
     for r in results:
         size = "x".join(map(str, r["size_px"]))
         med = r["median_s"]
-        print(f"{r['map']:28s} {size:>11s} {r['floor_m2']:>9.0f} {r['stats']['cells']:>6d} "
-              + " ".join(f"{med[c]:>8.3f}" for c in cols) + f" {r['process_median_s']:>8.3f}")
+        print(
+            f"{r['map']:28s} {size:>11s} {r['floor_m2']:>9.0f} {r['stats']['cells']:>6d} "
+            + " ".join(f"{med[c]:>8.3f}" for c in cols)
+            + f" {r['process_median_s']:>8.3f}"
+        )
     write_results(args.out, {"runs": args.runs, "results": results})
     plot(results, args.png)
     print(f"wrote {args.png}")

@@ -62,9 +62,10 @@ def floor_m(p: Plan) -> float:
             total += min(cov.length_m(v) for v in range(cov.variants))
             continue
         door = shapely.LineString([edges[0][1].a, edges[0][1].b])
-        total += min(cov.length_m(v) + door.distance(shapely.Point(cov.start(v)))
-                     + door.distance(shapely.Point(cov.end(v)))
-                     for v in range(cov.variants))
+        total += min(
+            cov.length_m(v) + door.distance(shapely.Point(cov.start(v))) + door.distance(shapely.Point(cov.end(v)))
+            for v in range(cov.variants)
+        )
     return total
 
 
@@ -131,16 +132,28 @@ def quality(path: str, turn_cost_m: float = PlanOptions().turn_cost_m, repeat: i
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="bench/results/quality.json")
-    ap.add_argument("--geodesic", action="store_true",
-                    help="also compare the bundled map's routes with the geodesic (minutes)")
-    ap.add_argument("--turn-cost", default="", metavar="M,...",
-                    help="also plan the bundled map with these turn costs (metres, >= 0)")
+    ap.add_argument(
+        "--geodesic", action="store_true", help="also compare the bundled map's routes with the geodesic (minutes)"
+    )
+    ap.add_argument(
+        "--turn-cost",
+        default="",
+        metavar="M,...",
+        help="also plan the bundled map with these turn costs (metres, >= 0)",
+    )
     default_corpus = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "real-maps")
-    ap.add_argument("--corpus", default=default_corpus if os.path.isdir(default_corpus) else "", metavar="DIR",
-                    help="also plan every .yaml map of this folder "
-                         "(default: ../shared/real-maps when present; '' for none)")
-    ap.add_argument("--rotate", default="7,30,45", metavar="DEG,...",
-                    help="also plan the bundled building turned by these angles ('' for none)")
+    ap.add_argument(
+        "--corpus",
+        default=default_corpus if os.path.isdir(default_corpus) else "",
+        metavar="DIR",
+        help="also plan every .yaml map of this folder (default: ../shared/real-maps when present; '' for none)",
+    )
+    ap.add_argument(
+        "--rotate",
+        default="7,30,45",
+        metavar="DEG,...",
+        help="also plan the bundled building turned by these angles ('' for none)",
+    )
     ap.add_argument("--repeat", type=int, default=1, metavar="N", help="plan each map N times, the time is the median")
     args = ap.parse_args()
     try:
@@ -167,9 +180,18 @@ def main() -> int:
         for x in costs:
             print(f"  {os.path.basename(bundled)}, turn cost {x:g} m ...", file=sys.stderr, flush=True)
             rows.append(quality(bundled, x))
-    cols = ["turn_cost_m", "cells", "coverage_ratio", "sweep_over_bound", "total_over_bound", "floor_over_bound",
-            "transit_over_dfs", "turns",
-            "closed_paths", "plan_s"]
+    cols = [
+        "turn_cost_m",
+        "cells",
+        "coverage_ratio",
+        "sweep_over_bound",
+        "total_over_bound",
+        "floor_over_bound",
+        "transit_over_dfs",
+        "turns",
+        "closed_paths",
+        "plan_s",
+    ]
     print(f"{'map':28s} " + " ".join(f"{c:>16s}" for c in cols))
     for r in rows:
         print(f"{r['map']:28s} " + " ".join(f"{r[c]!s:>16s}" for c in cols))

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from _common import COUNTER, free_port, write_results
 
-PUBLISH = r'''
+PUBLISH = r"""
 import sys, time
 from cuppe_runtime.bus import ZenohOptions, open_bus
 endpoint, n, size, waits_for = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
@@ -41,7 +41,7 @@ with open_bus(ZenohOptions(connect=(endpoint,))) as bus:
     while waits_for == "recorder" and any(waits_for in k for k in bus.alive()) and time.monotonic() < deadline:
         time.sleep(0.05)
     print(dt)
-'''
+"""
 
 
 def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
@@ -53,11 +53,18 @@ def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(0.5)
-        rec = subprocess.Popen([cuppe, "record", "-o", out, "-k", "cuppe/bench/**", "--until-summary", "--connect", ep],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        rec = subprocess.Popen(
+            [cuppe, "record", "-o", out, "-k", "cuppe/bench/**", "--until-summary", "--connect", ep],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
         t0 = time.perf_counter()
-        pub = subprocess.run([sys.executable, "-c", PUBLISH, ep, str(n), str(size), "recorder"], capture_output=True,
-                             text=True, check=True)
+        pub = subprocess.run(
+            [sys.executable, "-c", PUBLISH, ep, str(n), str(size), "recorder"],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         publish_s = float(pub.stdout.strip())
         rec.wait(timeout=300)
         total_s = time.perf_counter() - t0
@@ -68,8 +75,13 @@ def one_run(cuppe: str, n: int, size: int, tmp: str) -> dict[str, float]:
         reader = make_reader(f)
         got = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic == "cuppe/bench/flood")
     # With CongestionControl.BLOCK the publisher goes only as fast as the recorder takes samples in.
-    return {"published_msg_s": n / publish_s, "recorded": got, "lost": n - got, "publish_s": publish_s,
-            "total_s": total_s}
+    return {
+        "published_msg_s": n / publish_s,
+        "recorded": got,
+        "lost": n - got,
+        "publish_s": publish_s,
+        "total_s": total_s,
+    }
 
 
 def zenoh_limit(n: int, size: int) -> float:
@@ -80,10 +92,12 @@ def zenoh_limit(n: int, size: int) -> float:
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(0.5)
-        sink = subprocess.Popen([sys.executable, "-c", COUNTER, ep, str(n), "cuppe/bench/flood", "sink"],
-                                stdout=subprocess.PIPE, text=True)
-        subprocess.run([sys.executable, "-c", PUBLISH, ep, str(n), str(size), "sink"], capture_output=True, text=True,
-                       check=True)
+        sink = subprocess.Popen(
+            [sys.executable, "-c", COUNTER, ep, str(n), "cuppe/bench/flood", "sink"], stdout=subprocess.PIPE, text=True
+        )
+        subprocess.run(
+            [sys.executable, "-c", PUBLISH, ep, str(n), str(size), "sink"], capture_output=True, text=True, check=True
+        )
         out, _ = sink.communicate(timeout=300)
         return float(out.split()[1])
     finally:
@@ -140,17 +154,28 @@ def main() -> int:
             zen = [zenoh_limit(n, size) for _ in range(args.runs)]
             mc = [mcap_limit(n, size) for _ in range(args.runs)]
             own = [own_writer_limit(n, size) for _ in range(args.runs)]
-            rows.append({"size_b": size, "messages": n, "runs": args.runs,
-                         "msg_s": statistics.median(r["published_msg_s"] for r in runs),
-                         "lost_max": max(r["lost"] for r in runs),
-                         "zenoh_py_to_py_msg_s": statistics.median(zen), "mcap_writer_msg_s": statistics.median(mc),
-                         "own_writer_msg_s": statistics.median(own)})
+            rows.append(
+                {
+                    "size_b": size,
+                    "messages": n,
+                    "runs": args.runs,
+                    "msg_s": statistics.median(r["published_msg_s"] for r in runs),
+                    "lost_max": max(r["lost"] for r in runs),
+                    "zenoh_py_to_py_msg_s": statistics.median(zen),
+                    "mcap_writer_msg_s": statistics.median(mc),
+                    "own_writer_msg_s": statistics.median(own),
+                }
+            )
             print(f"  {size} B: {rows[-1]}", file=sys.stderr, flush=True)
-    print(f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s} "
-          f"{'zenoh py->py':>13s} {'mcap writer':>12s} {'own writer':>11s}")
+    print(
+        f"{'size B':>7s} {'messages':>9s} {'runs':>4s} {'msg/s held':>11s} {'lost (max)':>10s} "
+        f"{'zenoh py->py':>13s} {'mcap writer':>12s} {'own writer':>11s}"
+    )
     for r in rows:
-        print(f"{r['size_b']:>7d} {r['messages']:>9d} {r['runs']:>4d} {r['msg_s']:>11.0f} {r['lost_max']:>10d} "
-              f"{r['zenoh_py_to_py_msg_s']:>13.0f} {r['mcap_writer_msg_s']:>12.0f} {r['own_writer_msg_s']:>11.0f}")
+        print(
+            f"{r['size_b']:>7d} {r['messages']:>9d} {r['runs']:>4d} {r['msg_s']:>11.0f} {r['lost_max']:>10d} "
+            f"{r['zenoh_py_to_py_msg_s']:>13.0f} {r['mcap_writer_msg_s']:>12.0f} {r['own_writer_msg_s']:>11.0f}"
+        )
     write_results(args.out, {"results": rows})
     return 0
 

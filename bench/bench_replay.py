@@ -31,13 +31,19 @@ def replay_rate(cuppe: str, log: str, n: int) -> tuple[int, float]:
     router = subprocess.Popen([cuppe, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(0.5)
-        counter = subprocess.Popen([sys.executable, "-c", COUNTER, ep, str(n), "**", "counter"], stdout=subprocess.PIPE,
-                                   text=True)
-        while subprocess.run([cuppe, "status", "--json", "--connect", ep], capture_output=True,
-                             text=True).stdout.count('"counter"') == 0:
+        counter = subprocess.Popen(
+            [sys.executable, "-c", COUNTER, ep, str(n), "**", "counter"], stdout=subprocess.PIPE, text=True
+        )
+        while (
+            subprocess.run([cuppe, "status", "--json", "--connect", ep], capture_output=True, text=True).stdout.count(
+                '"counter"'
+            )
+            == 0
+        ):
             time.sleep(0.1)
-        subprocess.run([cuppe, "replay", log, "--rate", "0", "--no-map", "--connect", ep], check=True,
-                       stdout=subprocess.DEVNULL)
+        subprocess.run(
+            [cuppe, "replay", log, "--rate", "0", "--no-map", "--connect", ep], check=True, stdout=subprocess.DEVNULL
+        )
         out, _ = counter.communicate(timeout=300)
         got, rate = out.split()
         return int(got), float(rate)
@@ -78,15 +84,27 @@ def main() -> int:
                 raw.append(n / dt_raw)
                 own.append(n / dt_own)
                 bus.append(rate)
-            print(f"  run {i}: api {n / dt:.0f}, mcap reader {n / dt_raw:.0f}, project's reader {n / dt_own:.0f}, "
-                  f"cuppe replay {rate:.0f} msg/s ({got} of {n} received)", file=sys.stderr)
-    row = {"messages": n, "runs": args.runs, "api_msg_s": statistics.median(api),
-           "raw_reader_msg_s": statistics.median(raw),
-           "own_reader_msg_s": statistics.median(own), "cuppe_replay_msg_s": statistics.median(bus)}
-    print(f"{'messages':>9s} {'runs':>4s} {'replay.messages':>16s} {'mcap reader (raw)':>18s} "
-          f"{'own reader (raw)':>17s} {'cuppe replay --rate 0':>22s}")
-    print(f"{n:>9d} {args.runs:>4d} {row['api_msg_s']:>16.0f} {row['raw_reader_msg_s']:>18.0f} "
-          f"{row['own_reader_msg_s']:>17.0f} {row['cuppe_replay_msg_s']:>22.0f}")
+            print(
+                f"  run {i}: api {n / dt:.0f}, mcap reader {n / dt_raw:.0f}, project's reader {n / dt_own:.0f}, "
+                f"cuppe replay {rate:.0f} msg/s ({got} of {n} received)",
+                file=sys.stderr,
+            )
+    row = {
+        "messages": n,
+        "runs": args.runs,
+        "api_msg_s": statistics.median(api),
+        "raw_reader_msg_s": statistics.median(raw),
+        "own_reader_msg_s": statistics.median(own),
+        "cuppe_replay_msg_s": statistics.median(bus),
+    }
+    print(
+        f"{'messages':>9s} {'runs':>4s} {'replay.messages':>16s} {'mcap reader (raw)':>18s} "
+        f"{'own reader (raw)':>17s} {'cuppe replay --rate 0':>22s}"
+    )
+    print(
+        f"{n:>9d} {args.runs:>4d} {row['api_msg_s']:>16.0f} {row['raw_reader_msg_s']:>18.0f} "
+        f"{row['own_reader_msg_s']:>17.0f} {row['cuppe_replay_msg_s']:>22.0f}"
+    )
     write_results(args.out, {"results": [row]})
     return 0
 

@@ -39,8 +39,14 @@ from planners.scanner import CupIndex
 from _common import write_results
 
 
-def seed_cups_between(img: npt.NDArray[np.uint8], grid: GridMap, a: tuple[float, float], b: tuple[float, float],
-                      r: float, cup_value: int = 150) -> list[tuple[int, int]]:
+def seed_cups_between(
+    img: npt.NDArray[np.uint8],
+    grid: GridMap,
+    a: tuple[float, float],
+    b: tuple[float, float],
+    r: float,
+    cup_value: int = 150,
+) -> list[tuple[int, int]]:
     """The seed's cupsBetweenPoints: pixel (col, row) of every cup in the region it scans."""
     res = grid.resolution_m_per_px
     # In pixels, rows growing down as in the image.
@@ -163,13 +169,24 @@ def main() -> int:
     extra, missed = len(seed_set - ours_set), len(ours_set - seed_set)
     med = {k: statistics.median(v) for k, v in times.items()}
     speedup = med["seed"] / med["project"]
-    print(f"speed-up {speedup:.0f} x; the seed's region reports {extra} (segment, cup) pairs farther than {r:g} m "
-          f"and misses {missed} within it (of {len(ours_set)})")
-    write_results(args.out, {
-        "segments": len(segs), "cups": len(grid.cups_m), "radius_m": r, "runs": args.runs,
-        "median_s": {k: round(v, 4) for k, v in med.items()}, "speedup": round(speedup, 1),
-        "pairs_exact": len(ours_set), "seed_extra": extra, "seed_missed": missed,
-    })
+    print(
+        f"speed-up {speedup:.0f} x; the seed's region reports {extra} (segment, cup) pairs farther than {r:g} m "
+        f"and misses {missed} within it (of {len(ours_set)})"
+    )
+    write_results(
+        args.out,
+        {
+            "segments": len(segs),
+            "cups": len(grid.cups_m),
+            "radius_m": r,
+            "runs": args.runs,
+            "median_s": {k: round(v, 4) for k, v in med.items()},
+            "speedup": round(speedup, 1),
+            "pairs_exact": len(ours_set),
+            "seed_extra": extra,
+            "seed_missed": missed,
+        },
+    )
     return 0
 
 

@@ -6,7 +6,8 @@ The log reader is imported by the fixtures, when a test asks for them.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import pytest
 

@@ -173,8 +173,11 @@ class ZenohOptions:
                 conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
             # A config file's own list of listen endpoints (a TLS router's) wins over the router's
             # default loopback endpoint, as its connect endpoints win over the client's default.
-            if self.listen and (self.config_file is None or self.listen != (default_endpoint(),)
-                                or not _endpoints(conf, "listen/endpoints")):
+            if self.listen and (
+                self.config_file is None
+                or self.listen != (default_endpoint(),)
+                or not _endpoints(conf, "listen/endpoints")
+            ):
                 conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
             elif self.config_file is None and self.mode != "router":
                 conf.insert_json5("listen/endpoints", "[]")
@@ -239,8 +242,9 @@ class Received:
 
     __slots__ = ("key", "payload", "encoding", "raw_attachment", "receive_time_ns")
 
-    def __init__(self, key: str, payload: bytes, encoding: str, raw_attachment: bytes | None,
-                 receive_time_ns: int) -> None:
+    def __init__(
+        self, key: str, payload: bytes, encoding: str, raw_attachment: bytes | None, receive_time_ns: int
+    ) -> None:
         self.key = key
         self.payload = payload
         self.encoding = encoding
@@ -250,8 +254,13 @@ class Received:
     @classmethod
     def of(cls, sample: zenoh.Sample) -> Received:
         att = sample.attachment
-        return cls(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding),
-                   att.to_bytes() if att is not None else None, time.time_ns())
+        return cls(
+            str(sample.key_expr),
+            sample.payload.to_bytes(),
+            str(sample.encoding),
+            att.to_bytes() if att is not None else None,
+            time.time_ns(),
+        )
 
     def raw(self) -> RawSample:
         return (self.key, self.payload, self.encoding, self.raw_attachment, self.receive_time_ns)
@@ -299,8 +308,15 @@ class SampleChannel:
                 if s is None:
                     break
                 att = s.attachment
-                append((str(s.key_expr), s.payload.to_bytes(), str(s.encoding), None if att is None else att.to_bytes(),
-                        now()))
+                append(
+                    (
+                        str(s.key_expr),
+                        s.payload.to_bytes(),
+                        str(s.encoding),
+                        None if att is None else att.to_bytes(),
+                        now(),
+                    )
+                )
         except Exception:  # undeclared: nothing more will come
             pass
         return out
@@ -488,8 +504,9 @@ class Bus:
         at once instead of waiting out their retries."""
         self._declared: list[_Declared] = []
 
-    def publisher(self, key: str, full_name: str, *, block: bool = True, cache: int = 0,
-                  answer_get: bool = False) -> Publisher:
+    def publisher(
+        self, key: str, full_name: str, *, block: bool = True, cache: int = 0, answer_get: bool = False
+    ) -> Publisher:
         """A publisher of ``full_name`` messages on ``key``; ``cache`` > 0 keeps the last
         ``cache`` samples for subscribers that join later (zenoh.ext AdvancedPublisher, found by
         the advanced subscribers of :meth:`channel` with ``history=True``). ``answer_get``: also
@@ -503,8 +520,12 @@ class Bus:
         pub: _ZenohPublisher
         if cache > 0:
             pub = zenoh.ext.declare_advanced_publisher(
-                self.session, key, encoding=zenoh.Encoding(enc), congestion_control=cc,
-                cache=zenoh.ext.CacheConfig(cache), publisher_detection=True,
+                self.session,
+                key,
+                encoding=zenoh.Encoding(enc),
+                congestion_control=cc,
+                cache=zenoh.ext.CacheConfig(cache),
+                publisher_detection=True,
             )
         else:
             pub = self.session.declare_publisher(key, encoding=zenoh.Encoding(enc), congestion_control=cc)
@@ -519,8 +540,9 @@ class Bus:
         """A publisher (CongestionControl.BLOCK) for payloads already serialised, with their own
         encoding and attachment: what ``cuppe replay`` puts back on the bus."""
         try:
-            pub = self.session.declare_publisher(check_keyexpr(key), encoding=zenoh.Encoding(encoding),
-                                                 congestion_control=zenoh.CongestionControl.BLOCK)
+            pub = self.session.declare_publisher(
+                check_keyexpr(key), encoding=zenoh.Encoding(encoding), congestion_control=zenoh.CongestionControl.BLOCK
+            )
         except zenoh.ZError as exc:
             raise BusError(f"{key}: cannot publish: {str(exc).splitlines()[0]}") from None
         self._declared.append(pub)
@@ -532,8 +554,9 @@ class Bus:
 
         return self._declare_subscriber(keyexpr, on_sample)
 
-    def channel(self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False,
-                history_depth: int | None = None) -> SampleChannel:
+    def channel(
+        self, keyexpr: str, capacity: int = 1 << 16, *, history: bool = False, history_depth: int | None = None
+    ) -> SampleChannel:
         """Subscribe into a FIFO channel of ``capacity`` samples (see :class:`SampleChannel`).
 
         ``history``: also receive what the caching publishers (``publisher(..., cache=N)``) put
@@ -550,21 +573,35 @@ class Bus:
         return SampleChannel(self._declare_subscriber(keyexpr, ring))
 
     @overload
-    def _declare_subscriber(self, keyexpr: str, handler: _SampleQueue, *, history: bool = False,
-                            history_depth: int | None = None) -> _QueuedSubscriber: ...
+    def _declare_subscriber(
+        self, keyexpr: str, handler: _SampleQueue, *, history: bool = False, history_depth: int | None = None
+    ) -> _QueuedSubscriber: ...
 
     @overload
-    def _declare_subscriber(self, keyexpr: str, handler: Callable[[zenoh.Sample], None], *, history: bool = False,
-                            history_depth: int | None = None) -> _CallbackSubscriber: ...
+    def _declare_subscriber(
+        self,
+        keyexpr: str,
+        handler: Callable[[zenoh.Sample], None],
+        *,
+        history: bool = False,
+        history_depth: int | None = None,
+    ) -> _CallbackSubscriber: ...
 
-    def _declare_subscriber(self, keyexpr: str, handler: _SampleQueue | Callable[[zenoh.Sample], None], *,
-                            history: bool = False,
-                            history_depth: int | None = None) -> _QueuedSubscriber | _CallbackSubscriber:
+    def _declare_subscriber(
+        self,
+        keyexpr: str,
+        handler: _SampleQueue | Callable[[zenoh.Sample], None],
+        *,
+        history: bool = False,
+        history_depth: int | None = None,
+    ) -> _QueuedSubscriber | _CallbackSubscriber:
         sub: _QueuedSubscriber | _CallbackSubscriber
         try:
             if history:
                 sub = zenoh.ext.declare_advanced_subscriber(
-                    self.session, check_keyexpr(keyexpr), handler,
+                    self.session,
+                    check_keyexpr(keyexpr),
+                    handler,
                     history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=history_depth),
                 )
             else:
@@ -594,8 +631,9 @@ class Bus:
         self._declared.append(q)
         return q
 
-    def query(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3,
-              wait_s: float = 0.5) -> bytes:
+    def query(
+        self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3, wait_s: float = 0.5
+    ) -> bytes:
         """One reply's payload; retries when nobody answers, :class:`NoReply` after the last try.
 
         A get with no queryable returns no reply at once (not an error), so "no reply" is
@@ -610,8 +648,9 @@ class Bus:
                 raise NoReply(key, i + 1, timeout_s)
         raise NoReply(key, attempts, timeout_s)
 
-    def query_later(self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3,
-                    wait_s: float = 0.5) -> Callable[[], bytes]:
+    def query_later(
+        self, key: str, payload: bytes, *, timeout_s: float = 5.0, retries: int = 3, wait_s: float = 0.5
+    ) -> Callable[[], bytes]:
         """Send a query now; the returned function waits for its reply (then as :meth:`query`,
         with the retries left). The asker works while the answer is computed."""
         replies = self.session.get(key, payload=payload, timeout=timeout_s)

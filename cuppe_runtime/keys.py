@@ -30,11 +30,31 @@ from __future__ import annotations
 from cuppe_runtime.errors import CuppeError
 
 __all__ = [
-    "ALL", "SHARED", "ROBOT_TOPICS", "RESERVED",
-    "MAP_GRID", "MAP_SCENE", "MAP_CUPS", "MAP_ALL",
-    "PLANNER_MAP", "PLANNER_ROUTE", "PLANNER_PLAN", "SCANNER_SCAN", "ALIVE_ALL", "FLEET_ALL",
-    "RobotNameError", "check_robot", "robot_key", "any_robot", "shared_key", "mission_key",
-    "alive_key", "alive_of", "parse_alive", "LEGACY", "current",
+    "ALL",
+    "SHARED",
+    "ROBOT_TOPICS",
+    "RESERVED",
+    "MAP_GRID",
+    "MAP_SCENE",
+    "MAP_CUPS",
+    "MAP_ALL",
+    "PLANNER_MAP",
+    "PLANNER_ROUTE",
+    "PLANNER_PLAN",
+    "SCANNER_SCAN",
+    "ALIVE_ALL",
+    "FLEET_ALL",
+    "RobotNameError",
+    "check_robot",
+    "robot_key",
+    "any_robot",
+    "shared_key",
+    "mission_key",
+    "alive_key",
+    "alive_of",
+    "parse_alive",
+    "LEGACY",
+    "current",
 ]
 
 ALL = "cuppe/**"
@@ -138,7 +158,7 @@ def parse_alive(key: str) -> tuple[str, str] | None:
     prefix = _ALIVE + "/"
     if not key.startswith(prefix):
         return None
-    kind, _, ident = key[len(prefix):].partition("/")
+    kind, _, ident = key[len(prefix) :].partition("/")
     return (kind, ident) if kind and ident else None
 
 
@@ -162,5 +182,5 @@ def current(key: str) -> str:
     if new is not None:
         return new
     if key.startswith(_LEGACY_ALIVE):
-        return f"{_ALIVE}/{key[len(_LEGACY_ALIVE):]}"
+        return f"{_ALIVE}/{key[len(_LEGACY_ALIVE) :]}"
     return key

@@ -96,7 +96,13 @@ class LaunchOptions:
         key_space.check_robot(self.robot)
         for name, zero_ok in (("realtime", True), ("startup_timeout_s", False)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v < 0
+                or (v == 0 and not zero_ok)
+            ):
                 raise OptionError(name, v, "a number of seconds >= 0" if zero_ok else "a number of seconds > 0")
         if not isinstance(self.out_dir, str):
             raise OptionError("out_dir", self.out_dir, "a folder")
@@ -180,11 +186,28 @@ class Launcher:
         start = ["--mission-start", str(time.time_ns())]  # one start for the map's messages and the mission's
 
         def recorder(path: str, part: int) -> list[str]:
-            return [*cuppe, "record", "-o", path, "--until-summary", "-k", key_space.ALL, *connect, "--meta", f"part={part}",
-                    "--meta", f"robot={o.robot}", "--meta", f"map={os.path.abspath(o.map_path)}",
-                    "--meta", f"mission_options={json.dumps(dataclasses.asdict(o.mission), sort_keys=True)}",
-                    "--meta", f"plan_options={json.dumps(dataclasses.asdict(o.plan), sort_keys=True)}",
-                    "--meta", f"software=cuppe {__version__}"]
+            return [
+                *cuppe,
+                "record",
+                "-o",
+                path,
+                "--until-summary",
+                "-k",
+                key_space.ALL,
+                *connect,
+                "--meta",
+                f"part={part}",
+                "--meta",
+                f"robot={o.robot}",
+                "--meta",
+                f"map={os.path.abspath(o.map_path)}",
+                "--meta",
+                f"mission_options={json.dumps(dataclasses.asdict(o.mission), sort_keys=True)}",
+                "--meta",
+                f"plan_options={json.dumps(dataclasses.asdict(o.plan), sort_keys=True)}",
+                "--meta",
+                f"software=cuppe {__version__}",
+            ]
 
         parts = [log]
         """The log's files: a recorder that dies is replaced by one that writes the next part."""
@@ -211,9 +234,27 @@ class Launcher:
                     "planner": [*cuppe, "planner", *self._plan_flags(), *start, *connect],
                     "scanner": [*cuppe, "scanner", "--map", o.map_path, *connect],
                     "foxglove": [*cuppe, "foxglove", "--port", str(port), "--host", o.host, *connect],
-                    "stepper": [*cuppe, "stepper", *self._plan_flags(), "--robot", o.robot, "--sight", repr(m.sight_m),
-                                "--pickup", repr(m.pickup_m), "--tray", str(m.tray), "--speed-kmh", repr(m.speed_kmh),
-                                "--unload-s", repr(m.unload_s), "--realtime", repr(o.realtime), *start, *connect],
+                    "stepper": [
+                        *cuppe,
+                        "stepper",
+                        *self._plan_flags(),
+                        "--robot",
+                        o.robot,
+                        "--sight",
+                        repr(m.sight_m),
+                        "--pickup",
+                        repr(m.pickup_m),
+                        "--tray",
+                        str(m.tray),
+                        "--speed-kmh",
+                        repr(m.speed_kmh),
+                        "--unload-s",
+                        repr(m.unload_s),
+                        "--realtime",
+                        repr(o.realtime),
+                        *start,
+                        *connect,
+                    ],
                 }
                 try:
                     bus.subscribe(key_space.robot_key(o.robot, "summary"), self._on_summary)
@@ -226,8 +267,11 @@ class Launcher:
                         self._start(name, env)
                     self._wait_up(first)
                     if o.foxglove:
-                        print(f"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://{o.host}:{port}",
-                              file=sys.stderr, flush=True)
+                        print(
+                            f"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://{o.host}:{port}",
+                            file=sys.stderr,
+                            flush=True,
+                        )
                     self._start("stepper", env)
                     self._wait_up(["planner", "scanner"])
                     workers_up = True
@@ -236,20 +280,31 @@ class Launcher:
                     if procs["stepper"].returncode != 0:
                         # The mission cannot go on without it: stop the others (the recorder finishes
                         # the log), say why, exit 1 (no summary); the log holds the mission so far.
-                        stepper_failed = f"the stepper exited with status {procs['stepper'].returncode}: {_last_line(self._errs.get('stepper'))}"
+                        status, last = procs["stepper"].returncode, _last_line(self._errs.get("stepper"))
+                        stepper_failed = f"the stepper exited with status {status}: {last}"
                     deadline = time.monotonic() + (0 if stepper_failed else 30)
-                    while procs["recorder"].poll() is None and time.monotonic() < deadline and not self._interrupted.is_set():
+                    while (
+                        procs["recorder"].poll() is None
+                        and time.monotonic() < deadline
+                        and not self._interrupted.is_set()
+                    ):
                         time.sleep(0.05)
                     if procs["recorder"].poll() is None:
                         procs["recorder"].send_signal(signal.SIGINT)
                         procs["recorder"].wait(timeout=30)
                     if procs["recorder"].returncode != 0:
-                        raise CuppeError(f"the recorder exited with status {procs['recorder'].returncode}: {_last_line(self._errs.get('recorder'))}")
+                        status, last = procs["recorder"].returncode, _last_line(self._errs.get("recorder"))
+                        raise CuppeError(f"the recorder exited with status {status}: {last}")
                     # The summary reaches the recorder through this process (the router) while its own
                     # subscriber may not have had it yet (seen once under load, when the states still
                     # came through a callback here: the recorder had the summary and was gone).
                     deadline = time.monotonic() + SUMMARY_WAIT_S
-                    while not stepper_failed and not self._summary and time.monotonic() < deadline and not self._interrupted.is_set():
+                    while (
+                        not stepper_failed
+                        and not self._summary
+                        and time.monotonic() < deadline
+                        and not self._interrupted.is_set()
+                    ):
                         time.sleep(0.02)
                 finally:
                     # Workers stop while the router still runs, so their last queries and samples get
@@ -280,8 +335,18 @@ class Launcher:
     def _plan_flags(self) -> list[str]:
         """The plan's flags for the planner and the stepper, as the user gave them."""
         p = self.options.plan
-        out = ["--map", self.options.map_path, "--task", p.task, "--robot-radius", repr(p.robot_radius_m), "--turn-cost", repr(p.turn_cost_m),
-               "--outline", p.outline]
+        out = [
+            "--map",
+            self.options.map_path,
+            "--task",
+            p.task,
+            "--robot-radius",
+            repr(p.robot_radius_m),
+            "--turn-cost",
+            repr(p.turn_cost_m),
+            "--outline",
+            p.outline,
+        ]
         if p.spacing_m is not None:
             out += ["--spacing", repr(p.spacing_m)]
         if p.start_m is not None:
@@ -303,7 +368,9 @@ class Launcher:
         if sample is not None:
             m = mission_pb2.MissionState()
             m.ParseFromString(sample.payload)
-            self._last_state.update(cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s)
+            self._last_state.update(
+                cells=m.cells_done, total=m.cells_total, cups=m.cups_collected, distance=m.distance_m, t=m.sim_time_s
+            )
 
     def _start(self, name: str, env: dict[str, str]) -> None:
         # Each worker in its own process group: Ctrl-C reaches the launcher only, which then stops
@@ -311,8 +378,14 @@ class Launcher:
         # never a pipe that could fill up while nobody reads it.
         err = tempfile.TemporaryFile()
         self._errs[name] = err
-        self._procs[name] = subprocess.Popen(self._commands[name], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                             stderr=err, start_new_session=True, env=env)
+        self._procs[name] = subprocess.Popen(
+            self._commands[name],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+            start_new_session=True,
+            env=env,
+        )
 
     def _relay_ready(self) -> None:
         """Each worker's ready line (recorder, planner, scanner, stepper: what it serves, for which
@@ -338,7 +411,8 @@ class Launcher:
                 return
             for n in missing:
                 if procs[n].poll() is not None:
-                    raise CuppeError(f"the {n} exited with status {procs[n].returncode} before it came up: {_last_line(self._errs.get(n))}")
+                    status, last = procs[n].returncode, _last_line(self._errs.get(n))
+                    raise CuppeError(f"the {n} exited with status {status} before it came up: {last}")
             if self._interrupted.is_set():
                 raise KeyboardInterrupt
             if time.monotonic() > deadline:
@@ -368,11 +442,15 @@ class Launcher:
                         # come from the caches; what was sent while none listened is lost).
                         restarts[n] += 1
                         if n == "recorder":
-                            part = f"{log[:-len('.mcap')]}-part{len(parts) + 1}.mcap"
+                            part = f"{log[: -len('.mcap')]}-part{len(parts) + 1}.mcap"
                             parts.append(part)
                             self._commands[n] = recorder(part, len(parts))
                             why += f"; the log continues in {part}"
-                        print(f"cuppe mission: {why}; starting a new one ({restarts[n]} of {MAX_RESTARTS})", file=sys.stderr, flush=True)
+                        print(
+                            f"cuppe mission: {why}; starting a new one ({restarts[n]} of {MAX_RESTARTS})",
+                            file=sys.stderr,
+                            flush=True,
+                        )
                         self._start(n, env)
                         continue
                     raise CuppeError(f"{why}: {_last_line(self._errs.get(n))}")
@@ -381,8 +459,12 @@ class Launcher:
                 self._read_state()
                 if self._last_state:
                     s = self._last_state
-                    print(f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
-                          f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s", file=sys.stderr, flush=True)
+                    print(
+                        f"  {s['cells']:.0f}/{s['total']:.0f} cells, {s['cups']:.0f} cups, {s['distance']:.0f} m, "
+                        f"{s['t'] / 60:.0f} min simulated, {now - wall0:.1f} s",
+                        file=sys.stderr,
+                        flush=True,
+                    )
                     next_report = now + 1.0
             time.sleep(0.05)
 
@@ -401,8 +483,10 @@ def _free_port(avoid: int | None = None) -> int:
 def _listen_endpoint(text: str, *, avoid: int | None) -> str:
     """``--listen``: a tcp endpoint; port 0 becomes a free one (the workers must know the port)."""
     if not text.startswith("tcp/"):
-        raise UsageError("--listen", text, f"{text!r}: the mission's router listens on tcp/<host>:<port> (its workers connect there)")
-    host, _, port = text[len("tcp/"):].rpartition(":")
+        raise UsageError(
+            "--listen", text, f"{text!r}: the mission's router listens on tcp/<host>:<port> (its workers connect there)"
+        )
+    host, _, port = text[len("tcp/") :].rpartition(":")
     if port == "0":
         return f"tcp/{host}:{_free_port(avoid=avoid)}"
     return text
@@ -411,13 +495,14 @@ def _listen_endpoint(text: str, *, avoid: int | None) -> str:
 def _reach(listen: str) -> str:
     """Where the workers connect to reach a router listening on ``listen``: on loopback when it
     listens on every interface."""
-    host, _, port = listen[len("tcp/"):].rpartition(":")
+    host, _, port = listen[len("tcp/") :].rpartition(":")
     host = {"0.0.0.0": "127.0.0.1", "[::]": "[::1]"}.get(host, host)
     return f"tcp/{host}:{port}"
 
 
-def _open_router(stack: contextlib.ExitStack, listen: str | None, preferred: str, *, avoid: int | None,
-                 quiet: bool) -> "tuple[Bus, str]":
+def _open_router(
+    stack: contextlib.ExitStack, listen: str | None, preferred: str, *, avoid: int | None, quiet: bool
+) -> tuple[Bus, str]:
     """The launcher's router session, entered into ``stack``, and the endpoint it listens on.
 
     With ``--listen``: there, or exit 2 when its port is taken. Without: ``preferred`` (the tools'
@@ -430,7 +515,7 @@ def _open_router(stack: contextlib.ExitStack, listen: str | None, preferred: str
         if not quiet:
             print(f"cuppe mission: {line}", file=sys.stderr, flush=True)
 
-    def opened(ep: str) -> "Bus":
+    def opened(ep: str) -> Bus:
         return stack.enter_context(open_bus(ZenohOptions(mode="router", listen=(ep,), connect=()), "launcher"))
 
     def taken(ep: str) -> bool:
@@ -440,8 +525,14 @@ def _open_router(stack: contextlib.ExitStack, listen: str | None, preferred: str
         try:
             bus = opened(listen)
         except EndpointInUse:
-            raise UsageError("--listen", listen, f"{listen} is in use by another process; give another port, or 0 for a free one") from None
-        note = "cuppe status, cuppe echo and zenoh tools reach it without flags" if listen == preferred else f"reach it with --connect {_reach(listen)}"
+            raise UsageError(
+                "--listen", listen, f"{listen} is in use by another process; give another port, or 0 for a free one"
+            ) from None
+        note = (
+            "cuppe status, cuppe echo and zenoh tools reach it without flags"
+            if listen == preferred
+            else f"reach it with --connect {_reach(listen)}"
+        )
         say(f"router listening on {listen} ({note})")
         return bus, listen
     if preferred.startswith("tcp/") and not taken(preferred):
@@ -495,7 +586,11 @@ def _recover_parts(parts: list[str]) -> None:
     for part in parts[:-1]:
         try:
             st = recover_file(part, part)
-            print(f"cuppe mission: recovered {part}: {st.messages} messages ({st.stopped_by})", file=sys.stderr, flush=True)
+            print(
+                f"cuppe mission: recovered {part}: {st.messages} messages ({st.stopped_by})",
+                file=sys.stderr,
+                flush=True,
+            )
         except CuppeError as exc:  # LogError too
             print(f"cuppe mission: cannot recover {part}: {exc}", file=sys.stderr, flush=True)
 
@@ -507,7 +602,7 @@ def _remove_parts(parts: list[str]) -> None:
             os.remove(part)
 
 
-def _err_text(err: "IO[bytes] | None") -> str:
+def _err_text(err: IO[bytes] | None) -> str:
     """What a worker wrote to its stderr file so far. Read with pread: the worker shares the
     file's offset, and a seek here would make it write over what it wrote."""
     if err is None:
@@ -523,7 +618,7 @@ def _is_ready(line: str) -> bool:
     return line.startswith("cuppe ") and ": ready on " in line
 
 
-def _ready_line(err: "IO[bytes] | None") -> str | None:
+def _ready_line(err: IO[bytes] | None) -> str | None:
     """A worker's ready line (:class:`cuppe_runtime.workers.Ready`), once it has written it."""
     text = _err_text(err)
     if not text.endswith("\n"):  # a line being written: take it when it is whole
@@ -531,13 +626,13 @@ def _ready_line(err: "IO[bytes] | None") -> str | None:
     return next((ln for ln in text.splitlines() if _is_ready(ln)), None)
 
 
-def _last_line(err: "IO[bytes] | None") -> str:
+def _last_line(err: IO[bytes] | None) -> str:
     """The last thing a worker said on stderr that is not its ready line: why it stopped."""
     lines = [ln for ln in _err_text(err).strip().splitlines() if ln.strip() and not _is_ready(ln)]
     return lines[-1] if lines else "(no message)"
 
 
-def _stop_all(procs: "dict[str, subprocess.Popen[bytes]]") -> None:
+def _stop_all(procs: dict[str, subprocess.Popen[bytes]]) -> None:
     """The workers together, then the recorder (it finishes the file with what they sent)."""
     for group in (("stepper", "planner", "scanner", "foxglove"), ("recorder",)):
         running = [p for p in (procs.get(n) for n in group) if p is not None and p.poll() is None]

@@ -59,13 +59,15 @@ def _listen_error(host: str, port: int, exc: OSError) -> UsageError:
     if isinstance(exc, socket.gaierror):
         return UsageError("--host", host, f"{host!r} is neither an address nor a known host name ({exc.strerror})")
     if exc.errno == errno.EADDRINUSE:
-        return UsageError("--port", port,
-                          f"{port} is in use on {host} by another process; give another port, or 0 for a free one")
+        return UsageError(
+            "--port", port, f"{port} is in use on {host} by another process; give another port, or 0 for a free one"
+        )
     if exc.errno == errno.EADDRNOTAVAIL:
         return UsageError("--host", host, f"{host} is not an address of this machine ({exc.strerror})")
     if exc.errno == errno.EACCES:
-        return UsageError("--port", port,
-                          f"{port}: no permission to listen there on {host} (ports below 1024 need privileges)")
+        return UsageError(
+            "--port", port, f"{port}: no permission to listen there on {host} (ports below 1024 need privileges)"
+        )
     return UsageError("--host", host, f"cannot listen on {host} port {port}: {exc.strerror or exc}")
 
 
@@ -115,8 +117,14 @@ class FoxgloveBridge:
         Called with one line when a client connects or leaves (from the front door's thread).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8765, name: str = "cuppe", *,
-                 on_event: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8765,
+        name: str = "cuppe",
+        *,
+        on_event: Callable[[str], None] | None = None,
+    ) -> None:
         import foxglove
         from foxglove.websocket import ServerListener
 
@@ -134,13 +142,18 @@ class FoxgloveBridge:
 
         try:
             self._sdk = foxglove.start_server(
-                name=name, host="127.0.0.1", port=0, context=self.context, server_listener=_Listener(),
+                name=name,
+                host="127.0.0.1",
+                port=0,
+                context=self.context,
+                server_listener=_Listener(),
             )
         except Exception as exc:  # foxglove-sdk raises its own error type
             raise CuppeError(f"foxglove-sdk cannot start its WebSocket server on loopback: {exc}") from None
         try:
-            self._door = _FrontDoor(host, port, f"ws://127.0.0.1:{int(self._sdk.port)}",
-                                    on_event or (lambda line: None), self.stats)
+            self._door = _FrontDoor(
+                host, port, f"ws://127.0.0.1:{int(self._sdk.port)}", on_event or (lambda line: None), self.stats
+            )
         except BaseException:
             self._sdk.stop()
             raise
@@ -257,8 +270,14 @@ class _FrontDoor:
         from websockets.asyncio.server import serve
         from websockets.typing import Subprotocol
 
-        return await serve(self._relay, host or None, port, subprotocols=[Subprotocol(p) for p in SUBPROTOCOLS],
-                           compression=None, logger=self._log)  # foxglove-sdk compresses no frame either
+        return await serve(
+            self._relay,
+            host or None,
+            port,
+            subprotocols=[Subprotocol(p) for p in SUBPROTOCOLS],
+            compression=None,
+            logger=self._log,
+        )  # foxglove-sdk compresses no frame either
 
     async def _relay(self, client: Any) -> None:
         from websockets.asyncio.client import connect
@@ -289,8 +308,14 @@ class _FrontDoor:
 
         why = "it closed the connection"
         try:
-            async with connect(self._upstream, subprotocols=[Subprotocol(_SDK_NAME.get(offered, offered))],
-                               compression=None, max_size=None, ping_interval=None, logger=self._log) as sdk:
+            async with connect(
+                self._upstream,
+                subprotocols=[Subprotocol(_SDK_NAME.get(offered, offered))],
+                compression=None,
+                max_size=None,
+                ping_interval=None,
+                logger=self._log,
+            ) as sdk:
                 tasks = [asyncio.create_task(up(sdk)), asyncio.create_task(down(sdk))]
                 done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
                 for t in pending:

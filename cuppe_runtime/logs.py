@@ -18,13 +18,15 @@ from __future__ import annotations
 
 import heapq
 import io
+import itertools
 import json
 import math
 import os
 import struct
 import tempfile
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, BinaryIO, Iterator, Sequence
+from typing import Any, BinaryIO
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from google.protobuf.message import DecodeError, Message
@@ -69,7 +71,17 @@ try:
 except ImportError:  # mcap reads zstd chunks only with it
     ZstdError = McapError  # type: ignore[misc,assignment]
 
-READ_ERRORS = (McapError, DecodeError, EOFError, ValueError, KeyError, IndexError, OverflowError, struct.error, ZstdError)
+READ_ERRORS = (
+    McapError,
+    DecodeError,
+    EOFError,
+    ValueError,
+    KeyError,
+    IndexError,
+    OverflowError,
+    struct.error,
+    ZstdError,
+)
 """What the mcap and protobuf readers raise on a file that is not what it should be (a corrupted
 zstd chunk is a ``ZstdError``, which is no ``ValueError``; a length of 2**63 or more in a record
 inside a chunk an ``OverflowError``)."""
@@ -77,7 +89,9 @@ inside a chunk an ``OverflowError``)."""
 
 def unreadable(path: str, exc: BaseException) -> LogError:
     """The error for a file the indexed reader refuses (with the way out for a killed recorder's)."""
-    return LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc} (if its recorder was killed: cuppe recover)")
+    return LogError(
+        f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc} (if its recorder was killed: cuppe recover)"
+    )
 
 
 def _classes_from_file(schema_name: str, data: bytes) -> type[Message]:
@@ -175,7 +189,11 @@ def _messages(path: str, keys: str | Sequence[str]) -> Iterator[tuple[str, int, 
                     continue
                 if channel.id not in decoders:
                     protobuf = schema is not None and schema.encoding == "protobuf"
-                    decoders[channel.id] = (codec.message_class(schema.name) or _classes_from_file(schema.name, schema.data)) if protobuf else None
+                    decoders[channel.id] = (
+                        (codec.message_class(schema.name) or _classes_from_file(schema.name, schema.data))
+                        if protobuf
+                        else None
+                    )
                 cls = decoders[channel.id]
                 pid = publisher[channel.id]
                 ident = (pid, sequence) if pid is not None else None
@@ -223,7 +241,11 @@ def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
                 if channel.id not in how:
                     pub = channel.metadata.get("publisher_id")
                     key = current_key(channel.topic)
-                    how[channel.id] = (key, _zenoh_encoding(schema, channel), bytes.fromhex(pub) if pub else None) if match(key) else None
+                    how[channel.id] = (
+                        (key, _zenoh_encoding(schema, channel), bytes.fromhex(pub) if pub else None)
+                        if match(key)
+                        else None
+                    )
                 h = how[channel.id]
                 if h is None:
                     continue
@@ -312,7 +334,7 @@ class MissionLog:
     """The files read: the log and the parts that follow it."""
 
     @classmethod
-    def read(cls, path: str, robot: str = "r1") -> "MissionLog":
+    def read(cls, path: str, robot: str = "r1") -> MissionLog:
         """The mission in ``path`` and the parts that follow it (:func:`parts`); the metadata of
         the first part, with the recorder's counts (``cuppe.recorder``) of the last."""
         files = parts(path)
@@ -338,7 +360,7 @@ class MissionLog:
 
     @property
     def path_length_m(self) -> float:
-        return sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(self.poses, self.poses[1:]))
+        return sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in itertools.pairwise(self.poses))
 
     def options(self, name: str) -> dict[str, Any]:
         """The recorded ``mission_options`` or ``plan_options`` (empty when the log has none)."""
@@ -363,7 +385,9 @@ class MissionLog:
             try:
                 return load_map(os.path.join(tmp, m.map))
             except PlannerError as exc:  # named after the log: the temporary folder is gone by then
-                raise LogError(f"{self.path}: the map it carries cannot be used: {str(exc).replace(tmp + os.sep, '')}") from None
+                raise LogError(
+                    f"{self.path}: the map it carries cannot be used: {str(exc).replace(tmp + os.sep, '')}"
+                ) from None
 
 
 def map_files(path: str) -> Any:
@@ -375,7 +399,9 @@ def map_files(path: str) -> Any:
     if meta.get("attached") != "true":
         return None
     files = attachments(path)
-    m = services_pb2.MapFiles(map=meta.get("map", ""), description=meta.get("description", ""), plan_options_json=meta.get("plan_options", ""))
+    m = services_pb2.MapFiles(
+        map=meta.get("map", ""), description=meta.get("description", ""), plan_options_json=meta.get("plan_options", "")
+    )
     for name in meta.get("files", "").split(","):
         if name not in files:
             raise LogError(f"{path}: the map file {name!r} is not attached")

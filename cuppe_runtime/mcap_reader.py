@@ -16,7 +16,8 @@ zstd or none) is read by the ``mcap`` package's reader, with the same result.
 from __future__ import annotations
 
 import heapq
-from typing import Any, BinaryIO, Iterator
+from collections.abc import Iterator
+from typing import Any, BinaryIO
 
 import zstandard
 from mcap.exceptions import McapError
@@ -40,14 +41,20 @@ def in_log_order(stream: BinaryIO) -> Iterator[Row]:
     ``struct.error`` or ``zstandard.ZstdError`` on a broken chunk."""
     reader = make_reader(stream)
     summary = reader.get_summary()
-    if summary is None or not summary.chunk_indexes or any(ci.compression not in ("zstd", "") for ci in summary.chunk_indexes):
+    if (
+        summary is None
+        or not summary.chunk_indexes
+        or any(ci.compression not in ("zstd", "") for ci in summary.chunk_indexes)
+    ):
         for schema, channel, msg in reader.iter_messages(log_time_order=True):
             yield schema, channel, msg.log_time, msg.sequence, msg.data
         return
     channels, schemas = summary.channels, summary.schemas
     # A chunk's row: (first log time, offset, -1, its place in the index, its index); the place
     # keeps two entries for one chunk (a broken summary) from comparing their indexes.
-    heap: list[tuple[Any, ...]] = [(ci.message_start_time, ci.chunk_start_offset, -1, k, ci) for k, ci in enumerate(summary.chunk_indexes)]
+    heap: list[tuple[Any, ...]] = [
+        (ci.message_start_time, ci.chunk_start_offset, -1, k, ci) for k, ci in enumerate(summary.chunk_indexes)
+    ]
     heapq.heapify(heap)
     pop, push = heapq.heappop, heapq.heappush
     zstd = zstandard.ZstdDecompressor()
@@ -61,10 +68,10 @@ def in_log_order(stream: BinaryIO) -> Iterator[Row]:
         log_time, _, _, cid, seq, data = item
         pair = known.get(cid)
         if pair is None:
-            channel = channels.get(cid)
-            if channel is None:
+            listed = channels.get(cid)
+            if listed is None:
                 raise McapError(f"a message of channel {cid}, which the summary does not list")
-            pair = known[cid] = (schemas.get(channel.schema_id) if channel.schema_id else None, channel)
+            pair = known[cid] = (schemas.get(listed.schema_id) if listed.schema_id else None, listed)
         yield pair[0], pair[1], log_time, seq, data
 
 
@@ -80,10 +87,10 @@ def _messages(stream: BinaryIO, ci: Any, zstd: zstandard.ZstdDecompressor) -> li
     _, _, size, _ = CHUNK_HEAD.unpack_from(rec, 9)
     at = 9 + CHUNK_HEAD.size
     (n,) = U32.unpack_from(rec, at)
-    compression = rec[at + 4:at + 4 + n].decode()
+    compression = rec[at + 4 : at + 4 + n].decode()
     at += 4 + n
     (n,) = U64.unpack_from(rec, at)
-    data = rec[at + 8:at + 8 + n]
+    data = rec[at + 8 : at + 8 + n]
     if len(data) != n:
         raise McapError(f"the chunk at {ci.chunk_start_offset} is cut short")
     if compression == "zstd":
@@ -103,6 +110,6 @@ def _messages(stream: BinaryIO, ci: Any, zstd: zstandard.ZstdDecompressor) -> li
             raise McapError(f"a record in the chunk at {chunk} runs past its end")
         if opcode == _MESSAGE:
             cid, seq, log_time, _ = unpack_head(body, start)
-            rows.append((log_time, chunk, off, cid, seq, body[start + MESSAGE_FIELDS.size:stop]))
+            rows.append((log_time, chunk, off, cid, seq, body[start + MESSAGE_FIELDS.size : stop]))
         off = stop
     return rows

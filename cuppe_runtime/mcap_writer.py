@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import struct
 import zlib
-from typing import BinaryIO, Mapping
+from collections.abc import Mapping
+from typing import BinaryIO
 
 import zstandard
 
@@ -59,7 +60,9 @@ class McapWriter:
     times are nanoseconds; ``sequence`` must fit in 32 bits (the field's size).
     """
 
-    def __init__(self, stream: BinaryIO, *, profile: str = "", library: str = "", chunk_size: int = 1 << 20, level: int = 3) -> None:
+    def __init__(
+        self, stream: BinaryIO, *, profile: str = "", library: str = "", chunk_size: int = 1 << 20, level: int = 3
+    ) -> None:
         self._stream = stream
         self._pos = 0
         self._crc = 0
@@ -93,12 +96,17 @@ class McapWriter:
         self._chunk += rec
         return sid
 
-    def register_channel(self, topic: str, message_encoding: str, schema_id: int = 0, metadata: Mapping[str, str] | None = None) -> int:
+    def register_channel(
+        self, topic: str, message_encoding: str, schema_id: int = 0, metadata: Mapping[str, str] | None = None
+    ) -> int:
         """A new channel's id (0, 1, ...); ``schema_id`` 0 for none."""
         cid = len(self._channels)
         if cid > 0xFFFF:
             raise ValueError(f"more than 65,536 channels in one MCAP file ({topic!r} would be the next)")
-        rec = _record(Opcode.CHANNEL, struct.pack("<HH", cid, schema_id) + _str(topic) + _str(message_encoding) + _str_map(metadata or {}))
+        rec = _record(
+            Opcode.CHANNEL,
+            struct.pack("<HH", cid, schema_id) + _str(topic) + _str(message_encoding) + _str_map(metadata or {}),
+        )
         self._channels.append(rec)
         self._channel_counts[cid] = 0
         self._chunk += rec
@@ -127,7 +135,14 @@ class McapWriter:
         rec = _record(Opcode.ATTACHMENT, head + data + U32.pack(crc))
         offset = self._pos
         self._out(rec)
-        self._attachment_indexes.append(_record(Opcode.ATTACHMENT_INDEX, struct.pack("<QQQQQ", offset, len(rec), log_time, create_time, len(data)) + _str(name) + _str(media_type)))
+        self._attachment_indexes.append(
+            _record(
+                Opcode.ATTACHMENT_INDEX,
+                struct.pack("<QQQQQ", offset, len(rec), log_time, create_time, len(data))
+                + _str(name)
+                + _str(media_type),
+            )
+        )
 
     def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
         rec = _record(Opcode.METADATA, _str(name) + _str_map(metadata))
@@ -150,7 +165,13 @@ class McapWriter:
             self._start = start if self._start is None else min(self._start, start)
             self._end = max(self._end, end)
         compressed = self._zstd.compress(records)
-        chunk = _record(Opcode.CHUNK, CHUNK_HEAD.pack(start, end, len(records), zlib.crc32(records)) + _str(_COMPRESSION) + U64.pack(len(compressed)) + compressed)
+        chunk = _record(
+            Opcode.CHUNK,
+            CHUNK_HEAD.pack(start, end, len(records), zlib.crc32(records))
+            + _str(_COMPRESSION)
+            + U64.pack(len(compressed))
+            + compressed,
+        )
         chunk_offset = self._pos
         self._out(chunk)
         offsets = bytearray()
@@ -161,11 +182,17 @@ class McapWriter:
             offsets += struct.pack("<HQ", cid, self._pos)
             self._out(_record(Opcode.MESSAGE_INDEX, U16.pack(cid) + U32.pack(len(entries)) + bytes(entries)))
         self._stream.flush()
-        self._chunk_indexes.append(_record(
-            Opcode.CHUNK_INDEX,
-            struct.pack("<QQQQ", start, end, chunk_offset, len(chunk)) + U32.pack(len(offsets)) + bytes(offsets)
-            + U64.pack(self._pos - index_start) + _str(_COMPRESSION) + struct.pack("<QQ", len(compressed), len(records)),
-        ))
+        self._chunk_indexes.append(
+            _record(
+                Opcode.CHUNK_INDEX,
+                struct.pack("<QQQQ", start, end, chunk_offset, len(chunk))
+                + U32.pack(len(offsets))
+                + bytes(offsets)
+                + U64.pack(self._pos - index_start)
+                + _str(_COMPRESSION)
+                + struct.pack("<QQ", len(compressed), len(records)),
+            )
+        )
 
     def finish(self) -> None:
         """End the last chunk, write the summary and the footer. The stream stays open."""
@@ -179,13 +206,30 @@ class McapWriter:
         groups: list[bytes] = []
         at = summary_start
         counts = b"".join(struct.pack("<HQ", cid, n) for cid, n in sorted(self._channel_counts.items()))
-        statistics = _record(Opcode.STATISTICS, struct.pack(
-            "<QHIIIIQQ", self._messages, len(self._schemas), len(self._channels), len(self._attachment_indexes),
-            len(self._metadata_indexes), len(self._chunk_indexes), self._start or 0, self._end,
-        ) + U32.pack(len(counts)) + counts)
-        for opcode, records in ((Opcode.SCHEMA, self._schemas), (Opcode.CHANNEL, self._channels), (Opcode.STATISTICS, [statistics]),
-                                (Opcode.CHUNK_INDEX, self._chunk_indexes), (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
-                                (Opcode.METADATA_INDEX, self._metadata_indexes)):
+        statistics = _record(
+            Opcode.STATISTICS,
+            struct.pack(
+                "<QHIIIIQQ",
+                self._messages,
+                len(self._schemas),
+                len(self._channels),
+                len(self._attachment_indexes),
+                len(self._metadata_indexes),
+                len(self._chunk_indexes),
+                self._start or 0,
+                self._end,
+            )
+            + U32.pack(len(counts))
+            + counts,
+        )
+        for opcode, records in (
+            (Opcode.SCHEMA, self._schemas),
+            (Opcode.CHANNEL, self._channels),
+            (Opcode.STATISTICS, [statistics]),
+            (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
+            (Opcode.METADATA_INDEX, self._metadata_indexes),
+        ):
             if not records:
                 continue
             group = b"".join(records)

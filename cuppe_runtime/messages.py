@@ -83,11 +83,21 @@ def cup_msg(e: CupEvent, t_ns: int, robot: str) -> mission_pb2.CupEvent:
 def state_msg(e: StateChange, t_ns: int, robot: str, tray_capacity: int) -> mission_pb2.MissionState:
     d = e.distance_m
     m = mission_pb2.MissionState(
-        robot=robot, behaviour=BEHAVIOUR_ENUM[e.behaviour], cell=e.cell, cells_done=e.cells_done,
-        cells_total=e.cells_total, tray=e.tray, tray_capacity=tray_capacity, cups_collected=e.cups_collected,
-        cups_unloaded=e.cups_unloaded, distance_m=sum(d.values()), coverage_distance_m=d.get("coverage", 0.0),
-        transit_distance_m=d.get("transit", 0.0), detour_distance_m=d.get("detour", 0.0),
-        unload_distance_m=d.get("unload", 0.0), sim_time_s=e.t_s,
+        robot=robot,
+        behaviour=BEHAVIOUR_ENUM[e.behaviour],
+        cell=e.cell,
+        cells_done=e.cells_done,
+        cells_total=e.cells_total,
+        tray=e.tray,
+        tray_capacity=tray_capacity,
+        cups_collected=e.cups_collected,
+        cups_unloaded=e.cups_unloaded,
+        distance_m=sum(d.values()),
+        coverage_distance_m=d.get("coverage", 0.0),
+        transit_distance_m=d.get("transit", 0.0),
+        detour_distance_m=d.get("detour", 0.0),
+        unload_distance_m=d.get("unload", 0.0),
+        sim_time_s=e.t_s,
     )
     m.timestamp.CopyFrom(stamp(t_ns))
     return m
@@ -95,12 +105,24 @@ def state_msg(e: StateChange, t_ns: int, robot: str, tray_capacity: int) -> miss
 
 def summary_msg(s: Summary, t_ns: int, robot: str, map_name: str, task: str) -> mission_pb2.MissionSummary:
     m = mission_pb2.MissionSummary(
-        robot=robot, map=map_name, task=task, distance_m=s.distance_m, coverage_distance_m=s.coverage_distance_m,
-        transit_distance_m=s.transit_distance_m, detour_distance_m=s.detour_distance_m,
-        unload_distance_m=s.unload_distance_m, cups_total=s.cups_total, cups_reachable=s.cups_reachable,
-        cups_unreachable=s.cups_unreachable, cups_collected=s.cups_collected, cups_unloaded=s.cups_unloaded,
-        unload_trips=s.unload_trips, sim_duration_s=s.sim_duration_s, coverage_ratio=s.coverage_ratio,
-        cells_covered=s.cells_covered, cells_total=s.cells_total,
+        robot=robot,
+        map=map_name,
+        task=task,
+        distance_m=s.distance_m,
+        coverage_distance_m=s.coverage_distance_m,
+        transit_distance_m=s.transit_distance_m,
+        detour_distance_m=s.detour_distance_m,
+        unload_distance_m=s.unload_distance_m,
+        cups_total=s.cups_total,
+        cups_reachable=s.cups_reachable,
+        cups_unreachable=s.cups_unreachable,
+        cups_collected=s.cups_collected,
+        cups_unloaded=s.cups_unloaded,
+        unload_trips=s.unload_trips,
+        sim_duration_s=s.sim_duration_s,
+        coverage_ratio=s.coverage_ratio,
+        cells_covered=s.cells_covered,
+        cells_total=s.cells_total,
     )
     m.timestamp.CopyFrom(stamp(t_ns))
     return m
@@ -114,9 +136,13 @@ def log_msg(text: str, t_ns: int, *, name: str = "stepper", level: Log.Level.Val
 
 def plan_msg(plan: Plan, mission: MissionPlan, map_path: str) -> services_pb2.Plan:
     m = services_pb2.Plan(
-        map=plan.grid.source, robot_radius_m=plan.options.robot_radius_m, spacing_m=plan.options.spacing,
-        task=plan.options.task, transit_m=plan.transit_m, transit_dfs_m=plan.transit_dfs_known or 0.0,
-                          map_path=map_path,
+        map=plan.grid.source,
+        robot_radius_m=plan.options.robot_radius_m,
+        spacing_m=plan.options.spacing,
+        task=plan.options.task,
+        transit_m=plan.transit_m,
+        transit_dfs_m=plan.transit_dfs_known or 0.0,
+        map_path=map_path,
     )
     for c in plan.decomposition.cells:
         m.cells.add(id=c.id, polygon=[_pt(p) for p in c.polygon])

@@ -30,8 +30,16 @@ from cuppe_runtime.errors import CuppeError
 from planners.maps import map_files
 from planners.pipeline import PlanOptions
 
-__all__ = ["map_sha256", "map_sha256_of", "PlanExpectation", "Planned", "PlanMismatch", "check_plan",
-           "options_from_json", "options_json"]
+__all__ = [
+    "map_sha256",
+    "map_sha256_of",
+    "PlanExpectation",
+    "Planned",
+    "PlanMismatch",
+    "check_plan",
+    "options_from_json",
+    "options_json",
+]
 
 XY = tuple[float, float]
 
@@ -150,8 +158,13 @@ def check_plan(expect: PlanExpectation, planned: Planned, *, map_sha256_expected
     if expect.map_path is not None:
         ours = map_sha256_expected if map_sha256_expected is not None else map_sha256_of(expect.map_path)
         if ours != planned.map_sha256:
-            bad.append(("--map", f"{expect.map_path} ({_short(ours)})",
-                        f"the map {planned.map_name} ({_short(planned.map_sha256)})"))
+            bad.append(
+                (
+                    "--map",
+                    f"{expect.map_path} ({_short(ours)})",
+                    f"the map {planned.map_name} ({_short(planned.map_sha256)})",
+                )
+            )
     if expect.task is not None and expect.task != o.task:
         bad.append(("--task", expect.task, f"task {o.task}"))
     if expect.robot_radius_m is not None and not _same(expect.robot_radius_m, o.robot_radius_m):
@@ -166,20 +179,31 @@ def check_plan(expect: PlanExpectation, planned: Planned, *, map_sha256_expected
     if expect.start_m is not None:
         theirs = o.start_m if o.start_m is not None else planned.start_m
         if theirs is not None and not (_same(expect.start_m[0], theirs[0]) and _same(expect.start_m[1], theirs[1])):
-            bad.append(("--start", f"{_num(expect.start_m[0])},{_num(expect.start_m[1])}",
-                        f"start {_num(theirs[0])},{_num(theirs[1])}"))
+            bad.append(
+                (
+                    "--start",
+                    f"{_num(expect.start_m[0])},{_num(expect.start_m[1])}",
+                    f"start {_num(theirs[0])},{_num(theirs[1])}",
+                )
+            )
     if bad:
         raise PlanMismatch(bad)
 
 
 def planned_from_map_files(m: Any) -> Planned:
     """:class:`Planned` from a ``cuppe.v1.MapFiles`` message (the hash of the files it carries)."""
-    return Planned(os.path.basename(m.map), map_sha256(f.data for f in m.files),
-                   options_from_json(m.plan_options_json, where=keys.PLANNER_MAP))
+    return Planned(
+        os.path.basename(m.map),
+        map_sha256(f.data for f in m.files),
+        options_from_json(m.plan_options_json, where=keys.PLANNER_MAP),
+    )
 
 
 def planned_from_plan(m: Any) -> Planned:
     """:class:`Planned` from a ``cuppe.v1.Plan`` message (its start point included)."""
-    options = options_from_json(m.plan_options_json, where=keys.PLANNER_PLAN) if m.plan_options_json else PlanOptions(
-        robot_radius_m=m.robot_radius_m or 0.4, task=m.task or "sweep", spacing_m=m.spacing_m or None)
+    options = (
+        options_from_json(m.plan_options_json, where=keys.PLANNER_PLAN)
+        if m.plan_options_json
+        else PlanOptions(robot_radius_m=m.robot_radius_m or 0.4, task=m.task or "sweep", spacing_m=m.spacing_m or None)
+    )
     return Planned(os.path.basename(m.map_path or m.map), m.map_sha256, options, (m.start.x, m.start.y))

@@ -27,13 +27,21 @@ def floor_to_dict(report: FloorReport) -> dict[str, Any]:
         "coverable_m2": report.coverable_m2,
         "plan_coverable_m2": report.plan_coverable_m2,
         "unreachable_share": round(report.unreachable_share, 4),
-        "narrow_passages": [{"at": _pt(p.at_m), "clear_width_m": p.clear_width_m, "floor_behind_m2": p.floor_m2}
-                            for p in report.passages],
+        "narrow_passages": [
+            {"at": _pt(p.at_m), "clear_width_m": p.clear_width_m, "floor_behind_m2": p.floor_m2}
+            for p in report.passages
+        ],
     }
 
 
-def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = True, dfs: bool = True,
-                 floor: FloorReport | None = None) -> dict[str, Any]:
+def plan_to_dict(
+    plan: Plan,
+    *,
+    load_s: float | None = None,
+    geometry: bool = True,
+    dfs: bool = True,
+    floor: FloorReport | None = None,
+) -> dict[str, Any]:
     """The plan as JSON-ready dicts; ``geometry=False`` leaves out the cells, edges, paths and
     visits (what printing the stats needs is only the rest, and rounding every point of a
     full-size building's paths took about a second). ``dfs=False``: the seed's DFS transit only
@@ -67,10 +75,14 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = Tr
         "visit_order_dfs": list(plan.dfs_order),
         "stations": [_pt(p) for p in grid.stations_m],
         "start": _pt(plan.cspace.start_m),
-        "cups": {"total": int(len(grid.cups_m)), "reachable": int(np.sum(plan.cups_reachable)),
-                 "unreachable": unreachable},
-        "unreachable_regions": [{"centroid": _pt(u.centroid_m), "area_m2": round(u.area_m2, 3)}
-                                for u in plan.cspace.unreachable],
+        "cups": {
+            "total": int(len(grid.cups_m)),
+            "reachable": int(np.sum(plan.cups_reachable)),
+            "unreachable": unreachable,
+        },
+        "unreachable_regions": [
+            {"centroid": _pt(u.centroid_m), "area_m2": round(u.area_m2, 3)} for u in plan.cspace.unreachable
+        ],
         "stats": stats,
     }
     if floor is not None:
@@ -78,10 +90,13 @@ def plan_to_dict(plan: Plan, *, load_s: float | None = None, geometry: bool = Tr
     if geometry:
         doc["cells"] = [{"id": c.id, "polygon": [_pt(p) for p in c.polygon]} for c in dec.cells]
         doc["edges"] = [{"kind": e.kind.value, "a": _pt(e.a), "b": _pt(e.b), "cells": list(e.cells)} for e in dec.edges]
-        doc["coverage"] = [{"cell": c, "path": [_pt(p) for p in plan.coverage[c].path(v).points]}
-                           for c, v in plan.order]
-        doc["visits"] = [{"cell": v.cell, "path": [_pt(p) for p in v.points], "transit": [_pt(p) for p in r.points]}
-                         for v, r in zip(plan.visits, plan.transit_routes, strict=True)]
+        doc["coverage"] = [
+            {"cell": c, "path": [_pt(p) for p in plan.coverage[c].path(v).points]} for c, v in plan.order
+        ]
+        doc["visits"] = [
+            {"cell": v.cell, "path": [_pt(p) for p in v.points], "transit": [_pt(p) for p in r.points]}
+            for v, r in zip(plan.visits, plan.transit_routes, strict=True)
+        ]
     return doc
 
 

@@ -32,7 +32,12 @@ MAX_RATE = 1e12
 
 
 def _number(name: str, value: Any, expected: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not 0 <= value <= MAX_RATE:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or not 0 <= value <= MAX_RATE
+    ):
         raise OptionError(name, value, expected)
     return float(value)
 
@@ -44,10 +49,10 @@ class PlayOptions:
 
     >>> PlayOptions(rate=0).rate
     0.0
-    >>> PlayOptions(rate=-1)
+    >>> PlayOptions(rate=-1)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    cuppe_runtime.errors.OptionError: rate must be a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible), got -1
+    cuppe_runtime.errors.OptionError: rate must be a number of log seconds per wall-clock second ... got -1
     """
 
     rate: float = 1.0
@@ -63,13 +68,26 @@ class PlayOptions:
     """Answer ``cuppe/_/planner/map`` with the log's map, when it carries one."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "rate", _number("rate", self.rate, "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"))
+        object.__setattr__(
+            self,
+            "rate",
+            _number(
+                "rate",
+                self.rate,
+                "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)",
+            ),
+        )
         object.__setattr__(self, "start_s", _number("start_s", self.start_s, "a number of seconds from 0 to 1e+12"))
         for name in ("loop", "serve_map"):
             if not isinstance(getattr(self, name), bool):
                 raise OptionError(name, getattr(self, name), "True or False")
         keys = self.keys
-        if isinstance(keys, str) or not isinstance(keys, (tuple, list)) or not keys or not all(isinstance(k, str) for k in keys):
+        if (
+            isinstance(keys, str)
+            or not isinstance(keys, (tuple, list))
+            or not keys
+            or not all(isinstance(k, str) for k in keys)
+        ):
             raise OptionError("keys", keys, "a non-empty tuple of zenoh key expressions")
         from cuppe_runtime.bus import BusError, check_keyexpr
 
@@ -95,7 +113,9 @@ class PlayResult:
     """The log time of the last message read of the keys played (the log's first without any)."""
 
 
-def status_text(state: str, t_ns: int, mission_start_ns: int, end_ns: int, rate: float, messages: int, round_: int = 1) -> str:
+def status_text(
+    state: str, t_ns: int, mission_start_ns: int, end_ns: int, rate: float, messages: int, round_: int = 1
+) -> str:
     """The status line: ``cuppe replay: [running] 12.5 / 3600.0 s, rate 1, 42 messages``; the
     times in seconds of log time from the mission's start (negative before it).
 
@@ -106,8 +126,10 @@ def status_text(state: str, t_ns: int, mission_start_ns: int, end_ns: int, rate:
     """
     rate_text = "max" if rate == 0 else f"{rate:g}"
     rounds = f", round {round_}" if round_ > 1 else ""
-    return (f"cuppe replay: [{state}] {(t_ns - mission_start_ns) / 1e9:.1f} / {(end_ns - mission_start_ns) / 1e9:.1f} s, "
-            f"rate {rate_text}, {messages:,} messages{rounds}")
+    return (
+        f"cuppe replay: [{state}] {(t_ns - mission_start_ns) / 1e9:.1f} / {(end_ns - mission_start_ns) / 1e9:.1f} s, "
+        f"rate {rate_text}, {messages:,} messages{rounds}"
+    )
 
 
 class Player:
@@ -135,7 +157,9 @@ class Player:
         self.begin_ns = self.mission_start_ns + int(options.start_s * 1e9) if options.start_s > 0 else self.first_ns
         """The log time of the first message played."""
 
-    def play(self, zenoh: ZenohOptions, *, status: TextIO | None = None, stop: threading.Event | None = None) -> PlayResult:
+    def play(
+        self, zenoh: ZenohOptions, *, status: TextIO | None = None, stop: threading.Event | None = None
+    ) -> PlayResult:
         """Put the messages on the bus that ``zenoh`` opens, until the log's end (every round of
         it with ``loop``) or ``stop``; ``stop`` None: until SIGINT or SIGTERM (handlers set here).
 

@@ -23,6 +23,7 @@ test run nothing.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -37,7 +38,11 @@ pytest_plugins = ["cuppe_runtime._pytest_fixtures"]
 
 def pytest_addoption(parser: Any) -> None:
     parser.getgroup("cuppe").addoption(
-        "--cuppe-log", action="append", default=[], metavar="PATH", help="a Cupp-E MCAP log for the cuppe_logs fixture (repeatable)"
+        "--cuppe-log",
+        action="append",
+        default=[],
+        metavar="PATH",
+        help="a Cupp-E MCAP log for the cuppe_logs fixture (repeatable)",
     )
 
 
@@ -57,12 +62,14 @@ def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolera
     assert s is not None, f"{log.path}: no mission summary for robot {log.robot} (the mission did not end)"
     assert len(log.poses) >= 1, f"{log.path}: no poses"
     times = [p.t_ns for p in log.poses]
-    assert all(b >= a for a, b in zip(times, times[1:])), "pose log times go back"
+    assert all(b >= a for a, b in itertools.pairwise(times)), "pose log times go back"
     speed = float(log.options("mission_options").get("speed_kmh", 5.0)) / 3.6
-    for a, b in zip(log.poses, log.poses[1:]):
+    for a, b in itertools.pairwise(log.poses):
         d = math.hypot(b.x - a.x, b.y - a.y)
         dt = (b.t_ns - a.t_ns) / 1e9
-        assert d <= speed * dt * (1 + 1e-9) + 1e-9, f"faster than {speed * 3.6:g} km/h at t = {b.t_ns} ns: {d:.3f} m in {dt:.6f} s"
+        assert d <= speed * dt * (1 + 1e-9) + 1e-9, (
+            f"faster than {speed * 3.6:g} km/h at t = {b.t_ns} ns: {d:.3f} m in {dt:.6f} s"
+        )
     caps = {st.tray_capacity for st in log.states}
     cap = max(caps) if caps else int(log.options("mission_options").get("tray", 20))
     assert all(c.tray <= cap for c in log.cups), f"the tray held more than {cap}"
@@ -75,7 +82,9 @@ def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolera
         f"summary: {s.cups_collected} collected, {s.cups_unloaded} unloaded; events: {len(collected)}"
     )
     length = log.path_length_m
-    assert abs(s.distance_m - length) <= 0.01 * max(length, 1e-9) + 1e-6, f"summary distance {s.distance_m:.2f} m, poses {length:.2f} m"
+    assert abs(s.distance_m - length) <= 0.01 * max(length, 1e-9) + 1e-6, (
+        f"summary distance {s.distance_m:.2f} m, poses {length:.2f} m"
+    )
     g = grid if grid is not None else log.map()
     if g is None:
         return
@@ -91,7 +100,9 @@ def assert_valid_mission(log: MissionLog, grid: GridMap | None = None, *, tolera
         ok = shapely.covers(inside, segs)
         if not ok.all():
             i = int(np.flatnonzero(~ok)[0])
-            raise AssertionError(f"segment {i} from {tuple(pts[i])} to {tuple(pts[i + 1])} leaves the configuration space")
+            raise AssertionError(
+                f"segment {i} from {tuple(pts[i])} to {tuple(pts[i + 1])} leaves the configuration space"
+            )
     st = np.asarray(g.stations_m, dtype=np.float64).reshape(-1, 2)
     for what, p in (("starts", pts[0]), ("ends", pts[-1])):
         near = float(np.hypot(*(st - p).T).min()) if len(st) else math.inf

@@ -68,15 +68,17 @@ def recover(path: str, out: BinaryIO) -> RecoverStats:
                         schemas[rec.id] = writer.register_schema(rec.name, rec.encoding, rec.data)
                 elif isinstance(rec, Channel):
                     if rec.id not in channels:
-                        channels[rec.id] = writer.register_channel(rec.topic, rec.message_encoding,
-                                                                   schemas.get(rec.schema_id, 0), dict(rec.metadata))
+                        channels[rec.id] = writer.register_channel(
+                            rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0), dict(rec.metadata)
+                        )
                         st.channels += 1
                 elif isinstance(rec, Message):
                     cid = channels.get(rec.channel_id)
                     if cid is None:  # a message before its channel: not a file any writer makes
                         raise ValueError(f"message on unknown channel {rec.channel_id}")
-                    writer.add_message(cid, log_time=rec.log_time, data=rec.data, publish_time=rec.publish_time,
-                                       sequence=rec.sequence)
+                    writer.add_message(
+                        cid, log_time=rec.log_time, data=rec.data, publish_time=rec.publish_time, sequence=rec.sequence
+                    )
                     st.messages += 1
                 elif isinstance(rec, Attachment):
                     writer.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, rec.data)
@@ -93,13 +95,16 @@ def recover(path: str, out: BinaryIO) -> RecoverStats:
             st.stopped_by = why_stopped(exc, at=st.bytes_read, size=st.bytes_total)
         if writer is None:
             raise LogError(f"{path}: not an MCAP log (empty)")
-        writer.add_metadata("cuppe.recover", {
-            "source": os.path.basename(path),
-            "messages": str(st.messages),
-            "bytes_read": str(st.bytes_read),
-            "bytes_total": str(st.bytes_total),
-            "stopped_by": st.stopped_by,
-        })
+        writer.add_metadata(
+            "cuppe.recover",
+            {
+                "source": os.path.basename(path),
+                "messages": str(st.messages),
+                "bytes_read": str(st.bytes_read),
+                "bytes_total": str(st.bytes_total),
+                "stopped_by": st.stopped_by,
+            },
+        )
         writer.finish()
     return st
 

@@ -93,10 +93,12 @@ def render_plan(plan: Plan, *, scale: int | None = None) -> npt.NDArray[np.uint8
             cv2.circle(img, tuple(p), rad << _SHIFT, _CUP_OK, -1, cv2.LINE_AA, _SHIFT)
         else:
             d = rad << _SHIFT
-            cv2.line(img, (int(p[0] - d), int(p[1] - d)), (int(p[0] + d), int(p[1] + d)), _CUP_NO, s, cv2.LINE_AA,
-                     _SHIFT)
-            cv2.line(img, (int(p[0] - d), int(p[1] + d)), (int(p[0] + d), int(p[1] - d)), _CUP_NO, s, cv2.LINE_AA,
-                     _SHIFT)
+            cv2.line(
+                img, (int(p[0] - d), int(p[1] - d)), (int(p[0] + d), int(p[1] + d)), _CUP_NO, s, cv2.LINE_AA, _SHIFT
+            )
+            cv2.line(
+                img, (int(p[0] - d), int(p[1] + d)), (int(p[0] + d), int(p[1] - d)), _CUP_NO, s, cv2.LINE_AA, _SHIFT
+            )
     for xy in grid.stations_m:
         p = px([xy])[0] >> _SHIFT
         cv2.rectangle(img, (int(p[0] - 5 * s), int(p[1] - 5 * s)), (int(p[0] + 5 * s), int(p[1] + 5 * s)), _STATION, -1)

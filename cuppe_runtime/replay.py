@@ -17,8 +17,24 @@ from typing import Any
 
 _MOVED = {
     **dict.fromkeys(
-        ["LogError", "READ_ERRORS", "open_log", "unreadable", "messages", "parts", "Recorded", "recorded", "first_log_time",
-         "mission_start", "log_span", "map_files", "metadata", "attachments", "MissionLog", "Pose"],
+        [
+            "LogError",
+            "READ_ERRORS",
+            "open_log",
+            "unreadable",
+            "messages",
+            "parts",
+            "Recorded",
+            "recorded",
+            "first_log_time",
+            "mission_start",
+            "log_span",
+            "map_files",
+            "metadata",
+            "attachments",
+            "MissionLog",
+            "Pose",
+        ],
         "cuppe_runtime.logs",
     ),
     "assert_valid_mission": "cuppe_runtime.pytest_plugin",

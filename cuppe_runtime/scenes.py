@@ -62,8 +62,17 @@ class _Placed(Protocol):
     @property
     def pose(self) -> PoseMsg: ...
 
-__all__ = ["grid_msg", "map_scene_msg", "cups_scene_msg", "robot_scene_msg", "tf_msg", "OCCUPANCY", "base_frame",
-           "MissionMessages"]
+
+__all__ = [
+    "grid_msg",
+    "map_scene_msg",
+    "cups_scene_msg",
+    "robot_scene_msg",
+    "tf_msg",
+    "OCCUPANCY",
+    "base_frame",
+    "MissionMessages",
+]
 
 XY = tuple[float, float]
 
@@ -77,8 +86,11 @@ _CUP = (0.16, 0.67, 0.16, 1.0)
 _CUP_UNREACHABLE = (0.86, 0.12, 0.12, 1.0)
 _BODY = (0.95, 0.75, 0.1, 1.0)
 _SWATH = (0.2, 0.5, 1.0, 0.25)
-_ROUTE = {"go_to_destination": (0.55, 0.0, 0.85, 1.0), "cover_cell": (0.85, 0.0, 0.45, 1.0),
-          "unload": (0.9, 0.1, 0.1, 1.0)}
+_ROUTE = {
+    "go_to_destination": (0.55, 0.0, 0.85, 1.0),
+    "cover_cell": (0.85, 0.0, 0.45, 1.0),
+    "unload": (0.9, 0.1, 0.1, 1.0),
+}
 
 
 def base_frame(robot: str) -> str:
@@ -178,8 +190,9 @@ def map_scene_msg(plan: Plan, t_ns: int) -> SceneUpdate:
     return up
 
 
-def cups_scene_msg(cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequence[int], t_ns: int,
-                   picked: int | None = None) -> SceneUpdate:
+def cups_scene_msg(
+    cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequence[int], t_ns: int, picked: int | None = None
+) -> SceneUpdate:
     """Every cup still on the floor as entity ``cup/<id>``; ``picked``: the cup just picked up,
     whose entity is deleted."""
     up = SceneUpdate()
@@ -197,8 +210,9 @@ def cups_scene_msg(cups: Sequence[XY], reachable: Sequence[bool], on_floor: Sequ
     return up
 
 
-def robot_scene_msg(robot: str, radius_m: float, behaviour: str, path: Sequence[XY], t_ns: int, cell: int = -1,
-                    piece: int = 0) -> SceneUpdate:
+def robot_scene_msg(
+    robot: str, radius_m: float, behaviour: str, path: Sequence[XY], t_ns: int, cell: int = -1, piece: int = 0
+) -> SceneUpdate:
     """The body (in the robot's frame), the route of the current behaviour and, while a cell is
     covered, its swath (the coverage path as a band of the robot's width): ``swath/<cell>``, and
     ``swath/<cell>/<piece>`` for the later pieces of a cell covered in several visits, so that
@@ -243,8 +257,6 @@ def tf_msg(robot: str, x: float, y: float, qz: float, qw: float, t_ns: int) -> F
     return m
 
 
-
-
 class MissionMessages:
     """What the stepper publishes for each event of a mission: ``(topic, message, t_ns, cache)``
     tuples, ``topic`` relative to ``cuppe/<robot>/`` (or ``map/...`` for ``cuppe/_/map/...``:
@@ -254,9 +266,18 @@ class MissionMessages:
     bus. ``cache`` > 0 marks the topics whose latest sample late joiners need.
     """
 
-    def __init__(self, plan: MissionPlan, *, robot: str, tray: int, radius_m: float, map_name: str, task: str,
-                 start_ns: int,
-                 every_pose_tf: bool = False) -> None:
+    def __init__(
+        self,
+        plan: MissionPlan,
+        *,
+        robot: str,
+        tray: int,
+        radius_m: float,
+        map_name: str,
+        task: str,
+        start_ns: int,
+        every_pose_tf: bool = False,
+    ) -> None:
         self.plan = plan
         keys.check_robot(robot)
         self.every_pose_tf = every_pose_tf
@@ -272,8 +293,12 @@ class MissionMessages:
         return self.start_ns + int(round(t_s * 1e9))
 
     def _cups(self, t_ns: int, picked: int | None = None) -> tuple[str, Message, int, int]:
-        return ("map/cups",
-                cups_scene_msg(self.plan.cups, self.plan.cups_reachable, self.on_floor, t_ns, picked), t_ns, 1)
+        return (
+            "map/cups",
+            cups_scene_msg(self.plan.cups, self.plan.cups_reachable, self.on_floor, t_ns, picked),
+            t_ns,
+            1,
+        )
 
     def start(self) -> list[tuple[str, Message, int, int]]:
         t = self.start_ns
@@ -306,8 +331,9 @@ class MissionMessages:
                 if ev.behaviour == "cover_cell":
                     piece = self._pieces.get(ev.cell, 0)
                     self._pieces[ev.cell] = piece + 1
-                out.append(("scene",
-                            robot_scene_msg(robot, self.radius_m, ev.behaviour, ev.path, t, ev.cell, piece), t, 1))
+                out.append(
+                    ("scene", robot_scene_msg(robot, self.radius_m, ev.behaviour, ev.path, t, ev.cell, piece), t, 1)
+                )
             out.append(("log", log_msg(f"{ev.behaviour} cell {ev.cell}", t), t, 0))
             return out
         if isinstance(ev, Summary):

@@ -46,8 +46,12 @@ class Snapshot:
 def read_snapshot(path: str, at_s: float | None = None, robot: str = "r1") -> Snapshot:
     """Apply the log's scene messages up to ``at_s`` seconds after the mission's start (None: the
     end): the log time of the robot's first pose, or the log's first message without one."""
-    wanted = [keys.MAP_GRID, keys.MAP_SCENE, keys.MAP_CUPS,
-              *(keys.robot_key(robot, t) for t in ("scene", "pose", "state"))]
+    wanted = [
+        keys.MAP_GRID,
+        keys.MAP_SCENE,
+        keys.MAP_CUPS,
+        *(keys.robot_key(robot, t) for t in ("scene", "pose", "state")),
+    ]
     start = mission_start(path, robot)
     snap: Snapshot | None = None
     until = None if at_s is None or start is None else start + int(round(at_s * 1e9))  # whole ns: a float loses them
@@ -112,9 +116,10 @@ def draw_snapshot(snap: Snapshot, *, scale: int | None = None) -> npt.NDArray[np
     def metres(m: float) -> int:
         return max(1, int(round(m / cs * s)))
 
-    ents = sorted(snap.entities.values(),
-                  key=lambda e: min([p.pose.position.z for p in (*e.triangles, *e.lines, *e.spheres, *e.cylinders)]
-                                    or [0.0]))
+    ents = sorted(
+        snap.entities.values(),
+        key=lambda e: min([p.pose.position.z for p in (*e.triangles, *e.lines, *e.spheres, *e.cylinders)] or [0.0]),
+    )
     overlay = img.copy()
     for e in ents:  # fills, blended
         for tri in e.triangles:
@@ -127,8 +132,9 @@ def draw_snapshot(snap: Snapshot, *, scale: int | None = None) -> npt.NDArray[np
     for e in ents:
         for sp in e.spheres:
             c = px([sp.pose.position], e.frame_id)[0]
-            cv2.circle(img, tuple(c), max(2 * s, metres(sp.size.x / 2)) << _SHIFT, _bgr(sp.color), -1, cv2.LINE_AA,
-                       _SHIFT)
+            cv2.circle(
+                img, tuple(c), max(2 * s, metres(sp.size.x / 2)) << _SHIFT, _bgr(sp.color), -1, cv2.LINE_AA, _SHIFT
+            )
         for cy in e.cylinders:
             c = px([cy.pose.position], e.frame_id)[0]
             r = metres(cy.size.x / 2)
@@ -159,14 +165,18 @@ def _band(snap: Snapshot, width: int, s: int) -> npt.NDArray[np.uint8]:
     st = snap.state
     if st is not None:
         behaviour = mission_pb2.MissionState.Behaviour.Name(st.behaviour).lower()
-        text = (f"t = {t / 3600:.2f} h   {behaviour} cell {st.cell}   cells {st.cells_done}/{st.cells_total}   "
-                f"tray {st.tray}/{st.tray_capacity}   cups collected {st.cups_collected}   "
-                f"distance {st.distance_m:.0f} m")
+        text = (
+            f"t = {t / 3600:.2f} h   {behaviour} cell {st.cell}   cells {st.cells_done}/{st.cells_total}   "
+            f"tray {st.tray}/{st.tray_capacity}   cups collected {st.cups_collected}   "
+            f"distance {st.distance_m:.0f} m"
+        )
     else:
         text = f"t = {t:.1f} s"
     cv2.putText(band, text, (10, lh), cv2.FONT_HERSHEY_SIMPLEX, 0.5 * s, (0, 0, 0), 1, cv2.LINE_AA)
-    legend = ("cells: filled | soft edges: orange | road map: light blue | "
-              "route: purple to a cell, pink in it, red to a station | swath: blue | cups: green (red: unreachable) | "
-              "stations: blue | robot: yellow")
+    legend = (
+        "cells: filled | soft edges: orange | road map: light blue | "
+        "route: purple to a cell, pink in it, red to a station | swath: blue | cups: green (red: unreachable) | "
+        "stations: blue | robot: yellow"
+    )
     cv2.putText(band, legend, (10, 2 * lh), cv2.FONT_HERSHEY_SIMPLEX, 0.4 * s, (60, 60, 60), 1, cv2.LINE_AA)
     return band

@@ -62,8 +62,20 @@ from planners.roadmap import Route
 from schemas.cuppe.v1 import geometry_pb2, services_pb2
 
 __all__ = [
-    "PlannerConfig", "ScannerConfig", "StepperConfig", "planner_main", "scanner_main", "stepper_main",
-    "stop_on_signals", "Stop", "Ready", "PARENT_ENV", "RemoteRoutes", "RemoteSensor", "Publishers", "map_files_msg",
+    "PlannerConfig",
+    "ScannerConfig",
+    "StepperConfig",
+    "planner_main",
+    "scanner_main",
+    "stepper_main",
+    "stop_on_signals",
+    "Stop",
+    "Ready",
+    "PARENT_ENV",
+    "RemoteRoutes",
+    "RemoteSensor",
+    "Publishers",
+    "map_files_msg",
     "load_map_files",
 ]
 
@@ -107,6 +119,7 @@ def stop_on_signals() -> Stop:
     signal.signal(signal.SIGTERM, handler)
     parent = os.environ.get(PARENT_ENV, "")
     if parent.isdigit():
+
         def watch(pid: int = int(parent)) -> None:
             while not stop.wait(0.2):
                 if os.getppid() != pid:  # re-parented: the launcher is gone
@@ -213,8 +226,9 @@ def map_files_msg(map_path: str, grid: GridMap, options: PlanOptions) -> service
     return m
 
 
-def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *,
-                 ready: Callable[[Ready], None] | None = None) -> int:
+def planner_main(
+    config: PlannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[Ready], None] | None = None
+) -> int:
     grid = load_map(config.map_path)
     t_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     # Before planning: a recorder that starts with the planner gets the map at once. The map's
@@ -252,15 +266,21 @@ def planner_main(config: PlannerConfig, bus: Bus, stop: threading.Event, *,
     rm.search_hubs()  # while the stepper begins: its unload trips' routes are then looked up
     bus.token(keys.alive_key("planner", _worker_id()))
     if ready:
-        ready(Ready("planner", f"{keys.PLANNER_ROUTE}, /plan, /map and {keys.MAP_GRID}, /scene",
-                    os.path.basename(config.map_path),
-                    f"{len(result.decomposition.cells)} cells, task {config.plan.task}"))
+        ready(
+            Ready(
+                "planner",
+                f"{keys.PLANNER_ROUTE}, /plan, /map and {keys.MAP_GRID}, /scene",
+                os.path.basename(config.map_path),
+                f"{len(result.decomposition.cells)} cells, task {config.plan.task}",
+            )
+        )
     stop.wait()
     return 0
 
 
-def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *,
-                 ready: Callable[[Ready], None] | None = None) -> int:
+def scanner_main(
+    config: ScannerConfig, bus: Bus, stop: threading.Event, *, ready: Callable[[Ready], None] | None = None
+) -> int:
     grid = load_map(config.map_path)
     sensor = GridCupSensor(grid)
 
@@ -272,8 +292,11 @@ def scanner_main(config: ScannerConfig, bus: Bus, stop: threading.Event, *,
             return [c for c in cups if c.visible] if req.line_of_sight else cups
 
         if len(req.paths) or len(req.path) >= 2:
-            lines = ([[(p.x, p.y) for p in line.points] for line in req.paths] if len(req.paths)
-                     else [[(p.x, p.y) for p in req.path]])
+            lines = (
+                [[(p.x, p.y) for p in line.points] for line in req.paths]
+                if len(req.paths)
+                else [[(p.x, p.y) for p in req.path]]
+            )
             reply = services_pb2.ScanReply()
             for per in sensor.scan_paths(lines, req.radius_m):
                 for cups in per:
@@ -297,10 +320,12 @@ class RemoteRoutes:
         self.bus, self.timeout_s, self.retries = bus, timeout_s, retries
 
     def route(self, a: XY, b: XY) -> Route:
-        req = services_pb2.RouteRequest(start=geometry_pb2.Point2(x=a[0], y=a[1]),
-                                        goal=geometry_pb2.Point2(x=b[0], y=b[1]))
-        data = self.bus.query(keys.PLANNER_ROUTE, req.SerializeToString(), timeout_s=self.timeout_s,
-                              retries=self.retries)
+        req = services_pb2.RouteRequest(
+            start=geometry_pb2.Point2(x=a[0], y=a[1]), goal=geometry_pb2.Point2(x=b[0], y=b[1])
+        )
+        data = self.bus.query(
+            keys.PLANNER_ROUTE, req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries
+        )
         reply = services_pb2.Route()
         reply.ParseFromString(data)
         if not reply.ok:
@@ -323,13 +348,15 @@ class RemoteSensor:
     def scan_paths(self, paths: Sequence[Sequence[XY]], radius_m: float) -> list[list[list[SeenCup]]]:
         return self.scan_paths_later(paths, radius_m)()
 
-    def scan_paths_later(self, paths: Sequence[Sequence[XY]],
-                         radius_m: float) -> Callable[[], list[list[list[SeenCup]]]]:
+    def scan_paths_later(
+        self, paths: Sequence[Sequence[XY]], radius_m: float
+    ) -> Callable[[], list[list[list[SeenCup]]]]:
         req = services_pb2.ScanRequest(radius_m=radius_m, line_of_sight=False)
         for line in paths:
             req.paths.add(points=[geometry_pb2.Point2(x=p[0], y=p[1]) for p in line])
-        later = self.bus.query_later(keys.SCANNER_SCAN, req.SerializeToString(), timeout_s=self.timeout_s,
-                                     retries=self.retries)
+        later = self.bus.query_later(
+            keys.SCANNER_SCAN, req.SerializeToString(), timeout_s=self.timeout_s, retries=self.retries
+        )
         return lambda: self._split(later(), paths)
 
     @staticmethod
@@ -361,8 +388,9 @@ class Publishers:
         if pub is None:
             key = keys.mission_key(self.robot, topic)
             # The map's keys (cuppe/_/map/cups: every cup still on the floor) answer a plain get too.
-            pub = self.pubs[topic] = self.bus.publisher(key, full_name, cache=cache,
-                                                        answer_get=topic.startswith("map/"))
+            pub = self.pubs[topic] = self.bus.publisher(
+                key, full_name, cache=cache, answer_get=topic.startswith("map/")
+            )
         return pub
 
 
@@ -395,9 +423,14 @@ def load_map_files(m: services_pb2.MapFiles) -> GridMap:
         return load_map(os.path.join(tmp, m.map))
 
 
-def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
-                 on_event: Callable[[object], None] | None = None,
-                 ready: Callable[[Ready], None] | None = None) -> int:
+def stepper_main(
+    config: StepperConfig,
+    bus: Bus,
+    stop: threading.Event,
+    *,
+    on_event: Callable[[object], None] | None = None,
+    ready: Callable[[Ready], None] | None = None,
+) -> int:
     """Run one mission; 0 when it completed, 1 when it was stopped. ``ready`` is called once the
     plan is in and the mission begins; ``on_event`` with every event of the mission once it is
     published (the last one of a completed mission is its :class:`~planners.mission.Summary`)."""
@@ -421,8 +454,9 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
     def build_judge() -> None:
         try:
             grid = load_map(expect.map_path) if expect.map_path is not None else load_map_files(mf)
-            judged["judge"] = CoverageJudge(build_cspace(grid, robot_radius_m=options.robot_radius_m,
-                                                         start_m=options.start_m))
+            judged["judge"] = CoverageJudge(
+                build_cspace(grid, robot_radius_m=options.robot_radius_m, start_m=options.start_m)
+            )
         except BaseException as exc:  # re-raised in the stepper's thread below
             judged["error"] = exc
 
@@ -436,9 +470,11 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
     of_plan = planned_from_plan(pm)
     check_plan(expect, of_plan, map_sha256_expected=ours)  # the start point, known only now
     if (of_plan.map_sha256, of_plan.options) != (planned.map_sha256, planned.options):
-        raise CuppeError(f"{keys.PLANNER_PLAN} answered for {of_plan.map_name} "
-                         f"({of_plan.map_sha256[:12] or 'no hash'}), {keys.PLANNER_MAP} for {planned.map_name} "
-                         f"({planned.map_sha256[:12]}): is more than one planner on the bus?")
+        raise CuppeError(
+            f"{keys.PLANNER_PLAN} answered for {of_plan.map_name} "
+            f"({of_plan.map_sha256[:12] or 'no hash'}), {keys.PLANNER_MAP} for {planned.map_name} "
+            f"({planned.map_sha256[:12]}): is more than one planner on the bus?"
+        )
     mission = mission_plan_from_msg(pm)
     judge_thread.join()
     error = judged.get("error")
@@ -451,16 +487,28 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
     recorded = bool(bus.alive(RECORDERS, timeout_s=0.5))  # then the end waits for a recorder, if it died
     if ready:
         r = config.robot
-        ready(Ready("stepper",
-                    f"robot {r}, publishing {keys.robot_key(r, 'pose')}, /tf, /scene, /state, /cups, /log, /summary",
-                    planned.map_name, f"{len(pm.cells)} cells, task {options.task}, tray {config.mission.tray}"))
+        ready(
+            Ready(
+                "stepper",
+                f"robot {r}, publishing {keys.robot_key(r, 'pose')}, /tf, /scene, /state, /cups, /log, /summary",
+                planned.map_name,
+                f"{len(pm.cells)} cells, task {options.task}, tray {config.mission.tray}",
+            )
+        )
     out = Publishers(bus, config.robot)
     start_ns = config.start_ns if config.start_ns is not None else time.time_ns()
     wall0 = time.monotonic()
     # The summary names what ran: the planner's map and task.
-    stream = MissionMessages(mission, robot=config.robot, tray=config.mission.tray, radius_m=options.robot_radius_m,
-                             map_name=planned.map_name, task=options.task, start_ns=start_ns,
-                             every_pose_tf=config.realtime > 0)  # someone watches: no transform held back
+    stream = MissionMessages(
+        mission,
+        robot=config.robot,
+        tray=config.mission.tray,
+        radius_m=options.robot_radius_m,
+        map_name=planned.map_name,
+        task=options.task,
+        start_ns=start_ns,
+        every_pose_tf=config.realtime > 0,
+    )  # someone watches: no transform held back
 
     pubs = out.pubs
     # The samples go out from a thread of their own, in order (BackgroundPuts: the loop below
@@ -470,8 +518,9 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
 
         def put(msgs: list[tuple[str, Any, int, int]]) -> None:
             for topic, msg, t_ns, cache in msgs:
-                pub = pubs.get(topic) or out.publisher(topic, msg.DESCRIPTOR.full_name,
-                                                       cache=max(cache, HANDOVER_CACHE))
+                pub = pubs.get(topic) or out.publisher(
+                    topic, msg.DESCRIPTOR.full_name, cache=max(cache, HANDOVER_CACHE)
+                )
                 sender.put(pub, msg.SerializeToString(), t_ns)
 
         put(stream.start())
@@ -490,8 +539,12 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
                 if recorded and isinstance(ev, Summary) and not hand_over(bus, stop, config.handover_wait_s):
                     # Asked before the summary goes out: a recorder with --until-summary leaves once it
                     # has it, and that must not look like a dead one.
-                    print(f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; "
-                          "the log misses the end of the mission", file=sys.stderr, flush=True)
+                    print(
+                        f"cuppe stepper: no recorder came back within {config.handover_wait_s:g} s; "
+                        "the log misses the end of the mission",
+                        file=sys.stderr,
+                        flush=True,
+                    )
                 put(stream.of(ev))
                 if on_event is not None:
                     on_event(ev)
@@ -503,5 +556,3 @@ def stepper_main(config: StepperConfig, bus: Bus, stop: threading.Event, *,
             put(stream.stopped(t_s))
             return 1
         return 0
-
-

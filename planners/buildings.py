@@ -233,8 +233,10 @@ def rotate_building(image: npt.NDArray[np.uint8], degrees: float) -> npt.NDArray
     hi = np.ceil(corners.max(axis=0) - 1e-6)
     nw, nh = int(hi[0] - lo[0]) + 1, int(hi[1] - lo[1]) + 1
     m[:, 2] -= lo
-    out = np.asarray(cv2.warpAffine(base, m, (nw, nh), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=WALL),
-                     dtype=np.uint8)
+    out = np.asarray(
+        cv2.warpAffine(base, m, (nw, nh), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=WALL),
+        dtype=np.uint8,
+    )
 
     def place(x: float, y: float) -> tuple[int, int]:
         px, py = m @ np.array([x, y, 1.0])

@@ -116,7 +116,9 @@ class Decomposition:
     def _neighbours(self) -> list[list[tuple[int, Edge]]]:
         nbrs: list[list[tuple[int, Edge]]] = [[] for _ in self.cells]
         for cell in self.cells:
-            nbrs[cell.id] = [(self.edges[e].other(cell.id), self.edges[e]) for e in cell.edges if self.edges[e].kind is EdgeKind.SOFT]
+            nbrs[cell.id] = [
+                (self.edges[e].other(cell.id), self.edges[e]) for e in cell.edges if self.edges[e].kind is EdgeKind.SOFT
+            ]
         return nbrs
 
     @property
@@ -174,7 +176,9 @@ def _cross(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]) -> npt.NDArra
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _hits(o: npt.NDArray[np.float64], d: npt.NDArray[np.float64], p: npt.NDArray[np.float64], q: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+def _hits(
+    o: npt.NDArray[np.float64], d: npt.NDArray[np.float64], p: npt.NDArray[np.float64], q: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """For unit rays ``o + t d`` and segments ``p + s (q - p)`` (row by row): ``t`` and ``s``.
 
     Parallel pairs give ``nan``.
@@ -192,7 +196,11 @@ def _hits(o: npt.NDArray[np.float64], d: npt.NDArray[np.float64], p: npt.NDArray
 
 
 def _first_hits(
-    o: npt.NDArray[np.float64], d: npt.NDArray[np.float64], p: npt.NDArray[np.float64], q: npt.NDArray[np.float64], reach: float
+    o: npt.NDArray[np.float64],
+    d: npt.NDArray[np.float64],
+    p: npt.NDArray[np.float64],
+    q: npt.NDArray[np.float64],
+    reach: float,
 ) -> npt.NDArray[np.float64]:
     """Distance along each unit ray to the first of the segments it meets (inf: none).
 
@@ -249,9 +257,13 @@ def _cut(polygon: Polygon) -> tuple[list[LineString], int]:
     minx, miny, maxx, maxy = polygon.bounds
     reach = 2.0 * math.hypot(maxx - minx, maxy - miny) + 1.0
     if _native.ENABLED:  # the same cuts, in C (planners/_cells.c); from here on below in Python
-        ends = np.frombuffer(_native.cuts(v, u, w, cd, np.ascontiguousarray(seg_p), np.ascontiguousarray(seg_q), reach, _SWEEP_ABOVE),
-                             np.float64)
-        return (list(np.asarray(shapely.linestrings(ends.reshape(-1, 2, 2)), dtype=np.object_)) if len(ends) else []), nv
+        ends = np.frombuffer(
+            _native.cuts(v, u, w, cd, np.ascontiguousarray(seg_p), np.ascontiguousarray(seg_q), reach, _SWEEP_ABOVE),
+            np.float64,
+        )
+        return (
+            list(np.asarray(shapely.linestrings(ends.reshape(-1, 2, 2)), dtype=np.object_)) if len(ends) else []
+        ), nv
     return _cut_py(v, u, w, cd, seg_p, seg_q, reach), nv
 
 
@@ -260,8 +272,15 @@ _SWEEP_ABOVE = 2e7
 more boxes than this (long diagonal candidates sharing many cells): the same crossings."""
 
 
-def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArray[np.float64], cd: npt.NDArray[np.float64],
-            seg_p: npt.NDArray[np.float64], seg_q: npt.NDArray[np.float64], reach: float) -> list[LineString]:
+def _cut_py(
+    v: npt.NDArray[np.float64],
+    u: npt.NDArray[np.float64],
+    w: npt.NDArray[np.float64],
+    cd: npt.NDArray[np.float64],
+    seg_p: npt.NDArray[np.float64],
+    seg_q: npt.NDArray[np.float64],
+    reach: float,
+) -> list[LineString]:
     """:func:`_cut` from its candidates on, in numpy and Python: the reference of the C version
     (``planners._native.cuts``, which takes the same arguments)."""
     nv = len(v)
@@ -324,7 +343,9 @@ def _cut_py(v: npt.NDArray[np.float64], u: npt.NDArray[np.float64], w: npt.NDArr
         ends_out.append((vx, vy, vx + dx * (best_t + 1e-6), vy + dy * (best_t + 1e-6)))
     if not ends_out:
         return []
-    return list(np.asarray(shapely.linestrings(np.asarray(ends_out, dtype=np.float64).reshape(-1, 2, 2)), dtype=np.object_))
+    return list(
+        np.asarray(shapely.linestrings(np.asarray(ends_out, dtype=np.float64).reshape(-1, 2, 2)), dtype=np.object_)
+    )
 
 
 # --------------------------------------------------------------------------- faces and merging
@@ -352,12 +373,16 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
     # extreme vertices) and area. A cut that grazes a hole's vertex can run on through it and
     # split it: every other face within a hole's box is kept only when a point inside it lies
     # inside the polygon.
-    holes = np.asarray(shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors)))), dtype=np.object_)
+    holes = np.asarray(
+        shapely.polygons(shapely.get_interior_ring(polygon, np.arange(len(polygon.interiors)))), dtype=np.object_
+    )
     hole_area: dict[tuple[float, ...], list[float]] = defaultdict(list)
     for box, ha in zip(map(tuple, shapely.bounds(holes).tolist()), shapely.area(holes).tolist(), strict=True):
         hole_area[box].append(ha)
-    inside = [not any(abs(fa - ha) <= 1e-9 * max(fa, 1.0) for ha in hole_area.get(tuple(box), ()))
-              for box, fa in zip(shapely.bounds(arr).tolist(), area.tolist(), strict=True)]
+    inside = [
+        not any(abs(fa - ha) <= 1e-9 * max(fa, 1.0) for ha in hole_area.get(tuple(box), ()))
+        for box, fa in zip(shapely.bounds(arr).tolist(), area.tolist(), strict=True)
+    ]
     if len(holes):
         suspects, _ = STRtree(shapely.envelope(holes)).query(arr, predicate="within")
         suspects = np.unique(suspects)
@@ -367,7 +392,9 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
             ok = shapely.contains(polygon, shapely.point_on_surface(arr[suspects])).tolist()
             for k, keep in zip(suspects.tolist(), ok, strict=True):
                 inside[k] = keep
-    convex = (shapely.get_num_interior_rings(arr) == 0) & (hull - area <= 1e-9 * np.maximum(hull, 1.0) + 1e-12)  # is_convex, at once
+    convex = (shapely.get_num_interior_rings(arr) == 0) & (
+        hull - area <= 1e-9 * np.maximum(hull, 1.0) + 1e-12
+    )  # is_convex, at once
     out: list[Polygon] = []
     exact = True
     for f, ok, cvx in zip(faces, inside, convex.tolist(), strict=True):
@@ -381,7 +408,9 @@ def _faces(polygon: Polygon, cuts: list[LineString]) -> tuple[list[Polygon], npt
     return out, segs, exact
 
 
-def _face_sides(faces: list[Polygon], segs: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+def _face_sides(
+    faces: list[Polygon], segs: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """For every noded segment ``p -> q``, the face on its left and on its right (-1: none).
 
     Face rings are made of the noded segments themselves, so a directed segment of a
@@ -429,7 +458,11 @@ def _hull_area(points: list[tuple[float, float]]) -> float:
     def half(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
         out: list[tuple[float, float]] = []
         for p in seq:
-            while len(out) >= 2 and (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0]) <= 0:
+            while (
+                len(out) >= 2
+                and (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])
+                <= 0
+            ):
                 out.pop()
             out.append(p)
         return out
@@ -459,7 +492,9 @@ def _merge(
     area: dict[int, float] = dict(enumerate(shapely.area(face_arr).tolist()))
     # Two upright rectangles (most faces of a building) make a convex union only when it fills
     # their bounding box: that box is the test for them, a few float operations.
-    box: dict[int, tuple[float, float, float, float]] = {i: tuple(b) for i, b in enumerate(shapely.bounds(face_arr).tolist())}
+    box: dict[int, tuple[float, float, float, float]] = {
+        i: tuple(b) for i, b in enumerate(shapely.bounds(face_arr).tolist())
+    }
     upright = {i: _fills(box[i], area[i]) for i in box}
     both = (left >= 0) & (right >= 0) & (left != right)
     shared: dict[int, dict[int, float]] = defaultdict(dict)
@@ -486,7 +521,9 @@ def _merge(
         new = next_id
         next_id += 1
         cells[new] = union
-        corners[new] = [(x, y) for x, y in cast(Polygon, union.convex_hull).exterior.coords]  # a convex polygon's own hull
+        corners[new] = [
+            (x, y) for x, y in cast(Polygon, union.convex_hull).exterior.coords
+        ]  # a convex polygon's own hull
         area[new] = union.area
         box[new] = union.bounds
         upright[new] = _fills(box[new], area[new])
@@ -536,7 +573,11 @@ def _drop_collinear(polys: npt.NDArray[np.object_]) -> npt.NDArray[np.object_]:
     d = c[nxt] - c
     h = (d[:, 1] == 0) & (d[:, 0] != 0)
     v = (d[:, 0] == 0) & (d[:, 1] != 0)
-    upright = (np.add.reduceat((~(h | v)).astype(np.int64), np.minimum(first, max(len(c) - 1, 0))) == 0) if len(c) else np.zeros(n, bool)
+    upright = (
+        (np.add.reduceat((~(h | v)).astype(np.int64), np.minimum(first, max(len(c) - 1, 0))) == 0)
+        if len(c)
+        else np.zeros(n, bool)
+    )
     upright &= (size >= 4) & (shapely.get_num_interior_rings(polys) == 0)
     corner = h[prv] != h
     keep = corner & upright[ring]
@@ -547,12 +588,16 @@ def _drop_collinear(polys: npt.NDArray[np.object_]) -> npt.NDArray[np.object_]:
     late = np.repeat(~corner[np.minimum(first, max(len(c) - 1, 0))], count)  # starts on a straight run
     kc = kc[np.repeat(kfirst, count) + np.where(late, (kat - 1) % np.repeat(np.maximum(count, 1), count), kat)]
     out = np.empty(n, dtype=object)
-    out[upright] = shapely.polygons(shapely.linearrings(kc, indices=(np.cumsum(upright) - 1)[kr])) if upright.any() else []
+    out[upright] = (
+        shapely.polygons(shapely.linearrings(kc, indices=(np.cumsum(upright) - 1)[kr])) if upright.any() else []
+    )
     out[~upright] = shapely.simplify(polys[~upright], 0.0)
     return out
 
 
-def _owners_by_query(cells: Sequence[Polygon]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+def _owners_by_query(
+    cells: Sequence[Polygon],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Fallback: node the cells' borders anew and look up the cells along every piece."""
     noded = shapely.get_parts(shapely.unary_union(MultiLineString([LineString(c.exterior.coords) for c in cells])))
     coords, index = shapely.get_coordinates(noded, return_index=True)
@@ -570,7 +615,9 @@ def _owners_by_query(cells: Sequence[Polygon]) -> tuple[npt.NDArray[np.float64],
     return segs, o0, o1
 
 
-def _edges(segs: npt.NDArray[np.float64], o0: npt.NDArray[np.int64], o1: npt.NDArray[np.int64]) -> list[tuple[XY, XY, tuple[int, ...]]]:
+def _edges(
+    segs: npt.NDArray[np.float64], o0: npt.NDArray[np.int64], o1: npt.NDArray[np.int64]
+) -> list[tuple[XY, XY, tuple[int, ...]]]:
     """Edges from noded segments with their cells ``o0``/``o1`` (-1: none).
 
     Segments on one line with the same cells that touch end to end are one edge: grouped by
@@ -594,11 +641,19 @@ def _edges(segs: npt.NDArray[np.float64], o0: npt.NDArray[np.int64], o1: npt.NDA
     order = np.lexsort((t0, off, ang, hi, lo))
     segs, lo, hi, ang, off, t0, t1 = segs[order], lo[order], hi[order], ang[order], off[order], t0[order], t1[order]
     start = np.ones(len(segs), bool)
-    start[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1]) | (ang[1:] != ang[:-1]) | (off[1:] != off[:-1]) | (t0[1:] > t1[:-1] + 1e-7)
+    start[1:] = (
+        (lo[1:] != lo[:-1])
+        | (hi[1:] != hi[:-1])
+        | (ang[1:] != ang[:-1])
+        | (off[1:] != off[:-1])
+        | (t0[1:] > t1[:-1] + 1e-7)
+    )
     first = np.nonzero(start)[0]
     last = np.append(first[1:], len(segs)) - 1
     out: list[tuple[XY, XY, tuple[int, ...]]] = []
-    for (ax, ay), (bx, by), c0, c1 in zip(segs[first, 0].tolist(), segs[last, 1].tolist(), lo[first].tolist(), hi[first].tolist(), strict=True):
+    for (ax, ay), (bx, by), c0, c1 in zip(
+        segs[first, 0].tolist(), segs[last, 1].tolist(), lo[first].tolist(), hi[first].tolist(), strict=True
+    ):
         out.append(((ax, ay), (bx, by), (c0,) if c1 < 0 else (c0, c1)))
     return out
 

@@ -52,9 +52,22 @@ from planners.geometry import (
     polyline_length,
 )
 
-__all__ = ["CoveragePath", "CellCoverage", "cell_coverage", "rectangle_coverage", "rectangle_directions", "is_rectangle",
-           "boustrophedon", "sweep_direction", "monotone_coverage", "monotone_base", "is_monotone", "open_direction", "share_lines", "Lines"]
-
+__all__ = [
+    "CoveragePath",
+    "CellCoverage",
+    "cell_coverage",
+    "rectangle_coverage",
+    "rectangle_directions",
+    "is_rectangle",
+    "boustrophedon",
+    "sweep_direction",
+    "monotone_coverage",
+    "monotone_base",
+    "is_monotone",
+    "open_direction",
+    "share_lines",
+    "Lines",
+]
 
 
 @dataclass(frozen=True)
@@ -142,8 +155,11 @@ def is_rectangle(v: Points | Sequence[XY]) -> bool:
     p = [(float(x), float(y)) for x, y in v]
     e = [(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
     ln = [math.hypot(x, y) for x, y in e]
-    return all(ln[i] > 1e-9 and abs(e[i][0] * e[(i + 1) % 4][0] + e[i][1] * e[(i + 1) % 4][1]) <= 1e-6 * ln[i] * ln[(i + 1) % 4]
-               for i in range(4))
+    return all(
+        ln[i] > 1e-9
+        and abs(e[i][0] * e[(i + 1) % 4][0] + e[i][1] * e[(i + 1) % 4][1]) <= 1e-6 * ln[i] * ln[(i + 1) % 4]
+        for i in range(4)
+    )
 
 
 _Costs = tuple[Points, npt.NDArray[np.int64], Points]
@@ -287,11 +303,15 @@ class _Sweep:
             width = float(depth.max())
         offsets = _offsets(depth, width, spacing_m)
         for _ in range(extra if len(offsets) > 1 else 0):
-            stops = np.unique(np.concatenate([[0.0], np.round(depth[(depth > 1e-9) & (depth < width - 1e-9)], 9), [width]]))
+            stops = np.unique(
+                np.concatenate([[0.0], np.round(depth[(depth > 1e-9) & (depth < width - 1e-9)], 9), [width]])
+            )
             pieces = np.searchsorted(offsets, stops[1:] - 1e-9) - np.searchsorted(offsets, stops[:-1] - 1e-9)
             j = int(np.argmax((stops[1:] - stops[:-1]) / np.maximum(pieces, 1)))
             a, b, k = stops[j], stops[j + 1], int(pieces[j]) + 1
-            offsets = np.sort(np.concatenate([offsets[(offsets < a - 1e-9) | (offsets > b - 1e-9)], np.linspace(a, b, k + 1)[:-1]]))
+            offsets = np.sort(
+                np.concatenate([offsets[(offsets < a - 1e-9) | (offsets > b - 1e-9)], np.linspace(a, b, k + 1)[:-1]])
+            )
         self.spacing = spacing_m
         self.base = i
         self.u = u
@@ -304,8 +324,16 @@ class _Sweep:
         self.lo = _at(md, mp, offsets) if len(md) > 1 else np.repeat(mp[:1], lines, axis=0)
         # Vertices strictly between consecutive lines, per side: the joins along the boundary.
         self._chains = {
-            True: (pp, np.searchsorted(pd, offsets + 1e-9, side="left"), np.searchsorted(pd, offsets - 1e-9, side="left")),
-            False: (mp, np.searchsorted(md, offsets + 1e-9, side="left"), np.searchsorted(md, offsets - 1e-9, side="left")),
+            True: (
+                pp,
+                np.searchsorted(pd, offsets + 1e-9, side="left"),
+                np.searchsorted(pd, offsets - 1e-9, side="left"),
+            ),
+            False: (
+                mp,
+                np.searchsorted(md, offsets + 1e-9, side="left"),
+                np.searchsorted(md, offsets - 1e-9, side="left"),
+            ),
         }
         # Whether any vertex lies strictly between two lines (never, with a line through each
         # vertex, but for rounding): if none, the paths are built from the lines' ends alone.
@@ -326,7 +354,9 @@ class _Sweep:
             forward[1::2] = False
             if not first_forward:
                 forward = ~forward
-            ends = np.where(forward[:, None, None], np.stack([self.lo, self.hi], axis=1), np.stack([self.hi, self.lo], axis=1))
+            ends = np.where(
+                forward[:, None, None], np.stack([self.lo, self.hi], axis=1), np.stack([self.hi, self.lo], axis=1)
+            )
             return clean_path(ends.reshape(-1, 2))
         out: list[Points] = []
         fwd = first_forward
@@ -418,7 +448,9 @@ class _MonotoneSweep(_Sweep):
     step ends at the step's inner vertex.
     """
 
-    def __init__(self, v: Points, spacing_m: float, base: int, hug: tuple[float, float] = (0.0, 0.0), u: XY | None = None) -> None:
+    def __init__(
+        self, v: Points, spacing_m: float, base: int, hug: tuple[float, float] = (0.0, 0.0), u: XY | None = None
+    ) -> None:
         """``hug``: how deep above the first line and below the last one the side chains still
         belong to them: those lines walk the boundary there (the thin cells along the walls the
         lines run along), so that no step of it is left unswept. ``u``: the lines' direction,
@@ -532,7 +564,7 @@ def monotone_base(v: Points, u: XY) -> int | None:
     ``u`` at the least depth), or None when some line parallel to ``u`` would meet the polygon in
     more than one piece."""
     ux, uy = float(u[0]), float(u[1])
-    depth = (v[:, 1] * ux - v[:, 0] * uy)  # along the left normal of u
+    depth = v[:, 1] * ux - v[:, 0] * uy  # along the left normal of u
     e = np.roll(v, -1, axis=0) - v
     ln = np.hypot(e[:, 0], e[:, 1])
     along = (np.abs(e[:, 0] * uy - e[:, 1] * ux) <= 1e-9 * np.maximum(ln, 1.0)) & (e[:, 0] * ux + e[:, 1] * uy > 0)
@@ -564,8 +596,15 @@ def _unimodal(s: Points) -> bool:
     return not (s[first : last + 1] < top - 1e-9).any()
 
 
-def monotone_coverage(ring: Sequence[XY] | Points, spacing_m: float, u: XY, *, cell: int = 0,
-                      doors: Sequence[tuple[XY, XY]] = (), hug: tuple[float, float] = (0.0, 0.0)) -> CellCoverage | None:
+def monotone_coverage(
+    ring: Sequence[XY] | Points,
+    spacing_m: float,
+    u: XY,
+    *,
+    cell: int = 0,
+    doors: Sequence[tuple[XY, XY]] = (),
+    hug: tuple[float, float] = (0.0, 0.0),
+) -> CellCoverage | None:
     """Boustrophedon paths (all variants, as :func:`cell_coverage`) of a polygon swept with lines
     parallel to ``u``, or None when it is not monotone in that direction (see
     :class:`_MonotoneSweep`). ``hug``: see :class:`_MonotoneSweep`. The caller checks that the
@@ -594,8 +633,16 @@ def monotone_coverage(ring: Sequence[XY] | Points, spacing_m: float, u: XY, *, c
         sweep = _MonotoneSweep(v, float(spacing_m), base, hug)
     loops = tuple(_door_loop(sweep, door) for door in doors)
     direction = (float(sweep.u[0]), float(sweep.u[1]))
-    return CellCoverage(cell, sweep.boustrophedon(True), sweep.boustrophedon(False), sweep.lines, direction, loops, sweep.lines,
-                        direction)
+    return CellCoverage(
+        cell,
+        sweep.boustrophedon(True),
+        sweep.boustrophedon(False),
+        sweep.lines,
+        direction,
+        loops,
+        sweep.lines,
+        direction,
+    )
 
 
 def _closed(points: Points) -> Points:
@@ -632,7 +679,9 @@ def _span(width: float, spacing: float, lo_shared: bool = False, hi_shared: bool
     return a, b, int(math.ceil((b - a) / spacing - 1e-9)) + 1
 
 
-def _spread(width: float, spacing: float, lo_shared: bool = False, hi_shared: bool = False, extra: int = 0) -> list[float]:
+def _spread(
+    width: float, spacing: float, lo_shared: bool = False, hi_shared: bool = False, extra: int = 0
+) -> list[float]:
     """Depths of the fewest sweep lines across a strip ``width`` wide, evenly spread, at most
     ``spacing`` apart (``extra`` lines more): from one side to the other, or from a spacing inside
     a side that is *shared* (a neighbour's line runs along it and sweeps half a spacing into the
@@ -650,7 +699,9 @@ def _spread(width: float, spacing: float, lo_shared: bool = False, hi_shared: bo
     return [a + j * step for j in range(n - 1)] + [b]
 
 
-def _rectangle_bases(p: Sequence[XY], ln: Sequence[float], spacing: float, turn_cost_m: float, shared: Collection[int]) -> tuple[int, int]:
+def _rectangle_bases(
+    p: Sequence[XY], ln: Sequence[float], spacing: float, turn_cost_m: float, shared: Collection[int]
+) -> tuple[int, int]:
     """The sides of a rectangle (0 or 1) that its open paths' and its loops' lines run along:
     the shortest path, each turn counted as ``turn_cost_m`` metres."""
     # Lines along side i across side i + 1, for i = 0, 1 (the other two give the same lines):
@@ -668,7 +719,9 @@ def _rectangle_bases(p: Sequence[XY], ln: Sequence[float], spacing: float, turn_
     return (0 if cost[0] <= cost[1] else 1), (0 if odd[0] <= odd[1] else 1)
 
 
-def rectangle_directions(ring: Sequence[XY] | Points, spacing_m: float, turn_cost_m: float, shared: Collection[int] = ()) -> tuple[XY, XY]:
+def rectangle_directions(
+    ring: Sequence[XY] | Points, spacing_m: float, turn_cost_m: float, shared: Collection[int] = ()
+) -> tuple[XY, XY]:
     """The direction of the lines of a rectangle's open paths and of its closed paths, as
     :func:`cell_coverage` with ``turn_cost_m`` and ``shared`` chooses them (without the paths)."""
     p = [(float(x), float(y)) for x, y in ring]
@@ -678,8 +731,14 @@ def rectangle_directions(ring: Sequence[XY] | Points, spacing_m: float, turn_cos
     return (ux, uy), (lx, ly)
 
 
-def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int,
-                       shared: Collection[int] = ()) -> CellCoverage:
+def rectangle_coverage(
+    v: Points | Sequence[XY],
+    spacing: float,
+    turn_cost_m: float,
+    doors: Sequence[tuple[XY, XY]],
+    cell: int,
+    shared: Collection[int] = (),
+) -> CellCoverage:
     """:func:`cell_coverage` of a rectangle (:func:`is_rectangle`: all but a few cells of a
     building) with a turn cost, in plain floats: the same lines, paths and loops as
     :class:`_Sweep` builds, without a numpy call per handful of points (a few times faster: every
@@ -690,7 +749,9 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
     than four points is a :class:`ParameterError`."""
     if len(v) != 4:
         raise ParameterError("ring", len(v), "four corners: a rectangle")
-    doors = [((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in doors]  # both sides on the same floats
+    doors = [
+        ((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in doors
+    ]  # both sides on the same floats
     if not _native.ENABLED:
         return _rectangle_coverage_py(v, spacing, turn_cost_m, doors, cell, shared)
     bits = sum(1 << i for i in range(4) if i in shared)
@@ -703,8 +764,14 @@ def rectangle_coverage(v: Points | Sequence[XY], spacing: float, turn_cost_m: fl
     return CellCoverage(cell, p0, p1, len(p0) // 2, u, loops, loop_lines, loop_u, lengths, points)
 
 
-def _rectangle_coverage_py(v: Points | Sequence[XY], spacing: float, turn_cost_m: float, doors: Sequence[tuple[XY, XY]], cell: int,
-                           shared: Collection[int] = ()) -> CellCoverage:
+def _rectangle_coverage_py(
+    v: Points | Sequence[XY],
+    spacing: float,
+    turn_cost_m: float,
+    doors: Sequence[tuple[XY, XY]],
+    cell: int,
+    shared: Collection[int] = (),
+) -> CellCoverage:
     """:func:`rectangle_coverage` in Python."""
     p = [(float(x), float(y)) for x, y in v]
     ln = [norm(p[(i + 1) % 4][0] - p[i][0], p[(i + 1) % 4][1] - p[i][1]) for i in range(4)]
@@ -735,8 +802,13 @@ def _rectangle_coverage_py(v: Points | Sequence[XY], spacing: float, turn_cost_m
         # the same lines is as long, and one of them passes the door's middle (on a side along
         # the lines, or on the corridor's side): the length, from the line count alone, decides.
         n0 = _span(ln[loop_base + 1], spacing)[2]
-        extra = 1 if n0 >= 2 and _rectangle_loop_cost(n0 + 1, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) < \
-            _rectangle_loop_cost(n0, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) - 1e-9 else 0
+        extra = (
+            1
+            if n0 >= 2
+            and _rectangle_loop_cost(n0 + 1, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m)
+            < _rectangle_loop_cost(n0, ln[loop_base], ln[loop_base + 1], spacing, turn_cost_m) - 1e-9
+            else 0
+        )
         llo, lhi, loop_u = lines(loop_base, extra)
         loops = [_rectangle_loop(llo, lhi, spacing, door) for door in doors]
         loop_lines = len(llo)
@@ -745,8 +817,18 @@ def _rectangle_coverage_py(v: Points | Sequence[XY], spacing: float, turn_cost_m
     points = {0: tuple(p0), 1: tuple(p1)}
     points.update({4 + k: tuple(lp) for k, lp in enumerate(loops)})
     # The tuples serve as the paths too: no arrays unless a path is asked for.
-    return CellCoverage(cell, points[0], points[1], len(p0) // 2, u, tuple(points[4 + k] for k in range(len(loops))),
-                        loop_lines, loop_u, lengths, points)
+    return CellCoverage(
+        cell,
+        points[0],
+        points[1],
+        len(p0) // 2,
+        u,
+        tuple(points[4 + k] for k in range(len(loops))),
+        loop_lines,
+        loop_u,
+        lengths,
+        points,
+    )
 
 
 def _rectangle_loop_cost(n: int, d: float, width: float, spacing: float, turn_cost_m: float) -> float:
@@ -916,8 +998,11 @@ def cell_coverage(
         sides = tuple(shared)
     except TypeError:
         raise ParameterError("shared", shared, "sides 0-3 of a rectangle swept with a turn cost") from None
-    if sides and (not rectangle or turn_cost_m is None
-                  or any(isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < 4 for i in sides)):
+    if sides and (
+        not rectangle
+        or turn_cost_m is None
+        or any(isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < 4 for i in sides)
+    ):
         raise ParameterError("shared", sides, "sides 0-3 of a rectangle swept with a turn cost")
     if turn_cost_m is not None and rectangle:
         return rectangle_coverage(ring, float(spacing_m), float(turn_cost_m), doors, cell, frozenset(sides))
@@ -926,11 +1011,15 @@ def cell_coverage(
         v = _corners(v)
     if len(v) < 3:
         pts = clean_path(v)
-        return CellCoverage(cell, pts, pts, 1, (1.0, 0.0), tuple(np.concatenate([pts, pts[::-1][1:]]) for _ in doors), 1)
+        return CellCoverage(
+            cell, pts, pts, 1, (1.0, 0.0), tuple(np.concatenate([pts, pts[::-1][1:]]) for _ in doors), 1
+        )
     return _polygon_coverage(v, float(spacing_m), turn_cost_m, doors, cell)
 
 
-def _polygon_coverage(v: Points, spacing: float, turn_cost_m: float | None, doors: Sequence[tuple[XY, XY]], cell: int) -> CellCoverage:
+def _polygon_coverage(
+    v: Points, spacing: float, turn_cost_m: float | None, doors: Sequence[tuple[XY, XY]], cell: int
+) -> CellCoverage:
     """:func:`cell_coverage` of any convex ring of three corners or more."""
     if turn_cost_m is None:
         sweep = loop_sweep = _Sweep(v, spacing)
@@ -950,7 +1039,9 @@ def _polygon_coverage(v: Points, spacing: float, turn_cost_m: float | None, door
         # length alone decides: :func:`_rectangle_loop_cost`).
         def cost(sw: _Sweep, lps: Sequence[Points]) -> float:
             return turn_cost_m * (sw.lines - 1) + sum(
-                path_length(lp) + 2.0 * math.hypot(lp[0][0] - (a[0] + b[0]) / 2, lp[0][1] - (a[1] + b[1]) / 2) for lp, (a, b) in zip(lps, doors, strict=True))
+                path_length(lp) + 2.0 * math.hypot(lp[0][0] - (a[0] + b[0]) / 2, lp[0][1] - (a[1] + b[1]) / 2)
+                for lp, (a, b) in zip(lps, doors, strict=True)
+            )
 
         more = _Sweep(v, spacing, loop_sweep.base, extra=1)
         more_loops = tuple(_door_loop(more, door) for door in doors)
@@ -958,8 +1049,16 @@ def _polygon_coverage(v: Points, spacing: float, turn_cost_m: float | None, door
             loop_sweep, loops = more, more_loops
     u, lu = sweep.u, loop_sweep.u
     p0 = sweep.boustrophedon(True)
-    return CellCoverage(cell, p0, sweep.boustrophedon(False), sweep.lines, (float(u[0]), float(u[1])), loops,
-                        loop_sweep.lines, (float(lu[0]), float(lu[1])))
+    return CellCoverage(
+        cell,
+        p0,
+        sweep.boustrophedon(False),
+        sweep.lines,
+        (float(u[0]), float(u[1])),
+        loops,
+        loop_sweep.lines,
+        (float(lu[0]), float(lu[1])),
+    )
 
 
 def boustrophedon(
@@ -990,8 +1089,14 @@ Lines = tuple[XY, "XY | None"]
 """The direction of a cell's open paths' lines and of its closed paths' (None: it has none)."""
 
 
-def share_lines(dec: Decomposition, cells: Collection[int], rectangles: Container[int], spacing: float,
-                lines: Callable[[int], Lines], turned: Callable[[int, frozenset[int]], XY]) -> dict[int, frozenset[int]]:
+def share_lines(
+    dec: Decomposition,
+    cells: Collection[int],
+    rectangles: Container[int],
+    spacing: float,
+    lines: Callable[[int], Lines],
+    turned: Callable[[int, frozenset[int]], XY],
+) -> dict[int, frozenset[int]]:
     """The sides along which rectangles leave the sweep line to the neighbour across (``shared``
     of :func:`cell_coverage`), per cell of ``cells``. ``lines(cell)``: a cell's
     directions with no side shared (asked for only where needed); ``turned(cell, sides)``: the

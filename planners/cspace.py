@@ -54,8 +54,19 @@ from planners.maps import GridMap
 from planners.outline import off_walls, turned_outline, wall_direction
 from planners.raster import traced_rings
 
-__all__ = ["ConfigSpace", "UnreachableRegion", "build_cspace", "erode_free", "erode_octagon", "erode_square", "mask_to_polygons", "EROSIONS",
-           "SIMPLIFY_PX", "OCTAGON_SIMPLIFY_PX", "START_SEARCH_M"]
+__all__ = [
+    "ConfigSpace",
+    "UnreachableRegion",
+    "build_cspace",
+    "erode_free",
+    "erode_octagon",
+    "erode_square",
+    "mask_to_polygons",
+    "EROSIONS",
+    "SIMPLIFY_PX",
+    "OCTAGON_SIMPLIFY_PX",
+    "START_SEARCH_M",
+]
 
 SIMPLIFY_PX = 0.5
 """Douglas-Peucker tolerance of the polygon outline, pixels: one-pixel staircases become straight."""
@@ -65,7 +76,6 @@ OCTAGON_SIMPLIFY_PX = 0.75
 corners lie 0.71 px off the line through their outer ones)."""
 
 EROSIONS = ("square", "octagon")
-
 
 
 @dataclass(frozen=True)
@@ -151,7 +161,9 @@ def erode_octagon(free: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[
     m = int(l1[ii * ii + jj * jj <= radius_px * radius_px + 1e-9].max())
     padded = np.pad(free.astype(np.uint8), k + 1, constant_values=0)
     if k > 0:
-        padded = np.asarray(cv2.erode(padded, (l1 <= m).astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0), dtype=np.uint8)
+        padded = np.asarray(
+            cv2.erode(padded, (l1 <= m).astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0), dtype=np.uint8
+        )
     return padded[k + 1 : -(k + 1), k + 1 : -(k + 1)].astype(bool)
 
 
@@ -192,13 +204,20 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
             return None
         return np.column_stack([x0 + c[:, 0] * res, y0 + (h - c[:, 1]) * res])
 
-    polys = [Polygon(shell, holes) for shell, holes in traced_rings(np.asarray(hierarchy, dtype=np.int32), lambda i, _shell: ring(i))]
+    polys = [
+        Polygon(shell, holes)
+        for shell, holes in traced_rings(np.asarray(hierarchy, dtype=np.int32), lambda i, _shell: ring(i))
+    ]
     # Traced rings can only touch themselves or each other where two pixels of the mask meet at a
     # corner alone (a pinch). Without one, the single traced polygon is valid as it is, and GEOS's
     # validity pass (slow on a whole building, and run twice) is skipped.
     pinched = _pinched(m)
     if pinched or len(polys) > 1:
-        geom = shapely.union_all([shapely.make_valid(p) for p in polys]) if len(polys) > 1 else shapely.make_valid(polys[0])
+        geom = (
+            shapely.union_all([shapely.make_valid(p) for p in polys])
+            if len(polys) > 1
+            else shapely.make_valid(polys[0])
+        )
     else:
         geom = polys[0]
     if simplify_px > 0:
@@ -210,7 +229,9 @@ def mask_to_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], simplify_px: fl
     return MultiPolygon(parts)
 
 
-def _resolve_start(grid: GridMap, mask: npt.NDArray[np.bool_], start_m: tuple[float, float] | None) -> tuple[tuple[int, int], tuple[float, float], int | None]:
+def _resolve_start(
+    grid: GridMap, mask: npt.NDArray[np.bool_], start_m: tuple[float, float] | None
+) -> tuple[tuple[int, int], tuple[float, float], int | None]:
     """The start pixel ``(col, row)``, its world point, and the station index it comes from."""
     station: int | None
     if start_m is not None:
@@ -220,12 +241,18 @@ def _resolve_start(grid: GridMap, mask: npt.NDArray[np.bool_], start_m: tuple[fl
     elif len(grid.stations_m):
         station, point = 0, grid.stations_m[0]
     else:
-        raise MapContentError(grid.source, "no unload station to start at (pixel value 100, or cuppe.stations), and no start given", 0)
+        raise MapContentError(
+            grid.source, "no unload station to start at (pixel value 100, or cuppe.stations), and no start given", 0
+        )
     if point.shape != (2,) or not np.isfinite(point).all():
         raise StationError(grid.source, f"start {tuple(point.tolist())} is not a finite point", tuple(point.tolist()))
     col, row = (int(v) for v in grid.world_to_index(point)[0])
     reach = int(math.ceil(START_SEARCH_M / grid.resolution_m_per_px))
-    what = f"station {station} at ({point[0]:.2f}, {point[1]:.2f}) m" if station is not None else f"start ({point[0]:.2f}, {point[1]:.2f}) m"
+    what = (
+        f"station {station} at ({point[0]:.2f}, {point[1]:.2f}) m"
+        if station is not None
+        else f"start ({point[0]:.2f}, {point[1]:.2f}) m"
+    )
     h, w = mask.shape
     if not (0 <= col < w and 0 <= row < h) and not (-reach <= col < w + reach and -reach <= row < h + reach):
         raise StationError(grid.source, f"{what} is outside the map", tuple(point))
@@ -256,8 +283,15 @@ def _resolve_start(grid: GridMap, mask: npt.NDArray[np.bool_], start_m: tuple[fl
     return (pc, pr), world, station
 
 
-def _station_stands(grid: GridMap, mask: npt.NDArray[np.bool_], labels: npt.NDArray[np.int32], lab: int, polygon: Polygon,
-                    start: tuple[float, float], start_station: int | None) -> tuple[tuple[float, float] | None, ...]:
+def _station_stands(
+    grid: GridMap,
+    mask: npt.NDArray[np.bool_],
+    labels: npt.NDArray[np.int32],
+    lab: int,
+    polygon: Polygon,
+    start: tuple[float, float],
+    start_station: int | None,
+) -> tuple[tuple[float, float] | None, ...]:
     """Per station, the point the robot unloads at (see :attr:`ConfigSpace.station_stands_m`)."""
     res = grid.resolution_m_per_px
     reach = int(math.ceil(START_SEARCH_M / res))
@@ -286,8 +320,9 @@ def _station_stands(grid: GridMap, mask: npt.NDArray[np.bool_], labels: npt.NDAr
     return tuple(out)
 
 
-def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[float, float] | None = None,
-                 erosion: str = "square") -> ConfigSpace:
+def build_cspace(
+    grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[float, float] | None = None, erosion: str = "square"
+) -> ConfigSpace:
     """The configuration space of a disc robot on ``grid`` and the part reachable from the start.
 
     ``erosion``: ``square`` or ``octagon`` (see the module's docstring); a building at an angle
@@ -309,7 +344,9 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
     else:
         mask = erode_free(grid.free, k) if erosion == "square" else erode_octagon(grid.free, r_px)
     (pc, pr), start, station = _resolve_start(grid, mask, start_m)
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=4 if angle == 0.0 else 8)
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8), connectivity=4 if angle == 0.0 else 8
+    )
     labels = np.asarray(labels, dtype=np.int32)  # CV_32S
     lab = int(labels[pr, pc])
     reachable = labels == lab
@@ -322,7 +359,11 @@ def build_cspace(grid: GridMap, *, robot_radius_m: float = 0.4, start_m: tuple[f
     start_pt = Point(start)
     parts = list(polys.geoms)
     if not parts:
-        raise StationError(grid.source, f"the robot cannot move from the start ({start[0]:.2f}, {start[1]:.2f}) m: no room around it", start)
+        raise StationError(
+            grid.source,
+            f"the robot cannot move from the start ({start[0]:.2f}, {start[1]:.2f}) m: no room around it",
+            start,
+        )
     best = min(parts, key=lambda g: g.distance(start_pt))
     polygon = orient(best, sign=1.0)
     if not polygon.covers(start_pt):

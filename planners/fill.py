@@ -53,8 +53,16 @@ class Filled(NamedTuple):
     detours included, sweeps (the unload trips not counted)."""
 
 
-def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], routes: Sequence[Route], *, target: float = FILL_TARGET,
-              budget: float = FILL_BUDGET, reach_m: float = FILL_REACH_M) -> Filled:
+def fill_gaps(
+    cs: ConfigSpace,
+    cells: Decomposition,
+    visits: Sequence[Visit],
+    routes: Sequence[Route],
+    *,
+    target: float = FILL_TARGET,
+    budget: float = FILL_BUDGET,
+    reach_m: float = FILL_REACH_M,
+) -> Filled:
     """The visits with detours into the gaps of their sweep, and what the tour then sweeps
     (see the module's docstring). ``cells``: the decomposition of ``cs.polygon``, whose search
     tree finds the point of the robot's space nearest each gap. A visit's first and last points
@@ -102,7 +110,9 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     shapely.prepare(space)
     ring_xy, ring_id = shapely.get_coordinates(shapely.get_rings(space), return_index=True)
     same = ring_id[1:] == ring_id[:-1]
-    walls = shapely.STRtree(np.asarray(shapely.linestrings(np.stack([ring_xy[:-1][same], ring_xy[1:][same]], axis=1)), dtype=np.object_))
+    walls = shapely.STRtree(
+        np.asarray(shapely.linestrings(np.stack([ring_xy[:-1][same], ring_xy[1:][same]], axis=1)), dtype=np.object_)
+    )
     # One detour per gap, all at once: its goal is the gap's centroid, or the point of the space
     # nearest to it; it leaves from the nearest point of a visit's path.
     cxy = grid.pixel_to_world(centroids[1:, 0], centroids[1:, 1])
@@ -114,8 +124,10 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     seg_of = tree.query_nearest(goals, all_matches=False)[1]
     lines = tree.geometries[seg_of]
     leaves = shapely.line_interpolate_point(lines, shapely.line_locate_point(lines, goals))
-    legs = np.asarray(shapely.linestrings(np.stack([shapely.get_coordinates(leaves), shapely.get_coordinates(goals)], axis=1)),
-                      dtype=np.object_)
+    legs = np.asarray(
+        shapely.linestrings(np.stack([shapely.get_coordinates(leaves), shapely.get_coordinates(goals)], axis=1)),
+        dtype=np.object_,
+    )
     d = shapely.length(legs)
     ok = (d > 1e-6) & (d <= reach_m)
     # A leg must not cross the outline (it starts inside a cell and ends on one; its midpoint is
@@ -136,9 +148,17 @@ def fill_gaps(cs: ConfigSpace, cells: Decomposition, visits: Sequence[Visit], ro
     gain = np.bincount(lab_all[use][hit], minlength=n - 1)
     leave_xy = shapely.get_coordinates(leaves)
     goal_xy = shapely.get_coordinates(goals)
-    candidates = [(gain[j] / (2 * d[j]), int(seg_of[j]), (float(leave_xy[j, 0]), float(leave_xy[j, 1])),
-                   (float(goal_xy[j, 0]), float(goal_xy[j, 1])), int(gain[j]), 2 * float(d[j]))
-                  for j in np.nonzero(ok & (gain > 0))[0]]
+    candidates = [
+        (
+            gain[j] / (2 * d[j]),
+            int(seg_of[j]),
+            (float(leave_xy[j, 0]), float(leave_xy[j, 1])),
+            (float(goal_xy[j, 0]), float(goal_xy[j, 1])),
+            int(gain[j]),
+            2 * float(d[j]),
+        )
+        for j in np.nonzero(ok & (gain > 0))[0]
+    ]
     candidates.sort(key=lambda c: -c[0])
     chosen: dict[int, list[tuple[float, XY, XY]]] = {}
     got, spent = 0, 0.0

@@ -62,8 +62,13 @@ def disc_floor(grid: GridMap, robot_radius_m: float) -> tuple[npt.NDArray[np.boo
     return reachable, within(reachable, r_px) & grid.free
 
 
-def swept_mask(grid: GridMap, coverable: npt.NDArray[np.bool_], path: Sequence[tuple[float, float]], radius_m: float,
-               exact: npt.NDArray[np.bool_] | None = None) -> npt.NDArray[np.bool_]:
+def swept_mask(
+    grid: GridMap,
+    coverable: npt.NDArray[np.bool_],
+    path: Sequence[tuple[float, float]],
+    radius_m: float,
+    exact: npt.NDArray[np.bool_] | None = None,
+) -> npt.NDArray[np.bool_]:
     """The pixels of ``coverable`` whose centre is at most ``radius_m`` from the polyline ``path``.
 
     Pixels surely inside are found by drawing the path thinner than the disc (cv2 widens a line by

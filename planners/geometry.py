@@ -14,8 +14,20 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["XY", "Points", "norm", "path_length", "polyline_length", "clean_path", "clean_xy", "nearest_on_polyline",
-           "nearest_on_points", "to_segment", "along", "on_line"]
+__all__ = [
+    "XY",
+    "Points",
+    "norm",
+    "path_length",
+    "polyline_length",
+    "clean_path",
+    "clean_xy",
+    "nearest_on_polyline",
+    "nearest_on_points",
+    "to_segment",
+    "along",
+    "on_line",
+]
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]

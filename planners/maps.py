@@ -242,19 +242,25 @@ def read_pgm(path: str | os.PathLike[str]) -> npt.NDArray[np.uint8]:
     if maxval <= 0 or maxval > 65535:
         raise MapFormatError(p, f"PGM maxval {maxval} is out of range 1..65535", maxval)
     if maxval > 255:
-        raise MapFormatError(p, f"16-bit PGM (maxval {maxval}) is not supported: convert it to 8 bit (maxval 255)", maxval)
+        raise MapFormatError(
+            p, f"16-bit PGM (maxval {maxval}) is not supported: convert it to 8 bit (maxval 255)", maxval
+        )
     npx = width * height
     if magic == b"P5":
         raster = data[end + 1 : end + 1 + npx]
         if len(raster) < npx:
-            raise MapFormatError(p, f"truncated PGM raster: {len(raster)} of {npx} bytes ({width} x {height})", len(raster))
+            raise MapFormatError(
+                p, f"truncated PGM raster: {len(raster)} of {npx} bytes ({width} x {height})", len(raster)
+            )
         img = np.frombuffer(raster, dtype=np.uint8).reshape(height, width)
         if maxval < 255 and int(img.max()) > maxval:
             raise MapFormatError(p, f"PGM value {int(img.max())} exceeds maxval {maxval}", int(img.max()))
     else:
         tokens = data[end:].split()
         if len(tokens) < npx:
-            raise MapFormatError(p, f"truncated PGM raster: {len(tokens)} of {npx} values ({width} x {height})", len(tokens))
+            raise MapFormatError(
+                p, f"truncated PGM raster: {len(tokens)} of {npx} values ({width} x {height})", len(tokens)
+            )
         tokens = tokens[:npx]
         bad = next((t for t in tokens if not t.isdigit() or len(t) > 5), None)
         if bad is not None:
@@ -388,7 +394,9 @@ _YAML_KEYS = {"image", "resolution", "origin", "negate", "occupied_thresh", "fre
 _CUPPE_KEYS = {"cup_value", "station_value", "elevator_values", "stations", "cups", "start"}
 
 
-def _number(path: str, name: str, value: Any, *, positive: bool = False, lo: float | None = None, hi: float | None = None) -> float:
+def _number(
+    path: str, name: str, value: Any, *, positive: bool = False, lo: float | None = None, hi: float | None = None
+) -> float:
     try:
         ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(float(value))
     except OverflowError:
@@ -481,7 +489,9 @@ def _load_yaml(path: str) -> GridMap:
     oy = _number(path, "origin[1]", origin[1])
     yaw = _number(path, "origin[2]", origin[2]) if len(origin) == 3 else 0.0
     if yaw != 0.0:
-        raise MapFormatError(path, f"origin yaw {yaw!r} is not supported: rotate the image instead (yaw must be 0)", yaw)
+        raise MapFormatError(
+            path, f"origin yaw {yaw!r} is not supported: rotate the image instead (yaw must be 0)", yaw
+        )
     negate = doc.get("negate", 0)
     if negate not in (0, 1, True, False):
         raise MapFormatError(path, f"negate must be 0 or 1, got {_short(negate)}", negate)
@@ -498,14 +508,18 @@ def _load_yaml(path: str) -> GridMap:
         raise MapFormatError(path, f"cuppe must be a mapping, got {_short(section)}", section)
     unknown = sorted(set(map(str, section)) - _CUPPE_KEYS)
     if unknown:
-        raise MapFormatError(path, f"unknown key cuppe.{unknown[0]}; expected some of {sorted(_CUPPE_KEYS)}", unknown[0])
+        raise MapFormatError(
+            path, f"unknown key cuppe.{unknown[0]}; expected some of {sorted(_CUPPE_KEYS)}", unknown[0]
+        )
     elev = section.get("elevator_values", [128, 132])
     if (
         not isinstance(elev, list)
         or len(elev) != 2
         or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in elev)
     ):
-        raise MapFormatError(path, f"cuppe.elevator_values must be [lowest, highest] pixel values, got {_short(elev)}", elev)
+        raise MapFormatError(
+            path, f"cuppe.elevator_values must be [lowest, highest] pixel values, got {_short(elev)}", elev
+        )
     values = PixelValues(
         cup=_pixel_value(path, "cup_value", section.get("cup_value", 150)),
         station=_pixel_value(path, "station_value", section.get("station_value", 100)),
@@ -547,7 +561,9 @@ def _load_yaml(path: str) -> GridMap:
     if start_index is not None:
         if not 0 <= start_index < len(grid.stations_m):
             raise MapFormatError(
-                path, f"cuppe.start {start_index} is not a station index (the map has {len(grid.stations_m)} stations)", start_index
+                path,
+                f"cuppe.start {start_index} is not a station index (the map has {len(grid.stations_m)} stations)",
+                start_index,
             )
         st = grid.stations_m[start_index]
         object.__setattr__(grid, "start_m", (float(st[0]), float(st[1])))
@@ -623,7 +639,11 @@ def load_map(path: str | os.PathLike[str], *, resolution_m_per_px: float | None 
         grid = _load_yaml(p)
     else:
         img = read_pgm(p)
-        grid = grid_from_image(img, resolution_m_per_px=resolution_m_per_px if resolution_m_per_px is not None else DEFAULT_RESOLUTION_M_PER_PX, source=p)
+        grid = grid_from_image(
+            img,
+            resolution_m_per_px=resolution_m_per_px if resolution_m_per_px is not None else DEFAULT_RESOLUTION_M_PER_PX,
+            source=p,
+        )
     check_plannable(grid)
     return grid
 

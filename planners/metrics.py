@@ -23,7 +23,16 @@ from planners.floor import swept_mask
 from planners.geometry import XY
 from planners.raster import within
 
-__all__ = ["CoverageJudge", "floor_report", "FloorReport", "Passage", "PASSAGE_MIN_M2", "UNREACHABLE_WARN", "geodesic_length", "Geodesics"]
+__all__ = [
+    "CoverageJudge",
+    "floor_report",
+    "FloorReport",
+    "Passage",
+    "PASSAGE_MIN_M2",
+    "UNREACHABLE_WARN",
+    "geodesic_length",
+    "Geodesics",
+]
 
 
 class CoverageJudge:
@@ -184,8 +193,12 @@ def floor_report(cs: ConfigSpace) -> FloorReport:
         if gap * res <= 2 * cs.robot_radius_m + 1e-9:  # else the plan's square footprint is at fault, not the building
             passages.append(Passage((round(float(x), 3), round(float(y), 3)), round(gap * res, 3), area))
     passages.sort(key=lambda p: -p.floor_m2)
-    return FloorReport(round(float(grid.free.sum()) * px_m2, 3), round(float(coverable.sum()) * px_m2, 3),
-                       round(float(swept.sum()) * px_m2, 3), tuple(passages))
+    return FloorReport(
+        round(float(grid.free.sum()) * px_m2, 3),
+        round(float(coverable.sum()) * px_m2, 3),
+        round(float(swept.sum()) * px_m2, 3),
+        tuple(passages),
+    )
 
 
 def geodesic_length(polygon: Polygon, a: XY, b: XY) -> float:

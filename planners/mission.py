@@ -57,6 +57,8 @@ __all__ = [
 
 XY = tuple[float, float]
 Points = npt.NDArray[np.float64]
+
+
 class Behaviour(enum.StrEnum):
     """What the stepper is doing: the seed's states. Each is its string too (the log's name of it)."""
 
@@ -74,8 +76,13 @@ LOOK_AHEAD = 64
 
 
 def _positive(name: str, value: object, *, integer: bool = False, zero_ok: bool = False) -> None:
-    if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
-            or (integer and not isinstance(value, int)) or (value < 0 if zero_ok else value <= 0)):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or (integer and not isinstance(value, int))
+        or (value < 0 if zero_ok else value <= 0)
+    ):
         what = "a whole number" if integer else "a number"
         raise ParameterError(name, value, f"{what} {'>= 0' if zero_ok else '> 0'}")
 
@@ -182,7 +189,9 @@ class CupSensor(Protocol):
         """:meth:`scan_path` of several polylines, in one call."""
         ...
 
-    def scan_paths_later(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Callable[[], Sequence[Sequence[Sequence[SeenCup]]]]:
+    def scan_paths_later(
+        self, paths: Sequence[Sequence[XY]], radius_m: float
+    ) -> Callable[[], Sequence[Sequence[Sequence[SeenCup]]]]:
         """Start :meth:`scan_paths`; the function returned waits for the result. The stepper's
         look-ahead: a sensor behind a network scans the next stretch while the robot drives this one."""
         ...
@@ -213,7 +222,9 @@ class GridCupSensor:
         line-of-sight checks."""
         return self.scan_paths([points], radius_m)[0]
 
-    def scan_paths_later(self, paths: Sequence[Sequence[XY]], radius_m: float) -> Callable[[], list[list[list[SeenCup]]]]:
+    def scan_paths_later(
+        self, paths: Sequence[Sequence[XY]], radius_m: float
+    ) -> Callable[[], list[list[list[SeenCup]]]]:
         """In one process there is nothing to overlap: the scan runs when its result is wanted."""
         return lambda: self.scan_paths(paths, radius_m)
 
@@ -247,7 +258,9 @@ class GridCupSensor:
         near = pa + t[:, None] * ab
         dist = np.hypot(*(cups - near).T)
         vis = self.grid.line_of_sight(near, cups)
-        for s_, i, c, d, tt, v in zip(si.tolist(), ci.tolist(), cups.tolist(), dist.tolist(), t.tolist(), vis.tolist(), strict=True):
+        for s_, i, c, d, tt, v in zip(
+            si.tolist(), ci.tolist(), cups.tolist(), dist.tolist(), t.tolist(), vis.tolist(), strict=True
+        ):
             out[s_].append(SeenCup(i, (c[0], c[1]), d, tt, bool(v)))
         return out
 
@@ -381,8 +394,16 @@ class _Stepper:
             path = self._paths.get(behaviour, ())
         self._paths[behaviour] = tuple(path)
         return StateChange(
-            self.t, behaviour, self.cell, self.cells_done, self.cells_total, len(self.tray),
-            len(self.collected), self.unloaded, dict(self.dist), tuple(path),
+            self.t,
+            behaviour,
+            self.cell,
+            self.cells_done,
+            self.cells_total,
+            len(self.tray),
+            len(self.collected),
+            self.unloaded,
+            dict(self.dist),
+            tuple(path),
         )
 
     def _cup(self, kind: str, cup: int) -> CupEvent:
@@ -542,8 +563,10 @@ class _Stepper:
         """Cups seen but not picked up: those whose approach point is in a covered cell (all of
         them at the end), nearest first, and back to where the robot left its path."""
         todo = {
-            c for c in self.pending
-            if c not in self.collected and self.plan.cups_reachable[c]
+            c
+            for c in self.pending
+            if c not in self.collected
+            and self.plan.cups_reachable[c]
             and (final or self.plan.cup_cell[c] in self.covered or self.plan.cup_cell[c] < 0)
         }
         if not todo:

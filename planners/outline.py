@@ -21,7 +21,16 @@ from shapely.geometry import MultiPolygon, Polygon
 from planners.maps import GridMap
 from planners.raster import traced_rings, wall_distance_px
 
-__all__ = ["wall_direction", "turned_outline", "off_walls", "straighten", "straight_polygons", "SNAP_DEG", "STRAIGHT_OUT_PX", "STRAIGHT_IN_PX"]
+__all__ = [
+    "wall_direction",
+    "turned_outline",
+    "off_walls",
+    "straighten",
+    "straight_polygons",
+    "SNAP_DEG",
+    "STRAIGHT_OUT_PX",
+    "STRAIGHT_IN_PX",
+]
 
 STRAIGHT_OUT_PX, STRAIGHT_IN_PX = 1.0, 0.45
 """A building at an angle, whose walls are staircases of pixels of every length: its outline runs a
@@ -48,8 +57,10 @@ def wall_direction(free: npt.NDArray[np.bool_]) -> float:
     pixels of the floor, projected across both axes, pile up most sharply.
     """
     contours, _ = cv2.findContours(np.ascontiguousarray(free, dtype=np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_SIMPLE)
-    pieces = [np.roll(a, -1, axis=0) - a for a in (cv2.approxPolyDP(c, 1.5, True).reshape(-1, 2).astype(np.float64)
-                                                   for c in contours if len(c) >= 4)]
+    pieces = [
+        np.roll(a, -1, axis=0) - a
+        for a in (cv2.approxPolyDP(c, 1.5, True).reshape(-1, 2).astype(np.float64) for c in contours if len(c) >= 4)
+    ]
     if not pieces:
         return 0.0
     d = np.vstack(pieces)
@@ -172,7 +183,9 @@ class _Unsafe:
     judge reads a point at its nearest pixel, so a path must keep out of their squares), near
     the reachable pixels, on a grid of buckets for lookups along a wall."""
 
-    def __init__(self, grid: GridMap, reachable: npt.NDArray[np.bool_], distance_px: npt.NDArray[np.float32], radius_px: float) -> None:
+    def __init__(
+        self, grid: GridMap, reachable: npt.NDArray[np.bool_], distance_px: npt.NDArray[np.float32], radius_px: float
+    ) -> None:
         d2 = np.rint(distance_px.astype(np.float64) ** 2)
         k = 2 * int(math.ceil(radius_px)) + 3
         near = cv2.dilate(reachable.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
@@ -193,7 +206,9 @@ class _Unsafe:
     def near(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         a = np.floor(lo / self.cell).astype(np.int64)
         b = np.floor(hi / self.cell).astype(np.int64)
-        parts = [self.buckets[(i, j)] for i in range(a[0], b[0] + 1) for j in range(a[1], b[1] + 1) if (i, j) in self.buckets]
+        parts = [
+            self.buckets[(i, j)] for i in range(a[0], b[0] + 1) for j in range(a[1], b[1] + 1) if (i, j) in self.buckets
+        ]
         return np.concatenate(parts) if parts else np.empty((0, 2))
 
     def least_offset(self, seg: npt.NDArray[np.float64], wx: float, wy: float) -> float:
@@ -216,8 +231,15 @@ class _Unsafe:
         return float((off[beside] + self.half * (abs(nx) + abs(ny))).max())
 
 
-def _square_up(xy: npt.NDArray[np.float64], keep: npt.NDArray[np.int64], angle_world: float, out_m: float, in_m: float,
-               step_m: float, unsafe: _Unsafe | None = None) -> npt.NDArray[np.float64]:
+def _square_up(
+    xy: npt.NDArray[np.float64],
+    keep: npt.NDArray[np.int64],
+    angle_world: float,
+    out_m: float,
+    in_m: float,
+    step_m: float,
+    unsafe: _Unsafe | None = None,
+) -> npt.NDArray[np.float64]:
     """The straightened ring (the points ``xy[keep]`` of the traced ring ``xy``) with every chord
     whose traced points fit a band of the same ``out_m``/``in_m`` along the building's axes
     (``angle_world`` and square to it) laid exactly along them, in the middle of that band; the
@@ -262,11 +284,21 @@ def _square_up(xy: npt.NDArray[np.float64], keep: npt.NDArray[np.int64], angle_w
     # chord at a staircase's step that the band absorbs).
     merged: list[list[int]] = []
     for run in runs:
-        if merged and run[2] >= 0 and merged[-1][2] == run[2] and band(points(merged[-1][0], run[1]), run[2]) is not None:
+        if (
+            merged
+            and run[2] >= 0
+            and merged[-1][2] == run[2]
+            and band(points(merged[-1][0], run[1]), run[2]) is not None
+        ):
             merged[-1][1] = run[1]
         else:
             merged.append(run)
-    if len(merged) > 1 and merged[0][2] >= 0 and merged[0][2] == merged[-1][2] and band(points(merged[-1][0], merged[0][1]), merged[0][2]) is not None:
+    if (
+        len(merged) > 1
+        and merged[0][2] >= 0
+        and merged[0][2] == merged[-1][2]
+        and band(points(merged[-1][0], merged[0][1]), merged[0][2]) is not None
+    ):
         merged[0][0] = merged[-1][0]
         merged.pop()
     if len(merged) < 3:
@@ -317,8 +349,9 @@ def _area2(xy: npt.NDArray[np.float64]) -> float:
     return float(np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1) * xy[:, 1]))
 
 
-def straight_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], out_px: float, in_px: float, angle: float,
-                      unsafe: _Unsafe | None = None) -> MultiPolygon:
+def straight_polygons(
+    grid: GridMap, mask: npt.NDArray[np.bool_], out_px: float, in_px: float, angle: float, unsafe: _Unsafe | None = None
+) -> MultiPolygon:
     """The outline of ``mask`` a quarter pixel beyond the centres of its border pixels (traced on
     the mask scaled up two times, so that a strip one pixel wide keeps half a pixel of width),
     straightened by :func:`straighten` (``out_px`` beyond that line, ``in_px`` inside), as
@@ -343,14 +376,19 @@ def straight_polygons(grid: GridMap, mask: npt.NDArray[np.bool_], out_px: float,
         # start at a corner: the lowest, then leftmost point
         s0 = int(np.lexsort((xy[:, 0], xy[:, 1]))[0])
         xy = np.roll(xy, -s0, axis=0)
-        kept = _square_up(xy, straighten(xy, out_px * res, in_px * res), -angle, out_px * res, in_px * res, 3 * res, unsafe)
+        kept = _square_up(
+            xy, straighten(xy, out_px * res, in_px * res), -angle, out_px * res, in_px * res, 3 * res, unsafe
+        )
         # A small hole (a pillar, a table's leg) can straighten to a sliver or a line: it keeps
         # its traced outline.
         if len(kept) < 3 or abs(_area2(kept)) < 0.5 * abs(area2):
             return xy
         return kept
 
-    polys = [shapely.make_valid(Polygon(shell, holes)) for shell, holes in traced_rings(np.asarray(hierarchy, dtype=np.int32), ring)]
+    polys = [
+        shapely.make_valid(Polygon(shell, holes))
+        for shell, holes in traced_rings(np.asarray(hierarchy, dtype=np.int32), ring)
+    ]
     geom = shapely.union_all(polys) if len(polys) > 1 else (polys[0] if polys else MultiPolygon())
     parts = [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and g.area > 0]
     return MultiPolygon(parts)

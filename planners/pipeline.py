@@ -213,15 +213,24 @@ def check_stations(cs: ConfigSpace) -> None:
         if not ok:
             x, y = (float(v) for v in grid.stations_m[i])
             sx, sy = cs.start_m
-            raise StationError(grid.source, f"station {i} at ({x:.2f}, {y:.2f}) m cannot be reached from the start ({sx:.2f}, {sy:.2f}) m "
-                               "(behind a wall or a passage narrower than the robot)", (x, y))
+            raise StationError(
+                grid.source,
+                f"station {i} at ({x:.2f}, {y:.2f}) m cannot be reached from the start ({sx:.2f}, {sy:.2f}) m "
+                "(behind a wall or a passage narrower than the robot)",
+                (x, y),
+            )
 
 
 def _cell_coverage(dec: Decomposition, c: int, spacing: float, turn_cost_m: float, door: Edge | None) -> CellCoverage:
     """A cell's coverage paths; a dead end (``door``: the one way in and out of it and of all
     that hangs off it) also gets a closed path from that door back to it."""
-    return cell_coverage(dec.cells[c].polygon, spacing, cell=c, doors=[(door.a, door.b)] if door is not None else (),
-                         turn_cost_m=turn_cost_m)
+    return cell_coverage(
+        dec.cells[c].polygon,
+        spacing,
+        cell=c,
+        doors=[(door.a, door.b)] if door is not None else (),
+        turn_cost_m=turn_cost_m,
+    )
 
 
 def _region_coverage(dec: Decomposition, regions: Regions, c: int, spacing: float, door: Edge | None) -> CellCoverage:
@@ -230,8 +239,14 @@ def _region_coverage(dec: Decomposition, regions: Regions, c: int, spacing: floa
     cov = regions.coverage[c]
     if door is None:
         return cov
-    with_loop = monotone_coverage(dec.cells[c].polygon, spacing, regions.directions[c], cell=c, doors=[(door.a, door.b)],
-                                  hug=(regions.hug_m, regions.hug_m))
+    with_loop = monotone_coverage(
+        dec.cells[c].polygon,
+        spacing,
+        regions.directions[c],
+        cell=c,
+        doors=[(door.a, door.b)],
+        hug=(regions.hug_m, regions.hug_m),
+    )
     if with_loop is None or not with_loop.loops:
         return cov
     room = dec.cells[c].shape().buffer(1e-7)
@@ -290,15 +305,21 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
     gc.disable()
     try:
         first = _plan(grid, options, on_stage, "octagon" if options.outline == "octagon" else "square")
-        if (options.outline != "auto" or first.cspace.erosion != "square" or first.swept is None
-                or first.swept >= FILL_TARGET - 1e-12):
+        if (
+            options.outline != "auto"
+            or first.cspace.erosion != "square"
+            or first.swept is None
+            or first.swept >= FILL_TARGET - 1e-12
+        ):
             return first
         cs = first.cspace
         if not (erode_octagon(grid.free, cs.robot_radius_m / grid.resolution_m_per_px) & ~cs.mask).any():
             return first  # no obstacle corner: the octagon's space is the square's
         t0 = time.perf_counter()
         try:
-            other = _plan(grid, options, on_stage and (lambda name: on_stage(f"octagon {name}")), "octagon", first.cspace)
+            other = _plan(
+                grid, options, on_stage and (lambda name: on_stage(f"octagon {name}")), "octagon", first.cspace
+            )
         except PlannerError:  # the octagon's space holds the square's, but should its plan fail, the square's stands
             first.stage_s["other outline"] = time.perf_counter() - t0
             return first
@@ -324,8 +345,13 @@ def _better(a: Plan, b: Plan) -> bool:
     return a.tour_m < b.tour_m
 
 
-def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] | None, erosion: str,
-          like: ConfigSpace | None = None) -> Plan:
+def _plan(
+    grid: GridMap,
+    options: PlanOptions,
+    on_stage: Callable[[str], None] | None,
+    erosion: str,
+    like: ConfigSpace | None = None,
+) -> Plan:
     times: dict[str, float] = {}
     say = on_stage or (lambda name: None)
     say("cspace")
@@ -344,8 +370,13 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     frm = RoadMap(fine)
     frm.hubs = hubs
     fine_todo = frm.component(frm.locate(cs.start_m, what="start"))
-    regions = sweep_regions(fine, set(fine_todo), spacing, lambda c: open_direction(fine.cells[c].polygon, spacing, turn),
-                            small=cs.erosion == "octagon")
+    regions = sweep_regions(
+        fine,
+        set(fine_todo),
+        spacing,
+        lambda c: open_direction(fine.cells[c].polygon, spacing, turn),
+        small=cs.erosion == "octagon",
+    )
     t2 = time.perf_counter()
     times["cells"] = t2 - t1
     say("roadmap")
@@ -366,7 +397,9 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
     rects = {c for c in todo if is_rectangle(dec.cells[c].polygon)}
     region_cells = {c for c in todo if c in regions.directions and c not in rects}
     built = {c: _region_coverage(dec, regions, c, spacing, doors[c]) for c in region_cells}
-    built.update({c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects and c not in region_cells})
+    built.update(
+        {c: _cell_coverage(dec, c, spacing, turn, doors[c]) for c in todo if c not in rects and c not in region_cells}
+    )
 
     def lines(c: int) -> Lines:
         if c in built:
@@ -376,12 +409,24 @@ def _plan(grid: GridMap, options: PlanOptions, on_stage: Callable[[str], None] |
         return u, lu if doors[c] is not None else None
 
     # A region's sides step: its lines do not run along every side they are parallel to.
-    shared = share_lines(dec, set(todo) - region_cells, rects, spacing, lines,
-                         lambda c, sides: rectangle_directions(dec.cells[c].polygon, spacing, turn, sides)[0])
+    shared = share_lines(
+        dec,
+        set(todo) - region_cells,
+        rects,
+        spacing,
+        lines,
+        lambda c, sides: rectangle_directions(dec.cells[c].polygon, spacing, turn, sides)[0],
+    )
     for c in rects:
         door = doors[c]
-        built[c] = rectangle_coverage(dec.cells[c].polygon, spacing, turn, [(door.a, door.b)] if door is not None else (), c,
-                                       shared.get(c, frozenset()))
+        built[c] = rectangle_coverage(
+            dec.cells[c].polygon,
+            spacing,
+            turn,
+            [(door.a, door.b)] if door is not None else (),
+            c,
+            shared.get(c, frozenset()),
+        )
     coverage = {c: built[c] for c in todo}
     t4 = time.perf_counter()
     times["coverage"] = t4 - t3

@@ -54,16 +54,21 @@ def beyond(free: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool
     the walls' distance transform, twenty times faster."""
     k = int(math.floor(radius_px + 1e-9)) + 1
     padded = np.pad(free.astype(np.uint8), k, constant_values=0)
-    return cv2.erode(padded, disc_kernel(radius_px), borderType=cv2.BORDER_CONSTANT, borderValue=0)[k:-k, k:-k].astype(bool)
+    return cv2.erode(padded, disc_kernel(radius_px), borderType=cv2.BORDER_CONSTANT, borderValue=0)[k:-k, k:-k].astype(
+        bool
+    )
 
 
 def within(mask: npt.NDArray[np.bool_], radius_px: float) -> npt.NDArray[np.bool_]:
     """Pixels whose centre is at most ``radius_px`` from the centre of a pixel of ``mask``."""
-    return cv2.dilate(mask.astype(np.uint8), disc_kernel(radius_px), borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+    return cv2.dilate(
+        mask.astype(np.uint8), disc_kernel(radius_px), borderType=cv2.BORDER_CONSTANT, borderValue=0
+    ).astype(bool)
 
 
-def traced_rings(hierarchy: npt.NDArray[np.int32], ring: Callable[[int, bool], npt.NDArray[np.float64] | None]
-                 ) -> list[tuple[npt.NDArray[np.float64], list[npt.NDArray[np.float64]]]]:
+def traced_rings(
+    hierarchy: npt.NDArray[np.int32], ring: Callable[[int, bool], npt.NDArray[np.float64] | None]
+) -> list[tuple[npt.NDArray[np.float64], list[npt.NDArray[np.float64]]]]:
     """Shells and their holes from ``cv2.findContours(..., RETR_CCOMP, ...)``'s hierarchy:
     ``ring(i, is_shell)`` turns contour ``i`` into a ring (None: too small to keep)."""
     hier = hierarchy[0]

@@ -122,8 +122,9 @@ def _inside(poly: Polygon, cov: CellCoverage) -> bool:
     return all(room.covers(LineString(cov.points(v))) for v in (0, 1) if len(cov.points(v)) >= 2)
 
 
-def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, direction: Callable[[int], XY], *,
-                  small: bool = False) -> Regions:
+def sweep_regions(
+    dec: Decomposition, cells: set[int], spacing_m: float, direction: Callable[[int], XY], *, small: bool = False
+) -> Regions:
     """Join the thin cells of ``cells`` to the convex cells beside them (see the module's
     docstring). ``direction(cell)``: a convex cell's sweep direction, asked for the cells beside
     a thin one. Cells outside ``cells`` stay as they are. ``small``: let the small cells at the
@@ -199,8 +200,15 @@ def sweep_regions(dec: Decomposition, cells: set[int], spacing_m: float, directi
     return _coarse(dec, region_of, members, poly, u_of, coverage, hug_m)
 
 
-def _coarse(dec: Decomposition, region_of: dict[int, int], members: dict[int, list[int]], poly: dict[int, Polygon],
-            u_of: dict[int, XY], coverage: dict[int, CellCoverage], hug_m: float) -> Regions:
+def _coarse(
+    dec: Decomposition,
+    region_of: dict[int, int],
+    members: dict[int, list[int]],
+    poly: dict[int, Polygon],
+    u_of: dict[int, XY],
+    coverage: dict[int, CellCoverage],
+    hug_m: float,
+) -> Regions:
     """The regions as a :class:`Decomposition`: one cell per region, in the order of its first
     member; every convex cell not in a region a region of its own."""
     head = [c.id for c in dec.cells if region_of.get(c.id, c.id) == c.id]

@@ -116,8 +116,15 @@ class RoadMap:
     :class:`ParameterError`.
     """
 
-    def __init__(self, decomposition: Decomposition, *, sample_spacing_m: float = 2.0, short_edge_m: float = 1.0,
-                 native: bool | None = None, router: RoadMap | None = None) -> None:
+    def __init__(
+        self,
+        decomposition: Decomposition,
+        *,
+        sample_spacing_m: float = 2.0,
+        short_edge_m: float = 1.0,
+        native: bool | None = None,
+        router: RoadMap | None = None,
+    ) -> None:
         self.decomposition = d = decomposition
         self.router = router
         """Where :meth:`route` and :meth:`routes` are searched, when not here: the road map of the
@@ -201,7 +208,9 @@ class RoadMap:
         """The cell that holds ``point``; :class:`RouteError` when no cell does."""
         c = self.decomposition.locate(point, tolerance_m)
         if c is None:
-            raise RouteError(f"{what} ({point[0]:.3f}, {point[1]:.3f}) m is outside the reachable configuration space", point)
+            raise RouteError(
+                f"{what} ({point[0]:.3f}, {point[1]:.3f}) m is outside the reachable configuration space", point
+            )
         return c
 
     def cells_at(self, p: XY) -> list[int]:
@@ -241,7 +250,10 @@ class RoadMap:
         x0, y0, x1, y1 = box if box is not None else (0.0, 0.0, 0.0, 0.0)
 
         def to_box(x: float, y: float) -> float:
-            return norm(x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0)
+            return norm(
+                x0 - x if x < x0 else x - x1 if x > x1 else 0.0, y0 - y if y < y0 else y - y1 if y > y1 else 0.0
+            )
+
         g = {} if g is None else g
         parent: dict[int, int] = {}
         # The cell through which each point was reached. Points of one convex cell are all joined
@@ -288,7 +300,11 @@ class RoadMap:
             done.add(k)
             kx, ky, ke, came = xs[k], ys[k], node_edge[k], via[k]
             for c in edge_cells[ke]:
-                if c == came or (parent[k] == -1 and c in starts) or (within is not None and c not in within and c not in starts):
+                if (
+                    c == came
+                    or (parent[k] == -1 and c in starts)
+                    or (within is not None and c not in within and c not in starts)
+                ):
                     continue
                 for j, xj, yj, ej in cell_pts[c]:
                     if ej == ke or j in done:
@@ -299,7 +315,10 @@ class RoadMap:
                     if astar:
                         fj = dj + norm(xj - tx, yj - ty)
                     elif many:  # to_box, inlined in the hot loop
-                        fj = dj + norm(x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0, y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0)
+                        fj = dj + norm(
+                            x0 - xj if xj < x0 else xj - x1 if xj > x1 else 0.0,
+                            y0 - yj if yj < y0 else yj - y1 if yj > y1 else 0.0,
+                        )
                     else:
                         fj = dj
                     if fj < best:
@@ -361,7 +380,9 @@ class RoadMap:
         if direct is not None:
             return direct
         if not self.connected(start_cells[0], goal_cells[0]):
-            raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b))
+            raise RouteError(
+                f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m: not connected", (a, b)
+            )
         if hubs and b in self.hubs:
             return self._pull(a, b, start_cells, self._to_hub(a, start_cells, b))
         if hubs and a in self.hubs:
@@ -473,8 +494,13 @@ class RoadMap:
         return Route(tuple(pts), polyline_length(pts), tuple(seq))
 
     def nearest_entry(
-        self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]],
-        *, within: Container[int] | None = None,
+        self,
+        here: XY,
+        cells_here: Sequence[int],
+        todo: set[int],
+        entries: Mapping[int, Sequence[XY]],
+        *,
+        within: Container[int] | None = None,
     ) -> tuple[int, int, float]:
         """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost),
         searching ``within`` those cells (default: all; see :class:`EntrySearch`)."""
@@ -486,8 +512,14 @@ class RoadMap:
         return self._nearest_entry(here, cells_here, todo, entries, within, ents, _mask(ncells, todo))
 
     def _nearest_entry(
-        self, here: XY, cells_here: Sequence[int], todo: set[int], entries: Mapping[int, Sequence[XY]],
-        within: Container[int] | _Region | None, ents: _Entries | None, todo_mask: bytearray,
+        self,
+        here: XY,
+        cells_here: Sequence[int],
+        todo: set[int],
+        entries: Mapping[int, Sequence[XY]],
+        within: Container[int] | _Region | None,
+        ents: _Entries | None,
+        todo_mask: bytearray,
     ) -> tuple[int, int, float]:
         """:meth:`nearest_entry`, with ``todo`` also as a byte per cell and ``entries`` as the C
         search takes them (None: the Python search)."""
@@ -527,8 +559,17 @@ class RoadMap:
             box = (min(ex), min(ey), max(ex), max(ey))
         if self._graph is not None and ents is not None:
             region = within if within is None or isinstance(within, _Region) else _Region(self, within)
-            cost, k, c, v = self._graph.entry(here[0], here[1], cells_here, found[0], None if region is None else region.mask,
-                                              box, todo_mask, ents.span, ents.xy)
+            cost, k, c, v = self._graph.entry(
+                here[0],
+                here[1],
+                cells_here,
+                found[0],
+                None if region is None else region.mask,
+                box,
+                todo_mask,
+                ents.span,
+                ents.xy,
+            )
             if k >= 0 and cost < found[0]:
                 found = (cost, c, v)
         else:
@@ -540,7 +581,6 @@ class RoadMap:
         return found[1], found[2], found[0]
 
 
-
 class EntrySearch:
     """Nearest-entry searches, step by step, over the cells of ``entries`` still to visit.
 
@@ -550,7 +590,9 @@ class EntrySearch:
     through besides the one they start in (default: all; the cells of ``entries`` are added).
     """
 
-    def __init__(self, roadmap: RoadMap, entries: Mapping[int, Sequence[XY]], *, within: Collection[int] | None = None) -> None:
+    def __init__(
+        self, roadmap: RoadMap, entries: Mapping[int, Sequence[XY]], *, within: Collection[int] | None = None
+    ) -> None:
         ncells = len(roadmap.decomposition.cells)
         bad = next((c for c in entries if not (isinstance(c, (int, np.integer)) and 0 <= c < ncells)), None)
         if bad is not None:
@@ -568,11 +610,15 @@ class EntrySearch:
         """The cell still to visit (of ``among``, default: all) whose entry is nearest to ``here``
         by road map: (cell, variant, cost). ``cells_here``: the cells ``here`` lies in."""
         if not among:
-            return self.roadmap._nearest_entry(here, cells_here, self.todo, self.entries, self._region, self._ents, self._todo_mask)
+            return self.roadmap._nearest_entry(
+                here, cells_here, self.todo, self.entries, self._region, self._ents, self._todo_mask
+            )
         for p in among:
             self._pool_mask[p] = 1
         try:
-            return self.roadmap._nearest_entry(here, cells_here, among, self.entries, self._region, self._ents, self._pool_mask)
+            return self.roadmap._nearest_entry(
+                here, cells_here, among, self.entries, self._region, self._ents, self._pool_mask
+            )
         finally:
             for p in among:
                 self._pool_mask[p] = 0
@@ -633,5 +679,7 @@ class _Region:
         got = self._nodes.get(cell)
         if got is None:
             rm, cells = self._rm, self.cells
-            got = self._nodes[cell] = [p for p in rm._cell_pts[cell] if any(x != cell and x in cells for x in rm._edge_cells[p[3]])]
+            got = self._nodes[cell] = [
+                p for p in rm._cell_pts[cell] if any(x != cell and x in cells for x in rm._edge_cells[p[3]])
+            ]
         return got

@@ -27,7 +27,12 @@ XY = tuple[float, float]
 
 
 def _radius(radius_m: float) -> float:
-    if isinstance(radius_m, bool) or not isinstance(radius_m, (int, float)) or not math.isfinite(radius_m) or radius_m < 0:
+    if (
+        isinstance(radius_m, bool)
+        or not isinstance(radius_m, (int, float))
+        or not math.isfinite(radius_m)
+        or radius_m < 0
+    ):
         raise ParameterError("radius_m", radius_m, "a number of metres >= 0")
     return float(radius_m)
 
@@ -71,7 +76,9 @@ class CupIndex:
         _, ci = self.in_swaths(np.array([[a, b]], dtype=np.float64), radius_m)
         return ci
 
-    def in_swaths(self, segments: npt.ArrayLike, radius_m: float) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    def in_swaths(
+        self, segments: npt.ArrayLike, radius_m: float
+    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
         """All ``(segment index, cup index)`` pairs of a batch of segments (M, 2, 2), sorted.
 
         One call into GEOS for the whole batch: the way to scan every segment of a path.
@@ -99,7 +106,9 @@ class CupIndex:
         return np.unique(ci)
 
 
-def cup_access(cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None = None) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
+def cup_access(
+    cspace: ConfigSpace, pickup_m: float, cells: Decomposition | None = None
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.float64]]:
     """Which cups the robot can pick up, and from where.
 
     A cup is pickable when a point of the reachable space within ``pickup_m`` sees it (no wall

@@ -44,7 +44,17 @@ from planners.errors import ParameterError
 from planners.geometry import nearest_on_points
 from planners.roadmap import EntrySearch, RoadMap
 
-__all__ = ["Visit", "Pockets", "dfs_order", "greedy_order", "spliced_tour", "untangle", "splice_left_behind", "cut_at", "cuts_at"]
+__all__ = [
+    "Visit",
+    "Pockets",
+    "dfs_order",
+    "greedy_order",
+    "spliced_tour",
+    "untangle",
+    "splice_left_behind",
+    "cut_at",
+    "cuts_at",
+]
 
 XY = tuple[float, float]
 
@@ -119,8 +129,14 @@ class Pockets:
         children: dict[int, list[int]] = {}
         for root in sorted(hangs):
             children.setdefault(hangs[root][0], []).append(root)
-        return cls(dec, start_cell, block_of, hangs, {k: tuple(v) for k, v in members.items()},
-                   {k: tuple(v) for k, v in children.items()})
+        return cls(
+            dec,
+            start_cell,
+            block_of,
+            hangs,
+            {k: tuple(v) for k, v in members.items()},
+            {k: tuple(v) for k, v in children.items()},
+        )
 
     def door(self, root: int) -> Edge:
         """The door of the block rooted at ``root`` (not the top block)."""
@@ -165,15 +181,22 @@ def _cuts(points: Sequence[XY], targets: Sequence[XY]) -> list[tuple[int, float,
     a, ab = pts[:-1], np.diff(pts, axis=0)
     den = np.maximum((ab * ab).sum(axis=1), 1e-24)
     # (segments, targets): where on each segment each target's foot is, and how far.
-    t = np.clip(((tg[None, :, 0] - a[:, None, 0]) * ab[:, None, 0] + (tg[None, :, 1] - a[:, None, 1]) * ab[:, None, 1]) / den[:, None], 0.0, 1.0)
+    t = np.clip(
+        ((tg[None, :, 0] - a[:, None, 0]) * ab[:, None, 0] + (tg[None, :, 1] - a[:, None, 1]) * ab[:, None, 1])
+        / den[:, None],
+        0.0,
+        1.0,
+    )
     fx, fy = a[:, None, 0] + ab[:, None, 0] * t, a[:, None, 1] + ab[:, None, 1] * t
     j = np.argmin(np.hypot(fx - tg[None, :, 0], fy - tg[None, :, 1]), axis=0)  # the first of equally near
     seg = np.hypot(ab[:, 0], ab[:, 1])
     before = np.concatenate([[0.0], np.cumsum(seg)])
     k = np.arange(len(tg))
     tj = t[j, k]
-    return [(int(i), float(before[i] + s * seg[i]), (float(x), float(y)))
-            for i, s, x, y in zip(j.tolist(), tj.tolist(), fx[j, k].tolist(), fy[j, k].tolist(), strict=True)]
+    return [
+        (int(i), float(before[i] + s * seg[i]), (float(x), float(y)))
+        for i, s, x, y in zip(j.tolist(), tj.tolist(), fx[j, k].tolist(), fy[j, k].tolist(), strict=True)
+    ]
 
 
 def _nearest_there_and_back(here: XY, back: XY, paths: Sequence[Sequence[XY]]) -> int:
@@ -196,7 +219,7 @@ def _shorter(rm: RoadMap, old: Sequence[Leg], new: Sequence[Leg]) -> bool:
     """Whether the legs ``new`` are shorter in all than the legs ``old``, by the road map's routes."""
     legs = [((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in [*old, *new]]
     got = [r.length_m for r in rm.routes(legs)]
-    return sum(got[len(old):]) < sum(got[: len(old)]) - 1e-6
+    return sum(got[len(old) :]) < sum(got[: len(old)]) - 1e-6
 
 
 def _best(gain: npt.NDArray[np.float64], k: int = 3) -> list[int]:
@@ -211,9 +234,18 @@ def _best(gain: npt.NDArray[np.float64], k: int = 3) -> list[int]:
     return best
 
 
-def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[Sequence[XY]]],
-             reverse: Mapping[int, Sequence[int | None]], long_m: float, back: XY | None = None, *, moves: int = 64,
-             window: int = 40) -> Order:
+def untangle(
+    rm: RoadMap,
+    here: XY,
+    order: Order,
+    paths: Mapping[int, Sequence[Sequence[XY]]],
+    reverse: Mapping[int, Sequence[int | None]],
+    long_m: float,
+    back: XY | None = None,
+    *,
+    moves: int = 64,
+    window: int = 40,
+) -> Order:
     """Shorten the long legs of ``order`` (from ``here``, and back there to ``back`` if given).
 
     Nearest-entry-first leaves a few long jumps: the end of a hall's last band back to the band
@@ -279,15 +311,21 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
                 nxt = ee < len(entries)
                 e_in = np.where(nxt, ee, 0)
                 old_legs = leg[ss][:, None] + leg[i] + np.where(nxt, leg[e_in], 0.0)[None, :]
-                new_legs = (np.hypot(*(prev[ss] - entries[i]).T)[:, None]
-                            + np.hypot(*(ext[ee - 1][None, :, :] - entries[ss][:, None, :]).transpose(2, 0, 1))
-                            + np.where(nxt, np.hypot(*(ext[i - 1] - entries[e_in]).T), 0.0)[None, :])
+                new_legs = (
+                    np.hypot(*(prev[ss] - entries[i]).T)[:, None]
+                    + np.hypot(*(ext[ee - 1][None, :, :] - entries[ss][:, None, :]).transpose(2, 0, 1))
+                    + np.where(nxt, np.hypot(*(ext[i - 1] - entries[e_in]).T), 0.0)[None, :]
+                )
                 gain2 = old_legs - new_legs
                 for flat in _best(gain2):
                     a_s, b_e = divmod(flat, gain2.shape[1])
                     s0, e0 = lo + a_s, i + 1 + b_e
-                    old = [(prev[s0], entries[s0]), (ext[i - 1], entries[i])] + ([(ext[e0 - 1], entries[e0])] if e0 < len(entries) else [])
-                    new = [(prev[s0], entries[i]), (ext[e0 - 1], entries[s0])] + ([(ext[i - 1], entries[e0])] if e0 < len(entries) else [])
+                    old = [(prev[s0], entries[s0]), (ext[i - 1], entries[i])] + (
+                        [(ext[e0 - 1], entries[e0])] if e0 < len(entries) else []
+                    )
+                    new = [(prev[s0], entries[i]), (ext[e0 - 1], entries[s0])] + (
+                        [(ext[i - 1], entries[e0])] if e0 < len(entries) else []
+                    )
                     if _shorter(rm, old, new):
                         order[s0:e0] = order[i:e0] + order[s0:i]
                         for arr in (ent, ext, can):
@@ -302,8 +340,16 @@ def untangle(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[S
     return order
 
 
-def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, Sequence[Sequence[XY]]], long_m: float,
-                       *, tries: int = 8, legs_per_try: int = 16) -> tuple[Order, Inner]:
+def splice_left_behind(
+    rm: RoadMap,
+    here: XY,
+    order: Order,
+    paths: Mapping[int, Sequence[Sequence[XY]]],
+    long_m: float,
+    *,
+    tries: int = 8,
+    legs_per_try: int = 16,
+) -> tuple[Order, Inner]:
     """Take the stretches that an order leaves behind and comes back for into the path of an
     earlier cell that passes them.
 
@@ -328,8 +374,12 @@ def splice_left_behind(rm: RoadMap, here: XY, order: Order, paths: Mapping[int, 
             break
         # every segment of every cell's path, with the index of its cell in the order (a path of
         # one point: one segment of no length)
-        segs = [(t, p, q) for t, (c, k) in enumerate(order) if c not in inner
-                for p, q in zip(paths[c][k], list(paths[c][k][1:]) or [paths[c][k][0]], strict=False)]
+        segs = [
+            (t, p, q)
+            for t, (c, k) in enumerate(order)
+            if c not in inner
+            for p, q in zip(paths[c][k], list(paths[c][k][1:]) or [paths[c][k][0]], strict=False)
+        ]
         owner = np.array([t for t, _, _ in segs])
         a0 = np.array([p for _, p, _ in segs], dtype=np.float64).reshape(-1, 2)
         ab = np.array([q for _, _, q in segs], dtype=np.float64).reshape(-1, 2) - a0
@@ -409,8 +459,14 @@ def spliced_tour(
 
     def greedy(here: XY, cells: Sequence[int], limit: int | None = None) -> Order:
         # A block is bounded by bridges: the shortest way between two of its cells stays inside.
-        return greedy_order(rm, here, {c: [p[0] for p in paths[c]] for c in cells}, {c: [p[-1] for p in paths[c]] for c in cells},
-                            within=set(pockets.members[pockets.block_of[cells[0]]]), limit=limit)
+        return greedy_order(
+            rm,
+            here,
+            {c: [p[0] for p in paths[c]] for c in cells},
+            {c: [p[-1] for p in paths[c]] for c in cells},
+            within=set(pockets.members[pockets.block_of[cells[0]]]),
+            limit=limit,
+        )
 
     def legs(here: XY, order: Order, inner: Inner, back: XY) -> list[tuple[XY, XY]]:
         """The transits of ``order`` from ``here`` and back, as (from, to) pairs."""
@@ -443,7 +499,11 @@ def spliced_tour(
             nearest = untangle(rm, here, nearest, paths, reverse, long_m, back=here)
             last = untangle(rm, here, last, paths, reverse, long_m, back=here)
             inside = untangle(rm, q, inside, paths, reverse, long_m, back=q)
-        candidates: list[tuple[Order, Inner]] = [(nearest, {}), (last, {}), ([(root, k_root)], {root: (target, inside)})]
+        candidates: list[tuple[Order, Inner]] = [
+            (nearest, {}),
+            (last, {}),
+            ([(root, k_root)], {root: (target, inside)}),
+        ]
         ways = [legs(here, o, inner, here) for o, inner in candidates]
         routes = iter(rm.routes([leg for w in ways for leg in w]))  # all three in one batch
         costs = [sum(next(routes).length_m for _ in w) for w in ways]
@@ -468,7 +528,7 @@ def spliced_tour(
             piece: list[XY] = [pts[0]]
             seg, visits = 0, 0
             for _, i, q, child, sub in cuts:
-                _extend(piece, pts[seg + 1:i + 1] + [q])
+                _extend(piece, pts[seg + 1 : i + 1] + [q])
                 seg = i
                 if len(piece) > 1:  # a cut at the very start leaves nothing before it
                     out.append(Visit(c, v, tuple(piece)))
@@ -478,7 +538,7 @@ def spliced_tour(
                 else:
                     yield from cells_tour(sub, inner)  # a stretch may hold a cell with a stretch of its own
                 piece = [q]
-            _extend(piece, pts[seg + 1:])
+            _extend(piece, pts[seg + 1 :])
             if len(piece) > 1 or not visits:  # a one-point path is still a visit
                 out.append(Visit(c, v, tuple(piece)))
 

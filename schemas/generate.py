@@ -29,7 +29,14 @@ def generate(out_root: Path) -> list[Path]:
 
     well_known = str(resources.files("grpc_tools") / "_proto")
     sources = sorted(str(p.relative_to(PROTO_ROOT)) for p in (PROTO_ROOT / "cuppe" / "v1").glob("*.proto"))
-    args = ["protoc", f"-I{PROTO_ROOT}", f"-I{well_known}", f"--python_out={out_root}", f"--pyi_out={out_root}", *sources]
+    args = [
+        "protoc",
+        f"-I{PROTO_ROOT}",
+        f"-I{well_known}",
+        f"--python_out={out_root}",
+        f"--pyi_out={out_root}",
+        *sources,
+    ]
     if protoc.main(args) != 0:
         raise SystemExit("protoc failed")
     written = []
@@ -60,7 +67,9 @@ def main(argv: list[str] | None = None) -> int:
             known = {f.name for f in files}
             stale += [p.name for p in OUT.glob("*_pb2.py*") if p.name not in known]
             if stale:
-                print(f"stale generated code: {', '.join(sorted(stale))}; run python -m schemas.generate", file=sys.stderr)
+                print(
+                    f"stale generated code: {', '.join(sorted(stale))}; run python -m schemas.generate", file=sys.stderr
+                )
                 return 1
             return 0
     print(f"wrote {len(files)} files to {OUT}")

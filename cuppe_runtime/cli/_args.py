@@ -20,8 +20,17 @@ if TYPE_CHECKING:  # not at run time: no zenoh for --help
     from planners.mission import MissionOptions
     from planners.pipeline import PlanOptions
 
-__all__ = ["positive_float", "nonneg_int", "point", "check_output", "map_path", "robot_name", "endpoint", "keyexpr",
-           "default_endpoint"]
+__all__ = [
+    "positive_float",
+    "nonneg_int",
+    "point",
+    "check_output",
+    "map_path",
+    "robot_name",
+    "endpoint",
+    "keyexpr",
+    "default_endpoint",
+]
 
 
 _MAX_FLOAT = 1e12
@@ -106,12 +115,14 @@ def endpoint(text: str) -> str:
     m = _ENDPOINT.fullmatch(text)
     if m is None:
         raise argparse.ArgumentTypeError(
-            f"{text!r} is not a zenoh endpoint (<protocol>/<address>, e.g. tcp/127.0.0.1:7447)")
+            f"{text!r} is not a zenoh endpoint (<protocol>/<address>, e.g. tcp/127.0.0.1:7447)"
+        )
     if m["proto"] in _IP_PROTOCOLS:
         host, _, port = m["addr"].rpartition(":")
         if not host or not port.isdigit() or int(port) > 65535:
             raise argparse.ArgumentTypeError(
-                f"{text!r} is not a zenoh endpoint: {m['proto']} needs <host>:<port>, port 0-65535")
+                f"{text!r} is not a zenoh endpoint: {m['proto']} needs <host>:<port>, port 0-65535"
+            )
     return text
 
 
@@ -152,17 +163,39 @@ def add_zenoh_arguments(p: argparse.ArgumentParser, *, router: bool = False, con
     from cuppe_runtime.bus_defaults import DEFAULT_CONNECT, DEFAULT_LISTEN  # not cuppe_runtime.bus: no zenoh for --help
 
     g = p.add_argument_group("zenoh")
-    g.add_argument("--mode", choices=("client", "peer", "router"), default="router" if router else "client",
-                   help="zenoh session mode")
-    g.add_argument("--connect", action="append", type=endpoint, metavar="ENDPOINT", default=None,
-                   help=f"endpoint to connect to, repeatable (default: {'none' if router else DEFAULT_CONNECT})")
-    g.add_argument("--listen", action="append", type=endpoint, metavar="ENDPOINT", default=None,
-                   help=f"endpoint to listen on, repeatable (default: {DEFAULT_LISTEN if router else 'none'}; "
-                        "loopback only unless asked)")
-    g.add_argument("--zenoh-config", metavar="FILE", default=None,
-                   help="a zenoh JSON5 config file (TLS, access control, ...)")
-    g.add_argument("--connect-timeout", type=positive_float, default=connect_timeout_s, metavar="S",
-                   help="give up when no router answers within this many seconds")
+    g.add_argument(
+        "--mode",
+        choices=("client", "peer", "router"),
+        default="router" if router else "client",
+        help="zenoh session mode",
+    )
+    g.add_argument(
+        "--connect",
+        action="append",
+        type=endpoint,
+        metavar="ENDPOINT",
+        default=None,
+        help=f"endpoint to connect to, repeatable (default: {'none' if router else DEFAULT_CONNECT})",
+    )
+    g.add_argument(
+        "--listen",
+        action="append",
+        type=endpoint,
+        metavar="ENDPOINT",
+        default=None,
+        help=f"endpoint to listen on, repeatable (default: {DEFAULT_LISTEN if router else 'none'}; "
+        "loopback only unless asked)",
+    )
+    g.add_argument(
+        "--zenoh-config", metavar="FILE", default=None, help="a zenoh JSON5 config file (TLS, access control, ...)"
+    )
+    g.add_argument(
+        "--connect-timeout",
+        type=positive_float,
+        default=connect_timeout_s,
+        metavar="S",
+        help="give up when no router answers within this many seconds",
+    )
 
 
 def add_quiet_argument(p: argparse.ArgumentParser, what: str = "no ready line on stderr") -> None:
@@ -200,18 +233,27 @@ def zenoh_options(args: argparse.Namespace, *, router: bool = False) -> ZenohOpt
     # that names its endpoints.
     connect = tuple(args.connect) if args.connect else (() if router else (default_endpoint(),))
     listen = tuple(args.listen) if args.listen else ((default_endpoint(),) if router else ())
-    return ZenohOptions(mode=args.mode, connect=connect, listen=listen, config_file=args.zenoh_config,
-                        connect_timeout_s=args.connect_timeout)
+    return ZenohOptions(
+        mode=args.mode,
+        connect=connect,
+        listen=listen,
+        config_file=args.zenoh_config,
+        connect_timeout_s=args.connect_timeout,
+    )
 
 
-TURN_COST_HELP = ("what one turn of a sweep path is worth in metres when each cell's sweep direction is chosen "
-                  "(>= 0; default %(default)s; 0: the shortest path, which zigzags across narrow corridors)")
+TURN_COST_HELP = (
+    "what one turn of a sweep path is worth in metres when each cell's sweep direction is chosen "
+    "(>= 0; default %(default)s; 0: the shortest path, which zigzags across narrow corridors)"
+)
 
 
 OUTLINES = ("auto", "square", "octagon")
-OUTLINE_HELP = ("the robot's space on an upright building: the square around its disc, the octagon (closer to the disc "
-                "at obstacle corners: the nooks of a ragged scanned wall get swept, at the cost of more cells), "
-                "or auto: the square, and the octagon too where the square's tour misses floor, the better plan kept")
+OUTLINE_HELP = (
+    "the robot's space on an upright building: the square around its disc, the octagon (closer to the disc "
+    "at obstacle corners: the nooks of a ragged scanned wall get swept, at the cost of more cells), "
+    "or auto: the square, and the octagon too where the square's tour misses floor, the better plan kept"
+)
 
 
 FROM_PLANNER = "; default: the planner's; given, it must be the planner's (else exit 2)"
@@ -223,31 +265,65 @@ def add_plan_arguments(p: argparse.ArgumentParser, *, with_map: bool = True, fro
     from planners.pipeline import TASKS
 
     if from_planner:
-        p.add_argument("--map", default=None, type=map_path, metavar="MAP",
-                       help="a .yaml or .pgm map, or a bundled map's name; default: the planner's; given, "
-                            "the planner's map must have the same files, by content (else exit 2)")
+        p.add_argument(
+            "--map",
+            default=None,
+            type=map_path,
+            metavar="MAP",
+            help="a .yaml or .pgm map, or a bundled map's name; default: the planner's; given, "
+            "the planner's map must have the same files, by content (else exit 2)",
+        )
         p.add_argument("--task", choices=TASKS, default=None, help="sweep the floor, or only hunt cups" + FROM_PLANNER)
-        p.add_argument("--robot-radius", type=positive_float, default=None, metavar="M",
-                       help="robot radius, metres (> 0)" + FROM_PLANNER)
-        p.add_argument("--spacing", type=positive_float, default=None, metavar="M",
-                       help="sweep line spacing, metres (> 0)" + FROM_PLANNER)
-        p.add_argument("--start", type=point, default=None, metavar="X,Y",
-                       help="start point, world metres" + FROM_PLANNER)
-        p.add_argument("--turn-cost", type=nonneg_float, default=None, metavar="M",
-                       help="what one turn of a sweep path is worth, metres (>= 0)" + FROM_PLANNER)
-        p.add_argument("--outline", choices=OUTLINES, default=None,
-                       help="the robot's space on an upright building" + FROM_PLANNER)
+        p.add_argument(
+            "--robot-radius",
+            type=positive_float,
+            default=None,
+            metavar="M",
+            help="robot radius, metres (> 0)" + FROM_PLANNER,
+        )
+        p.add_argument(
+            "--spacing",
+            type=positive_float,
+            default=None,
+            metavar="M",
+            help="sweep line spacing, metres (> 0)" + FROM_PLANNER,
+        )
+        p.add_argument(
+            "--start", type=point, default=None, metavar="X,Y", help="start point, world metres" + FROM_PLANNER
+        )
+        p.add_argument(
+            "--turn-cost",
+            type=nonneg_float,
+            default=None,
+            metavar="M",
+            help="what one turn of a sweep path is worth, metres (>= 0)" + FROM_PLANNER,
+        )
+        p.add_argument(
+            "--outline", choices=OUTLINES, default=None, help="the robot's space on an upright building" + FROM_PLANNER
+        )
         return
     if with_map:
-        p.add_argument("--map", default="institute", type=map_path, metavar="MAP",
-                       help="a .yaml or .pgm map, or a bundled map's name")
-    p.add_argument("--task", choices=TASKS, default="sweep",
-                   help="sweep the floor, or only hunt cups (lines 2 x sight apart)")
+        p.add_argument(
+            "--map",
+            default="institute",
+            type=map_path,
+            metavar="MAP",
+            help="a .yaml or .pgm map, or a bundled map's name",
+        )
+    p.add_argument(
+        "--task", choices=TASKS, default="sweep", help="sweep the floor, or only hunt cups (lines 2 x sight apart)"
+    )
     p.add_argument("--robot-radius", type=positive_float, default=0.4, metavar="M", help="robot radius, metres (> 0)")
-    p.add_argument("--spacing", type=positive_float, default=None, metavar="M",
-                   help="sweep line spacing, metres (> 0); default: from --task")
-    p.add_argument("--start", type=point, default=None, metavar="X,Y",
-                   help="start point, world metres; default: the first station")
+    p.add_argument(
+        "--spacing",
+        type=positive_float,
+        default=None,
+        metavar="M",
+        help="sweep line spacing, metres (> 0); default: from --task",
+    )
+    p.add_argument(
+        "--start", type=point, default=None, metavar="X,Y", help="start point, world metres; default: the first station"
+    )
     p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
     p.add_argument("--outline", choices=OUTLINES, default="auto", help=OUTLINE_HELP)
 
@@ -256,38 +332,63 @@ def plan_expectation(args: argparse.Namespace) -> PlanExpectation:
     """What the flags of :func:`add_plan_arguments` with ``from_planner`` say of the plan."""
     from cuppe_runtime.plan_check import PlanExpectation
 
-    return PlanExpectation(map_path=args.map, task=args.task, robot_radius_m=args.robot_radius, spacing_m=args.spacing,
-                           turn_cost_m=args.turn_cost, outline=args.outline, start_m=args.start)
+    return PlanExpectation(
+        map_path=args.map,
+        task=args.task,
+        robot_radius_m=args.robot_radius,
+        spacing_m=args.spacing,
+        turn_cost_m=args.turn_cost,
+        outline=args.outline,
+        start_m=args.start,
+    )
 
 
 def add_mission_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", type=robot_name, default="r1", metavar="NAME",
-                   help="robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; not "
-                        f"{', '.join(sorted(RESERVED))}; default: %(default)s)")
+    p.add_argument(
+        "--robot",
+        type=robot_name,
+        default="r1",
+        metavar="NAME",
+        help="robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; not "
+        f"{', '.join(sorted(RESERVED))}; default: %(default)s)",
+    )
     p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
     p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius, metres (> 0)")
     p.add_argument("--tray", type=positive_int, default=20, metavar="N", help="cups the tray holds (> 0)")
     p.add_argument("--speed-kmh", type=positive_float, default=5.0, metavar="V", help="driving speed, km/h (> 0)")
-    p.add_argument("--unload-s", type=nonneg_float, default=0.0, metavar="S",
-                   help="time to unload at a station, seconds (>= 0)")
-    p.add_argument("--realtime", type=nonneg_float, default=0.0, metavar="X",
-                   help="simulated seconds per wall-clock second; 0: as fast as possible")
+    p.add_argument(
+        "--unload-s", type=nonneg_float, default=0.0, metavar="S", help="time to unload at a station, seconds (>= 0)"
+    )
+    p.add_argument(
+        "--realtime",
+        type=nonneg_float,
+        default=0.0,
+        metavar="X",
+        help="simulated seconds per wall-clock second; 0: as fast as possible",
+    )
 
 
 def plan_options(args: argparse.Namespace) -> PlanOptions:
     from planners.pipeline import PlanOptions
 
-    return PlanOptions(robot_radius_m=args.robot_radius, task=args.task, spacing_m=args.spacing, start_m=args.start,
-                       sight_m=getattr(args, "sight", 2.0), pickup_m=getattr(args, "pickup", 1.0),
-                       turn_cost_m=args.turn_cost,
-                       outline=args.outline)
+    return PlanOptions(
+        robot_radius_m=args.robot_radius,
+        task=args.task,
+        spacing_m=args.spacing,
+        start_m=args.start,
+        sight_m=getattr(args, "sight", 2.0),
+        pickup_m=getattr(args, "pickup", 1.0),
+        turn_cost_m=args.turn_cost,
+        outline=args.outline,
+    )
 
 
 def mission_options(args: argparse.Namespace) -> MissionOptions:
     from planners.mission import MissionOptions
 
-    return MissionOptions(sight_m=args.sight, pickup_m=args.pickup, tray=args.tray, speed_kmh=args.speed_kmh,
-                          unload_s=args.unload_s)
+    return MissionOptions(
+        sight_m=args.sight, pickup_m=args.pickup, tray=args.tray, speed_kmh=args.speed_kmh, unload_s=args.unload_s
+    )
 
 
 def positive_int(text: str) -> int:
@@ -302,6 +403,11 @@ def positive_int(text: str) -> int:
 
 
 def add_mission_start_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--mission-start", type=nonneg_int, default=None, metavar="NS",
-                   help="log time of the mission start, ns since the Unix epoch (cuppe mission gives the planner "
-                        "and the stepper the same one); default: now")
+    p.add_argument(
+        "--mission-start",
+        type=nonneg_int,
+        default=None,
+        metavar="NS",
+        help="log time of the mission start, ns since the Unix epoch (cuppe mission gives the planner "
+        "and the stepper the same one); default: now",
+    )

@@ -26,9 +26,11 @@ from cuppe_runtime import __version__
 
 __all__ = ["describe", "marker_path", "warn_once", "WARNING"]
 
-WARNING = ("cuppe: warning: the planners' C parts were not built (no C compiler when cuppe was installed): "
-           "planning runs in Python, about 1.5 x slower; install gcc or clang and reinstall cuppe to build them "
-           "(said once; 'cuppe --version' tells)")
+WARNING = (
+    "cuppe: warning: the planners' C parts were not built (no C compiler when cuppe was installed): "
+    "planning runs in Python, about 1.5 x slower; install gcc or clang and reinstall cuppe to build them "
+    "(said once; 'cuppe --version' tells)"
+)
 
 
 def describe() -> str:

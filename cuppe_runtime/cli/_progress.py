@@ -30,9 +30,15 @@ class StatusLine:
     'half way\\ndone\\n'
     """
 
-    def __init__(self, stream: TextIO | None, *, tty: bool | None = None, every_s: float = 10.0,
-                 tty_every_s: float = 0.1,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        stream: TextIO | None,
+        *,
+        tty: bool | None = None,
+        every_s: float = 10.0,
+        tty_every_s: float = 0.1,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.stream = stream
         """None: a quiet status line (``-q``), which shows nothing."""
         self.tty = stream is not None and (stream.isatty() if tty is None else tty)

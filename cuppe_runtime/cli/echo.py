@@ -37,10 +37,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("key", type=keyexpr, metavar="KEYEXPR", help="zenoh key expression, for example 'cuppe/**'")
     p.add_argument("--count", type=nonneg_int, default=0, metavar="N", help="stop after N samples (0: never)")
     cached = p.add_mutually_exclusive_group()
-    cached.add_argument("--latest", action="store_true",
-                        help="first the latest cached sample of each publisher on KEYEXPR, then live samples")
-    cached.add_argument("--history", action="store_true",
-                        help="first every cached sample of the publishers on KEYEXPR, oldest first, then live samples")
+    cached.add_argument(
+        "--latest",
+        action="store_true",
+        help="first the latest cached sample of each publisher on KEYEXPR, then live samples",
+    )
+    cached.add_argument(
+        "--history",
+        action="store_true",
+        help="first every cached sample of the publishers on KEYEXPR, oldest first, then live samples",
+    )
     add_zenoh_arguments(p)
 
 

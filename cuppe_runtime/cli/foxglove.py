@@ -31,16 +31,28 @@ examples:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_bridge_arguments(p)
-    p.add_argument("-k", "--key", action="append", type=keyexpr, metavar="KEYEXPR",
-                   help="key expression to serve, repeatable (default: cuppe/**)")
+    p.add_argument(
+        "-k",
+        "--key",
+        action="append",
+        type=keyexpr,
+        metavar="KEYEXPR",
+        help="key expression to serve, repeatable (default: cuppe/**)",
+    )
     add_zenoh_arguments(p)
 
 
-def add_bridge_arguments(p: argparse.ArgumentParser, *, prefix: str = "") -> None:
-    p.add_argument(f"--{prefix}port", dest="port", type=_port, default=8765, metavar="P",
-                   help="WebSocket port (0: any free one)")
-    p.add_argument(f"--{prefix}host", dest="host", default="127.0.0.1", metavar="ADDR",
-                   help="address to listen on; 0.0.0.0 opens the view to the network")
+def add_bridge_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup, *, prefix: str = "") -> None:
+    p.add_argument(
+        f"--{prefix}port", dest="port", type=_port, default=8765, metavar="P", help="WebSocket port (0: any free one)"
+    )
+    p.add_argument(
+        f"--{prefix}host",
+        dest="host",
+        default="127.0.0.1",
+        metavar="ADDR",
+        help="address to listen on; 0.0.0.0 opens the view to the network",
+    )
 
 
 def _port(text: str) -> int:
@@ -72,8 +84,11 @@ def main(args: argparse.Namespace) -> int:
         with open_bus(zenoh_options(args), "foxglove") as bus:
             chans = [bus.channel(k, history=True) for k in keys]
             bus.token(key_space.alive_key("foxglove", f"{os.getpid()}-{bridge.port}"))
-            print(f"Foxglove live view on {bridge.url} (Open connection -> Foxglove WebSocket)", file=sys.stderr,
-                  flush=True)
+            print(
+                f"Foxglove live view on {bridge.url} (Open connection -> Foxglove WebSocket)",
+                file=sys.stderr,
+                flush=True,
+            )
             while not stop.is_set():
                 n = 0
                 for ch in chans:
@@ -90,6 +105,9 @@ def main(args: argparse.Namespace) -> int:
         bridge.close()
     st = bridge.stats
     skipped = sum(st.skipped.values())
-    print(f"served {st.forwarded} samples ({st.resent} sent again to late subscribers, "
-          f"{skipped} without a known schema skipped)", flush=True)
+    print(
+        f"served {st.forwarded} samples ({st.resent} sent again to late subscribers, "
+        f"{skipped} without a known schema skipped)",
+        flush=True,
+    )
     return 0

@@ -55,7 +55,8 @@ def describe(path: str) -> dict[str, Any]:
             channels: list[_Channel] = []
             for cid, ch in summary.channels.items():
                 row: _Channel = {
-                    "key": current(ch.topic), "encoding": ch.message_encoding,
+                    "key": current(ch.topic),
+                    "encoding": ch.message_encoding,
                     "schema": summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else None,
                     "messages": int(counts.get(cid, 0)),
                 }
@@ -64,8 +65,9 @@ def describe(path: str) -> dict[str, Any]:
                 channels.append(row)
             channels.sort(key=lambda c: c["key"])
             meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-            atts = [{"name": a.name, "media_type": a.media_type, "bytes": len(a.data)}
-                    for a in reader.iter_attachments()]
+            atts = [
+                {"name": a.name, "media_type": a.media_type, "bytes": len(a.data)} for a in reader.iter_attachments()
+            ]
         except READ_ERRORS as exc:
             raise unreadable(path, exc) from None
     out: dict[str, Any] = {
@@ -81,11 +83,13 @@ def describe(path: str) -> dict[str, Any]:
         "summary": None,
         "parts": parts(path),
     }
-    summaries = ([ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary" and _is_key(ch["key"])]
-                 or [any_robot("summary")])
+    summaries = [ch["key"] for ch in channels if ch["schema"] == "cuppe.v1.MissionSummary" and _is_key(ch["key"])] or [
+        any_robot("summary")
+    ]
     for _, _, m in messages(out["parts"], summaries):  # a log in parts has its summary in the last
-        out["summary"] = json_format.MessageToDict(m, preserving_proto_field_name=True,
-                                                   always_print_fields_with_no_presence=True)
+        out["summary"] = json_format.MessageToDict(
+            m, preserving_proto_field_name=True, always_print_fields_with_no_presence=True
+        )
     return out
 
 
@@ -111,8 +115,11 @@ def main(args: argparse.Namespace) -> int:
     print(f"log        {d['log']} ({d['bytes'] / 1e6:.1f} MB)")
     print(f"messages   {d['messages']} over {d['span_s']:.1f} s of log time ({d['span_s'] / 3600:.2f} h)")
     if len(d["parts"]) > 1:
-        print(f"parts      this is part 1 of {len(d['parts'])}: " + ", ".join(d["parts"][1:])
-              + " (the replay API and MissionLog read them all)")
+        print(
+            f"parts      this is part 1 of {len(d['parts'])}: "
+            + ", ".join(d["parts"][1:])
+            + " (the replay API and MissionLog read them all)"
+        )
     print("channels")
     for ch in d["channels"]:
         was = f"  (recorded as {ch['recorded_as']})" if "recorded_as" in ch else ""
@@ -121,8 +128,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"attachment {a['name']} ({a['bytes']} bytes, {a['media_type']})")
     for name, m in d["metadata"].items():
         # Long values (a record's whole options) are cut, not left out; --json has them whole.
-        print(f"metadata   {name}: "
-              + ", ".join(f"{k}={v if len(v) <= 160 else v[:157] + '...'}" for k, v in m.items()))
+        print(
+            f"metadata   {name}: " + ", ".join(f"{k}={v if len(v) <= 160 else v[:157] + '...'}" for k, v in m.items())
+        )
     s = d["summary"]
     if s is None:
         print("summary    none (the mission did not end, or this is not a mission log)")

@@ -43,18 +43,34 @@ def _pgm_name(text: str) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-o", "--output", required=True, type=_pgm_name, metavar="FILE.pgm",
-                   help="the PGM file to write (*.pgm)")
-    p.add_argument("--width-px", type=_size(MIN_WIDTH_PX), default=1500, metavar="W",
-                   help=f"image width, pixels (>= {MIN_WIDTH_PX})")
-    p.add_argument("--height-px", type=_size(MIN_HEIGHT_PX), default=800, metavar="H",
-                   help=f"image height, pixels (>= {MIN_HEIGHT_PX})")
+    p.add_argument(
+        "-o", "--output", required=True, type=_pgm_name, metavar="FILE.pgm", help="the PGM file to write (*.pgm)"
+    )
+    p.add_argument(
+        "--width-px",
+        type=_size(MIN_WIDTH_PX),
+        default=1500,
+        metavar="W",
+        help=f"image width, pixels (>= {MIN_WIDTH_PX})",
+    )
+    p.add_argument(
+        "--height-px",
+        type=_size(MIN_HEIGHT_PX),
+        default=800,
+        metavar="H",
+        help=f"image height, pixels (>= {MIN_HEIGHT_PX})",
+    )
     p.add_argument("--cups", type=nonneg_int, default=150, metavar="N", help="number of cups (>= 0)")
     p.add_argument("--seed", type=nonneg_int, default=0, metavar="S", help="random seed (>= 0)")
-    p.add_argument("--rotate", type=angle, default=0.0, metavar="DEG",
-                   help="turn the building counter-clockwise by DEG degrees about the image's centre, as a building "
-                        "scanned at an angle: the canvas grows to fit, outside is wall, cups and stations are drawn "
-                        "again at their turned centres")
+    p.add_argument(
+        "--rotate",
+        type=angle,
+        default=0.0,
+        metavar="DEG",
+        help="turn the building counter-clockwise by DEG degrees about the image's centre, as a building "
+        "scanned at an angle: the canvas grows to fit, outside is wall, cups and stations are drawn "
+        "again at their turned centres",
+    )
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
 
 

@@ -14,11 +14,11 @@ from cuppe_runtime.cli._args import (
     add_mission_arguments,
     add_plan_arguments,
     check_output,
-    endpoint as endpoint_type,
     mission_options,
     plan_options,
     positive_float,
 )
+from cuppe_runtime.cli._args import endpoint as endpoint_type
 from cuppe_runtime.cli._summary import print_summary
 from cuppe_runtime.errors import CuppeError
 
@@ -49,17 +49,37 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="runs", metavar="DIR", help="folder for the MCAP log (made if missing)")
     p.add_argument("--json", default=None, metavar="SUMMARY.json", help="also write the summary as JSON")
     p.add_argument("--force", action="store_true", help="overwrite an existing --json file")
-    p.add_argument("--startup-timeout", type=positive_float, default=60.0, metavar="S", help="seconds to wait for the workers to come up (> 0)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines, no ready lines of the workers, no line saying where the router listens")
+    p.add_argument(
+        "--startup-timeout",
+        type=positive_float,
+        default=60.0,
+        metavar="S",
+        help="seconds to wait for the workers to come up (> 0)",
+    )
+    p.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no progress lines, no ready lines of the workers, no line saying where the router listens",
+    )
     from cuppe_runtime.bus_defaults import DEFAULT_LISTEN  # not cuppe_runtime.bus: no zenoh for --help
 
-    p.add_argument("--listen", type=endpoint_type, default=None, metavar="ENDPOINT",
-                   help=f"where the mission's router listens, tcp/<host>:<port> (port 0: a free one); default: {DEFAULT_LISTEN} "
-                        "when it is free, so that cuppe status, cuppe echo and the zenoh tools reach the mission without flags, "
-                        "else a free loopback port; printed on stderr at the start either way")
+    p.add_argument(
+        "--listen",
+        type=endpoint_type,
+        default=None,
+        metavar="ENDPOINT",
+        help=f"where the mission's router listens, tcp/<host>:<port> (port 0: a free one); default: {DEFAULT_LISTEN} "
+        "when it is free, so that cuppe status, cuppe echo and the zenoh tools reach the mission without flags, "
+        "else a free loopback port; printed on stderr at the start either way",
+    )
     g = p.add_argument_group("live view")
-    g.add_argument("--foxglove", action="store_true",
-                   help="also serve the mission to the Foxglove app (cuppe foxglove: WebSocket on loopback); try it with --realtime")
+    g.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="also serve the mission to the Foxglove app (cuppe foxglove: WebSocket on loopback); "
+        "try it with --realtime",
+    )
     from cuppe_runtime.cli.foxglove import add_bridge_arguments
 
     add_bridge_arguments(g, prefix="")
@@ -72,9 +92,18 @@ def main(args: argparse.Namespace) -> int:
     if not args.foxglove and (args.port != 8765 or args.host != "127.0.0.1"):
         raise CuppeError("--port and --host are the live view's: add --foxglove")
     options = LaunchOptions(
-        map_path=args.map, plan=plan_options(args), mission=mission_options(args), robot=args.robot, realtime=args.realtime,
-        out_dir=args.out, startup_timeout_s=args.startup_timeout, quiet=args.quiet, listen=args.listen,
-        foxglove=args.foxglove, host=args.host, port=args.port,
+        map_path=args.map,
+        plan=plan_options(args),
+        mission=mission_options(args),
+        robot=args.robot,
+        realtime=args.realtime,
+        out_dir=args.out,
+        startup_timeout_s=args.startup_timeout,
+        quiet=args.quiet,
+        listen=args.listen,
+        foxglove=args.foxglove,
+        host=args.host,
+        port=args.port,
     )
     result = Launcher(options).run()
     if result.summary is not None:

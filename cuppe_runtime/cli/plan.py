@@ -41,27 +41,49 @@ examples:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("map", nargs="?", default="institute", type=map_path, metavar="MAP",
-                   help="a map: .yaml (ROS map_server sidecar) or .pgm (the assignment's format, 10 px/m), "
-                        "or a bundled map's name")
-    p.add_argument("--robot-radius", type=positive_float, default=0.4, metavar="M",
-                   help="robot radius, metres (> 0)")
-    p.add_argument("--task", choices=TASKS, default="sweep",
-                   help="sweep: lines 2 x robot radius apart (the floor is swept); "
-                        "cups: 2 x sight radius apart (cups only)")
-    p.add_argument("--spacing", type=positive_float, default=None, metavar="M",
-                   help="distance between sweep lines, metres (> 0); default: from --task")
+    p.add_argument(
+        "map",
+        nargs="?",
+        default="institute",
+        type=map_path,
+        metavar="MAP",
+        help="a map: .yaml (ROS map_server sidecar) or .pgm (the assignment's format, 10 px/m), "
+        "or a bundled map's name",
+    )
+    p.add_argument("--robot-radius", type=positive_float, default=0.4, metavar="M", help="robot radius, metres (> 0)")
+    p.add_argument(
+        "--task",
+        choices=TASKS,
+        default="sweep",
+        help="sweep: lines 2 x robot radius apart (the floor is swept); cups: 2 x sight radius apart (cups only)",
+    )
+    p.add_argument(
+        "--spacing",
+        type=positive_float,
+        default=None,
+        metavar="M",
+        help="distance between sweep lines, metres (> 0); default: from --task",
+    )
     p.add_argument("--sight", type=positive_float, default=2.0, metavar="M", help="sight radius for cups, metres (> 0)")
-    p.add_argument("--pickup", type=positive_float, default=1.0, metavar="M",
-                   help="pickup radius for cups, metres (> 0)")
-    p.add_argument("--start", type=point, default=None, metavar="X,Y",
-                   help="start point, world metres; default: the map's start, else its first station")
+    p.add_argument(
+        "--pickup", type=positive_float, default=1.0, metavar="M", help="pickup radius for cups, metres (> 0)"
+    )
+    p.add_argument(
+        "--start",
+        type=point,
+        default=None,
+        metavar="X,Y",
+        help="start point, world metres; default: the map's start, else its first station",
+    )
     p.add_argument("--turn-cost", type=nonneg_float, default=0.5, metavar="M", help=TURN_COST_HELP)
     p.add_argument("--outline", choices=OUTLINES, default="auto", help=OUTLINE_HELP)
-    p.add_argument("--compare-dfs", action="store_true",
-                   help="also route the seed's depth-first visiting order and print its transit beside the default "
-                        "order's (on a large building about 20 %% more time; "
-                        "the JSON's transit_dfs_m is null without it)")
+    p.add_argument(
+        "--compare-dfs",
+        action="store_true",
+        help="also route the seed's depth-first visiting order and print its transit beside the default "
+        "order's (on a large building about 20 %% more time; "
+        "the JSON's transit_dfs_m is null without it)",
+    )
     p.add_argument("--json", default=None, metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--png", default=None, metavar="PLAN.png", help="draw the plan as a PNG")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -106,9 +128,11 @@ def main(args: argparse.Namespace) -> int:
     doc = plan_to_dict(result, load_s=load_s, geometry=bool(args.json), dfs=args.compare_dfs, floor=floor)
     _print_stats(doc)
     if floor.unreachable_share > UNREACHABLE_WARN:
-        print(f"cuppe plan: warning: {floor.unreachable_share:.1%} of the free floor of {grid.source} "
-              f"is out of the robot's reach ({floor.free_m2 - floor.coverable_m2:.1f} of {floor.free_m2:.1f} m2)",
-              file=sys.stderr)
+        print(
+            f"cuppe plan: warning: {floor.unreachable_share:.1%} of the free floor of {grid.source} "
+            f"is out of the robot's reach ({floor.free_m2 - floor.coverable_m2:.1f} of {floor.free_m2:.1f} m2)",
+            file=sys.stderr,
+        )
     if args.json:
         write_json(args.json, doc)
         print(f"wrote {args.json}")
@@ -123,11 +147,15 @@ def main(args: argparse.Namespace) -> int:
 def _floor_lines(floor: dict[str, Any] | None) -> list[str]:
     if floor is None:
         return []
-    lines = [f"floor          {floor['free_m2']:.1f} m2 free, {floor['coverable_m2']:.1f} m2 within the robot's reach "
-             f"({floor['unreachable_share']:.1%} unreachable), {floor['plan_coverable_m2']:.1f} m2 for the plan"]
+    lines = [
+        f"floor          {floor['free_m2']:.1f} m2 free, {floor['coverable_m2']:.1f} m2 within the robot's reach "
+        f"({floor['unreachable_share']:.1%} unreachable), {floor['plan_coverable_m2']:.1f} m2 for the plan"
+    ]
     for p in floor["narrow_passages"]:
-        lines.append(f"  narrow passage at ({p['at'][0]:.2f}, {p['at'][1]:.2f}) m, {p['clear_width_m']:.2f} m clear: "
-                     f"{p['floor_behind_m2']:.1f} m2 of floor behind it")
+        lines.append(
+            f"  narrow passage at ({p['at'][0]:.2f}, {p['at'][1]:.2f}) m, {p['clear_width_m']:.2f} m clear: "
+            f"{p['floor_behind_m2']:.1f} m2 of floor behind it"
+        )
     return lines
 
 
@@ -151,12 +179,16 @@ def _print_stats(doc: dict[str, Any]) -> None:
         f"{st['fills']} detours into gaps of the sweep ({st['fill_m']:.1f} m)"
         + ("" if st["swept"] is None else f"; {100 * st['swept']:.2f} % of the floor within the robot's reach swept"),
         f"transit        {st['transit_m']:.1f} m in the default order ({st['order']})"
-        + ("" if st["transit_dfs_m"] is None
-           else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"),
+        + (
+            ""
+            if st["transit_dfs_m"] is None
+            else f", {st['transit_dfs_m']:.1f} m in the seed's DFS order ({st['transit_ratio']:.3f} x)"
+        ),
         f"cups           {st['cups_total']} on the map: {st['cups_reachable']} reachable, "
         f"{st['cups_unreachable']} unreachable",
         *_floor_lines(doc.get("floor")),
-        "time per stage " + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items())
+        "time per stage "
+        + ", ".join(f"{k} {v:.3f} s" for k, v in st["stage_s"].items())
         + f"  (total {sum(st['stage_s'].values()):.3f} s)",
     ]
     print("\n".join(lines))

@@ -47,5 +47,9 @@ def main(args: argparse.Namespace) -> int:
     stop = stop_on_signals()
     options = zenoh_options(args)
     with open_bus(options, "planner") as bus:
-        return planner_main(PlannerConfig(args.map, plan_options(args), start_ns=args.mission_start), bus, stop,
-                            ready=print_ready(args, options))
+        return planner_main(
+            PlannerConfig(args.map, plan_options(args), start_ns=args.mission_start),
+            bus,
+            stop,
+            ready=print_ready(args, options),
+        )

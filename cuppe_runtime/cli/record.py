@@ -43,17 +43,35 @@ CongestionControl.BLOCK then waits too). Counted in samples, not bytes: 65,536 h
 10 kB messages under a flood and the heap never gave it back; 8,192 is 80 MB at most, and the
 writer drains in batches far smaller than that."""
 
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FILE.mcap", help="the MCAP file to write")
-    p.add_argument("-k", "--key", action="append", type=keyexpr, metavar="KEYEXPR",
-                   help="key expression to record, repeatable (default: cuppe/**)")
+    p.add_argument(
+        "-k",
+        "--key",
+        action="append",
+        type=keyexpr,
+        metavar="KEYEXPR",
+        help="key expression to record, repeatable (default: cuppe/**)",
+    )
     p.add_argument("--until-summary", action="store_true", help="stop after a cuppe/<robot>/summary sample is written")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
-    p.add_argument("--map-wait", type=nonneg_float, default=30.0, metavar="S",
-                   help="how long to ask the planner for the map to attach (cuppe/_/planner/map)")
+    p.add_argument(
+        "--map-wait",
+        type=nonneg_float,
+        default=30.0,
+        metavar="S",
+        help="how long to ask the planner for the map to attach (cuppe/_/planner/map)",
+    )
     p.add_argument("--no-map", action="store_true", help="do not ask for the map")
-    p.add_argument("--meta", action="append", default=[], type=_meta, metavar="KEY=VALUE",
-                   help="an entry of the log's metadata record cuppe.mission, repeatable")
+    p.add_argument(
+        "--meta",
+        action="append",
+        default=[],
+        type=_meta,
+        metavar="KEY=VALUE",
+        help="an entry of the log's metadata record cuppe.mission, repeatable",
+    )
     add_quiet_argument(p)
     add_zenoh_arguments(p)
 
@@ -101,10 +119,16 @@ def _fetch_map(bus: Bus, record: _MapRecord, wait_s: float, stop: threading.Even
             continue
         m = services_pb2.MapFiles()
         m.ParseFromString(data)
-        record.write([(f.name, f.data) for f in m.files], {
-            "attached": "true", "map": m.map, "description": m.description, "plan_options": m.plan_options_json,
-            "files": ",".join(f.name for f in m.files),
-        })
+        record.write(
+            [(f.name, f.data) for f in m.files],
+            {
+                "attached": "true",
+                "map": m.map,
+                "description": m.description,
+                "plan_options": m.plan_options_json,
+                "files": ",".join(f.name for f in m.files),
+            },
+        )
         return
 
 
@@ -134,23 +158,34 @@ def main(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise CuppeError(f"{args.output}: cannot write: {exc.strerror}") from None
         with f:
-            meta = {"keys": ",".join(keys), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                    **dict(args.meta)}
-            sink = McapSink(f, metadata=meta,
-                            watch=(lambda key: key.endswith("/summary")) if args.until_summary else None,
-                            on_watched=summary_written)
+            meta = {
+                "keys": ",".join(keys),
+                "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                **dict(args.meta),
+            }
+            sink = McapSink(
+                f,
+                metadata=meta,
+                watch=(lambda key: key.endswith("/summary")) if args.until_summary else None,
+                on_watched=summary_written,
+            )
             for k in keys:
                 sink.attach(bus.channel(k, RECORDER_QUEUE, history=True))
             bus.token(key_space.alive_key("recorder", str(os.getpid())))
             if not args.quiet:
                 # The map is the planner's to say (cuppe/_/planner/map); the recorder attaches it when it comes.
                 map_note = "no map" if args.no_map else f"the map from {key_space.PLANNER_MAP}"
-                print(f"cuppe record: ready on {options.where()}: recording {', '.join(keys)} to {args.output} "
-                      f"(with {map_note})", file=sys.stderr, flush=True)
+                print(
+                    f"cuppe record: ready on {options.where()}: recording {', '.join(keys)} to {args.output} "
+                    f"(with {map_note})",
+                    file=sys.stderr,
+                    flush=True,
+                )
             record = _MapRecord(sink)
             if not args.no_map:
-                threading.Thread(target=_fetch_map, args=(bus, record, args.map_wait, stop), name="map",
-                                 daemon=True).start()
+                threading.Thread(
+                    target=_fetch_map, args=(bus, record, args.map_wait, stop), name="map", daemon=True
+                ).start()
             while not stop.wait(0.2):
                 if sink.error is not None:
                     break

@@ -43,6 +43,9 @@ def main(args: argparse.Namespace) -> int:
         how = st.stopped_by
     else:
         how = f"dropped the last {lost} byte{'' if lost == 1 else 's'}: {st.stopped_by}"
-    print(f"recovered {st.messages} messages on {st.channels} channel{'' if st.channels == 1 else 's'} "
-          f"to {args.output}; {how}", flush=True)
+    print(
+        f"recovered {st.messages} messages on {st.channels} channel{'' if st.channels == 1 else 's'} "
+        f"to {args.output}; {how}",
+        flush=True,
+    )
     return 0

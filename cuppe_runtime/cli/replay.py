@@ -41,13 +41,30 @@ examples:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG", help="an MCAP log")
-    p.add_argument("--rate", type=nonneg_float, default=1.0, metavar="R",
-                   help="log seconds per wall-clock second; 0: as fast as possible")
+    p.add_argument(
+        "--rate",
+        type=nonneg_float,
+        default=1.0,
+        metavar="R",
+        help="log seconds per wall-clock second; 0: as fast as possible",
+    )
     p.add_argument("--loop", action="store_true", help="start again at the end, until SIGINT or SIGTERM")
-    p.add_argument("--start", type=nonneg_float, default=0.0, metavar="SECONDS",
-                   help="begin SECONDS of log time after the mission's start (the stepper's first pose, else the log's "
-                        "first message); 0: the whole log")
-    p.add_argument("-k", "--key", action="append", type=keyexpr, metavar="KEYEXPR", help="replay only these keys, repeatable (default: every key)")
+    p.add_argument(
+        "--start",
+        type=nonneg_float,
+        default=0.0,
+        metavar="SECONDS",
+        help="begin SECONDS of log time after the mission's start (the stepper's first pose, else the log's "
+        "first message); 0: the whole log",
+    )
+    p.add_argument(
+        "-k",
+        "--key",
+        action="append",
+        type=keyexpr,
+        metavar="KEYEXPR",
+        help="replay only these keys, repeatable (default: every key)",
+    )
     p.add_argument("--no-map", action="store_true", help="do not answer cuppe/_/planner/map with the log's map")
     p.add_argument("-q", "--quiet", action="store_true", help="no status line on stderr")
     add_zenoh_arguments(p)
@@ -67,13 +84,19 @@ def _why_none(args: argparse.Namespace, span_s: float) -> str:
 def main(args: argparse.Namespace) -> int:
     from cuppe_runtime.player import Player, PlayOptions
 
-    options = PlayOptions(rate=args.rate, loop=args.loop, start_s=args.start, keys=tuple(args.key or ("**",)), serve_map=not args.no_map)
+    options = PlayOptions(
+        rate=args.rate, loop=args.loop, start_s=args.start, keys=tuple(args.key or ("**",)), serve_map=not args.no_map
+    )
     player = Player(args.log, options)  # a bad log fails here, before the bus is opened
     if player.empty:
         print(f"{args.log}: no messages to replay", flush=True)
         return 0
     result = player.play(zenoh_options(args), status=None if args.quiet else sys.stderr)
     times = f" in {result.rounds} rounds" if result.rounds > 1 else ""
-    none = f" ({_why_none(args, (result.last_log_time_ns - player.first_ns) / 1e9)})" if result.messages == 0 and not result.stopped else ""
+    none = (
+        f" ({_why_none(args, (result.last_log_time_ns - player.first_ns) / 1e9)})"
+        if result.messages == 0 and not result.stopped
+        else ""
+    )
     print(f"replayed {result.messages} messages from {args.log}{times}{none}", flush=True)
     return 0

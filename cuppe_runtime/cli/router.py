@@ -7,8 +7,10 @@ import argparse
 from cuppe_runtime.cli._args import add_zenoh_arguments, zenoh_options
 
 SUMMARY = "a zenoh router for the workers (loopback by default)"
-DESCRIPTION = ("Run a zenoh router until SIGINT or SIGTERM. It listens on tcp/127.0.0.1:7447 "
-               "(or $CUPPE_ZENOH_ENDPOINT) unless --listen or the --zenoh-config file says otherwise.")
+DESCRIPTION = (
+    "Run a zenoh router until SIGINT or SIGTERM. It listens on tcp/127.0.0.1:7447 "
+    "(or $CUPPE_ZENOH_ENDPOINT) unless --listen or the --zenoh-config file says otherwise."
+)
 EPILOG = """\
 examples:
   cuppe router

@@ -9,8 +9,10 @@ from cuppe_runtime.cli._args import add_quiet_argument, add_zenoh_arguments, map
 SUMMARY = "worker: answers cuppe/_/scanner/scan (cups in a swath)"
 EXIT_AT_ONCE = True
 """Its session is closed when main returns; the process then leaves without tearing down its objects."""
-DESCRIPTION = ("Load a map and answer cup scans (cuppe/_/scanner/scan: the cups within a radius of a segment, "
-               "with line of sight) until SIGINT or SIGTERM.")
+DESCRIPTION = (
+    "Load a map and answer cup scans (cuppe/_/scanner/scan: the cups within a radius of a segment, "
+    "with line of sight) until SIGINT or SIGTERM."
+)
 EPILOG = """\
 examples:
   cuppe scanner --map institute
@@ -18,8 +20,9 @@ examples:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--map", default="institute", type=map_path, metavar="MAP",
-                   help="a .yaml or .pgm map, or a bundled map's name")
+    p.add_argument(
+        "--map", default="institute", type=map_path, metavar="MAP", help="a .yaml or .pgm map, or a bundled map's name"
+    )
     add_quiet_argument(p)
     add_zenoh_arguments(p)
 

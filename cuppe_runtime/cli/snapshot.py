@@ -26,13 +26,28 @@ examples:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG", help="an MCAP log")
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
-    p.add_argument("--at", type=nonneg_float, default=None, metavar="SECONDS",
-                   help="seconds of log time after the mission's start (the robot's first pose, "
-                        "else the log's first message); default: the end")
-    p.add_argument("--robot", type=robot_name, default=None, metavar="NAME",
-                   help="the robot whose scene to draw (default: r1, and none if the log has no r1)")
-    p.add_argument("--scale", type=int, choices=(1, 2, 3, 4), default=None,
-                   help="pixels per map pixel (default: 2 up to 2,000 px wide, else 1)")
+    p.add_argument(
+        "--at",
+        type=nonneg_float,
+        default=None,
+        metavar="SECONDS",
+        help="seconds of log time after the mission's start (the robot's first pose, "
+        "else the log's first message); default: the end",
+    )
+    p.add_argument(
+        "--robot",
+        type=robot_name,
+        default=None,
+        metavar="NAME",
+        help="the robot whose scene to draw (default: r1, and none if the log has no r1)",
+    )
+    p.add_argument(
+        "--scale",
+        type=int,
+        choices=(1, 2, 3, 4),
+        default=None,
+        help="pixels per map pixel (default: 2 up to 2,000 px wide, else 1)",
+    )
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
 
 
@@ -49,8 +64,10 @@ def main(args: argparse.Namespace) -> int:
         raise CuppeError(f"{args.output}: cannot write: the folder {folder} is not writable")
     snap = read_snapshot(args.log, args.at, args.robot or "r1")
     if args.robot is not None and snap.base is None and snap.state is None:
-        raise CuppeError(f"{args.log}: no pose or state of robot {args.robot!r} in the log "
-                         f"(keys {robot_key(args.robot, 'pose')}, {robot_key(args.robot, 'state')})")
+        raise CuppeError(
+            f"{args.log}: no pose or state of robot {args.robot!r} in the log "
+            f"(keys {robot_key(args.robot, 'pose')}, {robot_key(args.robot, 'state')})"
+        )
     write_png(args.output, draw_snapshot(snap, scale=args.scale))
     t = (snap.t_ns - snap.start_ns) / 1e9
     print(f"{args.output}: {os.path.basename(args.log)} at {t:.1f} s after the mission's start", flush=True)

@@ -42,8 +42,12 @@ def main(args: argparse.Namespace) -> int:
     except NoRouter as exc:
         print(f"cuppe status: no router answered at {exc.endpoints} within {exc.timeout_s:g} s", file=sys.stderr)
         return NO_ROUTER
-    workers = [{"kind": kind, "id": ident, "key": k}
-               for k in keys for kind, ident in [key_space.parse_alive(k) or ("", "")] if kind]
+    workers = [
+        {"kind": kind, "id": ident, "key": k}
+        for k in keys
+        for kind, ident in [key_space.parse_alive(k) or ("", "")]
+        if kind
+    ]
     if args.json:
         print(json.dumps(workers))
     elif not workers:

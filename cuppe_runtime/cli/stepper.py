@@ -60,9 +60,13 @@ def main(args: argparse.Namespace) -> int:
     if args.map is not None:
         load_map(args.map)  # a bad map is the user's error: say so before connecting
     stop = stop_on_signals()
-    config = StepperConfig(plan_expectation(args), robot=args.robot, mission=mission_options(args),
-                           realtime=args.realtime,
-                           start_ns=args.mission_start)
+    config = StepperConfig(
+        plan_expectation(args),
+        robot=args.robot,
+        mission=mission_options(args),
+        realtime=args.realtime,
+        start_ns=args.mission_start,
+    )
     last: dict[str, object] = {}
 
     def on_event(ev: object) -> None:
