@@ -7,7 +7,8 @@ project's definitions, :mod:`planners.floor`), and for each gap of connected uns
 considers one detour: from the nearest point of a visit's path straight to the point of the
 robot's space nearest the gap, and back. The detours that sweep most floor per metre are taken
 first, until the tour sweeps ``target`` of the coverable floor, or their length reaches
-``budget`` times the tour's, or no detour sweeps anything more.
+``budget`` times the tour's, or no detour sweeps anything more. Then the tour with its detours is
+measured again, and what is left of the gaps gets a round of its own, up to ``rounds`` rounds.
 """
 
 from __future__ import annotations
@@ -24,21 +25,25 @@ import shapely
 
 from planners.cells import Decomposition
 from planners.cspace import ConfigSpace
+from planners.errors import ParameterError
 from planners.floor import swept_mask
 from planners.raster import beyond
 from planners.roadmap import Route
 from planners.tour import Visit
 
-__all__ = ["fill_gaps", "Filled", "FILL_TARGET", "FILL_BUDGET", "FILL_REACH_M"]
+__all__ = ["fill_gaps", "Filled", "FILL_TARGET", "FILL_BUDGET", "FILL_REACH_M", "FILL_ROUNDS"]
 
 XY = tuple[float, float]
 
 FILL_TARGET = 0.9955
 """Share of the coverable floor the detours aim for."""
 
-FILL_BUDGET = 0.04
+FILL_BUDGET = 0.06
 """At most this share of the tour's length goes to detours: a scanned building whose walls are
 all nooks needs a few per cent of them to reach the target."""
+
+FILL_ROUNDS = 3
+"""Rounds of detours: each goes for what the ones before left of the gaps."""
 
 FILL_REACH_M = 1.2
 """A detour is at most this far from the path (there, and as far back)."""
@@ -62,21 +67,45 @@ def fill_gaps(
     target: float = FILL_TARGET,
     budget: float = FILL_BUDGET,
     reach_m: float = FILL_REACH_M,
+    rounds: int = FILL_ROUNDS,
 ) -> Filled:
     """The visits with detours into the gaps of their sweep, and what the tour then sweeps
     (see the module's docstring). ``cells``: the decomposition of ``cs.polygon``, whose search
     tree finds the point of the robot's space nearest each gap. A visit's first and last points
-    stay, so the routes between the visits are unchanged."""
+    stay, so the routes between the visits are unchanged.
+
+    Up to ``rounds`` rounds: a gap larger than a detour's swath keeps a rest, which the next round
+    measures and goes for again, within what is left of the budget."""
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise ParameterError("rounds", rounds, "a whole number, 1 or more")
+    allowance = budget * sum(route.length_m + _length(v.points) for v, route in zip(visits, routes, strict=True))
+    out = Filled(list(visits), 0.0, 0, 0.0)
+    for _ in range(rounds):
+        got = _fill_round(cs, cells, out.visits, routes, target, allowance - out.detour_m, reach_m)
+        out = Filled(got.visits, out.detour_m + got.detour_m, out.detours + got.detours, got.swept)
+        if got.detours == 0 or got.swept >= target:
+            break
+    return out
+
+
+def _fill_round(
+    cs: ConfigSpace,
+    cells: Decomposition,
+    visits: Sequence[Visit],
+    routes: Sequence[Route],
+    target: float,
+    allowance_m: float,
+    reach_m: float,
+) -> Filled:
+    """One round of :func:`fill_gaps`: detours of at most ``allowance_m`` in all, at most one per gap."""
     grid = cs.grid
     r = cs.robot_radius_m
     _, coverable = cs.disc_floor
     total = int(coverable.sum())
     tour: list[XY] = []
-    length = 0.0
     for v, route in zip(visits, routes, strict=True):
         tour.extend(route.points)
         tour.extend(v.points)
-        length += route.length_m + _length(v.points)
     if total == 0 or len(tour) < 2:
         return Filled(list(visits), 0.0, 0, 1.0 if total == 0 else 0.0)
     # Inside the robot's space, more than a pixel from its border, the lines of a cell are at most
@@ -163,7 +192,7 @@ def fill_gaps(
     chosen: dict[int, list[tuple[float, XY, XY]]] = {}
     got, spent = 0, 0.0
     for _, s, leave, goal, gain_px, cost in candidates:
-        if got >= need or spent + cost > budget * length:
+        if got >= need or spent + cost > allowance_m:
             break
         a, _ = ends[s]
         chosen.setdefault(s, []).append((math.hypot(leave[0] - a[0], leave[1] - a[1]), leave, goal))

@@ -4,6 +4,7 @@ robot stands at a station, and buildings turned as if scanned at an angle (rotat
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import cv2
@@ -264,6 +265,32 @@ class TestFill:
         p = rooms
         visits, extra_m, n, _ = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.0)
         assert (extra_m, n) == (0.0, 0) and visits == list(p.visits)
+
+    def test_a_second_round_goes_for_what_the_first_left(self, rooms) -> None:  # type: ignore[no-untyped-def]
+        from planners.fill import fill_gaps
+
+        p = rooms
+        args = (p.cspace, p.decomposition, p.visits, p.transit_routes)
+        one = fill_gaps(*args, target=1.0, budget=0.2, rounds=1)
+        three = fill_gaps(*args, target=1.0, budget=0.2, rounds=3)
+        assert one.detours > 0 and three.detours > one.detours
+        assert self._swept(p, three.visits) > self._swept(p, one.visits)
+        length = sum(r.length_m for r in p.transit_routes) + sum(
+            sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(v.points)) for v in p.visits)
+        assert three.detour_m <= 0.2 * length + 1e-9
+        space = p.cspace.polygon.buffer(1e-6)
+        for old, new in zip(p.visits, three.visits, strict=True):
+            assert (new.points[0], new.points[-1]) == (old.points[0], old.points[-1])
+            assert space.contains(shapely.LineString(new.points))
+
+    def test_rounds_must_be_a_whole_number_from_one(self, rooms) -> None:  # type: ignore[no-untyped-def]
+        from planners.fill import fill_gaps
+
+        p = rooms
+        for bad in (0, -1, 1.5, True):
+            with pytest.raises(ParameterError, match="rounds must be a whole number, 1 or more") as e:
+                fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, rounds=bad)
+            assert e.value.value is bad
 
     def test_more_target_more_floor_swept_within_the_budget(self, rooms) -> None:  # type: ignore[no-untyped-def]
         from planners.fill import fill_gaps
