@@ -61,3 +61,21 @@ def test_no_c_compiler_names_the_one_that_is_missing(monkeypatch: pytest.MonkeyP
         if shutil.which(cc):  # a real one compiles
             monkeypatch.setenv("CC", cc)
             assert no_c_compiler() is None
+
+
+def test_ci_builds_the_c_parts_strictly_and_runs_them_under_the_sanitizers() -> None:
+    ci = [ln for ln in (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines() if ln and not ln.startswith("#")]
+    (install,) = [ln for ln in ci if "pip install" in ln]
+    assert " env CUPPE_STRICT_C=1 bash -c " in install
+    (sanitize,) = [ln for ln in ci if "sanitize_c.sh" in ln]
+    assert sanitize.endswith(" bench/sanitize_c.sh") and ci.index(install) < ci.index(sanitize)
+
+
+def test_the_sanitizer_script_names_a_missing_interpreter_in_one_line(tmp_path: Path) -> None:
+    import subprocess
+
+    missing = tmp_path / "no-python"
+    proc = subprocess.run([str(ROOT / "bench" / "sanitize_c.sh"), str(missing)], capture_output=True, text=True, timeout=60)
+    assert (proc.returncode, proc.stdout) == (2, "")
+    assert proc.stderr.splitlines() == [f"sanitize_c.sh: error: {missing}: no such interpreter "
+                                        "(make the venv: python3 -m venv .venv && .venv/bin/pip install -e '.[test]')"]
