@@ -1,25 +1,17 @@
-"""A small recorded mission, run once per session by the tests that read logs."""
+"""The runtime's fixtures: a small recorded mission, run once per session by the tests that read
+logs; a zenoh router on a free loopback port; processes stopped at teardown."""
 
 from __future__ import annotations
 
 import subprocess
-import sys
-from dataclasses import dataclass
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from planners.buildings import generate_building
 from planners.maps import write_pgm
-
-CUPPE = str(Path(sys.executable).with_name("cuppe"))
-
-
-@dataclass(frozen=True)
-class SmallMission:
-    map: Path
-    log: Path
-    summary_json: Path
+from tests.helpers import CUPPE, Procs, Router, SmallMission, running_router
 
 
 @pytest.fixture(scope="session")
@@ -34,3 +26,21 @@ def small_mission(tmp_path_factory: pytest.TempPathFactory) -> SmallMission:
     )
     assert proc.returncode == 0, proc.stderr
     return SmallMission(m, Path(proc.stdout.strip().splitlines()[-1]), tmp / "s.json")
+
+
+@pytest.fixture
+def router() -> Iterator[Router]:
+    """``cuppe router`` on a free loopback port, ready (:func:`tests.helpers.running_router`);
+    stopped at teardown."""
+    with running_router() as r:
+        yield r
+
+
+@pytest.fixture
+def procs(tmp_path: Path) -> Iterator[Procs]:
+    """Processes started by the test, their output in files; stopped at teardown."""
+    ps = Procs(tmp_path)
+    try:
+        yield ps
+    finally:
+        ps.stop_all()

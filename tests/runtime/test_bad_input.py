@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.runtime.test_cli import error_line, run
+from tests.helpers import error_line, run
 
 GOLDEN = Path(__file__).parents[1] / "data" / "golden" / "sweep-tray3.mcap"
 NOBODY = ["--connect", "tcp/127.0.0.1:9", "--connect-timeout", "0.5"]  # nothing listens on port 9

@@ -12,7 +12,7 @@ import pytest
 from cuppe_runtime.bus import ATTACHMENT, Attachment, BackgroundPuts, BusError, NoReply, ZenohOptions, encoding_of, open_bus
 from cuppe_runtime.errors import CuppeError
 
-from .netutil import free_endpoint, wait_for
+from tests.helpers import CUPPE, Router, free_endpoint, wait_for
 
 
 def test_attachment_layout_is_32_little_endian_bytes() -> None:
@@ -31,18 +31,11 @@ def test_encoding_names_the_schema() -> None:
     assert encoding_of("cuppe.v1.CupEvent") == "application/protobuf;cuppe.v1.CupEvent"
 
 
-@pytest.fixture
-def router_endpoint():  # type: ignore[no-untyped-def]
-    ep = free_endpoint()
-    with open_bus(ZenohOptions(mode="router", listen=(ep,), connect=())):
-        yield ep
-
-
 def client(ep: str) -> ZenohOptions:
     return ZenohOptions(connect=(ep,), connect_timeout_s=5)
 
 
-def test_publish_subscribe_keeps_sequence_and_log_time(router_endpoint: str) -> None:
+def test_publish_subscribe_keeps_sequence_and_log_time(router: Router) -> None:
     got = []
     lock = threading.Lock()
 
@@ -50,7 +43,7 @@ def test_publish_subscribe_keeps_sequence_and_log_time(router_endpoint: str) -> 
         with lock:
             got.append(sample)
 
-    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+    with open_bus(client(router.endpoint)) as a, open_bus(client(router.endpoint)) as b:
         b.subscribe("cuppe/**", on)
         b.token("cuppe/_/alive/test/b")
         wait_for(lambda: a.alive() == ["cuppe/_/alive/test/b"], what="b's token")
@@ -66,8 +59,8 @@ def test_publish_subscribe_keeps_sequence_and_log_time(router_endpoint: str) -> 
     assert {s.key for s in got} == {"cuppe/r1/cups"}
 
 
-def test_query_reply_error_and_nobody(router_endpoint: str) -> None:
-    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+def test_query_reply_error_and_nobody(router: Router) -> None:
+    with open_bus(client(router.endpoint)) as a, open_bus(client(router.endpoint)) as b:
         b.queryable("cuppe/test/echo", lambda p: (p[::-1], "x.Y"))
 
         def boom(p: bytes) -> tuple[bytes, str]:
@@ -91,16 +84,14 @@ def test_no_router_is_a_clear_error_naming_the_endpoint() -> None:
 
 
 @pytest.mark.timeout(60)
-def test_a_router_on_a_port_in_use_says_so_in_one_clean_line(router_endpoint: str) -> None:
-    from .conftest import CUPPE
-
-    proc = subprocess.run([CUPPE, "router", "--listen", router_endpoint], capture_output=True, text=True, timeout=50)
-    addr = router_endpoint.removeprefix("tcp/")
+def test_a_router_on_a_port_in_use_says_so_in_one_clean_line(router: Router) -> None:
+    proc = subprocess.run([CUPPE, "router", "--listen", router.endpoint], capture_output=True, text=True, timeout=50)
+    addr = router.endpoint.removeprefix("tcp/")
     assert (proc.returncode, proc.stdout) == (2, "")
     # zenoh nests the reason in brackets, each part with the Rust file it comes from:
     # "...bound to tcp/X: [X: Address already in use (os error 98) at /....rs:61.] at /....rs:338."
-    assert proc.stderr.splitlines() == [f"cuppe router: error: {router_endpoint}: cannot open a zenoh session: Can not create a new "
-                                        f"TCP listener bound to {router_endpoint}: {addr}: Address already in use (os error 98)"]
+    assert proc.stderr.splitlines() == [f"cuppe router: error: {router.endpoint}: cannot open a zenoh session: Can not create a new "
+                                        f"TCP listener bound to {router.endpoint}: {addr}: Address already in use (os error 98)"]
 
 
 def test_bad_config_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -112,10 +103,10 @@ def test_bad_config_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
         ZenohOptions(config_file=str(tmp_path / "missing.json5")).config()
 
 
-def test_a_late_reply_is_retried_then_nobody_answered(router_endpoint: str) -> None:
+def test_a_late_reply_is_retried_then_nobody_answered(router: Router) -> None:
     import time as _time
 
-    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+    with open_bus(client(router.endpoint)) as a, open_bus(client(router.endpoint)) as b:
         b.queryable("cuppe/test/slow", lambda p: (_time.sleep(0.6), (p, "x.Y"))[1])
         b.token("cuppe/_/alive/test/slow")
         wait_for(lambda: bool(a.alive()), what="the slow queryable's token")
@@ -123,15 +114,15 @@ def test_a_late_reply_is_retried_then_nobody_answered(router_endpoint: str) -> N
             a.query("cuppe/test/slow", b"x", timeout_s=0.2, retries=2, wait_s=0.01)
 
 
-def test_a_bad_key_expression_is_a_bus_error(router_endpoint: str) -> None:
-    with open_bus(client(router_endpoint)) as a:
+def test_a_bad_key_expression_is_a_bus_error(router: Router) -> None:
+    with open_bus(client(router.endpoint)) as a:
         with pytest.raises(BusError, match=r"'a//b' is not a valid key expression"):
             a.subscribe("a//b", lambda s: None)
 
 
-def test_a_stopping_bus_stops_retrying(router_endpoint: str) -> None:
+def test_a_stopping_bus_stops_retrying(router: Router) -> None:
     """60 tries 0.5 s apart would take half a minute; the stop (a signal) ends them at the next wait."""
-    with open_bus(client(router_endpoint)) as bus:
+    with open_bus(client(router.endpoint)) as bus:
         threading.Timer(0.3, bus.stopping.set).start()
         with pytest.raises(NoReply, match=r"cuppe/test/none: nobody answered \(1 attempts of 0.1 s\)"):
             bus.query("cuppe/test/none", b"", timeout_s=0.1, retries=60, wait_s=0.5)
@@ -139,8 +130,8 @@ def test_a_stopping_bus_stops_retrying(router_endpoint: str) -> None:
             bus.query_later("cuppe/test/none", b"", timeout_s=0.1, retries=60, wait_s=0.5)()
 
 
-def test_query_later_overlaps_the_wait_and_retries_when_nobody_answered(router_endpoint: str) -> None:
-    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+def test_query_later_overlaps_the_wait_and_retries_when_nobody_answered(router: Router) -> None:
+    with open_bus(client(router.endpoint)) as a, open_bus(client(router.endpoint)) as b:
         b.queryable("cuppe/test/echo", lambda p: (p[::-1], "x.Y"))
         b.token("cuppe/_/alive/test/q")
         wait_for(lambda: bool(a.alive()), what="the queryable's token")
@@ -154,8 +145,8 @@ def test_query_later_overlaps_the_wait_and_retries_when_nobody_answered(router_e
             a.query_later("cuppe/test/none", b"", timeout_s=0.2, retries=1)()
 
 
-def test_a_sample_channel_keeps_every_sample_in_order(router_endpoint: str) -> None:
-    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+def test_a_sample_channel_keeps_every_sample_in_order(router: Router) -> None:
+    with open_bus(client(router.endpoint)) as a, open_bus(client(router.endpoint)) as b:
         ch = b.channel("cuppe/**", capacity=16)
         b.token("cuppe/_/alive/test/ch")
         wait_for(lambda: a.alive() == ["cuppe/_/alive/test/ch"], what="b's token")
@@ -193,10 +184,10 @@ def test_shared_memory_is_off_unless_a_config_file_says_otherwise(tmp_path) -> N
     assert shm(ZenohOptions(config_file=str(asks))) is True
 
 
-def test_background_puts_keep_the_order_over_a_real_router(router_endpoint: str) -> None:
+def test_background_puts_keep_the_order_over_a_real_router(router: Router) -> None:
     # Two publishers fed through one background thread: each one's samples arrive in the order
     # queued, with their sequence numbers and log times; close() returns once all are out.
-    with open_bus(client(router_endpoint)) as a, open_bus(client(router_endpoint)) as b:
+    with open_bus(client(router.endpoint)) as a, open_bus(client(router.endpoint)) as b:
         ch = b.channel("cuppe/**")
         b.token("cuppe/_/alive/test/bg")
         wait_for(lambda: a.alive() == ["cuppe/_/alive/test/bg"], what="b's token")

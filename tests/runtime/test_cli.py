@@ -14,33 +14,11 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Polygon
 
-from cuppe_runtime.cli import COMMANDS, build_parser, main
+from cuppe_runtime.cli import COMMANDS, build_parser
 from planners.maps import write_pgm
+from tests.helpers import error_line, run
 
 VERSION = metadata.version("cuppe")
-
-
-def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    """``main(argv)`` as the shell sees it: exit status, stdout, stderr."""
-    try:
-        code = main(argv)
-    except SystemExit as exc:  # argparse's errors, --help and --version
-        code = exc.code if isinstance(exc.code, int) else 1
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def error_line(err: str) -> str:
-    """The one line of an error on stderr; argparse's usage block may come before it."""
-    assert "Traceback" not in err
-    lines = err.splitlines()
-    if lines and lines[0].startswith("usage:"):
-        i = 1
-        while i < len(lines) and lines[i].startswith(" "):
-            i += 1
-        lines = lines[i:]
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 def plan_map_image() -> np.ndarray:

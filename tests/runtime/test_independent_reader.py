@@ -46,20 +46,13 @@ from cuppe_runtime.recorder import McapSink
 from cuppe_runtime.recover import RecoverStats, recover
 from schemas.cuppe.v1.mission_pb2 import MissionSummary
 
-from .conftest import SmallMission
+from tests.helpers import NETWORK_ERRORS, SmallMission, npm_reason
 
 JS = Path(__file__).resolve().parent.parent / "js"
 PACKAGE_FILES = ("package.json", "package-lock.json")
 SCRIPT = "read_mcap.mjs"
 NPM_TIMEOUT_S = 300
 NODE_TIMEOUT_S = 120
-NETWORK_ERRORS = (
-    "ENOTFOUND", "EAI_AGAIN", "ECONNREFUSED", "ECONNRESET", "ETIMEDOUT", "ESOCKETTIMEDOUT",
-    "ENETUNREACH", "EHOSTUNREACH", "npm error network", "request to ",
-)
-"""What npm's stderr says when the registry cannot be reached (then the tests skip, not fail)."""
-
-
 def _cache_dir() -> Path:
     """Where the packages are installed: one directory per content of the package files, under
     ``$CUPPE_NODE_CACHE`` or ``~/.cache/cuppe-node-reader`` (never in the repository)."""
@@ -68,16 +61,6 @@ def _cache_dir() -> Path:
         h.update(name.encode() + b"\0" + (JS / name).read_bytes() + b"\0")
     base = os.environ.get("CUPPE_NODE_CACHE") or str(Path.home() / ".cache" / "cuppe-node-reader")
     return Path(base) / h.hexdigest()[:16]
-
-
-def _npm_reason(stderr: str) -> str:
-    """The line of npm's stderr that says what went wrong (its last line only names its debug log)."""
-    lines = [ln.strip() for ln in stderr.splitlines()]
-    lines = [ln for ln in lines if ln not in ("", "npm error") and "complete log of this run" not in ln]
-    for ln in lines:  # where the request went and why it failed, if npm says so
-        if "request to " in ln and "failed" in ln:
-            return ln
-    return lines[-1] if lines else "(npm printed nothing on stderr)"
 
 
 def _install(npm: str, target: Path) -> None:
@@ -100,7 +83,7 @@ def _install(npm: str, target: Path) -> None:
         except subprocess.TimeoutExpired:
             pytest.skip(f"npm ci of @mcap/core did not finish in {NPM_TIMEOUT_S} s (is the npm registry reachable?)")
         if proc.returncode != 0:
-            reason = _npm_reason(proc.stderr)
+            reason = npm_reason(proc.stderr)
             if any(e in proc.stderr for e in NETWORK_ERRORS):
                 pytest.skip(f"npm cannot reach the registry to install @mcap/core: {reason}")
             pytest.fail(f"npm ci of tests/js failed (exit {proc.returncode}): {reason}\n{proc.stderr}", pytrace=False)

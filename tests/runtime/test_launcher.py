@@ -18,7 +18,7 @@ from planners.errors import MapFormatError
 from planners.mission import MissionOptions
 from planners.pipeline import PlanOptions
 
-from .conftest import SmallMission
+from tests.helpers import SmallMission
 
 
 @pytest.mark.parametrize(("field", "value", "expected"), [

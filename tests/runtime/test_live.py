@@ -37,9 +37,8 @@ from cuppe_runtime.bus import Received
 from cuppe_runtime.errors import UsageError
 from cuppe_runtime.live import SUBPROTOCOLS, FoxgloveBridge, check_listen
 
-from ..conftest import STATION, WALL, two_rooms_image
-from .conftest import CUPPE, SmallMission
-from .netutil import Lines, free_endpoint, wait_for
+from tests.conftest import STATION, WALL, two_rooms_image
+from tests.helpers import CUPPE, NETWORK_ERRORS, Lines, Router, SmallMission, alive, free_endpoint, npm_reason, wait_for
 
 websocket = pytest.importorskip("websocket", reason="websocket-client is a test dependency (pip install -e '.[test]')")
 
@@ -99,26 +98,37 @@ class FoxgloveClient:
 
 
 @contextlib.contextmanager
-def live_view(small_mission: SmallMission, port: int) -> Iterator[tuple[subprocess.Popen[str], Lines]]:
-    """A router, a planner of the small mission's map (its map messages at log time 1000) and
+def live_view(router: Router, small_mission: SmallMission, port: int) -> Iterator[tuple[subprocess.Popen[str], Lines]]:
+    """A planner of the small mission's map (its map messages at log time 1000) on ``router`` and
     ``cuppe foxglove --port PORT`` with the map in hand, and the bridge's stderr lines as they
-    come; stopped by SIGINT on the way out (the bridge's stdout is then there to read)."""
-    ep = free_endpoint()
+    come; stopped by SIGINT on the way out (the bridge's stdout is then there to read).
+
+    "The map in hand": a first client (which subscribes to nothing) has seen both map channels
+    advertised (the bridge makes a channel on its first sample) and left. Its three lines (the
+    bridge's first, the client's connected and left) are checked here: the test's own client's
+    lines come from the fourth on."""
+    ep = router.endpoint
     procs: list[subprocess.Popen[str]] = []
     try:
-        procs.append(subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True))
-        time.sleep(0.3)
         procs.append(subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep, "--mission-start", "1000"],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True))
-        from .test_replay import _alive
-
-        wait_for(lambda: _alive(ep, "planner"), timeout_s=60, what="the planner")
+        wait_for(lambda: alive(ep, "planner"), timeout_s=60, what="the planner")
         bridge = subprocess.Popen([CUPPE, "foxglove", "--port", str(port), "--connect", ep], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         procs.append(bridge)
         assert bridge.stderr is not None
         err = Lines(bridge.stderr)
-        wait_for(lambda: _alive(ep, "foxglove"), timeout_s=30, what="the bridge")
-        time.sleep(1.0)  # the bridge has the map by now; the client comes after it
+        wait_for(lambda: alive(ep, "foxglove"), timeout_s=30, what="the bridge")
+        first = FoxgloveClient(port)
+        try:
+            first.pump_until(lambda _: {"cuppe/_/map/grid", "cuppe/_/map/scene"} <= set(first.channels))
+            name = first.name
+        finally:
+            first.close()
+        wait_for(lambda: bool(err.starting(f"cuppe foxglove: client {name} left")), timeout_s=30, what="the bridge to see the first client leave")
+        lines = list(err.lines)
+        assert lines[:2] == [f"Foxglove live view on ws://127.0.0.1:{port} (Open connection -> Foxglove WebSocket)",
+                             f"cuppe foxglove: client {name} connected (foxglove.sdk.v1)"], lines
+        assert len(lines) == 3 and re.fullmatch(rf"cuppe foxglove: client {name} left \(it closed the connection; \d+ messages sent\)", lines[2]), lines
         yield bridge, err
     finally:
         for p in reversed(procs):
@@ -134,10 +144,10 @@ def _check_grid(topic: str, t: int, payload: bytes) -> None:
 
 
 @pytest.mark.timeout(120)
-def test_the_live_view_serves_the_map_to_a_client_that_comes_late(small_mission: SmallMission) -> None:
+def test_the_live_view_serves_the_map_to_a_client_that_comes_late(router: Router, small_mission: SmallMission) -> None:
     port = _free_port()
     client = None
-    with live_view(small_mission, port) as (bridge, err):
+    with live_view(router, small_mission, port) as (bridge, err):
         try:
             client = FoxgloveClient(port)
             client.pump_until(lambda _: {"cuppe/_/map/grid", "cuppe/_/map/scene"} <= set(client.channels))
@@ -154,10 +164,9 @@ def test_the_live_view_serves_the_map_to_a_client_that_comes_late(small_mission:
         wait_for(lambda: bool(err.starting(f"cuppe foxglove: client {name} left")), timeout_s=30, what="the bridge to see the client leave")
     out = bridge.stdout.read() if bridge.stdout else ""
     assert bridge.returncode == 0 and out.startswith("served ") and "1 sent again to late subscribers" in out, out
-    lines = err.rest()
-    assert lines[:2] == [f"Foxglove live view on ws://127.0.0.1:{port} (Open connection -> Foxglove WebSocket)",
-                         f"cuppe foxglove: client {name} connected (foxglove.sdk.v1)"], lines
-    assert len(lines) == 3 and re.fullmatch(rf"cuppe foxglove: client {name} left \(it closed the connection; \d+ messages sent\)", lines[2]), lines
+    lines = err.rest()[3:]  # after live_view's first client (its lines checked there, the bridge's first line too)
+    assert lines[:1] == [f"cuppe foxglove: client {name} connected (foxglove.sdk.v1)"], lines
+    assert len(lines) == 2 and re.fullmatch(rf"cuppe foxglove: client {name} left \(it closed the connection; \d+ messages sent\)", lines[1]), lines
 
 
 @pytest.fixture
@@ -453,7 +462,6 @@ def _ws_client_dir() -> Path:
 def foxglove_npm_client() -> tuple[str, Path]:
     """node and the folder where ``foxglove_client.mjs`` runs beside ``@foxglove/ws-protocol`` 0.8
     and ``ws`` (``npm ci`` of tests/js/ws-client, once per machine)."""
-    from .test_independent_reader import NETWORK_ERRORS, _npm_reason
 
     node, npm = shutil.which("node"), shutil.which("npm")
     missing = [name for name, found in (("node", node), ("npm", npm)) if found is None]
@@ -473,7 +481,7 @@ def foxglove_npm_client() -> tuple[str, Path]:
             except subprocess.TimeoutExpired:
                 pytest.skip(f"npm ci of @foxglove/ws-protocol did not finish in {NPM_TIMEOUT_S} s (is the npm registry reachable?)")
             if proc.returncode != 0:
-                reason = _npm_reason(proc.stderr)
+                reason = npm_reason(proc.stderr)
                 if any(e in proc.stderr for e in NETWORK_ERRORS):
                     pytest.skip(f"npm cannot reach the registry to install @foxglove/ws-protocol: {reason}")
                 pytest.fail(f"npm ci of tests/js/ws-client failed (exit {proc.returncode}): {reason}\n{proc.stderr}", pytrace=False)
@@ -492,19 +500,19 @@ def foxglove_npm_client() -> tuple[str, Path]:
 
 
 @pytest.mark.timeout(180)
-def test_foxglove_s_npm_client_gets_the_map_from_the_live_view(foxglove_npm_client: tuple[str, Path], small_mission: SmallMission) -> None:
+def test_foxglove_s_npm_client_gets_the_map_from_the_live_view(foxglove_npm_client: tuple[str, Path], router: Router, small_mission: SmallMission) -> None:
     # @foxglove/ws-protocol 0.8's FoxgloveClient offers only foxglove.websocket.v1 (HTTP 400 before).
     node, folder = foxglove_npm_client
     port = _free_port()
-    with live_view(small_mission, port) as (bridge, err):
+    with live_view(router, small_mission, port) as (bridge, err):
         proc = subprocess.run([node, WS_CLIENT_SCRIPT, f"ws://127.0.0.1:{port}", "cuppe/_/map/grid", "60"],
                               cwd=folder, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
         assert proc.returncode == 0, proc.stderr
-        wait_for(lambda: bool(err.starting("cuppe foxglove: client ") and len(err.lines) >= 3), timeout_s=30, what="the bridge to see the client leave")
+        wait_for(lambda: len(err.lines) >= 5, timeout_s=30, what="the bridge to see the client leave")  # 3 lines are live_view's
     got = json.loads(proc.stdout)
     assert (got["subprotocol"], got["server"], got["errors"]) == ("foxglove.websocket.v1", "cuppe", [])
     channels = {ch["topic"]: (ch["encoding"], ch["schemaName"]) for ch in got["channels"]}
     assert channels["cuppe/_/map/grid"] == ("protobuf", "foxglove.Grid") and channels["cuppe/_/map/scene"] == ("protobuf", "foxglove.SceneUpdate")
     _check_grid(got["topic"], int(got["logTime"]), base64.b64decode(got["data"]))
-    lines = err.rest()
-    assert lines[1].endswith(" connected (foxglove.websocket.v1)") and " left (it closed the connection; " in lines[2], lines
+    lines = err.rest()[3:]
+    assert lines[0].endswith(" connected (foxglove.websocket.v1)") and " left (it closed the connection; " in lines[1], lines

@@ -21,7 +21,7 @@ from cuppe_runtime.pytest_plugin import assert_valid_mission
 from planners.maps import load_map
 from schemas.cuppe.v1 import mission_pb2
 
-from .conftest import CUPPE, SmallMission
+from tests.helpers import CUPPE, Router, SmallMission, wait_for
 
 
 def test_messages_are_decoded_in_log_time_order_and_filtered_by_key(small_mission: SmallMission) -> None:
@@ -146,27 +146,25 @@ def test_the_pytest_plugin_offers_the_fixtures(tmp_path: Path, small_mission: Sm
 
 
 @contextlib.contextmanager
-def recorder_without_planner(out: Path, map_wait_s: float) -> Iterator[subprocess.Popen[str]]:
-    """A router and ``cuppe record -o out`` on it, with no planner; the router goes at the end."""
-    from .netutil import free_endpoint
-
-    ep = free_endpoint()
-    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def recorder_without_planner(router: Router, out: Path, map_wait_s: float) -> Iterator[subprocess.Popen[str]]:
+    """``cuppe record -o out`` on ``router``, with no planner; stopped (SIGTERM) if still running at the end."""
+    rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", router.endpoint, "--map-wait", f"{map_wait_s:g}"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        yield subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "--map-wait", f"{map_wait_s:g}"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        yield rec
     finally:
-        router.terminate()
-        router.wait(timeout=30)
+        if rec.poll() is None:
+            rec.terminate()
+            rec.wait(timeout=30)
 
 
 @pytest.mark.timeout(60)
-def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path) -> None:
+def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(router: Router, tmp_path: Path) -> None:
     import signal
     import time
 
     out = tmp_path / "r.mcap"
-    with recorder_without_planner(out, 0.5) as rec:
+    with recorder_without_planner(router, out, 0.5) as rec:
         assert rec.stderr is not None
         # It says on stderr when it gives up on the map (past --map-wait), however long that takes.
         line, deadline = "", time.monotonic() + 60
@@ -185,13 +183,11 @@ def test_a_recorder_without_a_planner_says_why_the_log_has_no_map(tmp_path: Path
 
 
 @pytest.mark.timeout(90)
-def test_a_recorder_stopped_while_it_waits_for_the_map_says_so(tmp_path: Path) -> None:
+def test_a_recorder_stopped_while_it_waits_for_the_map_says_so(router: Router, tmp_path: Path) -> None:
     import signal
 
-    from .netutil import wait_for
-
     out = tmp_path / "r.mcap"
-    with recorder_without_planner(out, 60) as rec:
+    with recorder_without_planner(router, out, 60) as rec:
         wait_for(out.exists, what="the recorder's file")
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
@@ -200,18 +196,14 @@ def test_a_recorder_stopped_while_it_waits_for_the_map_says_so(tmp_path: Path) -
 
 
 @pytest.mark.timeout(90)
-def test_status_lists_the_workers_and_echo_prints_json_lines(small_mission: SmallMission) -> None:
+def test_status_lists_the_workers_and_echo_prints_json_lines(router: Router, small_mission: SmallMission) -> None:
     import time
 
     from cuppe_runtime.bus import ZenohOptions, open_bus
 
-    from .netutil import free_endpoint, wait_for
-
-    ep = free_endpoint()
-    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ep = router.endpoint
     scanner = None
     try:
-        time.sleep(0.5)
         scanner = subprocess.Popen([CUPPE, "scanner", "--map", str(small_mission.map), "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
         def status() -> list[dict[str, str]]:
@@ -241,10 +233,9 @@ def test_status_lists_the_workers_and_echo_prints_json_lines(small_mission: Smal
         assert by_key["cuppe/test/summary"]["log_time_ns"] == 123
         assert by_key["cuppe/test/raw"] == {"key": "cuppe/test/raw", "log_time_ns": 456, "encoding": "application/protobuf;x.Unknown", "size": 5}
     finally:
-        for p in (scanner, router):
-            if p is not None:
-                p.terminate()
-                p.wait(timeout=30)
+        if scanner is not None:
+            scanner.terminate()
+            scanner.wait(timeout=30)
     bad = subprocess.run([CUPPE, "echo", "a//b", "--connect", ep], capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert bad.stderr.splitlines()[-1].startswith("cuppe echo: error: argument KEYEXPR: 'a//b' is not a valid key expression")

@@ -21,8 +21,7 @@ from cuppe_runtime.scenes import grid_msg, map_scene_msg
 from planners.maps import load_map
 from planners.pipeline import plan
 
-from .conftest import CUPPE, SmallMission
-from .netutil import Lines, free_endpoint, wait_for
+from tests.helpers import CUPPE, Lines, Router, SmallMission, env_with_endpoint, running_router, wait_for
 
 START_NS = 1_700_000_000_123_456_789
 """The planner's --mission-start: the log time of the map's samples."""
@@ -39,23 +38,20 @@ def _plain_session(ep: str) -> zenoh.Session:
 
 @pytest.fixture(scope="module")
 def planner(small_mission: SmallMission) -> Iterator[str]:
-    """A router and a planner of the small map on a free endpoint, up: the endpoint."""
-    ep = free_endpoint()
-    env = {**os.environ, "CUPPE_ZENOH_ENDPOINT": ep}
-    procs = [subprocess.Popen([CUPPE, "router"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
-    try:
+    """A router and a planner of the small map on a free endpoint (the planner's default), up: the endpoint."""
+    with running_router() as router:  # the router fixture's, for the whole module
+        ep = router.endpoint
         p = subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--mission-start", str(START_NS)],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-        procs.append(p)
-        assert p.stderr is not None
-        err = Lines(p.stderr)
-        wait_for(lambda: bool(err.lines) or p.poll() is not None, timeout_s=60, what="the planner's ready line")
-        assert err.lines and err.lines[0].startswith("cuppe planner: ready on "), err.rest()
-        yield ep
-    finally:
-        for q in reversed(procs):
-            q.terminate()
-            q.wait(timeout=30)
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env_with_endpoint(ep))
+        try:
+            assert p.stderr is not None
+            err = Lines(p.stderr)
+            wait_for(lambda: bool(err.lines) or p.poll() is not None, timeout_s=60, what="the planner's ready line")
+            assert err.lines and err.lines[0].startswith("cuppe planner: ready on "), err.rest()
+            yield ep
+        finally:
+            p.terminate()
+            p.wait(timeout=30)
 
 
 @pytest.mark.timeout(120)
@@ -129,9 +125,9 @@ def _lines(p: subprocess.Popen[str]) -> list[dict[str, object]]:
 
 
 @pytest.mark.timeout(120)
-def test_echo_shows_live_samples_unless_asked_for_the_latest_or_the_history() -> None:
-    ep = free_endpoint()
-    with open_bus(ZenohOptions(mode="router", connect=(), listen=(ep,))) as bus:
+def test_echo_shows_live_samples_unless_asked_for_the_latest_or_the_history(router: Router) -> None:
+    ep = router.endpoint
+    with open_bus(ZenohOptions(connect=(ep,))) as bus:
         cached = bus.publisher("cuppe/echo/pose", "foxglove.PoseInFrame", cache=10)
         for t in range(1, 6):
             cached.put(b"", t)

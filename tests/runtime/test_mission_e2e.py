@@ -24,8 +24,7 @@ from planners.metrics import CoverageJudge
 from planners.mission import CupEvent, GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Pose, StateChange, Summary, run_mission
 from planners.pipeline import plan
 
-from .conftest import SmallMission
-from .netutil import Lines, free_endpoint, wait_for
+from tests.helpers import Lines, SmallMission, env_with_endpoint, free_endpoint, ready_lines, wait_for
 
 CUPPE = str(Path(sys.executable).with_name("cuppe"))
 
@@ -289,27 +288,10 @@ def test_a_killed_stepper_ends_the_mission_with_status_1_and_a_finished_log(smal
 # --------------------------------------------------------------------------- reaching a mission
 
 
-def _env(default: str) -> dict[str, str]:
-    return {**os.environ, "CUPPE_ZENOH_ENDPOINT": default}
-
-
-def _ready_lines(m: Path, ep: str, log: str, tray: int) -> list[str]:
-    """The four ready lines a mission on ``m`` relays, sorted."""
-    grid = load_map(str(m))
-    cells = len(plan(grid).decomposition.cells)
-    return sorted([
-        f"cuppe record: ready on {ep}: recording cuppe/** to {log} (with the map from cuppe/_/planner/map)",
-        f"cuppe planner: ready on {ep}: cuppe/_/planner/route, /plan, /map and cuppe/_/map/grid, /scene for {m.name} ({cells} cells, task sweep)",
-        f"cuppe scanner: ready on {ep}: cuppe/_/scanner/scan for {m.name} ({len(grid.cups_m)} cups)",
-        f"cuppe stepper: ready on {ep}: robot r1, publishing cuppe/r1/pose, /tf, /scene, /state, /cups, /log, /summary "
-        f"for {m.name} ({cells} cells, task sweep, tray {tray})",
-    ])
-
-
 @pytest.mark.timeout(180)
 def test_a_running_mission_is_reached_without_flags_and_each_worker_says_it_is_ready(small_mission: SmallMission, tmp_path: Path) -> None:
     ep = free_endpoint()  # the default endpoint of every command here, as tcp/127.0.0.1:7447 is outside the tests
-    env = _env(ep)
+    env = env_with_endpoint(ep)
     proc = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--out", str(tmp_path / "runs"), "--tray", "3", "--realtime", "20"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     assert proc.stderr is not None
@@ -332,7 +314,7 @@ def test_a_running_mission_is_reached_without_flags_and_each_worker_says_it_is_r
     lines = err.rest()
     log = stdout.strip().splitlines()[-1]
     assert lines[0] == f"cuppe mission: router listening on {ep} (cuppe status, cuppe echo and zenoh tools reach it without flags)"
-    assert sorted(ln for ln in lines if ": ready on " in ln) == _ready_lines(small_mission.map, ep, log, 3)
+    assert sorted(ln for ln in lines if ": ready on " in ln) == ready_lines(small_mission.map, ep, log, 3)
     assert lines[-1] == f"cuppe mission: stopped by SIGINT; the log is {log}"
 
 
@@ -346,7 +328,7 @@ def test_a_mission_whose_default_endpoint_is_taken_listens_on_a_free_port_and_sa
         taken.listen()
         ep = f"tcp/127.0.0.1:{taken.getsockname()[1]}"
         proc = subprocess.run([CUPPE, "mission", "--map", str(small_mission.map), "--out", str(tmp_path / "runs"), "--tray", "3"],
-                              capture_output=True, text=True, timeout=170, env=_env(ep))
+                              capture_output=True, text=True, timeout=170, env=env_with_endpoint(ep))
     assert proc.returncode == 0, proc.stderr
     (line,) = [ln for ln in proc.stderr.splitlines() if ln.startswith("cuppe mission: ")]
     assert proc.stderr.startswith(line)  # the first line
@@ -366,7 +348,7 @@ def test_mission_listen_puts_the_router_there(small_mission: SmallMission, tmp_p
     assert [ln for ln in proc.stderr.splitlines() if ln.startswith("cuppe mission: ")] == [
         f"cuppe mission: router listening on {ep} (reach it with --connect {ep})"]
     log = proc.stdout.strip().splitlines()[-1]
-    assert sorted(ln for ln in proc.stderr.splitlines() if ": ready on " in ln) == _ready_lines(small_mission.map, ep, log, 3)
+    assert sorted(ln for ln in proc.stderr.splitlines() if ": ready on " in ln) == ready_lines(small_mission.map, ep, log, 3)
     assert metadata(log)["cuppe.recorder"]["stopped_by"] == "summary"
 
 

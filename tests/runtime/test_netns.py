@@ -26,9 +26,8 @@ import pytest
 from cuppe_runtime.logs import MissionLog
 from cuppe_runtime.pytest_plugin import assert_valid_mission
 
-from .netutil import wait_for
-from .test_security import (  # procs: the fixture, shared
-    CUPPE, TRAY, Procs, alive_kinds, client_config, listening, make_ca, procs, pure_summary, router_config, small_map, strip_timestamp,  # noqa: F401, F811
+from tests.helpers import (
+    CUPPE, TRAY, Procs, alive_kinds, client_config, listening, make_ca, pure_summary, router_config, small_map, strip_timestamp, wait_for,
 )
 
 ROUTER_NAME = "router.example.lan"

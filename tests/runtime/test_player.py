@@ -16,7 +16,7 @@ from cuppe_runtime.logs import LogError, log_span, mission_start, recorded
 from cuppe_runtime.mcap_writer import McapWriter
 from cuppe_runtime.player import Player, PlayOptions
 
-from .netutil import free_endpoint, wait_for
+from tests.helpers import Router, wait_for
 
 GOLDEN = Path(__file__).parents[1] / "data" / "golden" / "sweep-tray3.mcap"
 NOBODY = ZenohOptions(mode="client", connect=("tcp/127.0.0.1:9",), connect_timeout_s=0.5)
@@ -92,10 +92,10 @@ def test_an_empty_log_plays_nothing_and_opens_no_bus(tmp_path: Path) -> None:
 
 
 @pytest.mark.timeout(120)
-def test_a_play_puts_every_message_of_the_keys_on_the_bus_as_recorded() -> None:
+def test_a_play_puts_every_message_of_the_keys_on_the_bus_as_recorded(router: Router) -> None:
     keys = ("cuppe/r1/pose", "cuppe/r1/cups")
     expected = [(r.key, r.encoding, r.attachment, r.payload) for r in recorded(str(GOLDEN), list(keys))]
-    ep = free_endpoint()
+    ep = router.endpoint
     got: list[tuple[str, str, bytes | None, bytes]] = []
     lock = threading.Lock()
 
@@ -103,7 +103,7 @@ def test_a_play_puts_every_message_of_the_keys_on_the_bus_as_recorded() -> None:
         with lock:
             got.append((s.key, s.encoding, s.raw_attachment, s.payload))
 
-    with open_bus(ZenohOptions(mode="router", listen=(ep,), connect=()), "test") as bus:
+    with open_bus(ZenohOptions(connect=(ep,)), "test") as bus:
         bus.subscribe("cuppe/**", on_sample)
         out = io.StringIO()
         r = Player(str(GOLDEN), PlayOptions(rate=0, keys=keys)).play(ZenohOptions(mode="client", connect=(ep,)), status=out,

@@ -19,8 +19,7 @@ from mcap.writer import CompressionType, Writer
 from cuppe_runtime.logs import LogError, attachments, metadata, recorded
 from cuppe_runtime.recover import recover
 
-from .conftest import CUPPE
-from .netutil import free_endpoint, wait_for
+from tests.helpers import CUPPE, Router, wait_for
 
 
 def _synthetic_log() -> bytes:
@@ -162,33 +161,27 @@ def test_cuppe_recover_bad_input_is_one_line_and_keeps_files(tmp_path: Path) -> 
 
 
 @pytest.mark.timeout(90)
-def test_the_log_of_a_killed_recorder_is_recovered(tmp_path: Path) -> None:
+def test_the_log_of_a_killed_recorder_is_recovered(router: Router, tmp_path: Path) -> None:
     from cuppe_runtime.bus import ZenohOptions, open_bus
 
-    ep = free_endpoint()
-    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ep = router.endpoint
     broken = tmp_path / "killed.mcap"
-    try:
-        time.sleep(0.3)
-        rec = subprocess.Popen([CUPPE, "record", "-o", str(broken), "--connect", ep, "--no-map", "-k", "cuppe/t/**"],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        with open_bus(ZenohOptions(connect=(ep,))) as bus:
-            wait_for(lambda: bool(bus.alive("cuppe/_/alive/recorder/**")), timeout_s=30, what="the recorder")  # it subscribes first
-            pub = bus.publisher("cuppe/t/n", "cuppe.v1.MissionSummary")
-            n = 0
-            # publish until a chunk has reached the file (the recorder ends one every second), then a little more
-            while not _has_chunk(broken):
-                n += 1
-                pub.put(b"x" * 100, n)
-                time.sleep(0.001)
-            for _ in range(200):
-                n += 1
-                pub.put(b"x" * 100, n)
-            os.kill(rec.pid, signal.SIGKILL)
-            rec.wait(timeout=30)
-    finally:
-        router.terminate()
-        router.wait(timeout=30)
+    rec = subprocess.Popen([CUPPE, "record", "-o", str(broken), "--connect", ep, "--no-map", "-k", "cuppe/t/**"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with open_bus(ZenohOptions(connect=(ep,))) as bus:
+        wait_for(lambda: bool(bus.alive("cuppe/_/alive/recorder/**")), timeout_s=30, what="the recorder")  # it subscribes first
+        pub = bus.publisher("cuppe/t/n", "cuppe.v1.MissionSummary")
+        n = 0
+        # publish until a chunk has reached the file (the recorder ends one every second), then a little more
+        while not _has_chunk(broken):
+            n += 1
+            pub.put(b"x" * 100, n)
+            time.sleep(0.001)
+        for _ in range(200):
+            n += 1
+            pub.put(b"x" * 100, n)
+        os.kill(rec.pid, signal.SIGKILL)
+        rec.wait(timeout=30)
     before = subprocess.run([CUPPE, "info", str(broken)], capture_output=True, text=True, timeout=60)
     assert before.returncode == 2 and "not a readable MCAP log" in before.stderr  # no summary section, no footer
     fixed = tmp_path / "fixed.mcap"

@@ -2,43 +2,26 @@
 
 from __future__ import annotations
 
-import json
+import re
 import signal
 import subprocess
-import time
 from pathlib import Path
-from typing import Iterator
 
 import pytest
 
 from cuppe_runtime.logs import Recorded, attachments, first_log_time, metadata, recorded
-
-from .conftest import CUPPE, SmallMission
-from .netutil import free_endpoint, wait_for
-from .test_cli import error_line
-
-
-@pytest.fixture()
-def router() -> Iterator[str]:
-    ep = free_endpoint()
-    proc = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        time.sleep(0.3)
-        yield ep
-    finally:
-        proc.terminate()
-        proc.wait(timeout=30)
-
-
-def _alive(ep: str, kind: str) -> bool:
-    proc = subprocess.run([CUPPE, "status", "--json", "--connect", ep], capture_output=True, text=True, timeout=30)
-    return proc.returncode == 0 and any(w["kind"] == kind for w in json.loads(proc.stdout))
+from tests.helpers import CUPPE, Router, SmallMission, alive, error_line, logged_so_far, wait_for
 
 
 def _start_recorder(ep: str, out: Path, *flags: str) -> subprocess.Popen[str]:
     rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for(lambda: _alive(ep, "recorder"), timeout_s=30, what="the recorder in cuppe status")
+    wait_for(lambda: alive(ep, "recorder"), timeout_s=30, what="the recorder in cuppe status")
     return rec
+
+
+def _wait_recorded(out: Path, n: int) -> None:
+    """Until the recorder has written ``n`` messages to ``out`` (it ends a chunk every second)."""
+    wait_for(lambda: logged_so_far(out).messages >= n, timeout_s=30, what=f"{n} messages in {out.name}", poll_s=0.1)
 
 
 def _stop(proc: subprocess.Popen[str]) -> str:
@@ -53,19 +36,19 @@ def _as_tuples(rs: list[Recorded]) -> list[tuple[str, str, bytes | None, int, by
 
 
 @pytest.mark.timeout(120)
-def test_a_replay_recorded_again_is_the_same_messages_with_the_same_attachments(router: str, small_mission: SmallMission, tmp_path: Path) -> None:
+def test_a_replay_recorded_again_is_the_same_messages_with_the_same_attachments(router: Router, small_mission: SmallMission, tmp_path: Path) -> None:
     original = list(recorded(str(small_mission.log)))
     assert len({r.attachment[:16] for r in original if r.attachment}) >= 4  # several publishers, each its own id
     again = tmp_path / "again.mcap"
-    rec = _start_recorder(router, again, "--no-map")
-    proc = subprocess.run([CUPPE, "replay", str(small_mission.log), "--rate", "0", "--connect", router], capture_output=True, text=True, timeout=60)
+    rec = _start_recorder(router.endpoint, again, "--no-map")
+    proc = subprocess.run([CUPPE, "replay", str(small_mission.log), "--rate", "0", "--connect", router.endpoint], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"replayed {len(original)} messages from {small_mission.log}"
     # Not a terminal: no status line while it runs (it takes less than 10 s), the last one at the end.
     start, end = first_log_time(str(small_mission.log)), original[-1].log_time_ns
     span_s = (end - start) / 1e9
     assert proc.stderr == f"cuppe replay: [done] {span_s:.1f} / {span_s:.1f} s, rate max, {len(original):,} messages\n"
-    time.sleep(1.0)  # the router forwards the last samples
+    _wait_recorded(again, len(original))  # the router forwards the last samples
     _stop(rec)
     copy = list(recorded(str(again)))
     assert _as_tuples(copy) == _as_tuples(original)
@@ -73,7 +56,7 @@ def test_a_replay_recorded_again_is_the_same_messages_with_the_same_attachments(
 
 
 @pytest.mark.timeout(120)
-def test_replay_start_keys_and_loop(router: str, small_mission: SmallMission, tmp_path: Path) -> None:
+def test_replay_start_keys_and_loop(router: Router, small_mission: SmallMission, tmp_path: Path) -> None:
     log = str(small_mission.log)
     t0 = first_log_time(log)
     assert t0 is not None
@@ -81,12 +64,12 @@ def test_replay_start_keys_and_loop(router: str, small_mission: SmallMission, tm
     wanted = _as_tuples([r for r in recorded(log, keys) if r.log_time_ns >= t0 + 30_000_000_000])
     assert 0 < len(wanted) < len(list(recorded(log, keys)))
     again = tmp_path / "loop.mcap"
-    rec = _start_recorder(router, again, "--no-map")
+    rec = _start_recorder(router.endpoint, again, "--no-map")
     from cuppe_runtime.bus import ZenohOptions, open_bus
 
-    with open_bus(ZenohOptions(connect=(router,))) as bus:
+    with open_bus(ZenohOptions(connect=(router.endpoint,))) as bus:
         seen = bus.channel(keys[0])
-        replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "0", "--start", "30", "--loop", "-k", keys[0], "-k", keys[1], "--connect", router],
+        replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "0", "--start", "30", "--loop", "-k", keys[0], "-k", keys[1], "--connect", router.endpoint],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         per_round = sum(1 for k, *_ in wanted if k == keys[0])
         count = [0]
@@ -98,10 +81,12 @@ def test_replay_start_keys_and_loop(router: str, small_mission: SmallMission, tm
 
         wait_for(two_rounds, timeout_s=60, what="two rounds of the replay")
     out = _stop(replay)
-    assert out.startswith("replayed ") and " rounds" in out
-    time.sleep(1.0)
+    said = re.fullmatch(r"replayed (\d+) messages from \S+ in \d+ rounds\n", out)
+    assert said is not None, out
+    _wait_recorded(again, int(said[1]))  # every message the replay says it put
     _stop(rec)
     copy = _as_tuples(list(recorded(str(again))))
+    assert len(copy) == int(said[1])
     rounds, rest = divmod(len(copy), len(wanted))
     assert rounds >= 2
     # The file orders the rounds' messages by log time, which each round repeats.
@@ -109,15 +94,16 @@ def test_replay_start_keys_and_loop(router: str, small_mission: SmallMission, tm
 
 
 @pytest.mark.timeout(120)
-def test_a_recorder_of_a_replay_gets_the_map_from_the_replay(router: str, small_mission: SmallMission, tmp_path: Path) -> None:
+def test_a_recorder_of_a_replay_gets_the_map_from_the_replay(router: Router, small_mission: SmallMission, tmp_path: Path) -> None:
     log = str(small_mission.log)
-    replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "1", "--loop", "-k", "cuppe/r1/pose", "--connect", router],
+    replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "1", "--loop", "-k", "cuppe/r1/pose", "--connect", router.endpoint],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        wait_for(lambda: _alive(router, "replay"), timeout_s=30, what="the replay in cuppe status")
+        wait_for(lambda: alive(router.endpoint, "replay"), timeout_s=30, what="the replay in cuppe status")
         again = tmp_path / "late.mcap"
-        rec = _start_recorder(router, again)
-        time.sleep(2.0)
+        rec = _start_recorder(router.endpoint, again)
+        # The map's record is written once its files are (the poses of the loop end the chunks).
+        wait_for(lambda: "cuppe.map" in logged_so_far(again).metadata, timeout_s=30, what="the map in the recorder's file", poll_s=0.1)
         _stop(rec)
     finally:
         _stop(replay)
@@ -153,7 +139,7 @@ def test_replay_bad_flags(flags: list[str], message: str, small_mission: SmallMi
 
 
 @pytest.mark.timeout(120)
-def test_replaying_nothing_names_only_the_flags_given(router: str, small_mission: SmallMission) -> None:
+def test_replaying_nothing_names_only_the_flags_given(router: Router, small_mission: SmallMission) -> None:
     log = str(small_mission.log)
     times = [r.log_time_ns for r in recorded(log)]
     span = (max(times) - min(times)) / 1e9
@@ -163,7 +149,7 @@ def test_replaying_nothing_names_only_the_flags_given(router: str, small_mission
         (["--start", "100000", "-k", "cuppe/r1/pose"], "no message matches -k cuppe/r1/pose at or after --start 100000"),
     ]
     for flags, why in cases:
-        proc = subprocess.run([CUPPE, "replay", log, "--rate", "0", "--no-map", "--connect", router, *flags],
+        proc = subprocess.run([CUPPE, "replay", log, "--rate", "0", "--no-map", "--connect", router.endpoint, *flags],
                               capture_output=True, text=True, timeout=60)
         assert proc.returncode == 0, proc.stderr
         assert proc.stdout.splitlines()[-1] == f"replayed 0 messages from {log} ({why})"
@@ -240,14 +226,14 @@ def test_a_snapshot_at_counts_from_the_mission_s_start(small_mission: SmallMissi
 
 
 @pytest.mark.timeout(120)
-def test_replay_start_counts_from_the_mission_s_start(router: str, small_mission: SmallMission, by_hand: Path) -> None:
+def test_replay_start_counts_from_the_mission_s_start(router: Router, small_mission: SmallMission, by_hand: Path) -> None:
     from cuppe_runtime.logs import mission_start
 
     start = mission_start(str(by_hand))
     assert start is not None
     poses = [r for r in recorded(str(by_hand), "cuppe/r1/pose") if r.log_time_ns >= start + 30 * 10**9]
     assert 0 < len(poses) == sum(1 for r in recorded(str(small_mission.log), "cuppe/r1/pose") if r.log_time_ns >= first_log_time(str(small_mission.log)) + 30 * 10**9)
-    proc = subprocess.run([CUPPE, "replay", str(by_hand), "--rate", "0", "--start", "30", "-k", "cuppe/r1/pose", "-q", "--connect", router],
+    proc = subprocess.run([CUPPE, "replay", str(by_hand), "--rate", "0", "--start", "30", "-k", "cuppe/r1/pose", "-q", "--connect", router.endpoint],
                           capture_output=True, text=True, timeout=60)
     assert (proc.returncode, proc.stderr) == (0, "")  # -q: no status line
     assert proc.stdout == f"replayed {len(poses)} messages from {by_hand}\n"

@@ -6,7 +6,6 @@ import collections
 
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +14,7 @@ import pytest
 from cuppe_runtime.logs import MissionLog, messages
 from cuppe_runtime.scenes import OCCUPANCY
 
-from .conftest import CUPPE, SmallMission
-from .netutil import free_endpoint, wait_for
+from tests.helpers import CUPPE, Router, SmallMission, alive, logged_so_far, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -158,30 +156,23 @@ def test_the_robot_frame_follows_the_poses_and_the_scene_follows_the_behaviour(b
 
 
 @pytest.mark.timeout(120)
-def test_a_recorder_that_starts_after_the_planner_gets_the_map(small_mission: SmallMission, tmp_path: Path) -> None:
-    from .test_replay import _alive
-
-    ep = free_endpoint()
-    router = subprocess.Popen([CUPPE, "router", "--listen", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    planner = None
+def test_a_recorder_that_starts_after_the_planner_gets_the_map(router: Router, small_mission: SmallMission, tmp_path: Path) -> None:
+    ep = router.endpoint
+    planner = subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        time.sleep(0.3)
-        planner = subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        wait_for(lambda: _alive(ep, "planner"), timeout_s=60, what="the planner in cuppe status")
-        time.sleep(0.5)
+        # The planner declares its token once both map samples are published (workers.planner_main).
+        wait_for(lambda: alive(ep, "planner"), timeout_s=60, what="the planner in cuppe status")
         out = tmp_path / "late.mcap"
         rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "-k", "cuppe/_/map/**"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        wait_for(lambda: _alive(ep, "recorder"), timeout_s=30, what="the recorder")
+        wait_for(lambda: alive(ep, "recorder"), timeout_s=30, what="the recorder")
         # echo shows live samples only, unless asked for the cached ones.
         echo = subprocess.run([CUPPE, "echo", "cuppe/_/map/scene", "--latest", "--count", "1", "--connect", ep], capture_output=True, text=True, timeout=30)
-        time.sleep(1.0)
+        wait_for(lambda: logged_so_far(out).messages >= 2, timeout_s=30, what="the map's two samples in the recorder's file", poll_s=0.1)
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
     finally:
-        for p in (planner, router):
-            if p is not None:
-                p.terminate()
-                p.wait(timeout=30)
+        planner.terminate()
+        planner.wait(timeout=30)
     assert echo.returncode == 0 and '"key": "cuppe/_/map/scene"' in echo.stdout
     keys = [k for k, _, _ in messages(str(out))]
     assert sorted(keys) == ["cuppe/_/map/grid", "cuppe/_/map/scene"]

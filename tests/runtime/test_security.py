@@ -2,238 +2,30 @@
 
 Real processes (``cuppe router``, the workers, the recorder) with certificates that the test makes
 itself with openssl: a CA, a router certificate for 127.0.0.1/localhost (subjectAltName), client
-certificates, and a second CA whose certificates the router must refuse. The helpers here (PKI,
-config files, process handling, listening sockets) are also used by ``test_netns.py``.
+certificates, and a second CA whose certificates the router must refuse. The helpers (PKI,
+config files, process handling, listening sockets) are in ``tests/helpers.py``.
 """
 
 from __future__ import annotations
 
-import ipaddress
 import json
 import os
 import shutil
-import signal
 import subprocess
-import sys
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Iterator
 
 import pytest
 
 from cuppe_runtime.logs import MissionLog
 from cuppe_runtime.pytest_plugin import assert_valid_mission
-
-from .netutil import free_endpoint, wait_for
-
-CUPPE = str(Path(sys.executable).with_name("cuppe"))
-TRAY = 3
+from tests.helpers import (
+    CUPPE, TRAY, Pki, Procs, alive_kinds, client_config, free_endpoint, listening, make_ca, pure_summary, router_config, small_map,
+    strip_timestamp, wait_for,
+)
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command to make certificates")
-
-
-# --- certificates ---------------------------------------------------------------------------------
-
-
-def _openssl(*args: str, cwd: Path) -> None:
-    proc = subprocess.run(["openssl", *args], cwd=cwd, capture_output=True, text=True, timeout=30)
-    assert proc.returncode == 0, f"openssl {' '.join(args)}: {proc.stderr}"
-
-
-@dataclass(frozen=True)
-class Pki:
-    """A CA and certificates signed by it, in one folder: ``<name>.pem`` and ``<name>.key``."""
-
-    dir: Path
-    ca_name: str = "ca"
-
-    @property
-    def ca(self) -> Path:
-        return self.dir / f"{self.ca_name}.pem"
-
-    def cert(self, name: str) -> Path:
-        return self.dir / f"{name}.pem"
-
-    def key(self, name: str) -> Path:
-        return self.dir / f"{name}.key"
-
-    def issue(self, name: str, *, server_names: Sequence[str] = (), client: bool = True) -> "Pki":
-        """A certificate for ``name`` (EC P-256, 2 days): a server certificate when
-        ``server_names`` (DNS names and IP addresses, its subjectAltName) are given, else a client's."""
-        ext = ["basicConstraints=critical,CA:FALSE", "keyUsage=critical,digitalSignature,keyEncipherment"]
-        if server_names:
-            alt = ",".join(f"IP:{n}" if _is_ip(n) else f"DNS:{n}" for n in server_names)
-            ext += [f"subjectAltName={alt}", "extendedKeyUsage=serverAuth,clientAuth"]
-        elif client:
-            ext += ["extendedKeyUsage=clientAuth"]
-        (self.dir / f"{name}.ext").write_text("\n".join(ext) + "\n")
-        _openssl("req", "-new", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes", "-keyout", f"{name}.key",
-                 "-out", f"{name}.csr", "-subj", f"/CN={name}", cwd=self.dir)
-        _openssl("x509", "-req", "-in", f"{name}.csr", "-CA", f"{self.ca_name}.pem", "-CAkey", f"{self.ca_name}.key",
-                 "-CAcreateserial", "-days", "2", "-out", f"{name}.pem", "-extfile", f"{name}.ext", cwd=self.dir)
-        return self
-
-
-def _is_ip(text: str) -> bool:
-    try:
-        ipaddress.ip_address(text)
-    except ValueError:
-        return False
-    return True
-
-
-def make_ca(folder: Path, name: str = "ca") -> Pki:
-    folder.mkdir(parents=True, exist_ok=True)
-    _openssl("req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes", "-keyout", f"{name}.key",
-             "-out", f"{name}.pem", "-days", "2", "-subj", f"/CN=Cupp-E test {name}",
-             "-addext", "basicConstraints=critical,CA:TRUE", "-addext", "keyUsage=critical,keyCertSign,cRLSign", cwd=folder)
-    return Pki(folder, name)
-
-
-# --- zenoh config files (JSON is JSON5) ---------------------------------------------------------------
-
-
-def router_config(path: Path, pki: Pki, listen: Sequence[str], *, cert: str = "router", mtls: bool = True,
-                  users: Path | None = None) -> Path:
-    tls: dict[str, object] = {"root_ca_certificate": str(pki.ca), "listen_certificate": str(pki.cert(cert)),
-                              "listen_private_key": str(pki.key(cert)), "enable_mtls": mtls}
-    conf: dict[str, object] = {"mode": "router", "listen": {"endpoints": list(listen)}, "transport": {"link": {"tls": tls}}}
-    if users is not None:
-        conf["transport"]["auth"] = {"usrpwd": {"dictionary_file": str(users)}}  # type: ignore[index]
-    path.write_text(json.dumps(conf, indent=2))
-    return path
-
-
-def client_config(path: Path, ca: Path, connect: Sequence[str], *, pki: Pki | None = None, cert: str | None = None,
-                  user: tuple[str, str] | None = None) -> Path:
-    """A client's config: trust ``ca``; present ``pki``'s certificate ``cert`` (mutual TLS) if given."""
-    tls: dict[str, object] = {"root_ca_certificate": str(ca)}
-    if pki is not None and cert is not None:
-        tls.update(enable_mtls=True, connect_certificate=str(pki.cert(cert)), connect_private_key=str(pki.key(cert)))
-    conf: dict[str, object] = {"connect": {"endpoints": list(connect)}, "transport": {"link": {"tls": tls}}}
-    if user is not None:
-        conf["transport"]["auth"] = {"usrpwd": {"user": user[0], "password": user[1]}}  # type: ignore[index]
-    path.write_text(json.dumps(conf, indent=2))
-    return path
-
-
-# --- processes and sockets ----------------------------------------------------------------------------
-
-
-class Procs:
-    """Processes started by a test, each stopped at teardown (SIGTERM, then SIGKILL)."""
-
-    def __init__(self, folder: Path) -> None:
-        self.folder = folder
-        self.started: list[subprocess.Popen[bytes]] = []
-        self.errs: dict[int, Path] = {}
-
-    def start(self, argv: Sequence[str], name: str) -> subprocess.Popen[bytes]:
-        err = self.folder / f"{name}-{len(self.started)}.err"
-        with open(err, "wb") as f:  # a file, never a pipe that fills up while nobody reads it
-            p = subprocess.Popen(list(argv), stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT)
-        self.started.append(p)
-        self.errs[p.pid] = err
-        return p
-
-    def output(self, p: subprocess.Popen[bytes]) -> str:
-        return self.errs[p.pid].read_text(errors="replace")
-
-    def wait(self, p: subprocess.Popen[bytes], timeout_s: float, what: str) -> int:
-        try:
-            return p.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            raise AssertionError(f"{what} still running after {timeout_s} s: {self.output(p)[-2000:]}") from None
-
-    def stop_all(self) -> None:
-        """Stop the processes in reverse order (the workers before their router), each within 10 s."""
-        for p in reversed(self.started):
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-                try:
-                    p.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait(timeout=10)
-
-
-@pytest.fixture
-def procs(tmp_path: Path) -> Iterator[Procs]:
-    ps = Procs(tmp_path)
-    try:
-        yield ps
-    finally:
-        ps.stop_all()
-
-
-def _addr(hex_addr: str) -> tuple[str, int]:
-    host, port = hex_addr.split(":")
-    raw = bytes.fromhex(host)
-    raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))  # 32-bit words, host (little-endian) order
-    return str(ipaddress.ip_address(raw)), int(port, 16)
-
-
-def listening(pid: int) -> set[tuple[str, str, int]]:
-    """The sockets of process ``pid`` that wait for others: TCP in LISTEN, UDP bound to a port;
-    as (protocol, address, port), from /proc (the process's own network namespace)."""
-    inodes = set()
-    for fd in Path(f"/proc/{pid}/fd").iterdir():
-        try:
-            link = os.readlink(fd)
-        except OSError:
-            continue
-        if link.startswith("socket:["):
-            inodes.add(link[len("socket:["):-1])
-    out = set()
-    for table, state in (("tcp", "0A"), ("tcp6", "0A"), ("udp", "07"), ("udp6", "07")):
-        for line in Path(f"/proc/{pid}/net/{table}").read_text().splitlines()[1:]:
-            f = line.split()
-            if f[3] == state and f[9] in inodes:
-                host, port = _addr(f[1])
-                if port:
-                    out.add((table.rstrip("6"), host, port))
-    return out
-
-
-def alive_kinds(zenoh_args: Sequence[str], prefix: Sequence[str] = ()) -> set[str]:
-    """The kinds of the workers alive (``cuppe status``), over the given zenoh flags."""
-    st = subprocess.run([*prefix, CUPPE, "status", "--json", *zenoh_args, "--connect-timeout", "5"],
-                        capture_output=True, text=True, timeout=30)
-    return {w["kind"] for w in json.loads(st.stdout)} if st.returncode == 0 else set()
-
-
-@lru_cache(maxsize=None)
-def pure_summary(map_path: str, tray: int = TRAY) -> bytes:
-    """The mission summary of the pure in-process run (no zenoh), serialised, without its timestamp."""
-    from cuppe_runtime.messages import summary_msg
-    from planners.maps import load_map
-    from planners.metrics import CoverageJudge
-    from planners.mission import GridCupSensor, LocalRoutes, MissionOptions, MissionPlan, Summary, run_mission
-    from planners.pipeline import plan
-
-    grid = load_map(map_path)
-    p = plan(grid)
-    events = list(run_mission(MissionPlan.from_plan(p), LocalRoutes(p.roadmap), GridCupSensor(grid), MissionOptions(tray=tray),
-                              coverage=CoverageJudge(p.cspace)))
-    assert isinstance(events[-1], Summary)
-    return strip_timestamp(summary_msg(events[-1], 0, "r1", os.path.basename(map_path), "sweep"))
-
-
-def strip_timestamp(msg) -> bytes:  # type: ignore[no-untyped-def]
-    msg.ClearField("timestamp")
-    return msg.SerializeToString()
-
-
-def small_map(folder: Path) -> Path:
-    """The generated 40 x 20 m building of the session's small mission (12 cups)."""
-    from planners.buildings import generate_building
-    from planners.maps import write_pgm
-
-    m = folder / "small.pgm"
-    if not m.exists():
-        write_pgm(m, generate_building(400, 200, cups=12, seed=3))
-    return m
 
 
 # --- fixtures -----------------------------------------------------------------------------------------

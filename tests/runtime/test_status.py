@@ -9,8 +9,7 @@ import pytest
 from cuppe_runtime.bus import ZenohOptions, open_bus
 from cuppe_runtime.bus_defaults import BUILTIN_ENDPOINT, ENDPOINT_ENV, default_endpoint
 
-from .netutil import free_endpoint, wait_for
-from .test_cli import error_line, run
+from tests.helpers import Router, error_line, free_endpoint, run, wait_for
 
 
 def test_the_default_endpoint_is_7447_unless_the_environment_moves_it(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -37,22 +36,22 @@ def test_a_bad_default_endpoint_in_the_environment_is_one_line_naming_it(command
 
 
 @pytest.mark.timeout(60)
-def test_status_tells_no_router_from_a_router_without_workers(capsys: pytest.CaptureFixture[str]) -> None:
-    ep = free_endpoint()
-    code, out, err = run(["status", "--connect", ep, "--connect-timeout", "0.5"], capsys)
-    assert (code, out, err) == (1, "", f"cuppe status: no router answered at {ep} within 0.5 s\n")
-    code, out, err = run(["status", "--json", "--connect", ep, "--connect-timeout", "0.5"], capsys)
-    assert (code, out, err) == (1, "", f"cuppe status: no router answered at {ep} within 0.5 s\n")
-    with open_bus(ZenohOptions(mode="router", listen=(ep,), connect=())):
-        code, out, err = run(["status", "--connect", ep, "--wait", "0.2"], capsys)
-        assert (code, out, err) == (0, f"router up at {ep}; no worker is alive\n", "")
-        code, out, err = run(["status", "--json", "--connect", ep, "--wait", "0.2"], capsys)
-        assert (code, json.loads(out), err) == (0, [], "")
-        with open_bus(ZenohOptions(connect=(ep,))) as worker, open_bus(ZenohOptions(connect=(ep,))) as other:
-            worker.token("cuppe/_/alive/scanner/42-abcdef")
-            wait_for(lambda: other.alive() == ["cuppe/_/alive/scanner/42-abcdef"], what="the token at the router")
-            code, out, err = run(["status", "--connect", ep], capsys)
-            assert (code, out, err) == (0, "scanner    42-abcdef\n", "")
+def test_status_tells_no_router_from_a_router_without_workers(router: Router, capsys: pytest.CaptureFixture[str]) -> None:
+    nobody = free_endpoint()
+    code, out, err = run(["status", "--connect", nobody, "--connect-timeout", "0.5"], capsys)
+    assert (code, out, err) == (1, "", f"cuppe status: no router answered at {nobody} within 0.5 s\n")
+    code, out, err = run(["status", "--json", "--connect", nobody, "--connect-timeout", "0.5"], capsys)
+    assert (code, out, err) == (1, "", f"cuppe status: no router answered at {nobody} within 0.5 s\n")
+    ep = router.endpoint
+    code, out, err = run(["status", "--connect", ep, "--wait", "0.2"], capsys)
+    assert (code, out, err) == (0, f"router up at {ep}; no worker is alive\n", "")
+    code, out, err = run(["status", "--json", "--connect", ep, "--wait", "0.2"], capsys)
+    assert (code, json.loads(out), err) == (0, [], "")
+    with open_bus(ZenohOptions(connect=(ep,))) as worker, open_bus(ZenohOptions(connect=(ep,))) as other:
+        worker.token("cuppe/_/alive/scanner/42-abcdef")
+        wait_for(lambda: other.alive() == ["cuppe/_/alive/scanner/42-abcdef"], what="the token at the router")
+        code, out, err = run(["status", "--connect", ep], capsys)
+        assert (code, out, err) == (0, "scanner    42-abcdef\n", "")
 
 
 def test_status_waits_2_s_for_a_router_by_default(capsys: pytest.CaptureFixture[str]) -> None:

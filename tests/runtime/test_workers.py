@@ -14,9 +14,7 @@ import pytest
 
 from cuppe_runtime.cli._summary import summary_lines
 
-from .conftest import CUPPE, SmallMission
-from .netutil import Lines, free_endpoint, wait_for
-from .test_mission_e2e import _env, _ready_lines
+from tests.helpers import CUPPE, Lines, Router, SmallMission, env_with_endpoint, ready_lines, wait_for
 
 
 class Started:
@@ -56,8 +54,8 @@ class Started:
 
 
 @pytest.fixture
-def started(tmp_path: Path) -> Iterator[Started]:
-    s = Started(_env(free_endpoint()))  # no flags below: every command takes this default endpoint
+def started(router: Router) -> Iterator[Started]:
+    s = Started(env_with_endpoint(router.endpoint))  # no flags below: every command takes the router's endpoint as its default
     try:
         yield s
     finally:
@@ -68,9 +66,6 @@ def started(tmp_path: Path) -> Iterator[Started]:
 def test_workers_by_hand_say_they_are_ready_and_the_stepper_prints_the_summary_and_stops_cleanly(
         started: Started, small_mission: SmallMission) -> None:
     ep, m = started.env["CUPPE_ZENOH_ENDPOINT"], str(small_mission.map)
-    router, router_err = started.start("router")
-    assert router.stdout is not None
-    assert router.stdout.readline() == f"router listening on {ep}\n"
 
     # A stepper before any planner waits for the plan; Ctrl-C stops it, saying so, with 130.
     early, early_err = started.start("stepper", "--map", m, "--tray", "3")
@@ -78,7 +73,7 @@ def test_workers_by_hand_say_they_are_ready_and_the_stepper_prints_the_summary_a
     out = started.interrupt(early)
     assert (early.returncode, out, early_err.rest()) == (130, "", ["cuppe stepper: stopped by SIGINT before the mission began; no summary"])
 
-    expected = {ln.split(":", 1)[0]: ln for ln in _ready_lines(small_mission.map, ep, "-", 3)}
+    expected = {ln.split(":", 1)[0]: ln for ln in ready_lines(small_mission.map, ep, "-", 3)}
     planner, planner_err = started.start("planner", "--map", m)
     scanner, scanner_err = started.start("scanner", "--map", m)
     quiet, quiet_err = started.start("scanner", "--map", m, "-q")
@@ -120,7 +115,6 @@ def test_a_stepper_runs_the_planner_plan_without_map_and_refuses_another_map_or_
     ep, m = started.env["CUPPE_ZENOH_ENDPOINT"], str(small_mission.map)
     other = tmp_path / "other.pgm"
     write_pgm(other, generate_building(400, 200, cups=5, seed=8))
-    started.start("router")
     planner, planner_err = started.start("planner", "--map", m)
     started.start("scanner", "--map", m)
     wait_for(lambda: bool(planner_err.lines), timeout_s=60, what="the planner's ready line")
