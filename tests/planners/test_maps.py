@@ -410,14 +410,6 @@ class TestLoadYaml:
         path = write_yaml(tmp_path, f"image: im.pgm\nresolution: {value}\n")
         with pytest.raises(MapFormatError, match=re.escape(f"{path}: {message}")):
             load_map(path)
-    def test_huge_integer_resolution(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "image: im.pgm\nresolution: 1" + "0" * 400 + "\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: resolution")):
-            load_map(path)
-    def test_huge_integer_cup(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "image: im.pgm\nresolution: 0.1\ncuppe:\n  cups: [[1" + "0" * 400 + ", 1]]\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: cuppe.cups")):
-            load_map(path)
     def test_deeply_nested_yaml(self, tmp_path: Path) -> None:
         path = tmp_path / "deep.yaml"
         path.write_text("[" * 1000 + "]" * 1000)
@@ -430,34 +422,24 @@ class TestLoadYaml:
             load_map(path)
         assert exc.value.value == 0.5
 
-    def test_bad_origin(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "image: im.pgm\nresolution: 0.1\norigin: [0]\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: origin must be [x, y, yaw], got [0]")):
-            load_map(path)
-
-    def test_unknown_key(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "image: im.pgm\nresolution: 0.1\nresolutoin: 0.1\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: unknown key 'resolutoin'")):
-            load_map(path)
-
-    def test_unknown_cuppe_key(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "image: im.pgm\nresolution: 0.1\ncuppe:\n  cup: 150\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: unknown key cuppe.cup;")):
-            load_map(path)
-
-    def test_not_a_mapping(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "- image\n- im.pgm\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: expected a mapping of map_server keys, got list")):
-            load_map(path)
-
-    def test_invalid_yaml(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "image: [im.pgm\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: not valid YAML")):
-            load_map(path)
-
-    def test_empty_yaml(self, tmp_path: Path) -> None:
-        path = write_yaml(tmp_path, "")
-        with pytest.raises(MapFormatError, match=re.escape(f"{path}: empty file")):
+    @pytest.mark.parametrize(
+        ("text", "message"),
+        [
+            ("image: im.pgm\nresolution: 1" + "0" * 400 + "\n", "resolution"),
+            ("image: im.pgm\nresolution: 0.1\ncuppe:\n  cups: [[1" + "0" * 400 + ", 1]]\n", "cuppe.cups"),
+            ("image: im.pgm\nresolution: 0.1\norigin: [0]\n", "origin must be [x, y, yaw], got [0]"),
+            ("image: im.pgm\nresolution: 0.1\nresolutoin: 0.1\n", "unknown key 'resolutoin'"),
+            ("image: im.pgm\nresolution: 0.1\ncuppe:\n  cup: 150\n", "unknown key cuppe.cup;"),
+            ("- image\n- im.pgm\n", "expected a mapping of map_server keys, got list"),
+            ("image: [im.pgm\n", "not valid YAML"),
+            ("", "empty file"),
+        ],
+        ids=["huge integer resolution", "huge integer cup", "bad origin", "unknown key", "unknown cuppe key", "not a mapping",
+             "invalid yaml", "empty yaml"],
+    )
+    def test_bad_yaml(self, tmp_path: Path, text: str, message: str) -> None:
+        path = write_yaml(tmp_path, text)
+        with pytest.raises(MapFormatError, match=re.escape(f"{path}: {message}")):
             load_map(path)
 
     @pytest.mark.parametrize(

@@ -250,3 +250,16 @@ def test_a_router_does_not_wait_for_scouting_unless_a_config_file_says_so(tmp_pa
     asks = tmp_path / "delay.json5"
     asks.write_text('{ mode: "router", scouting: { delay: 250 } }')
     assert delay(ZenohOptions(mode="router", config_file=str(asks))) == 250
+
+
+def test_the_router_fixture_listens_where_it_says_and_stops_after() -> None:
+    import os
+
+    from tests.helpers import listening, running_router
+
+    with running_router() as r:
+        port = int(r.endpoint.rsplit(":", 1)[1])
+        assert r.endpoint == f"tcp/127.0.0.1:{port}" and r.ready_line == f"router listening on {r.endpoint}"
+        assert listening(r.pid) == {("tcp", "127.0.0.1", port)}
+    with pytest.raises(ProcessLookupError):
+        os.kill(r.pid, 0)  # stopped and reaped

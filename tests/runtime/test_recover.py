@@ -195,3 +195,21 @@ def test_the_log_of_a_killed_recorder_is_recovered(router: Router, tmp_path: Pat
                                  "the file ends after a complete record, without the summary and footer of a finished log\n")), proc.stdout
     info = subprocess.run([CUPPE, "info", str(fixed), "--json"], capture_output=True, text=True, timeout=60)
     assert info.returncode == 0, info.stderr
+
+
+def test_logged_so_far_reads_a_file_being_written_up_to_its_last_complete_record(tmp_path: Path) -> None:
+    from tests.helpers import Logged, logged_so_far
+
+    data = _synthetic_log()
+    whole = tmp_path / "whole.mcap"
+    whole.write_bytes(data)
+    full = logged_so_far(whole)
+    assert full.messages == len(full.topics) == 3000
+    assert full.topics == tuple(r.key for r in recorded(str(whole)))
+    assert (full.attachments, full.metadata) == (("map.pgm",), ("cuppe.mission",))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    half = logged_so_far(cut)
+    assert 0 < half.messages < 3000 and half.topics == full.topics[: half.messages]
+    assert half.attachments == ("map.pgm",) and half.metadata == ()
+    assert logged_so_far(tmp_path / "missing.mcap") == Logged(0, (), (), ())
