@@ -30,12 +30,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from _common import write_results
+
 import cuppe_maps
 from planners import _native, cells, coverage, pipeline, roadmap
 from planners.maps import load_map
 from planners.pipeline import plan
-
-from _common import write_results
 
 
 def _median_s(run: Callable[[], object], runs: int) -> float:
@@ -64,7 +64,8 @@ def _recorded(grid: Any) -> tuple[list[Any], list[tuple[Any, ...]]]:
     """The polygons ``_cut`` is given and the arguments of ``rectangle_coverage``, in one plan."""
     polys: list[Any] = []
     rects: list[tuple[Any, ...]] = []
-    cut, rect = cells._cut, pipeline.rectangle_coverage
+    stage = vars(pipeline)  # the name the pipeline calls, not coverage's own
+    cut, rect = cells._cut, stage["rectangle_coverage"]
 
     def record_cut(polygon: Any, *a: Any, **k: Any) -> Any:
         polys.append((polygon, a, k))
@@ -74,11 +75,11 @@ def _recorded(grid: Any) -> tuple[list[Any], list[tuple[Any, ...]]]:
         rects.append(a)
         return rect(*a)
 
-    cells._cut, pipeline.rectangle_coverage = record_cut, record_rect  # type: ignore[assignment]
+    cells._cut, stage["rectangle_coverage"] = record_cut, record_rect
     try:
         plan(grid)
     finally:
-        cells._cut, pipeline.rectangle_coverage = cut, rect  # type: ignore[assignment]
+        cells._cut, stage["rectangle_coverage"] = cut, rect
     return polys, rects
 
 
@@ -122,7 +123,7 @@ def bench_map(path: str, runs: int) -> dict[str, dict[str, float]]:
     c, py = _roadmap_stages(grid, True, runs), _roadmap_stages(grid, False, runs)
     out["_roadmap"] = {"c_s": c, "python_s": py, "speedup": py / c}
     p = plan(grid)
-    legs = [(a.points[-1], b.points[0]) for a, b in zip(p.visits, p.visits[1:])]
+    legs = [(a.points[-1], b.points[0]) for a, b in zip(p.visits, p.visits[1:], strict=False)]
 
     def routes(native: bool) -> Callable[[], object]:
         def go() -> None:
@@ -141,20 +142,25 @@ def bench_map(path: str, runs: int) -> dict[str, dict[str, float]]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=5, help="timed runs per figure, after one warm-up (default: %(default)s)")
-    ap.add_argument("--map", action="append", metavar="FILE", help="a map to plan, repeatable (default: the bundled map)")
+    ap.add_argument("--runs", type=int, default=5,
+                    help="timed runs per figure, after one warm-up (default: %(default)s)")
+    ap.add_argument("--map", action="append", metavar="FILE",
+                    help="a map to plan, repeatable (default: the bundled map)")
     ap.add_argument("--out", default="bench/results/twins.json", help="the JSON to write (default: %(default)s)")
     args = ap.parse_args()
     if not _native.BUILT:
-        print("bench_twins: error: the C parts are not built here (pip install -e . with a C compiler)", file=sys.stderr)
+        print("bench_twins: error: the C parts are not built here (pip install -e . with a C compiler)",
+              file=sys.stderr)
         return 2
     results: dict[str, object] = {}
     print(f"{'map':<28} {'twin':<18} {'calls':>6} {'C s':>9} {'Python s':>9} {'Python/C':>9}")
-    for path in args.map or [cuppe_maps.bundled()]:
+    for path in args.map or [str(cuppe_maps.bundled())]:
         r = results[path] = bench_map(path, args.runs)
         for twin, f in r.items():
             calls = f"{int(f['calls'])}" if "calls" in f else "-"
-            print(f"{path.rsplit('/', 1)[-1]:<28} {twin:<18} {calls:>6} {f['c_s']:>9.4f} {f['python_s']:>9.4f} {f['speedup']:>8.1f}x", flush=True)
+            name = path.rsplit("/", 1)[-1]
+            print(f"{name:<28} {twin:<18} {calls:>6} {f['c_s']:>9.4f} {f['python_s']:>9.4f} {f['speedup']:>8.1f}x",
+                  flush=True)
     write_results(args.out, {"runs": args.runs, "maps": results})
     return 0
 
