@@ -65,8 +65,8 @@ def test_no_c_compiler_names_the_one_that_is_missing(monkeypatch: pytest.MonkeyP
 
 def test_ci_builds_the_c_parts_strictly_and_runs_them_under_the_sanitizers() -> None:
     ci = [ln for ln in (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines() if ln and not ln.startswith("#")]
-    (install,) = [ln for ln in ci if "pip install" in ln]
-    assert " env CUPPE_STRICT_C=1 bash -c " in install
+    (install,) = [ln for ln in ci if "pip install" in ln and "CUPPE_STRICT_C" in ln]
+    assert " env CUPPE_STRICT_C=1 bash -c " in install and install.endswith(".venv/bin/pytest\"")
     (sanitize,) = [ln for ln in ci if "sanitize_c.sh" in ln]
     assert sanitize.endswith(" bench/sanitize_c.sh") and ci.index(install) < ci.index(sanitize)
 
