@@ -30,12 +30,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from _common import write_results
-
 import cuppe_maps
 from planners import _native, cells, coverage, pipeline, roadmap
 from planners.maps import load_map
 from planners.pipeline import plan
+
+from _common import write_results
 
 
 def _median_s(run: Callable[[], object], runs: int) -> float:
@@ -142,15 +142,18 @@ def bench_map(path: str, runs: int) -> dict[str, dict[str, float]]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=5,
-                    help="timed runs per figure, after one warm-up (default: %(default)s)")
-    ap.add_argument("--map", action="append", metavar="FILE",
-                    help="a map to plan, repeatable (default: the bundled map)")
+    ap.add_argument(
+        "--runs", type=int, default=5, help="timed runs per figure, after one warm-up (default: %(default)s)"
+    )
+    ap.add_argument(
+        "--map", action="append", metavar="FILE", help="a map to plan, repeatable (default: the bundled map)"
+    )
     ap.add_argument("--out", default="bench/results/twins.json", help="the JSON to write (default: %(default)s)")
     args = ap.parse_args()
     if not _native.BUILT:
-        print("bench_twins: error: the C parts are not built here (pip install -e . with a C compiler)",
-              file=sys.stderr)
+        print(
+            "bench_twins: error: the C parts are not built here (pip install -e . with a C compiler)", file=sys.stderr
+        )
         return 2
     results: dict[str, object] = {}
     print(f"{'map':<28} {'twin':<18} {'calls':>6} {'C s':>9} {'Python s':>9} {'Python/C':>9}")
@@ -159,8 +162,10 @@ def main() -> int:
         for twin, f in r.items():
             calls = f"{int(f['calls'])}" if "calls" in f else "-"
             name = path.rsplit("/", 1)[-1]
-            print(f"{name:<28} {twin:<18} {calls:>6} {f['c_s']:>9.4f} {f['python_s']:>9.4f} {f['speedup']:>8.1f}x",
-                  flush=True)
+            print(
+                f"{name:<28} {twin:<18} {calls:>6} {f['c_s']:>9.4f} {f['python_s']:>9.4f} {f['speedup']:>8.1f}x",
+                flush=True,
+            )
     write_results(args.out, {"runs": args.runs, "maps": results})
     return 0
 
