@@ -292,9 +292,10 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
 
     An upright building is planned on the square configuration space first. Where that tour
     sweeps less of the floor than the detours aim at (:data:`planners.fill.FILL_TARGET`; the
-    nooks of a ragged scanned wall, say), it is planned again on the octagon's
-    (:mod:`planners.cspace`), and the better of the two is kept (:func:`_better`); the other's time
-    shows as the stage ``other outline``.
+    nooks of a ragged scanned wall, say), or gets there only by many detours
+    (:data:`SQUARE_FILL_SHARE`), it is planned again on the octagon's (:mod:`planners.cspace`), and
+    the better of the two is kept (:func:`_better`); the other's time shows as the stage ``other
+    outline``.
 
     Python's cyclic garbage collector is paused meanwhile (and restored after): the plan builds
     hundreds of thousands of small tuples and lists that live until it returns, and the collector
@@ -309,7 +310,7 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
             options.outline != "auto"
             or first.cspace.erosion != "square"
             or first.swept is None
-            or first.swept >= FILL_TARGET - 1e-12
+            or (first.swept >= FILL_TARGET - 1e-12 and first.fill_m <= SQUARE_FILL_SHARE * first.tour_m)
         ):
             return first
         cs = first.cspace
@@ -331,6 +332,10 @@ def plan(grid: GridMap, options: PlanOptions = PlanOptions(), *, on_stage: Calla
         if enabled:
             gc.enable()
 
+
+SQUARE_FILL_SHARE = 0.04
+"""A square plan whose detours take more than this share of its tour is compared with the
+octagon's: the octagon reaches the nooks that those detours go for, often on a shorter tour."""
 
 SWEPT_TIE = 5e-4
 """Plans whose tours sweep shares of the floor this close are judged by their length."""

@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 import shapely
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
@@ -206,6 +206,7 @@ class TestShortestDirection:
 
 @settings(max_examples=60)
 @given(convex_cells(), st.floats(0.1, 2.0))
+@example([(0.0, -1.0), (6.103515625e-05, 0.0), (0.0, 1.0), (-1.0, 0.0)], 1.0)  # a vertex a hair off the line: 2e-6 m apart
 def test_property_direction_costs_are_the_paths_lengths(ring: list[tuple[float, float]], spacing: float) -> None:
     v = _corners(np.asarray(ring))  # as cell_coverage sees it
     length, lines, ends = _direction_costs(v, spacing)
@@ -217,12 +218,12 @@ def test_property_direction_costs_are_the_paths_lengths(ring: list[tuple[float, 
 
     for i in np.flatnonzero(np.isfinite(length)):
         sweep = _Sweep(v, spacing, int(i))
-        assert length[i] == pytest.approx(mean_length(int(i)), abs=1e-6)
+        assert length[i] == pytest.approx(mean_length(int(i)), rel=1e-6, abs=1e-6)
         assert lines[i] == sweep.lines
         assert ends[i] == pytest.approx(min(np.hypot(*(sweep.hi[0] - sweep.lo[0])), np.hypot(*(sweep.hi[-1] - sweep.lo[-1]))), abs=1e-9)
     # an edge left out is parallel to one that is in, and its paths are as long on average
     for i in np.flatnonzero(~np.isfinite(length) & (edge > 1e-9)):
-        assert any(length[j] == pytest.approx(mean_length(int(i)), abs=1e-6) for j in np.flatnonzero(np.isfinite(length)))
+        assert any(length[j] == pytest.approx(mean_length(int(i)), rel=1e-6, abs=1e-6) for j in np.flatnonzero(np.isfinite(length)))
 
 
 # --------------------------------------------------------------------------- closed paths

@@ -68,3 +68,19 @@ def test_the_planned_path_sweeps_nearly_all_of_the_floor(real_plan) -> None:  # 
         pts.extend(r.points)
         pts.extend(v.points)
     assert CoverageJudge(p.cspace).ratio(pts) >= 0.987
+
+
+def test_a_square_plan_that_needs_many_detours_meets_the_octagons() -> None:
+    """office_h's square plan reaches the detours' target only with more than a twenty-fifth of
+    its tour in detours; the octagon's plan gets there too, on a shorter tour, and is kept."""
+    from planners.fill import FILL_TARGET
+    from planners.pipeline import SQUARE_FILL_SHARE, PlanOptions
+
+    grid = load_map(str(CORPUS / "office_h.yaml"))
+    square = plan(grid, PlanOptions(outline="square"))
+    assert square.swept is not None and square.swept >= FILL_TARGET - 1e-12
+    assert square.fill_m > SQUARE_FILL_SHARE * square.tour_m
+    best = plan(grid)
+    assert best.cspace.erosion == "octagon"
+    assert best.swept is not None and best.swept >= FILL_TARGET - 1e-12
+    assert best.tour_m < square.tour_m
