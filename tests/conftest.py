@@ -33,9 +33,9 @@ import io
 import os
 import shlex
 import shutil
+import socket
 import subprocess
 import sysconfig
-import socket
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -47,6 +47,7 @@ from hypothesis import HealthCheck, settings
 
 from planners.maps import GridMap, grid_from_image, write_pgm
 from planners.pipeline import Plan
+
 
 def _free_loopback_endpoint() -> str:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
@@ -76,7 +77,9 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "cuppe"))
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "c_parts: needs the planners' C parts; skipped only where no C compiler is found")
+    config.addinivalue_line(
+        "markers", "c_parts: needs the planners' C parts; skipped only where no C compiler is found"
+    )
     from planners import _native
 
     if not _native.BUILT:
@@ -106,8 +109,12 @@ def no_c_compiler() -> str | None:
         src = Path(tmp) / "probe.c"
         src.write_text("int probe(void) { return 0; }\n")
         try:
-            done = subprocess.run([*shlex.split(cc), "-c", str(src), "-o", str(Path(tmp) / "probe.o")],
-                                  capture_output=True, timeout=120, check=False)
+            done = subprocess.run(
+                [*shlex.split(cc), "-c", str(src), "-o", str(Path(tmp) / "probe.o")],
+                capture_output=True,
+                timeout=120,
+                check=False,
+            )
         except (OSError, ValueError):
             return f"no C compiler: {cc!r} ({where}) cannot be run"
     if done.returncode != 0:
@@ -129,6 +136,7 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
         _NO_COMPILER.append(no_c_compiler())
     if _NO_COMPILER[0] is not None:
         pytest.skip(f"the planners' C parts are not built, and cannot be here: {_NO_COMPILER[0]}")
+
 
 Image = npt.NDArray[np.uint8]
 
@@ -223,7 +231,6 @@ def write_map(tmp_path: Path) -> Callable[..., Path]:
 def institute_plan() -> Plan:
     """The plan of the bundled institute map: computed once for the whole session."""
     import cuppe_maps
-
     from planners.maps import load_map
     from planners.pipeline import plan
 

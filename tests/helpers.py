@@ -30,7 +30,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import IO
 
@@ -94,19 +94,23 @@ def ready_lines(m: Path, ep: str, log: str, tray: int) -> list[str]:
 
     grid = load_map(str(m))
     cells = len(plan(grid).decomposition.cells)
-    return sorted([
-        f"cuppe record: ready on {ep}: recording cuppe/** to {log} (with the map from cuppe/_/planner/map)",
-        f"cuppe planner: ready on {ep}: cuppe/_/planner/route, /plan, /map and cuppe/_/map/grid, /scene for {m.name} ({cells} cells, task sweep)",
-        f"cuppe scanner: ready on {ep}: cuppe/_/scanner/scan for {m.name} ({len(grid.cups_m)} cups)",
-        f"cuppe stepper: ready on {ep}: robot r1, publishing cuppe/r1/pose, /tf, /scene, /state, /cups, /log, /summary "
-        f"for {m.name} ({cells} cells, task sweep, tray {tray})",
-    ])
+    return sorted(
+        [
+            f"cuppe record: ready on {ep}: recording cuppe/** to {log} (with the map from cuppe/_/planner/map)",
+            f"cuppe planner: ready on {ep}: cuppe/_/planner/route, /plan, /map and cuppe/_/map/grid, /scene for {m.name} ({cells} cells, task sweep)",
+            f"cuppe scanner: ready on {ep}: cuppe/_/scanner/scan for {m.name} ({len(grid.cups_m)} cups)",
+            f"cuppe stepper: ready on {ep}: robot r1, publishing cuppe/r1/pose, /tf, /scene, /state, /cups, /log, /summary "
+            f"for {m.name} ({cells} cells, task sweep, tray {tray})",
+        ]
+    )
 
 
 # --- waiting on conditions ------------------------------------------------------------------------
 
 
-def wait_for(condition: Callable[[], bool], timeout_s: float = 10.0, what: str = "condition", poll_s: float = 0.01) -> None:
+def wait_for(
+    condition: Callable[[], bool], timeout_s: float = 10.0, what: str = "condition", poll_s: float = 0.01
+) -> None:
     """Poll ``condition`` every ``poll_s`` until it holds; past ``timeout_s`` fail, naming ``what``."""
     deadline = time.monotonic() + timeout_s
     while not condition():
@@ -206,12 +210,21 @@ def running_router(*, attempts: int = 3, timeout_s: float = 30.0) -> Iterator[Ro
 
     for attempt in range(attempts):
         ep = free_endpoint()
-        proc = subprocess.Popen([CUPPE, "router", "--listen", ep], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True)
+        proc = subprocess.Popen(
+            [CUPPE, "router", "--listen", ep],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         try:
             assert proc.stdout is not None
             out = Lines(proc.stdout)
-            wait_for(lambda: bool(out.lines) or proc.poll() is not None, timeout_s=timeout_s, what=f"the router on {ep} to say where it listens")
+            wait_for(
+                lambda out=out, proc=proc: bool(out.lines) or proc.poll() is not None,
+                timeout_s=timeout_s,
+                what=f"the router on {ep} to say where it listens",
+            )
             if proc.poll() is not None:
                 lines = out.rest()
                 if "Address already in use" in "\n".join(lines) and attempt + 1 < attempts:
@@ -230,14 +243,24 @@ def running_router(*, attempts: int = 3, timeout_s: float = 30.0) -> Iterator[Ro
                 except subprocess.TimeoutExpired:
                     proc.kill()
                     proc.wait(timeout=10)
-    raise AssertionError(f"no free port for a router in {attempts} attempts")  # pragma: no cover - the loop returns or raises
+    raise AssertionError(
+        f"no free port for a router in {attempts} attempts"
+    )  # pragma: no cover - the loop returns or raises
 
 
 # --- npm ------------------------------------------------------------------------------------------
 
 NETWORK_ERRORS = (
-    "ENOTFOUND", "EAI_AGAIN", "ECONNREFUSED", "ECONNRESET", "ETIMEDOUT", "ESOCKETTIMEDOUT",
-    "ENETUNREACH", "EHOSTUNREACH", "npm error network", "request to ",
+    "ENOTFOUND",
+    "EAI_AGAIN",
+    "ECONNREFUSED",
+    "ECONNRESET",
+    "ETIMEDOUT",
+    "ESOCKETTIMEDOUT",
+    "ENETUNREACH",
+    "EHOSTUNREACH",
+    "npm error network",
+    "request to ",
 )
 """What npm's stderr says when the registry cannot be reached (then the tests skip, not fail)."""
 
@@ -277,7 +300,7 @@ class Pki:
     def key(self, name: str) -> Path:
         return self.dir / f"{name}.key"
 
-    def issue(self, name: str, *, server_names: Sequence[str] = (), client: bool = True) -> "Pki":
+    def issue(self, name: str, *, server_names: Sequence[str] = (), client: bool = True) -> Pki:
         """A certificate for ``name`` (EC P-256, 2 days): a server certificate when
         ``server_names`` (DNS names and IP addresses, its subjectAltName) are given, else a client's."""
         ext = ["basicConstraints=critical,CA:FALSE", "keyUsage=critical,digitalSignature,keyEncipherment"]
@@ -287,10 +310,40 @@ class Pki:
         elif client:
             ext += ["extendedKeyUsage=clientAuth"]
         (self.dir / f"{name}.ext").write_text("\n".join(ext) + "\n")
-        _openssl("req", "-new", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes", "-keyout", f"{name}.key",
-                 "-out", f"{name}.csr", "-subj", f"/CN={name}", cwd=self.dir)
-        _openssl("x509", "-req", "-in", f"{name}.csr", "-CA", f"{self.ca_name}.pem", "-CAkey", f"{self.ca_name}.key",
-                 "-CAcreateserial", "-days", "2", "-out", f"{name}.pem", "-extfile", f"{name}.ext", cwd=self.dir)
+        _openssl(
+            "req",
+            "-new",
+            "-newkey",
+            "ec",
+            "-pkeyopt",
+            "ec_paramgen_curve:P-256",
+            "-nodes",
+            "-keyout",
+            f"{name}.key",
+            "-out",
+            f"{name}.csr",
+            "-subj",
+            f"/CN={name}",
+            cwd=self.dir,
+        )
+        _openssl(
+            "x509",
+            "-req",
+            "-in",
+            f"{name}.csr",
+            "-CA",
+            f"{self.ca_name}.pem",
+            "-CAkey",
+            f"{self.ca_name}.key",
+            "-CAcreateserial",
+            "-days",
+            "2",
+            "-out",
+            f"{name}.pem",
+            "-extfile",
+            f"{name}.ext",
+            cwd=self.dir,
+        )
         return self
 
 
@@ -304,28 +357,63 @@ def _is_ip(text: str) -> bool:
 
 def make_ca(folder: Path, name: str = "ca") -> Pki:
     folder.mkdir(parents=True, exist_ok=True)
-    _openssl("req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes", "-keyout", f"{name}.key",
-             "-out", f"{name}.pem", "-days", "2", "-subj", f"/CN=Cupp-E test {name}",
-             "-addext", "basicConstraints=critical,CA:TRUE", "-addext", "keyUsage=critical,keyCertSign,cRLSign", cwd=folder)
+    _openssl(
+        "req",
+        "-x509",
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:P-256",
+        "-nodes",
+        "-keyout",
+        f"{name}.key",
+        "-out",
+        f"{name}.pem",
+        "-days",
+        "2",
+        "-subj",
+        f"/CN=Cupp-E test {name}",
+        "-addext",
+        "basicConstraints=critical,CA:TRUE",
+        "-addext",
+        "keyUsage=critical,keyCertSign,cRLSign",
+        cwd=folder,
+    )
     return Pki(folder, name)
 
 
 # zenoh config files (JSON is JSON5)
 
 
-def router_config(path: Path, pki: Pki, listen: Sequence[str], *, cert: str = "router", mtls: bool = True,
-                  users: Path | None = None) -> Path:
-    tls: dict[str, object] = {"root_ca_certificate": str(pki.ca), "listen_certificate": str(pki.cert(cert)),
-                              "listen_private_key": str(pki.key(cert)), "enable_mtls": mtls}
-    conf: dict[str, object] = {"mode": "router", "listen": {"endpoints": list(listen)}, "transport": {"link": {"tls": tls}}}
+def router_config(
+    path: Path, pki: Pki, listen: Sequence[str], *, cert: str = "router", mtls: bool = True, users: Path | None = None
+) -> Path:
+    tls: dict[str, object] = {
+        "root_ca_certificate": str(pki.ca),
+        "listen_certificate": str(pki.cert(cert)),
+        "listen_private_key": str(pki.key(cert)),
+        "enable_mtls": mtls,
+    }
+    conf: dict[str, object] = {
+        "mode": "router",
+        "listen": {"endpoints": list(listen)},
+        "transport": {"link": {"tls": tls}},
+    }
     if users is not None:
         conf["transport"]["auth"] = {"usrpwd": {"dictionary_file": str(users)}}  # type: ignore[index]
     path.write_text(json.dumps(conf, indent=2))
     return path
 
 
-def client_config(path: Path, ca: Path, connect: Sequence[str], *, pki: Pki | None = None, cert: str | None = None,
-                  user: tuple[str, str] | None = None) -> Path:
+def client_config(
+    path: Path,
+    ca: Path,
+    connect: Sequence[str],
+    *,
+    pki: Pki | None = None,
+    cert: str | None = None,
+    user: tuple[str, str] | None = None,
+) -> Path:
     """A client's config: trust ``ca``; present ``pki``'s certificate ``cert`` (mutual TLS) if given."""
     tls: dict[str, object] = {"root_ca_certificate": str(ca)}
     if pki is not None and cert is not None:
@@ -380,7 +468,7 @@ class Procs:
 def _addr(hex_addr: str) -> tuple[str, int]:
     host, port = hex_addr.split(":")
     raw = bytes.fromhex(host)
-    raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))  # 32-bit words, host (little-endian) order
+    raw = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))  # 32-bit words, host (little-endian) order
     return str(ipaddress.ip_address(raw)), int(port, 16)
 
 
@@ -394,7 +482,7 @@ def listening(pid: int) -> set[tuple[str, str, int]]:
         except OSError:
             continue
         if link.startswith("socket:["):
-            inodes.add(link[len("socket:["):-1])
+            inodes.add(link[len("socket:[") : -1])
     out = set()
     for table, state in (("tcp", "0A"), ("tcp6", "0A"), ("udp", "07"), ("udp6", "07")):
         for line in Path(f"/proc/{pid}/net/{table}").read_text().splitlines()[1:]:
@@ -408,12 +496,16 @@ def listening(pid: int) -> set[tuple[str, str, int]]:
 
 def alive_kinds(zenoh_args: Sequence[str], prefix: Sequence[str] = ()) -> set[str]:
     """The kinds of the workers alive (``cuppe status``), over the given zenoh flags."""
-    st = subprocess.run([*prefix, CUPPE, "status", "--json", *zenoh_args, "--connect-timeout", "5"],
-                        capture_output=True, text=True, timeout=30)
+    st = subprocess.run(
+        [*prefix, CUPPE, "status", "--json", *zenoh_args, "--connect-timeout", "5"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     return {w["kind"] for w in json.loads(st.stdout)} if st.returncode == 0 else set()
 
 
-@lru_cache(maxsize=None)
+@cache
 def pure_summary(map_path: str, tray: int = TRAY) -> bytes:
     """The mission summary of the pure in-process run (no zenoh), serialised, without its timestamp."""
     from cuppe_runtime.messages import summary_msg
@@ -424,8 +516,15 @@ def pure_summary(map_path: str, tray: int = TRAY) -> bytes:
 
     grid = load_map(map_path)
     p = plan(grid)
-    events = list(run_mission(MissionPlan.from_plan(p), LocalRoutes(p.roadmap), GridCupSensor(grid), MissionOptions(tray=tray),
-                              coverage=CoverageJudge(p.cspace)))
+    events = list(
+        run_mission(
+            MissionPlan.from_plan(p),
+            LocalRoutes(p.roadmap),
+            GridCupSensor(grid),
+            MissionOptions(tray=tray),
+            coverage=CoverageJudge(p.cspace),
+        )
+    )
     assert isinstance(events[-1], Summary)
     return strip_timestamp(summary_msg(events[-1], 0, "r1", os.path.basename(map_path), "sweep"))
 

@@ -40,7 +40,9 @@ def test_ci_runs_the_readmes_test_command() -> None:
     # The command that installs and runs the suite: the README's, with the venv's commands spelled
     # out and any environment settings (such as a stricter build) taken off. (The lint step before
     # it installs too, but runs no tests.)
-    (line,) = [ln for ln in ci.splitlines() if "pip install" in ln and "pytest" in ln and not ln.lstrip().startswith("#")]
+    (line,) = [
+        ln for ln in ci.splitlines() if "pip install" in ln and "pytest" in ln and not ln.lstrip().startswith("#")
+    ]
     command = re.sub(r"\b[A-Z][A-Z0-9_]*=\S+ ", "", line.replace(".venv/bin/", ""))
     assert readme.startswith("$ ")
     assert f"python3 -m venv .venv && {readme[2:]}" in command, (readme, line)
@@ -66,7 +68,7 @@ def test_no_c_compiler_names_the_one_that_is_missing(monkeypatch: pytest.MonkeyP
 def test_ci_builds_the_c_parts_strictly_and_runs_them_under_the_sanitizers() -> None:
     ci = [ln for ln in (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines() if ln and not ln.startswith("#")]
     (install,) = [ln for ln in ci if "pip install" in ln and "CUPPE_STRICT_C" in ln]
-    assert " env CUPPE_STRICT_C=1 bash -c " in install and install.endswith(".venv/bin/pytest\"")
+    assert " env CUPPE_STRICT_C=1 bash -c " in install and install.endswith('.venv/bin/pytest"')
     (sanitize,) = [ln for ln in ci if "sanitize_c.sh" in ln]
     assert sanitize.endswith(" bench/sanitize_c.sh") and ci.index(install) < ci.index(sanitize)
 
@@ -75,7 +77,11 @@ def test_the_sanitizer_script_names_a_missing_interpreter_in_one_line(tmp_path: 
     import subprocess
 
     missing = tmp_path / "no-python"
-    proc = subprocess.run([str(ROOT / "bench" / "sanitize_c.sh"), str(missing)], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [str(ROOT / "bench" / "sanitize_c.sh"), str(missing)], capture_output=True, text=True, timeout=60
+    )
     assert (proc.returncode, proc.stdout) == (2, "")
-    assert proc.stderr.splitlines() == [f"sanitize_c.sh: error: {missing}: no such interpreter "
-                                        "(make the venv: python3 -m venv .venv && .venv/bin/pip install -e '.[test]')"]
+    assert proc.stderr.splitlines() == [
+        f"sanitize_c.sh: error: {missing}: no such interpreter "
+        "(make the venv: python3 -m venv .venv && .venv/bin/pip install -e '.[test]')"
+    ]

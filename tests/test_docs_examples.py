@@ -39,8 +39,11 @@ import pytest
 ROOT = Path(__file__).parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 COMMAND_LANGUAGES = ("console", "python", "sh")
-MARKER = re.compile(r"^<!-- (runnable(?:: (?:exit (?P<exit>\d+)|file (?P<file>\S+)))?|not runnable: (?P<why>.+\S)) -->$")
+MARKER = re.compile(
+    r"^<!-- (runnable(?:: (?:exit (?P<exit>\d+)|file (?P<file>\S+)))?|not runnable: (?P<why>.+\S)) -->$"
+)
 COMMAND_TIMEOUT_S = 120
+
 
 @dataclass(frozen=True)
 class Block:
@@ -89,7 +92,9 @@ def blocks(path: Path) -> list[Block]:
             i += 1
         before = lines[start - 1].strip() if start > 0 else ""
         marker = before[5:-4] if before.startswith("<!-- ") and before.endswith(" -->") else None
-        out.append(Block(path, start + 1, info.split()[0] if info else "", marker, "\n".join(lines[start + 1 : i]) + "\n"))
+        out.append(
+            Block(path, start + 1, info.split()[0] if info else "", marker, "\n".join(lines[start + 1 : i]) + "\n")
+        )
         i += 1
     return out
 
@@ -164,28 +169,54 @@ def run_block(block: Block, cwd: Path, env: dict[str, str]) -> str | None:
         script.write_text(block.text, encoding="utf-8")
         proc = subprocess.run(
             [sys.executable, "-W", "error::DeprecationWarning:__main__", script.name],
-            cwd=cwd, env=env, capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S,
+            cwd=cwd,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=COMMAND_TIMEOUT_S,
         )
         return None if proc.returncode == 0 else f"exit status {proc.returncode}:\n{proc.stdout}{proc.stderr}"
     if block.language == "sh":
         proc = subprocess.run(
-            ["bash", "-e", "-o", "pipefail", "-c", block.text], cwd=cwd, env=env, start_new_session=True,
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=COMMAND_TIMEOUT_S,
+            ["bash", "-e", "-o", "pipefail", "-c", block.text],
+            cwd=cwd,
+            env=env,
+            start_new_session=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            timeout=COMMAND_TIMEOUT_S,
         )
-        return None if proc.returncode == block.exit_status else f"exit status {proc.returncode}, not {block.exit_status}:\n{proc.stdout}"
+        return (
+            None
+            if proc.returncode == block.exit_status
+            else f"exit status {proc.returncode}, not {block.exit_status}:\n{proc.stdout}"
+        )
     assert block.language == "console", block.where
     background: list[subprocess.Popen[bytes]] = []
     try:
         for command, expected in transcript(block.text):
             if command.endswith(" &"):
-                background.append(subprocess.Popen(
-                    ["bash", "-c", command[:-2]], cwd=cwd, env=env, start_new_session=True,
-                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                ))
+                background.append(
+                    subprocess.Popen(
+                        ["bash", "-c", command[:-2]],
+                        cwd=cwd,
+                        env=env,
+                        start_new_session=True,
+                        stdout=subprocess.DEVNULL,
+                        stderr=subprocess.DEVNULL,
+                    )
+                )
                 continue
             proc = subprocess.run(
-                ["bash", "-o", "pipefail", "-c", command], cwd=cwd, env=env, start_new_session=True,
-                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=COMMAND_TIMEOUT_S,
+                ["bash", "-o", "pipefail", "-c", command],
+                cwd=cwd,
+                env=env,
+                start_new_session=True,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                timeout=COMMAND_TIMEOUT_S,
             )
             actual = [line.rstrip() for line in proc.stdout.splitlines()]
             if proc.returncode != block.exit_status:

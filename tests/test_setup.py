@@ -29,8 +29,14 @@ def _copy(tmp_path: Path) -> Path:
 
 def _build(folder: Path, **env: str) -> subprocess.CompletedProcess[str]:
     clean = {k: v for k, v in os.environ.items() if k not in ("CUPPE_STRICT_C", "CC")}
-    return subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"], cwd=folder, env={**clean, **env},
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "setup.py", "-q", "build_ext", "--inplace"],
+        cwd=folder,
+        env={**clean, **env},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def _built(folder: Path) -> list[str]:
@@ -41,7 +47,9 @@ def _built(folder: Path) -> list[str]:
 def test_a_strict_value_other_than_1_or_0_stops_the_build_naming_it(value: str, tmp_path: Path) -> None:
     proc = _build(_copy(tmp_path), CUPPE_STRICT_C=value)
     assert proc.returncode == 1
-    assert proc.stderr.splitlines() == [f"setup.py: error: CUPPE_STRICT_C={value!r}: expected 1 (strict C build) or 0 (lenient)"]
+    assert proc.stderr.splitlines() == [
+        f"setup.py: error: CUPPE_STRICT_C={value!r}: expected 1 (strict C build) or 0 (lenient)"
+    ]
     assert _built(tmp_path) == []
 
 
@@ -49,7 +57,11 @@ def test_a_strict_value_other_than_1_or_0_stops_the_build_naming_it(value: str, 
 def test_without_a_compiler_the_lenient_build_succeeds_without_the_c_parts(value: str | None, tmp_path: Path) -> None:
     proc = _build(_copy(tmp_path), CC="false", **({} if value is None else {"CUPPE_STRICT_C": value}))
     assert proc.returncode == 0, proc.stderr
-    failed = [ln.split(": Command ")[0] for ln in proc.stderr.splitlines() if ln.startswith("warning: build_ext: building extension")]
+    failed = [
+        ln.split(": Command ")[0]
+        for ln in proc.stderr.splitlines()
+        if ln.startswith("warning: build_ext: building extension")
+    ]
     assert failed == [f'warning: build_ext: building extension "planners.{name}" failed' for name in C_PARTS]
     assert _built(tmp_path) == []
 
@@ -71,7 +83,9 @@ def test_a_warning_fails_the_strict_build_and_only_warns_in_the_lenient_one(tmp_
     strict = _build(folder, CUPPE_STRICT_C="1")
     assert strict.returncode == 1
     (error,) = [ln for ln in strict.stderr.splitlines() if ln.startswith("planners/_roadmap.c:") and "error:" in ln]
-    assert error.startswith(f"planners/_roadmap.c:{at + 1}:") and error.endswith("[-Werror=unused-variable]"), strict.stderr
+    assert error.startswith(f"planners/_roadmap.c:{at + 1}:") and error.endswith("[-Werror=unused-variable]"), (
+        strict.stderr
+    )
     assert _built(folder) == []
     lenient = _build(folder)
     assert lenient.returncode == 0, lenient.stderr

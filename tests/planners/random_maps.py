@@ -31,9 +31,15 @@ def rectilinear_maps(draw: st.DrawFn) -> Case:
     )
     for x, y, w, h in rects:
         img[y : min(y + h, n - 1), x : min(x + w, n - 1)] = 255
-    for x, y, w, h in draw(st.lists(st.tuples(st.integers(1, n - 2), st.integers(1, n - 2), st.integers(1, 5), st.integers(1, 5)), max_size=4)):
+    for x, y, w, h in draw(
+        st.lists(
+            st.tuples(st.integers(1, n - 2), st.integers(1, n - 2), st.integers(1, 5), st.integers(1, 5)), max_size=4
+        )
+    ):
         img[y : y + h, x : x + w] = 0
-    for vertical, at, a, b in draw(st.lists(st.tuples(st.booleans(), st.integers(1, n - 2), st.integers(0, n), st.integers(0, n)), max_size=2)):
+    for vertical, at, a, b in draw(
+        st.lists(st.tuples(st.booleans(), st.integers(1, n - 2), st.integers(0, n), st.integers(0, n)), max_size=2)
+    ):
         lo, hi = sorted((a, b))
         if vertical:
             img[lo:hi, at] = 0

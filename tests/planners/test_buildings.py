@@ -41,6 +41,8 @@ def test_two_stations_in_the_canteen() -> None:
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 def test_cup_count(seed: int) -> None:
     assert int((generate_building(400, 200, cups=30, seed=seed) == 150).sum()) == 30
+
+
 def test_cup_count_seed_52() -> None:
     assert int((generate_building(400, 200, cups=30, seed=52) == 150).sum()) == 30
 

@@ -79,7 +79,11 @@ def test_two_rooms_and_a_door_are_three_cells(two_rooms: GridMap) -> None:
     assert len(d.cells) == 3
     assert len(d.soft_edges) == 2
     # ids in reading order of the centroids: left room, door passage, right room
-    assert [c.centroid for c in d.cells] == [pytest.approx((3.0, 3.0)), pytest.approx((5.5, 3.0)), pytest.approx((8.0, 3.0))]
+    assert [c.centroid for c in d.cells] == [
+        pytest.approx((3.0, 3.0)),
+        pytest.approx((5.5, 3.0)),
+        pytest.approx((8.0, 3.0)),
+    ]
     assert [c.area_m2 for c in d.cells] == pytest.approx([10.24, 0.36, 10.24])
     soft = sorted(d.soft_edges, key=lambda e: e.midpoint)
     assert [e.cells for e in soft] == [(0, 1), (1, 2)]
@@ -156,7 +160,7 @@ def test_property_decomposition(case: tuple[np.ndarray, float, tuple[int, int]])
     assert [c.id for c in d.cells] == list(range(len(d.cells)))
 
     # every cell convex, counter-clockwise, first point not repeated
-    for c, shape in zip(d.cells, cells):
+    for c, shape in zip(d.cells, cells, strict=True):
         assert is_convex(shape), c
         assert shape.exterior.is_ccw
         assert c.polygon[0] != c.polygon[-1]
@@ -186,17 +190,25 @@ def test_property_decomposition(case: tuple[np.ndarray, float, tuple[int, int]])
             assert on(cells[e.cells[0]].exterior, seg), e
 
     # the edges of a cell make up its whole border
-    for c, shape in zip(d.cells, cells):
+    for c, shape in zip(d.cells, cells, strict=True):
         border = shapely.union_all([LineString([d.edges[i].a, d.edges[i].b]) for i in c.edges])
         assert border.length == pytest.approx(shape.exterior.length, rel=1e-9)
 
 
 @settings(max_examples=300)
-@given(st.floats(-100, 100), st.floats(-100, 100), st.floats(0.5, 50), st.floats(0.5, 50),
-       st.lists(st.tuples(st.integers(0, 3), st.floats(0.01, 0.99)), max_size=10), st.integers(0, 40), st.booleans(), st.booleans())
-def test_property_straight_run_vertices_are_dropped_as_geos_drops_them(x0: float, y0: float, w: float, h: float,
-                                                                        extra: list[tuple[int, float]], rotate: int, ccw: bool,
-                                                                        slanted: bool) -> None:
+@given(
+    st.floats(-100, 100),
+    st.floats(-100, 100),
+    st.floats(0.5, 50),
+    st.floats(0.5, 50),
+    st.lists(st.tuples(st.integers(0, 3), st.floats(0.01, 0.99)), max_size=10),
+    st.integers(0, 40),
+    st.booleans(),
+    st.booleans(),
+)
+def test_property_straight_run_vertices_are_dropped_as_geos_drops_them(
+    x0: float, y0: float, w: float, h: float, extra: list[tuple[int, float]], rotate: int, ccw: bool, slanted: bool
+) -> None:
     # An upright rectangle with points on its sides, its ring starting anywhere (on a corner, on a
     # straight run, several points into one), either way round; and a slanted ring, which GEOS
     # does: the same coordinates in the same order as shapely.simplify(..., 0.0).
@@ -217,7 +229,7 @@ def test_property_straight_run_vertices_are_dropped_as_geos_drops_them(x0: float
         ring.reverse()
     polys = np.array([Polygon(ring), Polygon(corners), Polygon(ring[::-1])], dtype=object)
     got, want = _drop_collinear(polys), shapely.simplify(polys, 0.0)
-    for g, e in zip(got, want):
+    for g, e in zip(got, want, strict=True):
         np.testing.assert_array_equal(shapely.get_coordinates(g), shapely.get_coordinates(e))
 
 
@@ -244,7 +256,7 @@ def _both_cuts(poly: Polygon, sweep: bool = False) -> tuple[list[LineString], li
 
 def _same_lines(a: list[LineString], b: list[LineString]) -> None:
     assert len(a) == len(b)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(shapely.get_coordinates(x), shapely.get_coordinates(y))
 
 
@@ -262,11 +274,19 @@ def test_property_the_c_cuts_are_the_python_ones(case: tuple) -> None:  # type: 
 
 @pytest.mark.c_parts
 @settings(max_examples=150)
-@given(st.lists(st.tuples(st.floats(0, 2 * np.pi), st.floats(2.0, 10.0)), min_size=5, max_size=24, unique_by=lambda t: round(t[0], 3)),
-       st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(0.1, 0.6)), max_size=3),
-       st.sampled_from([0.0, 0.5, 1.0]))
-def test_property_the_c_cuts_are_the_python_ones_on_slanted_outlines(spokes: list[tuple[float, float]], holes: list[tuple[float, float, float]],
-                                                                     snap: float) -> None:
+@given(
+    st.lists(
+        st.tuples(st.floats(0, 2 * np.pi), st.floats(2.0, 10.0)),
+        min_size=5,
+        max_size=24,
+        unique_by=lambda t: round(t[0], 3),
+    ),
+    st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(0.1, 0.6)), max_size=3),
+    st.sampled_from([0.0, 0.5, 1.0]),
+)
+def test_property_the_c_cuts_are_the_python_ones_on_slanted_outlines(
+    spokes: list[tuple[float, float]], holes: list[tuple[float, float, float]], snap: float
+) -> None:
     # Star-shaped outlines with slanted edges and square holes; snapped to a coarse grid, many
     # vertices line up, so rays run through vertices and along edges, and cuts end on other cuts'
     # ends: the ties of the pass.

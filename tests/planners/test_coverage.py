@@ -13,10 +13,20 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, MultiPoint, Point, Polygon
 from shapely.geometry.polygon import orient
 
-from planners.coverage import (CellCoverage, _corners, _direction_costs, _loop_cut, _polygon_coverage, rectangle_coverage, _Sweep, boustrophedon, cell_coverage,
-                               rectangle_directions)
-from planners.geometry import clean_path, path_length
+from planners.coverage import (
+    CellCoverage,
+    _corners,
+    _direction_costs,
+    _loop_cut,
+    _polygon_coverage,
+    _Sweep,
+    boustrophedon,
+    cell_coverage,
+    rectangle_coverage,
+    rectangle_directions,
+)
 from planners.errors import ParameterError
+from planners.geometry import clean_path, path_length
 
 RECT_4x1 = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (0.0, 1.0)]
 
@@ -79,14 +89,20 @@ def test_degenerate_rings() -> None:
 
 @pytest.mark.parametrize("spacing", [0, -0.5, float("nan"), float("inf"), "0.5", True, None])
 def test_bad_spacing(spacing: object) -> None:
-    with pytest.raises(ParameterError, match=re.escape(f"spacing_m must be a positive number of metres, got {spacing!r}")) as exc:
+    with pytest.raises(
+        ParameterError, match=re.escape(f"spacing_m must be a positive number of metres, got {spacing!r}")
+    ) as exc:
         boustrophedon(RECT_4x1, spacing)  # type: ignore[arg-type]
     assert exc.value.value is spacing or (isinstance(spacing, float) and math.isnan(spacing))
 
 
 class TestCleanPath:
     def test_doctest(self) -> None:
-        assert clean_path(np.array([[0, 0], [0, 0], [1, 0], [2, 0], [2, 1.0]])).tolist() == [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]
+        assert clean_path(np.array([[0, 0], [0, 0], [1, 0], [2, 0], [2, 1.0]])).tolist() == [
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [2.0, 1.0],
+        ]
 
     def test_a_turn_back_is_kept(self) -> None:
         pts = np.array([[0.0, 0.0], [2.0, 0.0], [1.0, 0.0]])
@@ -200,13 +216,17 @@ class TestShortestDirection:
 
     @pytest.mark.parametrize("cost", [-0.1, float("nan"), float("inf"), "1", True])
     def test_bad_turn_cost(self, cost: object) -> None:
-        with pytest.raises(ParameterError, match=re.escape(f"turn_cost_m must be a number of metres, 0 or more, got {cost!r}")):
+        with pytest.raises(
+            ParameterError, match=re.escape(f"turn_cost_m must be a number of metres, 0 or more, got {cost!r}")
+        ):
             cell_coverage(RECT_4x1, 0.5, turn_cost_m=cost)  # type: ignore[arg-type]
 
 
 @settings(max_examples=60)
 @given(convex_cells(), st.floats(0.1, 2.0))
-@example([(0.0, -1.0), (6.103515625e-05, 0.0), (0.0, 1.0), (-1.0, 0.0)], 1.0)  # a vertex a hair off the line: 2e-6 m apart
+@example(
+    [(0.0, -1.0), (6.103515625e-05, 0.0), (0.0, 1.0), (-1.0, 0.0)], 1.0
+)  # a vertex a hair off the line: 2e-6 m apart
 def test_property_direction_costs_are_the_paths_lengths(ring: list[tuple[float, float]], spacing: float) -> None:
     v = _corners(np.asarray(ring))  # as cell_coverage sees it
     length, lines, ends = _direction_costs(v, spacing)
@@ -220,16 +240,23 @@ def test_property_direction_costs_are_the_paths_lengths(ring: list[tuple[float, 
         sweep = _Sweep(v, spacing, int(i))
         assert length[i] == pytest.approx(mean_length(int(i)), rel=1e-6, abs=1e-6)
         assert lines[i] == sweep.lines
-        assert ends[i] == pytest.approx(min(np.hypot(*(sweep.hi[0] - sweep.lo[0])), np.hypot(*(sweep.hi[-1] - sweep.lo[-1]))), abs=1e-9)
+        assert ends[i] == pytest.approx(
+            min(np.hypot(*(sweep.hi[0] - sweep.lo[0])), np.hypot(*(sweep.hi[-1] - sweep.lo[-1]))), abs=1e-9
+        )
     # an edge left out is parallel to one that is in, and its paths are as long on average
     for i in np.flatnonzero(~np.isfinite(length) & (edge > 1e-9)):
-        assert any(length[j] == pytest.approx(mean_length(int(i)), rel=1e-6, abs=1e-6) for j in np.flatnonzero(np.isfinite(length)))
+        assert any(
+            length[j] == pytest.approx(mean_length(int(i)), rel=1e-6, abs=1e-6)
+            for j in np.flatnonzero(np.isfinite(length))
+        )
 
 
 # --------------------------------------------------------------------------- closed paths
 
 
-def unswept(ring: list[tuple[float, float]], points: tuple[tuple[float, float], ...] | np.ndarray, spacing: float) -> float:
+def unswept(
+    ring: list[tuple[float, float]], points: tuple[tuple[float, float], ...] | np.ndarray, spacing: float
+) -> float:
     """Area of the cell farther than spacing / 2 from the path. Segment by segment: GEOS's buffer of
     a whole polyline that turns back on itself by a hair can lose part of its area."""
     pts = np.asarray(points, dtype=np.float64)
@@ -299,7 +326,9 @@ class TestLoops:
 
 @settings(max_examples=80)
 @given(convex_cells(), st.floats(0.1, 2.0), st.booleans(), st.booleans())
-def test_property_loops_are_closed_and_inside(ring: list[tuple[float, float]], spacing: float, side: bool, reverse: bool) -> None:
+def test_property_loops_are_closed_and_inside(
+    ring: list[tuple[float, float]], spacing: float, side: bool, reverse: bool
+) -> None:
     sweep = _Sweep(_corners(np.asarray(ring)), spacing)
     loop = sweep.loop(side, reverse)
     assert loop[0].tolist() == loop[-1].tolist()
@@ -307,13 +336,24 @@ def test_property_loops_are_closed_and_inside(ring: list[tuple[float, float]], s
     assert clean_path(loop[:-1]).tolist() == loop[:-1].tolist()
     # at most a side chain (the corridor) and the line run twice longer than the open path
     ln = np.hypot(*(sweep.hi - sweep.lo).T)
-    assert path_length(loop) <= path_length(sweep.boustrophedon(True)) + Polygon(ring).length + max(ln[0], ln[-1]) + 1e-6
+    assert (
+        path_length(loop) <= path_length(sweep.boustrophedon(True)) + Polygon(ring).length + max(ln[0], ln[-1]) + 1e-6
+    )
 
 
 @settings(max_examples=100)
-@given(st.floats(0.2, 8.0), st.floats(0.2, 8.0), st.floats(0, math.pi), st.floats(0.1, 2.0), st.booleans(), st.booleans(), st.integers(0, 3))
-def test_property_loops_sweep_every_point_of_a_rectangle(w: float, h: float, angle: float, spacing: float, side: bool, reverse: bool,
-                                                         extra: int) -> None:
+@given(
+    st.floats(0.2, 8.0),
+    st.floats(0.2, 8.0),
+    st.floats(0, math.pi),
+    st.floats(0.1, 2.0),
+    st.booleans(),
+    st.booleans(),
+    st.integers(0, 3),
+)
+def test_property_loops_sweep_every_point_of_a_rectangle(
+    w: float, h: float, angle: float, spacing: float, side: bool, reverse: bool, extra: int
+) -> None:
     # A building's cells are rectangles (689 of the bundled map's 690): there every point of the
     # cell is within half a spacing of the loop, as of the open path, however far short of the
     # corridor the inner lines stop (further, the closer they are: ``extra`` lines more than the
@@ -326,10 +366,18 @@ def test_property_loops_sweep_every_point_of_a_rectangle(w: float, h: float, ang
 
 
 @settings(max_examples=80)
-@given(st.floats(0.05, 8.0), st.floats(0.05, 8.0), st.floats(0, 2 * math.pi), st.floats(0.1, 2.0), st.floats(0.0, 2.0),
-       st.integers(0, 3), st.floats(0.0, 1.0))
-def test_property_the_rectangle_shortcut_builds_the_same_paths(w: float, h: float, angle: float, spacing: float, turn: float,
-                                                               side: int, at: float) -> None:
+@given(
+    st.floats(0.05, 8.0),
+    st.floats(0.05, 8.0),
+    st.floats(0, 2 * math.pi),
+    st.floats(0.1, 2.0),
+    st.floats(0.0, 2.0),
+    st.integers(0, 3),
+    st.floats(0.0, 1.0),
+)
+def test_property_the_rectangle_shortcut_builds_the_same_paths(
+    w: float, h: float, angle: float, spacing: float, turn: float, side: int, at: float
+) -> None:
     # The plain-float shortcut for rectangles gives what the general sweep gives, loops included.
     c, s = math.cos(angle), math.sin(angle)
     v = np.array([(x * c - y * s, x * s + y * c) for x, y in [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]])
@@ -341,7 +389,12 @@ def test_property_the_rectangle_shortcut_builds_the_same_paths(w: float, h: floa
         assume(abs(np.diff(np.sort(cost)[:2])[0]) > 1e-6)
     fast = rectangle_coverage(v, spacing, turn, [door], 7)
     full = _polygon_coverage(v, spacing, turn, [door], 7)
-    assert (fast.cell, fast.lines, fast.loop_lines, fast.variants) == (full.cell, full.lines, full.loop_lines, full.variants)
+    assert (fast.cell, fast.lines, fast.loop_lines, fast.variants) == (
+        full.cell,
+        full.lines,
+        full.loop_lines,
+        full.variants,
+    )
     np.testing.assert_allclose(fast.direction, full.direction, atol=1e-12)
     np.testing.assert_allclose(fast.loop_direction, full.loop_direction, atol=1e-12)
     for variant in range(5):
@@ -372,7 +425,10 @@ class TestSharedSides:
     def test_both_sides_shared(self) -> None:
         # 2.4 m wide: from 0.8 m in on either side, two lines
         wide = [(0.0, 0.0), (5.0, 0.0), (5.0, 2.4), (0.0, 2.4)]
-        close(cell_coverage(wide, 0.8, turn_cost_m=0.5, shared=[0, 2]).points(0), [(0.0, 0.8), (5.0, 0.8), (5.0, 1.6), (0.0, 1.6)])
+        close(
+            cell_coverage(wide, 0.8, turn_cost_m=0.5, shared=[0, 2]).points(0),
+            [(0.0, 0.8), (5.0, 0.8), (5.0, 1.6), (0.0, 1.6)],
+        )
         # 1.2 m wide: one line down the middle (each neighbour sweeps 0.4 m in)
         narrow = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.2), (0.0, 1.2)]
         close(cell_coverage(narrow, 0.8, turn_cost_m=0.5, shared=[0, 2]).points(0), [(0.0, 0.6), (5.0, 0.6)])
@@ -390,7 +446,9 @@ class TestSharedSides:
     def test_a_shared_side_across_the_lines_changes_nothing(self) -> None:
         # side 1 (x = 5) is across the lines: sharing it would need 7 lines across (18.4 m with
         # the turns) against three along (17.6 m)
-        assert cell_coverage(self.RING, 0.8, turn_cost_m=0.5, shared=[1]).points(0) == cell_coverage(self.RING, 0.8, turn_cost_m=0.5).points(0)
+        assert cell_coverage(self.RING, 0.8, turn_cost_m=0.5, shared=[1]).points(0) == cell_coverage(
+            self.RING, 0.8, turn_cost_m=0.5
+        ).points(0)
 
     def test_the_shared_sides_can_turn_the_lines(self) -> None:
         # 2 x 2.4 m: along x, 4 lines of 2 m (8 + 2.4 m and 3 turns: 11.9 m); along y, 4 lines of
@@ -404,13 +462,16 @@ class TestSharedSides:
         assert rectangle_directions(ring, 0.8, 0.5, [1, 3])[0] == (0.0, 1.0)
         assert rectangle_directions(ring, 0.8, 0.5) == ((1.0, 0.0), (1.0, 0.0))
 
-    @pytest.mark.parametrize(("kwargs", "bad"), [
-        ({"shared": [4]}, (4,)),
-        ({"shared": [-1]}, (-1,)),
-        ({"shared": ["0"]}, ("0",)),
-        ({"shared": [True]}, (True,)),
-        ({"shared": [1, "a", True]}, (1, "a", True)),
-    ])
+    @pytest.mark.parametrize(
+        ("kwargs", "bad"),
+        [
+            ({"shared": [4]}, (4,)),
+            ({"shared": [-1]}, (-1,)),
+            ({"shared": ["0"]}, ("0",)),
+            ({"shared": [True]}, (True,)),
+            ({"shared": [1, "a", True]}, (1, "a", True)),
+        ],
+    )
     def test_bad_sides(self, kwargs: dict[str, object], bad: tuple[object, ...]) -> None:
         with pytest.raises(ParameterError, match="shared must be sides 0-3") as e:
             cell_coverage(self.RING, 0.8, turn_cost_m=0.5, **kwargs)  # type: ignore[arg-type]
@@ -429,10 +490,18 @@ class TestSharedSides:
 
 
 @settings(max_examples=100)
-@given(st.floats(0.8, 8.0), st.floats(0.05, 4.0), st.floats(0.05, 4.0), st.floats(0.05, 4.0), st.floats(0, math.pi),
-       st.floats(0.2, 1.5), st.booleans())
-def test_property_a_neighbours_line_sweeps_the_shared_strip(length: float, below: float, middle: float, above: float, angle: float,
-                                                             spacing: float, turn_middle: bool) -> None:
+@given(
+    st.floats(0.8, 8.0),
+    st.floats(0.05, 4.0),
+    st.floats(0.05, 4.0),
+    st.floats(0.05, 4.0),
+    st.floats(0, math.pi),
+    st.floats(0.2, 1.5),
+    st.booleans(),
+)
+def test_property_a_neighbours_line_sweeps_the_shared_strip(
+    length: float, below: float, middle: float, above: float, angle: float, spacing: float, turn_middle: bool
+) -> None:
     # Three rectangles stacked across their long sides; the middle one leaves the lines on both
     # of its sides to the others, which keep theirs: every point of the three is still within
     # half a spacing of the three open paths together.
@@ -464,17 +533,42 @@ def test_property_a_neighbours_line_sweeps_the_shared_strip(length: float, below
 
 
 def _same_coverage(a: CellCoverage, b: CellCoverage) -> bool:
-    return (a.cell, a.p0, a.p1, a.lines, a.direction, a.loops, a.loop_lines, a.loop_direction, a._lengths, a._points) == \
-        (b.cell, b.p0, b.p1, b.lines, b.direction, b.loops, b.loop_lines, b.loop_direction, b._lengths, b._points)
+    return (
+        a.cell,
+        a.p0,
+        a.p1,
+        a.lines,
+        a.direction,
+        a.loops,
+        a.loop_lines,
+        a.loop_direction,
+        a._lengths,
+        a._points,
+    ) == (b.cell, b.p0, b.p1, b.lines, b.direction, b.loops, b.loop_lines, b.loop_direction, b._lengths, b._points)
 
 
 @pytest.mark.c_parts
 @settings(max_examples=300)
-@given(st.floats(0.05, 12.0), st.floats(0.05, 12.0), st.sampled_from([0.0, math.pi / 2, 0.3, 2.0, 4.0]), st.floats(-50, 50),
-       st.floats(0.1, 2.5), st.sampled_from([0.0, 0.5, 2.0]), st.lists(st.tuples(st.integers(0, 3), st.floats(0.0, 1.0)), max_size=3),
-       st.sets(st.integers(0, 3)))
-def test_property_the_c_rectangle_builds_the_python_ones_points(w: float, h: float, angle: float, shift: float, spacing: float,
-                                                               turn: float, doors: list[tuple[int, float]], shared: set[int]) -> None:
+@given(
+    st.floats(0.05, 12.0),
+    st.floats(0.05, 12.0),
+    st.sampled_from([0.0, math.pi / 2, 0.3, 2.0, 4.0]),
+    st.floats(-50, 50),
+    st.floats(0.1, 2.5),
+    st.sampled_from([0.0, 0.5, 2.0]),
+    st.lists(st.tuples(st.integers(0, 3), st.floats(0.0, 1.0)), max_size=3),
+    st.sets(st.integers(0, 3)),
+)
+def test_property_the_c_rectangle_builds_the_python_ones_points(
+    w: float,
+    h: float,
+    angle: float,
+    shift: float,
+    spacing: float,
+    turn: float,
+    doors: list[tuple[int, float]],
+    shared: set[int],
+) -> None:
     # Bit for bit: the same open paths, loops, line counts, directions and lengths, for upright and
     # turned rectangles, any doors on any side, any sides shared.
     from planners import _native
@@ -485,7 +579,12 @@ def test_property_the_c_rectangle_builds_the_python_ones_points(w: float, h: flo
     ds = []
     for side, at in doors:
         (ax, ay), (bx, by) = v[side], v[(side + 1) % 4]
-        ds.append(((ax + (bx - ax) * at * 0.5, ay + (by - ay) * at * 0.5), (ax + (bx - ax) * (0.5 + at * 0.5), ay + (by - ay) * (0.5 + at * 0.5))))
+        ds.append(
+            (
+                (ax + (bx - ax) * at * 0.5, ay + (by - ay) * at * 0.5),
+                (ax + (bx - ax) * (0.5 + at * 0.5), ay + (by - ay) * (0.5 + at * 0.5)),
+            )
+        )
     bits = sum(1 << i for i in shared)
     got = _native.rectangle(v, spacing, turn, ds, bits)
     a, b = rectangle_coverage(v, spacing, turn, ds, 3, shared), _rectangle_coverage_py(v, spacing, turn, ds, 3, shared)
@@ -504,12 +603,21 @@ def test_the_c_rectangle_is_used_and_refuses_what_is_no_rectangle(monkeypatch: p
     calls: list[tuple[object, ...]] = []
     real = _native.rectangle
     monkeypatch.setattr(_native, "rectangle", lambda *a: calls.append(a) or real(*a))
-    assert _same_coverage(rectangle_coverage(ring, 0.8, 0.5, [door], 1, {0}), _rectangle_coverage_py(ring, 0.8, 0.5, [door], 1, {0}))
+    assert _same_coverage(
+        rectangle_coverage(ring, 0.8, 0.5, [door], 1, {0}), _rectangle_coverage_py(ring, 0.8, 0.5, [door], 1, {0})
+    )
     assert calls == [(ring, 0.8, 0.5, [door], 1)]
     monkeypatch.undo()
     monkeypatch.setattr(_native, "ENABLED", False)
     monkeypatch.setattr(_native, "rectangle", None)  # not called
-    assert rectangle_coverage(ring, 0.8, 0.5, [door], 1).p0 == ((0.0, 0.0), (5.0, 0.0), (5.0, 0.8), (0.0, 0.8), (0.0, 1.6), (5.0, 1.6))
+    assert rectangle_coverage(ring, 0.8, 0.5, [door], 1).p0 == (
+        (0.0, 0.0),
+        (5.0, 0.0),
+        (5.0, 0.8),
+        (0.0, 0.8),
+        (0.0, 1.6),
+        (5.0, 1.6),
+    )
     monkeypatch.undo()
     cases = [
         ((ring[:3], 0.8, 0.5, [], 0), "a rectangle has four corners"),
@@ -553,7 +661,10 @@ def test_the_c_rectangle_reads_doors_safely_and_on_the_same_floats(monkeypatch: 
     monkeypatch.setattr(_native, "ENABLED", False)
     assert _same_coverage(native, rectangle_coverage(ring, 0.37, 0.5, f32, 2))
     monkeypatch.undo()
-    assert _same_coverage(native, _rectangle_coverage_py(ring, 0.37, 0.5, [((float(np.float32(0.1)), 0.0), (float(np.float32(1.3)), 0.0))], 2))
+    assert _same_coverage(
+        native,
+        _rectangle_coverage_py(ring, 0.37, 0.5, [((float(np.float32(0.1)), 0.0), (float(np.float32(1.3)), 0.0))], 2),
+    )
     with pytest.raises(ValueError, match="sweep lines in one rectangle"):
         _native.rectangle(ring, 1e-300, 0.5, [], 0)
     with pytest.raises(ParameterError, match="ring"):

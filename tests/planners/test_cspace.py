@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners.cspace import _pinched, build_cspace, erode_free, erode_octagon, mask_to_polygons
-from planners.raster import beyond, wall_distance_px
 from planners.errors import MapContentError, ParameterError, PlannerError, StationError
 from planners.maps import GridMap, grid_from_image, load_map, write_pgm
+from planners.raster import beyond, wall_distance_px
 
 FREE, STATION = 255, 100
 
@@ -97,9 +97,15 @@ class TestDoors:
         assert cs.area_m2 == pytest.approx(2 * 3.2 * 3.2 + 1.8 * 0.1)
 
     @settings(max_examples=40, deadline=None)
-    @given(width_px=st.integers(10, 24), scale=st.sampled_from([1, 2]), radius=st.sampled_from([0.3, 0.4, 0.5]),
-           erosion=st.sampled_from(["square", "octagon"]))
-    def test_door_passes_exactly_when_wider_than_the_robot(self, width_px: int, scale: int, radius: float, erosion: str) -> None:
+    @given(
+        width_px=st.integers(10, 24),
+        scale=st.sampled_from([1, 2]),
+        radius=st.sampled_from([0.3, 0.4, 0.5]),
+        erosion=st.sampled_from(["square", "octagon"]),
+    )
+    def test_door_passes_exactly_when_wider_than_the_robot(
+        self, width_px: int, scale: int, radius: float, erosion: str
+    ) -> None:
         """A straight door of clear width w passes a robot of radius r exactly when w > 2 r, to the
         pixel, at 0.1 and at 0.05 m per pixel (no strip one pixel wide is dropped)."""
         res = 0.1 / scale
@@ -164,7 +170,9 @@ class TestStart:
         img = square_img
         img[30, 30] = 255
         img[30, 3] = 100  # 11 px = 1.1 m from the nearest cspace pixel
-        with pytest.raises(StationError, match=re.escape("walled.pgm: station 0 at (0.35, 2.95) m is walled in: no point within 1 m")) as exc:
+        with pytest.raises(
+            StationError, match=re.escape("walled.pgm: station 0 at (0.35, 2.95) m is walled in: no point within 1 m")
+        ) as exc:
             build_cspace(grid(img, "walled.pgm"))
         assert exc.value.value == pytest.approx((0.35, 2.95))
         assert isinstance(exc.value, MapContentError)
@@ -184,6 +192,7 @@ class TestStart:
     def test_start_in_a_wall(self, square: GridMap) -> None:
         with pytest.raises(StationError, match=re.escape("square.pgm: start (0.20, 0.20) m is walled in")):
             build_cspace(square, start_m=(0.2, 0.2))
+
     def test_yaml_start_station_index(self, tmp_path: Path, two_rooms_img: np.ndarray) -> None:
         img = two_rooms_img
         img[30, 80] = 100
@@ -192,6 +201,7 @@ class TestStart:
         cs = build_cspace(load_map(tmp_path / "map.yaml"))
         assert cs.start_m == pytest.approx((8.05, 2.95))
         assert cs.start_station == 1
+
     def test_no_station(self, square_img: np.ndarray) -> None:
         img = square_img
         img[30, 30] = 255
@@ -201,7 +211,9 @@ class TestStart:
 
 @pytest.mark.parametrize("radius", [0, -0.4, float("nan"), float("inf"), "0.4", True, None])
 def test_bad_robot_radius(square: GridMap, radius: object) -> None:
-    with pytest.raises(ParameterError, match=re.escape(f"robot_radius_m must be a positive number of metres, got {radius!r}")) as exc:
+    with pytest.raises(
+        ParameterError, match=re.escape(f"robot_radius_m must be a positive number of metres, got {radius!r}")
+    ) as exc:
         build_cspace(square, robot_radius_m=radius)  # type: ignore[arg-type]
     assert exc.value.name == "robot_radius_m"
     assert isinstance(exc.value, PlannerError)
@@ -217,7 +229,11 @@ def test_traced_outline_is_valid_and_exact(seed: int, density: float) -> None:
     g = grid_from_image(np.where(mask, 255, 0).astype(np.uint8))
     geom = mask_to_polygons(g, mask, simplify_px=0)
     assert _pinched(mask.astype(np.uint8)) == bool(
-        ((mask[:-1, :-1] & mask[1:, 1:] & ~mask[:-1, 1:] & ~mask[1:, :-1]) | (mask[:-1, 1:] & mask[1:, :-1] & ~mask[:-1, :-1] & ~mask[1:, 1:])).any())
+        (
+            (mask[:-1, :-1] & mask[1:, 1:] & ~mask[:-1, 1:] & ~mask[1:, :-1])
+            | (mask[:-1, 1:] & mask[1:, :-1] & ~mask[:-1, :-1] & ~mask[1:, 1:])
+        ).any()
+    )
     assert shapely.is_valid(geom)
     assert geom.area == pytest.approx(mask.sum() * 0.01)
     rows, cols = np.indices(mask.shape)

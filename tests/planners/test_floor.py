@@ -16,14 +16,13 @@ from hypothesis import strategies as st
 
 from planners.buildings import generate_building, rotate_building
 from planners.cspace import build_cspace
-from planners.floor import disc_floor
-from planners.metrics import PASSAGE_MIN_M2, floor_report
-from planners.raster import beyond, disc_space, wall_distance_px, within
 from planners.errors import ParameterError, StationError
+from planners.floor import disc_floor
 from planners.maps import grid_from_image
-from planners.metrics import CoverageJudge
+from planners.metrics import PASSAGE_MIN_M2, CoverageJudge, floor_report
 from planners.mission import MissionPlan
 from planners.pipeline import PlanOptions, plan
+from planners.raster import beyond, disc_space, wall_distance_px, within
 from tests.conftest import CUP, FREE, STATION, WALL, two_rooms_image
 
 
@@ -160,7 +159,9 @@ class TestStations:
     def test_a_station_the_start_cannot_reach_is_refused_at_plan_time(self) -> None:
         img = _rooms_with_door(6)
         img[30, 80] = STATION  # station 1, in the east room
-        with pytest.raises(StationError, match=r"station 1 at \(8\.05, 2\.95\) m cannot be reached from the start") as e:
+        with pytest.raises(
+            StationError, match=r"station 1 at \(8\.05, 2\.95\) m cannot be reached from the start"
+        ) as e:
             plan(grid_from_image(img, source="two.pgm"))
         assert str(e.value).startswith("two.pgm: ")
         assert e.value.value == pytest.approx((8.05, 2.95))
@@ -182,7 +183,7 @@ class TestStations:
         assert stands[1] == pytest.approx((8.05, 2.95))  # free to stand on
         mp = MissionPlan.from_plan(p)
         assert mp.stations == stands
-        for (sx, sy), (x, y) in zip(p.grid.stations_m, stands):
+        for (sx, sy), (x, y) in zip(p.grid.stations_m, stands, strict=True):
             assert math.hypot(sx - x, sy - y) <= 1.0
 
 
@@ -244,7 +245,7 @@ class TestFill:
 
     def _swept(self, p, visits):  # type: ignore[no-untyped-def]
         pts = []
-        for v, r in zip(visits, p.transit_routes):
+        for v, r in zip(visits, p.transit_routes, strict=True):
             pts.extend(r.points)
             pts.extend(v.points)
         return CoverageJudge(p.cspace).ratio(pts)
@@ -276,7 +277,8 @@ class TestFill:
         assert one.detours > 0 and three.detours > one.detours
         assert self._swept(p, three.visits) > self._swept(p, one.visits)
         length = sum(r.length_m for r in p.transit_routes) + sum(
-            sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(v.points)) for v in p.visits)
+            sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(v.points)) for v in p.visits
+        )
         assert three.detour_m <= 0.2 * length + 1e-9
         space = p.cspace.polygon.buffer(1e-6)
         for old, new in zip(p.visits, three.visits, strict=True):
@@ -297,13 +299,16 @@ class TestFill:
 
         p = rooms
         before = self._swept(p, p.visits)
-        visits, extra_m, n, _ = fill_gaps(p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.01)
+        visits, extra_m, n, _ = fill_gaps(
+            p.cspace, p.decomposition, p.visits, p.transit_routes, target=1.0, budget=0.01
+        )
         assert n > 0
         length = sum(r.length_m for r in p.transit_routes) + sum(
-            sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(v.points, v.points[1:])) for v in p.visits)
+            sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(v.points)) for v in p.visits
+        )
         assert extra_m <= 0.01 * length + 1e-9
         assert self._swept(p, visits) > before
-        for old, new in zip(p.visits, visits):
+        for old, new in zip(p.visits, visits, strict=True):
             assert (new.points[0], new.points[-1]) == (old.points[0], old.points[-1])
         space = p.cspace.polygon.buffer(1e-6)
         for v in visits:

@@ -84,15 +84,24 @@ def pgm_files(draw: st.DrawFn) -> bytes:
     """A PGM with a (mostly) valid header and a body of about the right size, then mutated."""
     magic = draw(st.sampled_from([b"P5", b"P2", b"P5", b"P2", b"P6", b"P1", b"P"]))
     if draw(st.booleans()):
-        width, height, maxval = (str(draw(v)).encode() for v in (st.integers(1, 12), st.integers(1, 12), st.sampled_from([1, 7, 100, 255, 256, 65535])))
+        width, height, maxval = (
+            str(draw(v)).encode()
+            for v in (st.integers(1, 12), st.integers(1, 12), st.sampled_from([1, 7, 100, 255, 256, 65535]))
+        )
     else:
         width, height, maxval = (draw(NUMBER_TOKENS) for _ in range(3))
-    head = magic + b"".join(draw(SEPARATORS) + t for t in (width, height, maxval)) + draw(st.sampled_from([b"\n", b" ", b"\r\n", b""]))
+    head = (
+        magic
+        + b"".join(draw(SEPARATORS) + t for t in (width, height, maxval))
+        + draw(st.sampled_from([b"\n", b" ", b"\r\n", b""]))
+    )
     npx = int(width) * int(height) if width.isdigit() and height.isdigit() and len(width) + len(height) < 12 else 16
     npx = min(npx, 400)
     top = int(maxval) if maxval.isdigit() and len(maxval) < 6 else 255
     if magic == b"P2":
-        values = draw(st.lists(st.one_of(st.integers(0, max(top, 1)), st.integers(-3, 70000)), min_size=npx, max_size=npx))
+        values = draw(
+            st.lists(st.one_of(st.integers(0, max(top, 1)), st.integers(-3, 70000)), min_size=npx, max_size=npx)
+        )
         body = b" ".join(str(v).encode() for v in values) + b"\n"
     else:
         body = draw(st.binary(min_size=npx * (2 if top > 255 else 1), max_size=npx * 2))
@@ -176,7 +185,22 @@ def map_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 IMAGE_NAMES = st.one_of(
-    st.sampled_from([*IMAGES, "sub", "sub/", "missing.pgm", "missing.png", "map.yaml", ".", "", "/", "/nonexistent/m.pgm", "/dev/zero", "/dev/null"]),
+    st.sampled_from(
+        [
+            *IMAGES,
+            "sub",
+            "sub/",
+            "missing.pgm",
+            "missing.png",
+            "map.yaml",
+            ".",
+            "",
+            "/",
+            "/nonexistent/m.pgm",
+            "/dev/zero",
+            "/dev/null",
+        ]
+    ),
     st.text(max_size=12),
 )
 WEIRD = st.recursive(
@@ -244,7 +268,11 @@ def test_a_yaml_map_loads_or_is_a_map_error_naming_the_file(map_folder: Path, do
 
 
 @settings(max_examples=150)
-@given(text=st.one_of(st.binary(max_size=80), st.text(max_size=80).map(str.encode), st.integers(1, 3000).map(lambda n: b"[" * n)))
+@given(
+    text=st.one_of(
+        st.binary(max_size=80), st.text(max_size=80).map(str.encode), st.integers(1, 3000).map(lambda n: b"[" * n)
+    )
+)
 def test_random_yaml_bytes_are_a_map_error_naming_the_file(map_folder: Path, text: bytes) -> None:
     path, names = write_doc(map_folder, text)
     outcome(lambda: load_map(path), *names)
@@ -257,7 +285,9 @@ def test_random_yaml_bytes_are_a_map_error_naming_the_file(map_folder: Path, tex
 def test_a_header_number_of_thousands_of_digits_is_a_format_error(tmp_path: Path) -> None:
     path = tmp_path / "long.pgm"
     path.write_bytes(b"P5 " + b"9" * 4301 + b" 1 255\n\x00")  # int() refuses more than 4300 digits
-    with pytest.raises(MapFormatError, match=re.escape(f"{path}: PGM header number 999999999999999999... is too large (4301 digits)")):
+    with pytest.raises(
+        MapFormatError, match=re.escape(f"{path}: PGM header number 999999999999999999... is too large (4301 digits)")
+    ):
         read_pgm(path)
 
 
@@ -265,7 +295,10 @@ def test_a_png_with_more_pixels_than_opencv_reads_is_a_format_error(tmp_path: Pa
     (tmp_path / "huge.png").write_bytes(png(40000, 40000))
     path = tmp_path / "map.yaml"
     path.write_text("image: huge.png\nresolution: 0.1\n")
-    with pytest.raises(MapFormatError, match=re.escape(f"{tmp_path / 'huge.png'}: OpenCV cannot read it: pixels <= CV_IO_MAX_IMAGE_PIXELS")):
+    with pytest.raises(
+        MapFormatError,
+        match=re.escape(f"{tmp_path / 'huge.png'}: OpenCV cannot read it: pixels <= CV_IO_MAX_IMAGE_PIXELS"),
+    ):
         load_map(path)
 
 
@@ -305,7 +338,11 @@ def alias_bomb(levels: int) -> str:
         ("origin", "origin: BOMB", "origin must be [x, y, yaw], got [[1, 1, 1, 1, 1, 1, 1, 1, ...], [[1, 1, 1,"),
         ("negate", "negate: BOMB", "negate must be 0 or 1, got [[1, 1, 1, 1, 1, 1, 1, 1, ...], [[1, 1, 1,"),
         ("cups", "cuppe:\n  cups: BOMB", "cuppe.cups must be a list of [x, y] pairs in metres, got [[1, 1,"),
-        ("recursive", "cuppe:\n  stations: &r [*r, *r]", "cuppe.stations must be a list of [x, y] pairs in metres, got [[[[...], [...]],"),
+        (
+            "recursive",
+            "cuppe:\n  stations: &r [*r, *r]",
+            "cuppe.stations must be a list of [x, y] pairs in metres, got [[[[...], [...]],",
+        ),
     ],
 )
 def test_yaml_aliases_do_not_blow_up_the_message(tmp_path: Path, key: str, text: str, problem: str) -> None:
@@ -320,7 +357,9 @@ def test_yaml_aliases_do_not_blow_up_the_message(tmp_path: Path, key: str, text:
 
 @pytest.mark.timeout(20)
 def test_a_device_is_not_read_until_memory_runs_out(tmp_path: Path) -> None:
-    with pytest.raises(MapFormatError, match=re.escape("/dev/zero: is not a regular file (a device?), expected a map file")):
+    with pytest.raises(
+        MapFormatError, match=re.escape("/dev/zero: is not a regular file (a device?), expected a map file")
+    ):
         read_pgm("/dev/zero")
     path = tmp_path / "map.yaml"
     path.write_text("image: /dev/zero\nresolution: 0.1\n")

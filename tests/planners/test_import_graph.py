@@ -16,8 +16,23 @@ import planners
 HELPERS = ("errors", "geometry", "_native", "raster")
 """Shared by the stages; they import nothing of planners/ but each other."""
 
-STAGES = ("maps", "buildings", "outline", "floor", "cspace", "cells", "roadmap", "coverage", "regions", "tour", "scanner",
-          "fill", "metrics", "pipeline", "mission")
+STAGES = (
+    "maps",
+    "buildings",
+    "outline",
+    "floor",
+    "cspace",
+    "cells",
+    "roadmap",
+    "coverage",
+    "regions",
+    "tour",
+    "scanner",
+    "fill",
+    "metrics",
+    "pipeline",
+    "mission",
+)
 """Lowest first: a module may import the helpers and the stages before it."""
 
 EXTENSIONS = ("_roadmap", "_coverage", "_cells")

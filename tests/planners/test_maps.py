@@ -133,14 +133,17 @@ class TestReadPgm:
         p = write_bytes(tmp_path / "v.pgm", b"P2\n2 1\n255\n1 300\n")
         with pytest.raises(MapFormatError, match="plain PGM value 300 exceeds maxval 255"):
             read_pgm(p)
+
     def test_p2_negative_value_is_named(self, tmp_path: Path) -> None:
         p = write_bytes(tmp_path / "n.pgm", b"P2\n2 1\n255\n1 -5\n")
         with pytest.raises(MapFormatError, match="plain PGM value -5 "):
             read_pgm(p)
+
     def test_p2_huge_number_is_a_format_error(self, tmp_path: Path) -> None:
         p = write_bytes(tmp_path / "h.pgm", b"P2\n2 1\n255\n1 99999999999999999999999\n")
         with pytest.raises(MapFormatError, match=re.escape(str(p))):
             read_pgm(p)
+
     def test_p5_value_above_maxval(self, tmp_path: Path) -> None:
         p = write_bytes(tmp_path / "w.pgm", b"P5\n1 1\n100\n\xc8")
         with pytest.raises(MapFormatError, match="exceeds maxval 100"):
@@ -254,6 +257,7 @@ class TestLineOfSight:
     def test_outside_the_image_is_wall(self) -> None:
         g = grid_from_image(np.full((10, 10), 255, np.uint8))
         assert g.line_of_sight([0.5, 0.5], [1.5, 0.5]).tolist() == [False]
+
     def test_diagonal_one_pixel_wall_blocks(self) -> None:
         img = np.full((20, 20), 255, np.uint8)
         for i in range(20):
@@ -283,6 +287,7 @@ class TestLoadPgm:
     def test_resolution_override(self, write_map: Callable[..., Path], square_img: np.ndarray) -> None:
         g = load_map(write_map(square_img), resolution_m_per_px=0.05)
         np.testing.assert_allclose(g.stations_m, [[1.525, 1.475]])
+
     def test_resolution_override_zero(self, write_map: Callable[..., Path], square_img: np.ndarray) -> None:
         with pytest.raises(ParameterError, match="resolution"):
             load_map(write_map(square_img), resolution_m_per_px=0)
@@ -388,7 +393,9 @@ class TestLoadYaml:
     def test_image_not_readable(self, tmp_path: Path) -> None:
         (tmp_path / "im.png").write_bytes(b"garbage")
         (tmp_path / "map.yaml").write_text("image: im.png\nresolution: 0.1\n")
-        with pytest.raises(MapFormatError, match=re.escape(f"{tmp_path / 'im.png'}: not an image that OpenCV can read")):
+        with pytest.raises(
+            MapFormatError, match=re.escape(f"{tmp_path / 'im.png'}: not an image that OpenCV can read")
+        ):
             load_map(tmp_path / "map.yaml")
 
     def test_missing_resolution(self, tmp_path: Path) -> None:
@@ -410,6 +417,7 @@ class TestLoadYaml:
         path = write_yaml(tmp_path, f"image: im.pgm\nresolution: {value}\n")
         with pytest.raises(MapFormatError, match=re.escape(f"{path}: {message}")):
             load_map(path)
+
     def test_deeply_nested_yaml(self, tmp_path: Path) -> None:
         path = tmp_path / "deep.yaml"
         path.write_text("[" * 1000 + "]" * 1000)
@@ -434,8 +442,16 @@ class TestLoadYaml:
             ("image: [im.pgm\n", "not valid YAML"),
             ("", "empty file"),
         ],
-        ids=["huge integer resolution", "huge integer cup", "bad origin", "unknown key", "unknown cuppe key", "not a mapping",
-             "invalid yaml", "empty yaml"],
+        ids=[
+            "huge integer resolution",
+            "huge integer cup",
+            "bad origin",
+            "unknown key",
+            "unknown cuppe key",
+            "not a mapping",
+            "invalid yaml",
+            "empty yaml",
+        ],
     )
     def test_bad_yaml(self, tmp_path: Path, text: str, message: str) -> None:
         path = write_yaml(tmp_path, text)
@@ -486,7 +502,6 @@ class TestLoadYaml:
 
     def test_a_bundled_map_by_its_name_as_in_the_cli(self, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         import cuppe_maps
-
         import planners
         from planners.maps import map_files
 
@@ -495,7 +510,9 @@ class TestLoadYaml:
         g = planners.load_map("institute")
         assert (g.source, g.width_px, g.height_px, len(g.cups_m)) == (yaml_file, 1500, 800, 150)
         assert map_files("institute") == [yaml_file, yaml_file[: -len(".yaml")] + ".pgm"]
-        with pytest.raises(MapFormatError, match=re.escape("instiute: no such file, nor the name of a bundled map (institute)")):
+        with pytest.raises(
+            MapFormatError, match=re.escape("instiute: no such file, nor the name of a bundled map (institute)")
+        ):
             planners.load_map("instiute")
         write_pgm(tmp_path / "institute", room_with_station())  # a file of that name comes first
         assert (planners.load_map("institute").source, planners.load_map("institute").width_px) == ("institute", 30)
@@ -542,7 +559,11 @@ YAML_VALUES = st.recursive(
     YAML_SCALARS,
     lambda inner: st.one_of(
         st.lists(inner, max_size=4),
-        st.dictionaries(st.sampled_from(["cup_value", "station_value", "elevator_values", "stations", "cups", "start", "x"]), inner, max_size=4),
+        st.dictionaries(
+            st.sampled_from(["cup_value", "station_value", "elevator_values", "stations", "cups", "start", "x"]),
+            inner,
+            max_size=4,
+        ),
     ),
     max_leaves=8,
 )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -31,7 +32,9 @@ class TestGeodesic:
 
 @settings(max_examples=25)
 @given(rectilinear_maps(), st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=2, max_size=5))
-def test_property_the_reflex_visibility_graph_gives_the_geodesic(case: Case, fractions: list[tuple[float, float]]) -> None:
+def test_property_the_reflex_visibility_graph_gives_the_geodesic(
+    case: Case, fractions: list[tuple[float, float]]
+) -> None:
     """Geodesics (reflex vertices only, built once) against geodesic_length (every vertex)."""
     poly = random_cspace(case).polygon
     x0, y0, x1, y1 = poly.bounds
@@ -39,14 +42,19 @@ def test_property_the_reflex_visibility_graph_gives_the_geodesic(case: Case, fra
     points = [p for p in points if poly.contains(Point(p))]
     assume(len(points) >= 2)
     g = Geodesics(poly)
-    for a, b in zip(points, points[1:]):
+    for a, b in itertools.pairwise(points):
         assert g.length(a, b) == pytest.approx(geodesic_length(poly, a, b), abs=1e-9)
 
 
 def test_geodesics_around_a_pillar_and_the_corner_of_an_l() -> None:
     ring = Polygon([(0, 0), (6, 0), (6, 6), (0, 6)], [[(2, 2), (4, 2), (4, 4), (2, 4)]])
     g = Geodesics(ring)
-    assert sorted(map(tuple, g.nodes.tolist())) == [(2.0, 2.0), (2.0, 4.0), (4.0, 2.0), (4.0, 4.0)]  # the pillar's corners
+    assert sorted(map(tuple, g.nodes.tolist())) == [
+        (2.0, 2.0),
+        (2.0, 4.0),
+        (4.0, 2.0),
+        (4.0, 4.0),
+    ]  # the pillar's corners
     assert g.length((1, 3), (5, 3)) == pytest.approx(2 * math.hypot(1, 1) + 2)
     el = Geodesics(Polygon([(0, 0), (8, 0), (8, 2), (2, 2), (2, 8), (0, 8)]))
     assert el.nodes.tolist() == [[2.0, 2.0]]  # the inner corner, the only reflex vertex

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -37,7 +38,15 @@ def room_with_cups(cups: list[tuple[int, int]], size: int = 50) -> GridMap:
 
 def run(grid: GridMap, **opts: object) -> tuple[list[object], Summary]:
     p = plan(grid)
-    events = list(run_mission(MissionPlan.from_plan(p), LocalRoutes(p.roadmap), GridCupSensor(grid), MissionOptions(**opts), coverage=CoverageJudge(p.cspace)))  # type: ignore[arg-type]
+    events = list(
+        run_mission(
+            MissionPlan.from_plan(p),
+            LocalRoutes(p.roadmap),
+            GridCupSensor(grid),
+            MissionOptions(**opts),
+            coverage=CoverageJudge(p.cspace),
+        )
+    )  # type: ignore[arg-type]
     summary = events[-1]
     assert isinstance(summary, Summary)
     return events, summary
@@ -88,14 +97,16 @@ def test_distances_add_up_and_agree_with_the_poses() -> None:
     poses = [(e.x, e.y) for e in events if isinstance(e, Pose)]
     driven = LineString(poses).length
     assert s.distance_m == pytest.approx(driven, rel=1e-9)
-    assert s.distance_m == pytest.approx(s.coverage_distance_m + s.transit_distance_m + s.detour_distance_m + s.unload_distance_m)
+    assert s.distance_m == pytest.approx(
+        s.coverage_distance_m + s.transit_distance_m + s.detour_distance_m + s.unload_distance_m
+    )
     assert s.sim_duration_s == pytest.approx(s.distance_m / (5.0 / 3.6))
 
 
 def test_poses_are_at_most_half_a_metre_apart_and_never_faster_than_the_limit() -> None:
     events, _ = run(room_with_cups([(15, 15)]))
     poses = [e for e in events if isinstance(e, Pose)]
-    for a, b in zip(poses, poses[1:]):
+    for a, b in itertools.pairwise(poses):
         d = math.hypot(b.x - a.x, b.y - a.y)
         assert d <= 0.5 + 1e-9
         if b.t_s > a.t_s:
@@ -156,7 +167,11 @@ def test_bad_options(field: str, value: object, match: str) -> None:
 
 def test_the_bundled_map_mission(institute_plan) -> None:  # type: ignore[no-untyped-def]
     p = institute_plan
-    events = list(run_mission(MissionPlan.from_plan(p), LocalRoutes(p.roadmap), GridCupSensor(p.grid), coverage=CoverageJudge(p.cspace)))
+    events = list(
+        run_mission(
+            MissionPlan.from_plan(p), LocalRoutes(p.roadmap), GridCupSensor(p.grid), coverage=CoverageJudge(p.cspace)
+        )
+    )
     s = events[-1]
     assert s.cups_collected == s.cups_unloaded == s.cups_reachable == int(p.cups_reachable.sum())
     assert s.cells_covered == s.cells_total == len(p.decomposition.cells)

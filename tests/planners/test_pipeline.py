@@ -2,31 +2,52 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
 from shapely.geometry import LineString
 
-from hypothesis import given, settings
-
 from planners.cells import is_convex
+from planners.coverage import monotone_base
 from planners.errors import ParameterError, StationError
 from planners.maps import GridMap, grid_from_image
-from planners.tour import Pockets
-from planners.coverage import monotone_base
 from planners.pipeline import Plan, PlanOptions, cup_access, plan
+from planners.tour import Pockets
 from tests.planners.random_maps import Case, rectilinear_maps
 
 XY = tuple[float, float]
 
 STATS_KEYS = {
-    "cells", "soft_edges", "hard_edges", "reflex_vertices", "cells_unconnected", "cspace_area_m2",
-    "unreachable_regions", "unreachable_area_m2", "spacing_m", "coverage_length_m", "coverage_turns", "closed_paths", "transit_dfs_m",
-    "transit_m", "transit_ratio", "order", "cups_total", "cups_reachable", "cups_unreachable", "lines_shared", "fill_m", "fills",
-    "outline", "convex_cells", "swept",
+    "cells",
+    "soft_edges",
+    "hard_edges",
+    "reflex_vertices",
+    "cells_unconnected",
+    "cspace_area_m2",
+    "unreachable_regions",
+    "unreachable_area_m2",
+    "spacing_m",
+    "coverage_length_m",
+    "coverage_turns",
+    "closed_paths",
+    "transit_dfs_m",
+    "transit_m",
+    "transit_ratio",
+    "order",
+    "cups_total",
+    "cups_reachable",
+    "cups_unreachable",
+    "lines_shared",
+    "fill_m",
+    "fills",
+    "outline",
+    "convex_cells",
+    "swept",
 }
 
 
@@ -65,7 +86,11 @@ def check_shared_lines_swept(p: Plan) -> None:
             segs: list[shapely.Geometry] = []
             for pts in pieces[c]:
                 arr = np.asarray(pts)
-                segs += list(shapely.linestrings(np.stack([arr[:-1], arr[1:]], axis=1))) if len(arr) > 1 else [shapely.Point(arr[0])]
+                segs += (
+                    list(shapely.linestrings(np.stack([arr[:-1], arr[1:]], axis=1)))
+                    if len(arr) > 1
+                    else [shapely.Point(arr[0])]
+                )
             swept[c] = shapely.union_all(shapely.buffer(segs, h + 1e-6, quad_segs=32))
         return swept[c]
 
@@ -105,7 +130,7 @@ def check_consistent(p: Plan) -> None:
         path = p.coverage[c].path(v)
         run = pieces[c]
         assert run[0][0] == path.start and run[-1][-1] == path.end
-        assert all(a[-1] == b[0] for a, b in zip(run, run[1:]))
+        assert all(a[-1] == b[0] for a, b in itertools.pairwise(run))
         assert sum(LineString(x).length if len(x) > 1 else 0.0 for x in run) == pytest.approx(path.length_m)
         if len(run) > 1:
             assert LineString([q for x in run for q in x]).buffer(1e-7).covers(LineString(path.points))
@@ -122,7 +147,9 @@ def check_consistent(p: Plan) -> None:
     assert st["hard_edges"] == len(d.edges) - len(d.soft_edges)
     stages = {"cspace", "cells", "roadmap", "coverage", "order", "fill", "cups"}
     # The other outline's plan, when the square's tour misses floor, is timed as one more stage.
-    assert set(p.stage_s) == (stages | {"other outline"} if p.swept is not None and "other outline" in p.stage_s else stages)
+    assert set(p.stage_s) == (
+        stages | {"other outline"} if p.swept is not None and "other outline" in p.stage_s else stages
+    )
     if "other outline" in p.stage_s:
         assert p.cspace.erosion in ("square", "octagon")
 
@@ -151,7 +178,7 @@ class TestSharedMaps:
         # end, by a closed path from its door: 6 lines across it 0.8 m apart, the 4 in the middle
         # 0.4 m short of the corridor back along its left side, 5 joins of 0.8 m and the corridor
         assert p.coverage_length_m == pytest.approx(3 * 5.2 + 2 * 0.6 + (1.2 + 4 * 0.8 + 1.2 + 5 * 0.8 + 4.0))
-        (c, v), = [(c, v) for c, v in p.order if c != p.start_cell]
+        ((c, v),) = [(c, v) for c, v in p.order if c != p.start_cell]
         assert v == 4 and p.coverage[c].lines_of(v) == 6
 
     def test_pillar(self, pillar: GridMap) -> None:
@@ -205,6 +232,7 @@ class TestSharedMaps:
         assert [v for _, v in p.order][1:] == [4, 4]
         assert p.visits[1].points[-1] == p.visits[3].points[0]
         assert p.visits[0].points[-1] == p.visits[4].points[0]
+
     def test_default_order_is_no_worse_than_dfs(self, two_rooms: GridMap) -> None:
         p = plan(two_rooms)
         assert p.transit_m <= p.transit_dfs_m + 1e-9
@@ -218,7 +246,8 @@ class TestSharedMaps:
         assert full["transit_dfs_m"] == round(p.transit_dfs_m, 3) and full["transit_dfs_m"] > 0
         assert p.stats(dfs=False) == full  # once routed, it is known
         assert {k: v for k, v in lean.items() if not k.startswith("transit_") or k == "transit_m"} == {
-            k: v for k, v in full.items() if not k.startswith("transit_") or k == "transit_m"}
+            k: v for k, v in full.items() if not k.startswith("transit_") or k == "transit_m"
+        }
 
     def test_square_room_unswept_floor_is_the_wall_pockets(self, square: GridMap) -> None:
         # The floor the disc can reach is the configuration space grown by r. Lines 2 r apart
@@ -242,7 +271,14 @@ class TestSharedMaps:
 class TestOptions:
     def test_defaults(self) -> None:
         o = PlanOptions()
-        assert (o.robot_radius_m, o.task, o.spacing_m, o.sight_m, o.pickup_m, o.turn_cost_m) == (0.4, "sweep", None, 2.0, 1.0, 0.5)
+        assert (o.robot_radius_m, o.task, o.spacing_m, o.sight_m, o.pickup_m, o.turn_cost_m) == (
+            0.4,
+            "sweep",
+            None,
+            2.0,
+            1.0,
+            0.5,
+        )
         assert o.spacing == 0.8
 
     def test_spacing_from_the_task(self) -> None:
@@ -267,13 +303,17 @@ class TestOptions:
     @pytest.mark.parametrize("field", ["robot_radius_m", "spacing_m", "sight_m", "pickup_m"])
     @pytest.mark.parametrize("value", [0, -1.0, float("nan"), float("inf"), "1"])
     def test_bad_numbers(self, field: str, value: object) -> None:
-        with pytest.raises(ParameterError, match=re.escape(f"{field} must be a positive number of metres, got {value!r}")) as exc:
+        with pytest.raises(
+            ParameterError, match=re.escape(f"{field} must be a positive number of metres, got {value!r}")
+        ) as exc:
             PlanOptions(**{field: value})  # type: ignore[arg-type]
         assert exc.value.name == field
 
     @pytest.mark.parametrize("value", [-0.5, float("nan"), float("inf"), "1", True, None])
     def test_bad_turn_cost(self, value: object) -> None:
-        with pytest.raises(ParameterError, match=re.escape(f"turn_cost_m must be a number of metres, 0 or more, got {value!r}")) as exc:
+        with pytest.raises(
+            ParameterError, match=re.escape(f"turn_cost_m must be a number of metres, 0 or more, got {value!r}")
+        ) as exc:
             PlanOptions(turn_cost_m=value)  # type: ignore[arg-type]
         assert exc.value.name == "turn_cost_m"
 
@@ -315,7 +355,9 @@ class TestOptions:
 
         real = pipeline._plan
 
-        def octagon_fails(grid: GridMap, options: PlanOptions, on_stage: object, erosion: str, like: object = None) -> Plan:
+        def octagon_fails(
+            grid: GridMap, options: PlanOptions, on_stage: object, erosion: str, like: object = None
+        ) -> Plan:
             if erosion == "octagon":
                 raise ParameterError("erosion", erosion, "a plan that fails")
             return real(grid, options, on_stage, erosion, like)  # type: ignore[arg-type]
@@ -363,6 +405,7 @@ class TestCups:
         img[10, 30] = 150  # at y = 4.95, 0.35 m above the configuration space (y <= 4.6)
         assert self.reachable(img, pickup_m=0.36) == [True]
         assert self.reachable(img, pickup_m=0.3) == [False]
+
     def test_cup_behind_a_diagonal_wall(self, square_img: np.ndarray) -> None:
         img = square_img
         for i in range(16):
@@ -413,8 +456,11 @@ class TestInstitute:
         shapes = [c.shape() for c in p.decomposition.cells]
         regions = [c for c, s in enumerate(shapes) if not is_convex(s)]
         assert regions
-        assert all(monotone_base(np.asarray(p.decomposition.cells[c].polygon), p.coverage[c].direction) is not None
-                   for c in regions if c in p.coverage)
+        assert all(
+            monotone_base(np.asarray(p.decomposition.cells[c].polygon), p.coverage[c].direction) is not None
+            for c in regions
+            if c in p.coverage
+        )
         assert sum(s.area for s in shapes) == pytest.approx(p.cspace.area_m2, rel=1e-6)
         # few cells: fewer than the reflex vertices (a cut per reflex vertex, then merging)
         assert len(shapes) < p.decomposition.reflex_vertices

@@ -11,11 +11,10 @@ import pytest
 import shapely
 from shapely.geometry import LineString
 
-from planners.metrics import floor_report
-from planners.raster import wall_distance_px
 from planners.maps import load_map
-from planners.metrics import CoverageJudge
+from planners.metrics import CoverageJudge, floor_report
 from planners.pipeline import plan
+from planners.raster import wall_distance_px
 
 CORPUS = Path(__file__).resolve().parents[3] / "shared" / "real-maps"
 MAPS = ["office_f", "office_d", "lab_b_scan"]
@@ -42,7 +41,7 @@ def test_the_plan_keeps_off_the_walls(real_plan) -> None:  # type: ignore[no-unt
     hit = shapely.STRtree(boxes).query(p.cspace.polygon, predicate="intersects")
     assert shapely.area(shapely.intersection(boxes[hit], p.cspace.polygon)).sum() < 1e-9
     space = p.cspace.polygon.buffer(1e-6)
-    for v, r in zip(p.visits, p.transit_routes):
+    for v, r in zip(p.visits, p.transit_routes, strict=True):
         for line in (v.points, r.points):
             if len(line) > 1:
                 assert space.contains(LineString(line))
@@ -64,7 +63,7 @@ def test_the_planned_path_sweeps_nearly_all_of_the_floor(real_plan) -> None:  # 
     reaches today on these three (99.20-99.65 %), within half a point."""
     p = real_plan
     pts: list[tuple[float, float]] = []
-    for v, r in zip(p.visits, p.transit_routes):
+    for v, r in zip(p.visits, p.transit_routes, strict=True):
         pts.extend(r.points)
         pts.extend(v.points)
     assert CoverageJudge(p.cspace).ratio(pts) >= 0.987

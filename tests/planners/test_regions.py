@@ -62,7 +62,12 @@ class TestMonotoneCoverage:
         assert Polygon(SIDE_STRIP).buffer(1e-9).covers(LineString(pts))
         # Every point of the boundary along the lines is on the path: the floor behind it is swept.
         path = LineString(pts)
-        for a, b in [((0.0, 0.1), (2.0, 0.1)), ((2.0, 0.0), (4.0, 0.0)), ((4.0, 0.1), (10.0, 0.1)), ((0.0, 5.1), (10.0, 5.1))]:
+        for a, b in [
+            ((0.0, 0.1), (2.0, 0.1)),
+            ((2.0, 0.0), (4.0, 0.0)),
+            ((4.0, 0.1), (10.0, 0.1)),
+            ((0.0, 5.1), (10.0, 5.1)),
+        ]:
             assert path.buffer(1e-9).covers(LineString([a, b]))
 
     def test_without_hug_the_first_line_is_the_lowest_edge_only(self) -> None:
@@ -86,13 +91,21 @@ class TestMonotoneCoverage:
         assert monotone_coverage(u_shape, 0.5, (1.0, 0.0)) is None
 
     @settings(max_examples=60, deadline=None)
-    @given(st.lists(st.tuples(st.integers(0, 19), st.integers(1, 3)), min_size=1, max_size=6),
-           st.sampled_from([0.3, 0.5, 0.8]))
-    def test_steps_along_the_line_ends_stay_inside_and_sweep_everything(self, steps: list[tuple[int, int]], spacing: float) -> None:
+    @given(
+        st.lists(st.tuples(st.integers(0, 19), st.integers(1, 3)), min_size=1, max_size=6),
+        st.sampled_from([0.3, 0.5, 0.8]),
+    )
+    def test_steps_along_the_line_ends_stay_inside_and_sweep_everything(
+        self, steps: list[tuple[int, int]], spacing: float
+    ) -> None:
         # A room 4 x 5 m with strips 0.05 - 0.15 m deep along its right side at random heights.
         room = Polygon([(0, 0), (4, 0), (4, 5), (0, 5)])
-        strips = [Polygon([(4, y0 * 0.25), (4 + d * 0.05, y0 * 0.25), (4 + d * 0.05, y0 * 0.25 + 0.25), (4, y0 * 0.25 + 0.25)])
-                  for y0, d in steps]
+        strips = [
+            Polygon(
+                [(4, y0 * 0.25), (4 + d * 0.05, y0 * 0.25), (4 + d * 0.05, y0 * 0.25 + 0.25), (4, y0 * 0.25 + 0.25)]
+            )
+            for y0, d in steps
+        ]
         poly = unary_union([room, *strips])
         ring = list(poly.exterior.coords)[:-1]
         cov = monotone_coverage(ring, spacing, (1.0, 0.0))
@@ -107,7 +120,9 @@ class TestMonotoneCoverage:
 def _ragged_room() -> Polygon:
     """A 6 x 4 m room whose top wall steps up by 0.05 m for 2 m and whose right wall steps out by
     0.1 m for 1.5 m: the cuts of its steps leave thin cells along both."""
-    return Polygon([(0, 0), (6, 0), (6, 1), (6.1, 1), (6.1, 2.5), (6, 2.5), (6, 4), (4, 4), (4, 4.05), (2, 4.05), (2, 4), (0, 4)])
+    return Polygon(
+        [(0, 0), (6, 0), (6, 1), (6.1, 1), (6.1, 2.5), (6, 2.5), (6, 4), (4, 4), (4, 4.05), (2, 4.05), (2, 4), (0, 4)]
+    )
 
 
 class TestSweepRegions:
@@ -116,13 +131,19 @@ class TestSweepRegions:
         dec = decompose(poly)
         assert len(dec.cells) > 1
         spacing = 0.8
-        reg = sweep_regions(dec, set(range(len(dec.cells))), spacing,
-                            lambda c: rectangle_directions(dec.cells[c].polygon, spacing, 0.5)[0])
+        reg = sweep_regions(
+            dec,
+            set(range(len(dec.cells))),
+            spacing,
+            lambda c: rectangle_directions(dec.cells[c].polygon, spacing, 0.5)[0],
+        )
         coarse = reg.decomposition
         assert len(coarse.cells) < len(dec.cells)
         assert reg.joined == len(dec.cells) - len(coarse.cells)
         assert sum(c.area_m2 for c in coarse.cells) == pytest.approx(poly.area)
-        assert unary_union([c.shape() for c in coarse.cells]).symmetric_difference(poly).area == pytest.approx(0.0, abs=1e-9)
+        assert unary_union([c.shape() for c in coarse.cells]).symmetric_difference(poly).area == pytest.approx(
+            0.0, abs=1e-9
+        )
         # The walls are the convex cells' walls; every soft edge lies on both its regions' borders.
         hard = sum(e.length_m for e in coarse.edges if e.kind is EdgeKind.HARD)
         assert hard == pytest.approx(sum(e.length_m for e in dec.edges if e.kind is EdgeKind.HARD))
@@ -141,8 +162,9 @@ class TestSweepRegions:
         passage = Polygon([(1.95, 3), (2.05, 3), (2.05, 3.6), (1.95, 3.6)])
         corridor = Polygon([(0, 3.6), (4, 3.6), (4, 5), (0, 5)])
         dec = decompose(unary_union([room, passage, corridor]))
-        reg = sweep_regions(dec, set(range(len(dec.cells))), 0.8,
-                            lambda c: rectangle_directions(dec.cells[c].polygon, 0.8, 0.5)[0])
+        reg = sweep_regions(
+            dec, set(range(len(dec.cells))), 0.8, lambda c: rectangle_directions(dec.cells[c].polygon, 0.8, 0.5)[0]
+        )
         thin = [c.id for c in dec.cells if min(np.ptp(np.array(c.polygon), axis=0)) < THIN_FRACTION * 0.8]
         assert thin  # the passage
         assert all(len(m) == 1 for m in reg.members if set(m) & set(thin))

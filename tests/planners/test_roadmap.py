@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -10,14 +11,14 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import LineString, Point
 
 from planners.cells import Decomposition, decompose
 from planners.cspace import build_cspace
 from planners.errors import ParameterError, PlannerError, RouteError
-from planners.maps import GridMap, grid_from_image
-from planners.pipeline import Plan, plan
+from planners.maps import GridMap
 from planners.metrics import geodesic_length
+from planners.pipeline import Plan, plan
 from planners.roadmap import EntrySearch, RoadMap
 from planners.tour import greedy_order
 from tests.planners.random_maps import Case, random_cspace, rectilinear_maps
@@ -80,14 +81,18 @@ class TestRoute:
         assert r.points[1][1] in (pytest.approx(3.1), pytest.approx(4.9))
 
     def test_start_outside(self, two_rooms: GridMap) -> None:
-        with pytest.raises(RouteError, match=re.escape("route start (0.500, 0.500) m is outside the reachable configuration space")) as exc:
+        with pytest.raises(
+            RouteError, match=re.escape("route start (0.500, 0.500) m is outside the reachable configuration space")
+        ) as exc:
             roadmap(two_rooms).route((0.5, 0.5), (2.0, 2.0))
         assert exc.value.value == (0.5, 0.5)
         assert isinstance(exc.value, PlannerError)
 
     def test_goal_outside(self, two_rooms: GridMap) -> None:
         # (5.5, 4.0) is in the wall between the rooms
-        with pytest.raises(RouteError, match=re.escape("route goal (5.500, 4.000) m is outside the reachable configuration space")):
+        with pytest.raises(
+            RouteError, match=re.escape("route goal (5.500, 4.000) m is outside the reachable configuration space")
+        ):
             roadmap(two_rooms).route((2.0, 2.0), (5.5, 4.0))
 
 
@@ -97,7 +102,9 @@ class TestLocate:
         assert [rm.locate(p) for p in [(2.0, 2.0), (5.5, 3.0), (8.0, 4.0)]] == [0, 1, 2]
 
     def test_outside(self, two_rooms: GridMap) -> None:
-        with pytest.raises(RouteError, match=re.escape("point (5.500, 4.000) m is outside the reachable configuration space")):
+        with pytest.raises(
+            RouteError, match=re.escape("point (5.500, 4.000) m is outside the reachable configuration space")
+        ):
             roadmap(two_rooms).locate((5.5, 4.0))
 
 
@@ -115,7 +122,7 @@ def test_property_routes_stay_inside_and_are_short(case: Case, fractions: list[t
     points = [p for p in points if poly.contains(Point(p))]
     assume(len(points) >= 2)
     inside = poly.buffer(1e-6)
-    for a, b in zip(points, points[1:]):
+    for a, b in itertools.pairwise(points):
         r = rm.route(a, b)
         assert r.points[0] == pytest.approx(a) and r.points[-1] == pytest.approx(b)
         line = LineString(r.points) if len(r.points) > 1 else Point(r.points[0])
@@ -172,7 +179,9 @@ def test_a_hubs_tree_holds_the_searched_cost_of_every_point(institute_plan: Plan
         g, parent = rm._tree(hub)
         reached = [k for k, cost in enumerate(g) if cost < math.inf]
         assert len(g) == len(parent) == len(rm._x) and len(reached) > 1000
-        assert all(parent[k] >= -1 for k in reached) and all(parent[k] == -2 for k, cost in enumerate(g) if cost == math.inf)
+        assert all(parent[k] >= -1 for k in reached) and all(
+            parent[k] == -2 for k, cost in enumerate(g) if cost == math.inf
+        )
         for k in rng.choice(reached, size=40, replace=False).tolist():
             xy = (rm._x[k], rm._y[k])
             best, last, _ = rm._search(hub, rm.cells_at(hub), lambda j, k=k: 0.0 if j == k else None, xy)
@@ -198,7 +207,7 @@ def test_routes_to_and_from_a_hub(institute_plan: Plan) -> None:
             assert back.cells == there.cells[::-1] and back.length_m == pytest.approx(there.length_m, abs=1e-9)
             assert back.points[0] == hub and back.points[-1] == q
             assert free.covers(LineString(there.points))
-            for a, b in zip(there.cells, there.cells[1:]):
+            for a, b in itertools.pairwise(there.cells):
                 assert b in {nb for nb, _ in rm.decomposition.neighbours(a)}
             searched = rm._search_route(q, hub, rm.cells_at(q), rm.cells_at(hub))
             total_tree += there.length_m
@@ -233,7 +242,7 @@ def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan:
         for q in pts:
             there, back = rm.route(q, hub), rm.route(hub, q)
             for r in (there, back):
-                assert all(b in nb[a] for a, b in zip(r.cells, r.cells[1:])), (q, hub, r.cells)
+                assert all(b in nb[a] for a, b in itertools.pairwise(r.cells)), (q, hub, r.cells)
             if len(there.cells) > 2:
                 searched = rm._search_route(q, hub, rm.cells_at(q), rm.cells_at(hub))
                 assert there.length_m <= searched.length_m + 0.1
@@ -270,8 +279,12 @@ def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institut
     rng = np.random.default_rng(11)
     cells = np.asarray(p.cells_to_cover)
     cents = [p.decomposition.cells[c].centroid for c in cells.tolist()]
-    corners = [xy for c in rng.choice(cells, size=40, replace=False).tolist() for xy in p.decomposition.cells[c].polygon[:2]]
-    points = cents + corners + [(fast._x[k], fast._y[k]) for k in rng.choice(len(fast._x), size=40, replace=False).tolist()]
+    corners = [
+        xy for c in rng.choice(cells, size=40, replace=False).tolist() for xy in p.decomposition.cells[c].polygon[:2]
+    ]
+    points = (
+        cents + corners + [(fast._x[k], fast._y[k]) for k in rng.choice(len(fast._x), size=40, replace=False).tolist()]
+    )
     legs = [(points[i], points[j]) for i, j in rng.integers(0, len(points), size=(300, 2)).tolist()]
     searched = 0
     for a, b in legs:
@@ -286,7 +299,9 @@ def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institut
         todo = set(rng.choice(cells, size=int(rng.integers(1, 60)), replace=False).tolist())
         here_cell = int(rng.choice(cells))
         here = p.decomposition.cells[here_cell].centroid
-        within = None if rng.random() < 0.5 else set(rng.choice(cells, size=len(cells) // 2, replace=False).tolist()) | todo
+        within = (
+            None if rng.random() < 0.5 else set(rng.choice(cells, size=len(cells) // 2, replace=False).tolist()) | todo
+        )
         got = []
         for rm in (fast, slow):
             try:
@@ -299,7 +314,6 @@ def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institut
 @pytest.mark.c_parts
 def test_the_c_parts_plan_what_the_python_ones_plan(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
     import cuppe_maps
-
     from planners import _native
     from planners.maps import load_map
 
@@ -313,21 +327,25 @@ def test_the_c_parts_plan_what_the_python_ones_plan(two_rooms: GridMap, monkeypa
         assert a.visits == b.visits and a.transit_routes == b.transit_routes and a.transit_m == b.transit_m
         for c in a.cells_to_cover:
             ca, cb = a.coverage[c], b.coverage[c]
-            assert [(ca.points(v), ca.length_m(v)) for v in range(ca.variants)] == [(cb.points(v), cb.length_m(v)) for v in range(cb.variants)]
+            assert [(ca.points(v), ca.length_m(v)) for v in range(ca.variants)] == [
+                (cb.points(v), cb.length_m(v)) for v in range(cb.variants)
+            ]
         assert a.coverage_length_m == b.coverage_length_m and a.stats(dfs=False) == b.stats(dfs=False)
 
 
 @pytest.mark.c_parts
 @settings(max_examples=30)
 @given(rectilinear_maps(), st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=2, max_size=8))
-def test_property_the_c_search_gives_the_python_searchs_routes(case: Case, fractions: list[tuple[float, float]]) -> None:
+def test_property_the_c_search_gives_the_python_searchs_routes(
+    case: Case, fractions: list[tuple[float, float]]
+) -> None:
     poly = random_cspace(case).polygon
     fast, slow = _twins(decompose(poly))
     x0, y0, x1, y1 = poly.bounds
     points = [(x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)) for fx, fy in fractions]
     points = [p for p in points if poly.contains(Point(p))]
     assume(len(points) >= 2)
-    for a, b in zip(points, points[1:]):
+    for a, b in itertools.pairwise(points):
         ra, rb = fast.route(a, b), slow.route(a, b)
         assert (ra.points, ra.length_m, ra.cells) == (rb.points, rb.length_m, rb.cells)
     assert fast._tree(points[0]) == slow._tree(points[0])
@@ -383,7 +401,12 @@ def test_the_c_graph_refuses_what_is_not_a_road_map() -> None:
     with pytest.raises(ValueError, match="differ in length"):
         g.route(0.0, 0.0, [0], 1.0, 0.0, [1], [0.0, 1.0])
     span, xy = array("i", [0, 1, 0, 0]), array("d", [1.0, 0.0])
-    assert g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1, 0]), span, xy) == (1.0, 0, 0, 0)  # via point 0, which is at the start
+    assert g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1, 0]), span, xy) == (
+        1.0,
+        0,
+        0,
+        0,
+    )  # via point 0, which is at the start
     with pytest.raises(ValueError, match="shorter than the cells"):
         g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1]), span, xy)
     with pytest.raises(ValueError, match="within: 1 bytes for 2 cells"):
@@ -445,11 +468,13 @@ def test_the_c_graph_survives_python_code_that_runs_while_it_reads() -> None:
     span, xy = array("i", [0, 1, 0, 0, 0, 0]), array("d", [2.0, 0.0])
     todo = bytearray([1, 0, 0])
     assert line.entry(0.0, 0.0, [1], math.inf, None, [0.0, 0.0, 3.0, 3.0], todo, span, xy)[0] == 2.0
-    for bad, message in [((array("q", [1, 1, 1]), todo, span, xy), "within: a buffer of 1-byte items"),
-                         ((None, array("d", [1.0] * 3), span, xy), "todo: a buffer of 1-byte items"),
-                         ((None, todo, array("q", [0, 1, 0, 0, 0, 0]), xy), "entry_span: a buffer of 4-byte items"),
-                         ((None, todo, span, array("f", [2.0, 0.0])), "entry_xy: a buffer of 8-byte items"),
-                         ((None, todo, np.array([0, 1, 0, 0, 0, 0], ">i4"), xy), "entry_span: a buffer of 4-byte items")]:
+    for bad, message in [
+        ((array("q", [1, 1, 1]), todo, span, xy), "within: a buffer of 1-byte items"),
+        ((None, array("d", [1.0] * 3), span, xy), "todo: a buffer of 1-byte items"),
+        ((None, todo, array("q", [0, 1, 0, 0, 0, 0]), xy), "entry_span: a buffer of 4-byte items"),
+        ((None, todo, span, array("f", [2.0, 0.0])), "entry_xy: a buffer of 8-byte items"),
+        ((None, todo, np.array([0, 1, 0, 0, 0, 0], ">i4"), xy), "entry_span: a buffer of 4-byte items"),
+    ]:
         with pytest.raises(ValueError, match=message):
             line.entry(0.0, 0.0, [1], math.inf, bad[0], None, bad[1], bad[2], bad[3])
 

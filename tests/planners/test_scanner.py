@@ -36,7 +36,9 @@ class TestCapsule:
 
     def test_a_diagonal_segment(self) -> None:
         # segment (0, 0) -> (8, 6) of length 10; its left normal is (-0.6, 0.8)
-        idx = CupIndex([(4 - 0.6 * 2, 3 + 0.8 * 2), (4 - 0.6 * 2.1, 3 + 0.8 * 2.1), (8 + 1.2, 6 + 1.6), (8 + 1.3, 6 + 1.7)])
+        idx = CupIndex(
+            [(4 - 0.6 * 2, 3 + 0.8 * 2), (4 - 0.6 * 2.1, 3 + 0.8 * 2.1), (8 + 1.2, 6 + 1.6), (8 + 1.3, 6 + 1.7)]
+        )
         assert idx.in_swath((0.0, 0.0), (8.0, 6.0), 2.0).tolist() == [0, 2]
 
     def test_a_point_segment_is_a_disc(self) -> None:
@@ -50,7 +52,13 @@ class TestCapsule:
         assert len(CupIndex(np.empty((0, 2)))) == 0
 
     def test_numpy_points(self) -> None:
-        assert CupIndex(np.array(CUPS)).in_swath(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 5.0).tolist() == [0, 2, 4, 6, 7]
+        assert CupIndex(np.array(CUPS)).in_swath(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 5.0).tolist() == [
+            0,
+            2,
+            4,
+            6,
+            7,
+        ]
 
 
 class TestBatch:
@@ -58,7 +66,16 @@ class TestBatch:
         idx = CupIndex(CUPS)
         segs = np.array([[[0.0, 0.0], [10.0, 0.0]], [[5.0, 0.0], [5.0, 0.0]], [[100.0, 0.0], [101.0, 0.0]]])
         si, ci = idx.in_swaths(segs, 5.0)
-        assert list(zip(si.tolist(), ci.tolist())) == [(0, 0), (0, 2), (0, 4), (0, 6), (0, 7), (1, 4), (1, 6), (1, 7)]
+        assert list(zip(si.tolist(), ci.tolist(), strict=True)) == [
+            (0, 0),
+            (0, 2),
+            (0, 4),
+            (0, 6),
+            (0, 7),
+            (1, 4),
+            (1, 6),
+            (1, 7),
+        ]
 
     def test_in_swaths_empty(self) -> None:
         si, ci = CupIndex(CUPS).in_swaths(np.empty((0, 2, 2)), 1.0)
@@ -101,7 +118,9 @@ coords = st.floats(-20, 20)
     st.lists(st.tuples(coords, coords, coords, coords), min_size=1, max_size=8),
     st.floats(0, 6),
 )
-def test_property_batch_matches_brute_force(cups: list[tuple[float, float]], segs: list[tuple[float, float, float, float]], radius: float) -> None:
+def test_property_batch_matches_brute_force(
+    cups: list[tuple[float, float]], segs: list[tuple[float, float, float, float]], radius: float
+) -> None:
     idx = CupIndex(cups)
     seg = np.asarray(segs, dtype=float).reshape(-1, 2, 2)
     dist = distance_to_segments(cups, seg[:, 0], seg[:, 1])  # (cups, segments)

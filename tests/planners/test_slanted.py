@@ -15,10 +15,10 @@ from shapely.geometry import LineString, Polygon
 
 from planners.buildings import generate_building, rotate_building
 from planners.cspace import build_cspace, erode_free, erode_square
-from planners.outline import STRAIGHT_IN_PX, STRAIGHT_OUT_PX, straighten, wall_direction
-from planners.raster import wall_distance_px
 from planners.maps import grid_from_image
+from planners.outline import STRAIGHT_IN_PX, STRAIGHT_OUT_PX, straighten, wall_direction
 from planners.pipeline import plan
+from planners.raster import wall_distance_px
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +84,7 @@ class TestStraighten:
         ring = np.column_stack([rad * np.cos(t), rad * np.sin(t)])  # counter-clockwise: interior left
         kept = straighten(ring, out, inn)
         assert kept[0] == 0 and (np.diff(kept) > 0).all()
-        for a, b in zip(kept, np.append(kept[1:], n)):
+        for a, b in zip(kept, np.append(kept[1:], n), strict=True):
             p, q = ring[a], ring[b % n]
             d = q - p
             ln = math.hypot(*d)

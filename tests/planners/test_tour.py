@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import sys
 
 import numpy as np
@@ -9,11 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.maps import GridMap, grid_from_image
-from planners.pipeline import Plan, PlanOptions, plan
 from planners.cells import Decomposition, decompose
 from planners.cspace import build_cspace
 from planners.errors import ParameterError, RouteError
+from planners.maps import GridMap, grid_from_image
+from planners.pipeline import Plan, PlanOptions, plan
 from planners.roadmap import RoadMap
 from planners.tour import Pockets, cut_at, cuts_at, dfs_order, greedy_order, splice_left_behind, spliced_tour, untangle
 
@@ -132,13 +133,17 @@ class TestGreedyOrder:
 
     def test_pocket_cells_must_not_be_negative(self, two_rooms: GridMap) -> None:
         with pytest.raises(ParameterError, match="pocket_cells must be 0 or more, got -1"):
-            greedy_order(roadmap(two_rooms), (2.0, 2.0), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])}, pocket_cells=-1)
+            greedy_order(
+                roadmap(two_rooms),
+                (2.0, 2.0),
+                {0: np.array([[2.0, 2.0]])},
+                {0: np.array([[2.0, 2.0]])},
+                pocket_cells=-1,
+            )
 
     def test_start_outside(self, two_rooms: GridMap) -> None:
         with pytest.raises(RouteError, match="start .* is outside"):
             greedy_order(roadmap(two_rooms), (0.5, 0.5), {0: np.array([[2.0, 2.0]])}, {0: np.array([[2.0, 2.0]])})
-
-
 
 
 def test_greedy_order_with_entries_of_a_cell_not_on_the_map(two_rooms: GridMap) -> None:
@@ -192,7 +197,7 @@ def test_a_room_on_a_ring_is_a_pocket_of_its_cell_and_the_ring_one_block() -> No
     seq = [v.cell for v in p.visits]
     i = seq.index(door)
     carrier = pk.hangs[door][0]
-    assert seq[i - 1] == carrier and seq[i:i + 3] == [door, room, door] and seq[i + 3] == carrier
+    assert seq[i - 1] == carrier and seq[i : i + 3] == [door, room, door] and seq[i + 3] == carrier
 
 
 def test_cut_at_the_nearest_point_of_a_polyline() -> None:
@@ -211,7 +216,9 @@ def test_cuts_at_many_targets_are_cut_at_each() -> None:
     for n in (2, 5, 80, 200):  # plain floats up to 64 points in cut_at, numpy beyond
         pts = [tuple(p) for p in np.round(rng.uniform(0, 10, (n, 2)), 1).tolist()]
         targets = [tuple(p) for p in np.round(rng.uniform(-1, 11, (30, 2)), 1).tolist()]
-        for (i, along, q), (i2, along2, q2) in zip(cuts_at(pts, targets), [cut_at(pts, x) for x in targets]):
+        for (i, along, q), (i2, along2, q2) in zip(
+            cuts_at(pts, targets), [cut_at(pts, x) for x in targets], strict=True
+        ):
             assert i == i2 and along == pytest.approx(along2, abs=1e-9) and q == pytest.approx(q2, abs=1e-12)
 
 
@@ -221,9 +228,9 @@ def test_pockets_nested_deeper_than_the_recursion_limit() -> None:
     img = np.zeros((40, 20 + rooms * 24), np.uint8)
     for k in range(rooms):
         x = 10 + k * 24
-        img[10:30, x:x + 20] = 255  # 2 x 2 m
+        img[10:30, x : x + 20] = 255  # 2 x 2 m
         if k:
-            img[15:25, x - 4:x] = 255  # the door from the room before, 1 m wide
+            img[15:25, x - 4 : x] = 255  # the door from the room before, 1 m wide
     img[20, 15] = 100
     g = grid_from_image(img)
     depth = len(__import__("inspect").stack())
@@ -261,7 +268,7 @@ def test_a_wing_is_left_where_it_was_entered_with_its_corridor_swept_on_the_way_
     # the corridor's 5 lines end at its far end: the hall first, then the corridor back to the door
     stub = pk.hangs[wing][0]  # the start room's door, the wing's way in and out
     i, j = cells.index(stub), len(cells) - 1 - cells[::-1].index(stub)
-    inside = cells[i + 1:j]
+    inside = cells[i + 1 : j]
     assert inside[-1] == corridor and corridor not in inside[:-1]
     assert set(inside) == set(pk.members[wing])
     assert visits[j - 1].points[-1][0] == pytest.approx(pk.door(wing).a[0])  # back at the corridor's end by the door
@@ -272,7 +279,9 @@ def test_a_search_that_stays_in_its_block_finds_what_a_search_of_everything_find
     # rooms hanging off it, nor the points of their doors) is the order searched through all.
     p = institute_plan
     pockets = Pockets.of(p.decomposition, p.cells_to_cover, p.start_cell)
-    blocks = sorted((root for root, cells in pockets.members.items() if len(cells) >= 2), key=lambda r: -len(pockets.members[r]))
+    blocks = sorted(
+        (root for root, cells in pockets.members.items() if len(cells) >= 2), key=lambda r: -len(pockets.members[r])
+    )
     assert len(blocks) == 8 and len(pockets.members[blocks[0]]) == 84
     for root in blocks[:4]:
         cells = pockets.members[root]
@@ -296,7 +305,12 @@ def test_untangle_swaps_a_stretch_that_was_left_behind(square: GridMap) -> None:
     # Four short paths along y = 2: A at 1.5, B at 4.0, C at 2.5, D at 3.2 (x). In the order A B C D
     # the robot jumps over C and D to B and back (2.3 + 1.3 + 0.5 m); A C D B is 0.8 + 0.5 + 0.6 m.
     rm = _square_roadmap(square)
-    paths = {0: [((1.5, 2.0), (1.7, 2.0))], 1: [((4.0, 2.0), (4.2, 2.0))], 2: [((2.5, 2.0), (2.7, 2.0))], 3: [((3.2, 2.0), (3.4, 2.0))]}
+    paths = {
+        0: [((1.5, 2.0), (1.7, 2.0))],
+        1: [((4.0, 2.0), (4.2, 2.0))],
+        2: [((2.5, 2.0), (2.7, 2.0))],
+        3: [((3.2, 2.0), (3.4, 2.0))],
+    }
     reverse = {c: [None] for c in paths}
     order = [(0, 0), (1, 0), (2, 0), (3, 0)]
     assert untangle(rm, (1.5, 2.0), order, paths, reverse, 1.0) == [(0, 0), (2, 0), (3, 0), (1, 0)]
@@ -315,7 +329,9 @@ def test_untangle_drives_a_stretch_backwards(square: GridMap) -> None:
     got = untangle(rm, (1.5, 2.0), [(0, 0), (1, 0), (2, 1)], paths, reverse, 1.5)
     assert got == [(0, 0), (2, 0), (1, 1)]
     # a stretch with a cell that has no reversed path stays
-    assert untangle(rm, (1.5, 2.0), [(0, 0), (1, 0), (2, 1)], paths, {0: [1, 0], 1: [None, None], 2: [1, 0]}, 1.5) != got
+    assert (
+        untangle(rm, (1.5, 2.0), [(0, 0), (1, 0), (2, 1)], paths, {0: [1, 0], 1: [None, None], 2: [1, 0]}, 1.5) != got
+    )
 
 
 def test_untangle_keeps_the_way_back(square: GridMap) -> None:
@@ -336,7 +352,9 @@ def test_untangled_tour_of_the_bundled_map_has_less_transit(institute_plan: Plan
     paths = {c: [p.coverage[c].points(v) for v in offered[c]] for c in p.cells_to_cover}
 
     def transit(visits: list) -> float:  # type: ignore[type-arg]
-        legs = list(zip([p.cspace.start_m] + [v.points[-1] for v in visits[:-1]], [v.points[0] for v in visits]))
+        legs = list(
+            zip([p.cspace.start_m] + [v.points[-1] for v in visits[:-1]], [v.points[0] for v in visits], strict=True)
+        )
         return sum(r.length_m for r in p.roadmap.routes(legs))
 
     plain = spliced_tour(p.roadmap, p.cspace.start_m, pk, paths, offered)
@@ -350,7 +368,11 @@ def test_a_stretch_left_behind_goes_into_the_path_that_passes_it(square: GridMap
     # robot walks back east for C (2.4 m); spliced into A's path where it passes nearest to C's
     # entry, (4.4, 2.0), C costs 1.0 m there and 1.005 m back.
     rm = _square_roadmap(square)
-    paths = {0: [((1.5, 1.5), (4.5, 1.5), (4.5, 2.0), (1.5, 2.0))], 1: [((1.5, 3.0), (2.0, 3.0))], 2: [((4.4, 3.0), (4.5, 3.0))]}
+    paths = {
+        0: [((1.5, 1.5), (4.5, 1.5), (4.5, 2.0), (1.5, 2.0))],
+        1: [((1.5, 3.0), (2.0, 3.0))],
+        2: [((4.4, 3.0), (4.5, 3.0))],
+    }
     order, inner = splice_left_behind(rm, (1.5, 1.5), [(0, 0), (1, 0), (2, 0)], paths, 2.0)
     assert order == [(0, 0), (1, 0)] and inner == {0: ((4.4, 3.0), [(2, 0)])}
     # with the long legs over 3 m, nothing is left behind
@@ -374,15 +396,18 @@ def test_a_stretch_may_hold_a_cell_with_a_stretch_of_its_own() -> None:
         pieces.setdefault(v.cell, []).append(v.points)
     assert set(pieces) == set(p.cells_to_cover)
     for c, run in pieces.items():
-        assert all(a[-1] == b[0] for a, b in zip(run, run[1:]))
+        assert all(a[-1] == b[0] for a, b in itertools.pairwise(run))
         driven = [q for piece in run for q in piece]
         assert set(driven) >= set(paths[c][0]) or any(set(driven) >= set(path) for path in paths[c])
     check_consistent(p)
 
 
 @settings(max_examples=200)
-@given(st.lists(st.sampled_from([-np.inf, -1.0, 0.0, 1e-7, 2e-6, 0.5, 0.5, 1.0, 3.0, 3.0]), min_size=0, max_size=40), st.integers(1, 5),
-       st.booleans())
+@given(
+    st.lists(st.sampled_from([-np.inf, -1.0, 0.0, 1e-7, 2e-6, 0.5, 0.5, 1.0, 3.0, 3.0]), min_size=0, max_size=40),
+    st.integers(1, 5),
+    st.booleans(),
+)
 def test_property_the_best_gains_are_the_start_of_a_stable_sort(gains: list[float], k: int, square: bool) -> None:
     # untangle tries the moves of the three largest gains over 1e-6, equal ones in order: what a
     # stable argsort of all the gains starts with (many ties here), without sorting them all.

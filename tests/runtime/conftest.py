@@ -21,8 +21,22 @@ def small_mission(tmp_path_factory: pytest.TempPathFactory) -> SmallMission:
     m = tmp / "small.pgm"
     write_pgm(m, generate_building(400, 200, cups=12, seed=3))
     proc = subprocess.run(
-        [CUPPE, "mission", "--map", str(m), "--out", str(tmp / "runs"), "--tray", "3", "-q", "--json", str(tmp / "s.json")],
-        capture_output=True, text=True, timeout=200,
+        [
+            CUPPE,
+            "mission",
+            "--map",
+            str(m),
+            "--out",
+            str(tmp / "runs"),
+            "--tray",
+            "3",
+            "-q",
+            "--json",
+            str(tmp / "s.json"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=200,
     )
     assert proc.returncode == 0, proc.stderr
     return SmallMission(m, Path(proc.stdout.strip().splitlines()[-1]), tmp / "s.json")

@@ -50,12 +50,21 @@ BAD_FLAGS = [
     (["stepper", *NOBODY, "--robot", "r$"], f"argument --robot: 'r$' {ROBOT}"),
     (["planner", "--connect", "nonsense"], f"argument --connect: 'nonsense' {ENDPOINT}"),
     (["scanner", "--listen", "127.0.0.1:7447"], f"argument --listen: '127.0.0.1:7447' {ENDPOINT}"),
-    (["router", "--listen", "tcp/127.0.0.1:99999"], "argument --listen: 'tcp/127.0.0.1:99999' is not a zenoh endpoint: tcp needs <host>:<port>, port 0-65535"),
-    (["router", "--listen", "tcp/127.0.0.1"], "argument --listen: 'tcp/127.0.0.1' is not a zenoh endpoint: tcp needs <host>:<port>, port 0-65535"),
+    (
+        ["router", "--listen", "tcp/127.0.0.1:99999"],
+        "argument --listen: 'tcp/127.0.0.1:99999' is not a zenoh endpoint: tcp needs <host>:<port>, port 0-65535",
+    ),
+    (
+        ["router", "--listen", "tcp/127.0.0.1"],
+        "argument --listen: 'tcp/127.0.0.1' is not a zenoh endpoint: tcp needs <host>:<port>, port 0-65535",
+    ),
     (["planner", "--connect-timeout", "0"], "argument --connect-timeout: '0' must be > 0"),
     (["planner", "--connect-timeout", "nan"], "argument --connect-timeout: 'nan' must be > 0"),
     (["planner", "--mode", "boss"], "argument --mode: invalid choice: 'boss'"),
-    (["record", "-o", "{tmp}/r.mcap", "-k", "a//b", *NOBODY], "argument -k/--key: 'a//b' is not a valid key expression: "),
+    (
+        ["record", "-o", "{tmp}/r.mcap", "-k", "a//b", *NOBODY],
+        "argument -k/--key: 'a//b' is not a valid key expression: ",
+    ),
     (["record", "-o", "{tmp}/r.mcap", "-k", "", *NOBODY], "argument -k/--key: '' is not a valid key expression: "),
     (["echo", "a//b", *NOBODY], "argument KEYEXPR: 'a//b' is not a valid key expression: "),
     (["echo", "cuppe/**", "--count", "-1", *NOBODY], "argument --count: '-1' must be >= 0"),
@@ -73,12 +82,17 @@ BAD_FLAGS = [
     (["stepper", *NOBODY, "--robot", "planner"], f"argument --robot: 'planner' {RESERVED}"),
     (["stepper", *NOBODY, "--robot", "Scanner"], f"argument --robot: 'Scanner' {RESERVED}"),
     (["stepper", *NOBODY, "--robot", "alive"], f"argument --robot: 'alive' {RESERVED}"),
-    (["snapshot", str(GOLDEN), "-o", "{tmp}/s.png", "--robot", "map"], f"argument --robot: 'map' {RESERVED}"),  # was a traceback
+    (
+        ["snapshot", str(GOLDEN), "-o", "{tmp}/s.png", "--robot", "map"],
+        f"argument --robot: 'map' {RESERVED}",
+    ),  # was a traceback
 ]
 
 
 @pytest.mark.parametrize(("argv", "message"), BAD_FLAGS, ids=[" ".join(a) for a, _ in BAD_FLAGS])
-def test_a_bad_flag_is_one_line_naming_it(argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_bad_flag_is_one_line_naming_it(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     code, _, err = run(argv, capsys)
     assert code == 2
@@ -89,14 +103,21 @@ def test_a_bad_flag_is_one_line_naming_it(argv: list[str], message: str, tmp_pat
 
 
 NETWORKED = [
-    ["planner"], ["scanner"], ["stepper"], ["record", "-o", "{tmp}/r.mcap"], ["echo", "cuppe/**"],
-    ["replay", str(GOLDEN)], ["foxglove", "--port", "0"],
+    ["planner"],
+    ["scanner"],
+    ["stepper"],
+    ["record", "-o", "{tmp}/r.mcap"],
+    ["echo", "cuppe/**"],
+    ["replay", str(GOLDEN)],
+    ["foxglove", "--port", "0"],
 ]
 """Every networked command but ``status``, for which no router is an answer (tests/runtime/test_status.py)."""
 
 
 @pytest.mark.parametrize("argv", NETWORKED, ids=[a[0] for a in NETWORKED])
-def test_no_router_is_one_line_naming_the_endpoint(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_no_router_is_one_line_naming_the_endpoint(
+    argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv] + NOBODY
     code, _, err = run(argv, capsys)
     assert code == 2
@@ -116,7 +137,9 @@ OUTPUTS = [
 
 
 @pytest.mark.parametrize(("argv", "name"), OUTPUTS, ids=[f"{a[0]} {n}" for a, n in OUTPUTS])
-def test_an_existing_output_is_kept_without_force(argv: list[str], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_an_existing_output_is_kept_without_force(
+    argv: list[str], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / name
     out.write_bytes(b"precious")
     argv = [a.replace("{out}", str(out)).replace("{tmp}", str(tmp_path)) for a in argv]
@@ -131,7 +154,10 @@ def test_snapshot_of_a_robot_that_is_not_in_the_log(tmp_path: Path, capsys: pyte
     out = tmp_path / "s.png"
     code, _, err = run(["snapshot", str(GOLDEN), "-o", str(out), "--robot", "r9"], capsys)
     assert code == 2
-    assert error_line(err) == f"cuppe snapshot: error: {GOLDEN}: no pose or state of robot 'r9' in the log (keys cuppe/r9/pose, cuppe/r9/state)"
+    assert (
+        error_line(err)
+        == f"cuppe snapshot: error: {GOLDEN}: no pose or state of robot 'r9' in the log (keys cuppe/r9/pose, cuppe/r9/state)"
+    )
     assert not out.exists()
 
 

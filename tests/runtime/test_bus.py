@@ -9,9 +9,17 @@ import threading
 
 import pytest
 
-from cuppe_runtime.bus import ATTACHMENT, Attachment, BackgroundPuts, BusError, NoReply, ZenohOptions, encoding_of, open_bus
+from cuppe_runtime.bus import (
+    ATTACHMENT,
+    Attachment,
+    BackgroundPuts,
+    BusError,
+    NoReply,
+    ZenohOptions,
+    encoding_of,
+    open_bus,
+)
 from cuppe_runtime.errors import CuppeError
-
 from tests.helpers import CUPPE, Router, free_endpoint, wait_for
 
 
@@ -90,8 +98,10 @@ def test_a_router_on_a_port_in_use_says_so_in_one_clean_line(router: Router) -> 
     assert (proc.returncode, proc.stdout) == (2, "")
     # zenoh nests the reason in brackets, each part with the Rust file it comes from:
     # "...bound to tcp/X: [X: Address already in use (os error 98) at /....rs:61.] at /....rs:338."
-    assert proc.stderr.splitlines() == [f"cuppe router: error: {router.endpoint}: cannot open a zenoh session: Can not create a new "
-                                        f"TCP listener bound to {router.endpoint}: {addr}: Address already in use (os error 98)"]
+    assert proc.stderr.splitlines() == [
+        f"cuppe router: error: {router.endpoint}: cannot open a zenoh session: Can not create a new "
+        f"TCP listener bound to {router.endpoint}: {addr}: Address already in use (os error 98)"
+    ]
 
 
 def test_bad_config_file(tmp_path) -> None:  # type: ignore[no-untyped-def]

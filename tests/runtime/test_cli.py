@@ -62,19 +62,27 @@ def _c_parts() -> str:
 
     if _native.ENABLED:
         return "C parts active"
-    return "C parts built, off: CUPPE_PURE_PYTHON is set" if _native.BUILT else "C parts not built: pure Python, planning about 1.5 x slower"
+    return (
+        "C parts built, off: CUPPE_PURE_PYTHON is set"
+        if _native.BUILT
+        else "C parts not built: pure Python, planning about 1.5 x slower"
+    )
 
 
 C_PARTS = _c_parts()
 
 
-@pytest.mark.parametrize(("built", "enabled", "says"), [
-    (True, True, "C parts active"),
-    (True, False, "C parts built, off: CUPPE_PURE_PYTHON is set"),
-    (False, False, "C parts not built: pure Python, planning about 1.5 x slower"),
-])
-def test_version_says_whether_the_c_parts_are_active(built: bool, enabled: bool, says: str, capsys: pytest.CaptureFixture[str],
-                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize(
+    ("built", "enabled", "says"),
+    [
+        (True, True, "C parts active"),
+        (True, False, "C parts built, off: CUPPE_PURE_PYTHON is set"),
+        (False, False, "C parts not built: pure Python, planning about 1.5 x slower"),
+    ],
+)
+def test_version_says_whether_the_c_parts_are_active(
+    built: bool, enabled: bool, says: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     from planners import _native
 
     monkeypatch.setattr(_native, "BUILT", built)
@@ -83,8 +91,9 @@ def test_version_says_whether_the_c_parts_are_active(built: bool, enabled: bool,
     assert (code, out, err) == (0, f"cuppe {VERSION} ({says})\n", "")
 
 
-def test_without_the_c_parts_the_first_command_warns_once(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+def test_without_the_c_parts_the_first_command_warns_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     from cuppe_runtime.cli import _c_parts
     from cuppe_runtime.workers import PARENT_ENV
     from planners import _native
@@ -101,7 +110,9 @@ def test_without_the_c_parts_the_first_command_warns_once(tmp_path: Path, capsys
     monkeypatch.setattr(_native, "ENABLED", False)
     code, _, err = run(argv, capsys)
     assert (code, err.splitlines()) == (0, [_c_parts.WARNING])
-    assert err.startswith("cuppe: warning: the planners' C parts were not built (no C compiler when cuppe was installed)")
+    assert err.startswith(
+        "cuppe: warning: the planners' C parts were not built (no C compiler when cuppe was installed)"
+    )
     assert marker.is_file()
     code, _, err = run(argv, capsys)  # once: the marker says it was said
     assert (code, err) == (0, "")
@@ -139,16 +150,42 @@ def test_the_installed_script_plans_and_leaves_at_once(map_pgm: Path, tmp_path: 
     pipe too, and errors still exit 2 with their one line."""
     script = str(Path(sys.executable).with_name("cuppe"))
     out_json = tmp_path / "p.json"
-    done = subprocess.run([script, "plan", str(map_pgm), "--json", str(out_json)], capture_output=True, text=True, timeout=120, check=False)
+    done = subprocess.run(
+        [script, "plan", str(map_pgm), "--json", str(out_json)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert [ln.split()[0] for ln in lines] == ["map", "robot", "start", "space", "cells", "reachable", "coverage", "transit", "cups", "floor", "time",
-                                                  "wrote"]
+    assert [ln.split()[0] for ln in lines] == [
+        "map",
+        "robot",
+        "start",
+        "space",
+        "cells",
+        "reachable",
+        "coverage",
+        "transit",
+        "cups",
+        "floor",
+        "time",
+        "wrote",
+    ]
     assert lines[-1] == f"wrote {out_json}" and json.loads(out_json.read_text())["stats"]["cells"] > 1
-    done = subprocess.run([script, "plan", str(tmp_path / "none.pgm")], capture_output=True, text=True, timeout=120, check=False)
+    done = subprocess.run(
+        [script, "plan", str(tmp_path / "none.pgm")], capture_output=True, text=True, timeout=120, check=False
+    )
     assert (done.returncode, done.stdout) == (2, "")
     assert done.stderr.splitlines() == [f"cuppe plan: error: {tmp_path / 'none.pgm'}: no such file"]
-    done = subprocess.run([sys.executable, "-m", "cuppe_runtime.cli", "make-map", "--help"], capture_output=True, text=True, timeout=120, check=False)
+    done = subprocess.run(
+        [sys.executable, "-m", "cuppe_runtime.cli", "make-map", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert done.returncode == 0 and done.stdout.startswith("usage: cuppe make-map")
 
 
@@ -177,8 +214,15 @@ def test_no_command_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 # Enough for every required argument, so that the unknown flag is the only error.
-REQUIRED = {"make-map": ["-o", "m.pgm"], "record": ["-o", "r.mcap"], "replay": ["r.mcap"], "recover": ["r.mcap", "-o", "f.mcap"],
-            "snapshot": ["r.mcap", "-o", "s.png"], "info": ["r.mcap"], "echo": ["cuppe/**"]}
+REQUIRED = {
+    "make-map": ["-o", "m.pgm"],
+    "record": ["-o", "r.mcap"],
+    "replay": ["r.mcap"],
+    "recover": ["r.mcap", "-o", "f.mcap"],
+    "snapshot": ["r.mcap", "-o", "s.png"],
+    "info": ["r.mcap"],
+    "echo": ["cuppe/**"],
+}
 
 
 @pytest.mark.parametrize("command", list(COMMANDS))
@@ -225,18 +269,25 @@ def test_help_shows_each_default_once(command: str, monkeypatch: pytest.MonkeyPa
 
 ZERO_DEFAULTS = {
     ("mission", "--unload-s"): "--unload-s S time to unload at a station, seconds (>= 0) (default: 0.0)",
-    ("mission", "--realtime"): "--realtime X simulated seconds per wall-clock second; 0: as fast as possible (default: 0.0)",
+    (
+        "mission",
+        "--realtime",
+    ): "--realtime X simulated seconds per wall-clock second; 0: as fast as possible (default: 0.0)",
     ("stepper", "--unload-s"): "--unload-s S time to unload at a station, seconds (>= 0) (default: 0.0)",
     ("make-map", "--seed"): "--seed S random seed (>= 0) (default: 0)",
-    ("mission", "--turn-cost"): ("--turn-cost M what one turn of a sweep path is worth in metres when each cell's sweep direction "
-                                 "is chosen (>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)"),
+    ("mission", "--turn-cost"): (
+        "--turn-cost M what one turn of a sweep path is worth in metres when each cell's sweep direction "
+        "is chosen (>= 0; default 0.5; 0: the shortest path, which zigzags across narrow corridors)"
+    ),
     ("mission", "--robot"): "--robot NAME robot name, the <robot> in cuppe/<robot>/... (letters, digits, '_', '-'; "
-                            "not _, alive, clock, fleet, map, planner, scanner, traffic; default: r1)",
+    "not _, alive, clock, fleet, map, planner, scanner, traffic; default: r1)",
 }
 
 
 @pytest.mark.parametrize(("command", "flag"), list(ZERO_DEFAULTS), ids=[" ".join(k) for k in ZERO_DEFAULTS])
-def test_help_shows_defaults_of_zero_and_those_in_the_text_once(command: str, flag: str, capsys: pytest.CaptureFixture[str]) -> None:
+def test_help_shows_defaults_of_zero_and_those_in_the_text_once(
+    command: str, flag: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     code, out, _ = run([command, "--help"], capsys)
     assert code == 0
     assert " ".join(_help_entries(out)[flag].split()) == ZERO_DEFAULTS[command, flag]
@@ -259,7 +310,9 @@ def test_make_map_help(capsys: pytest.CaptureFixture[str]) -> None:
         assert flag in out
 
 
-def test_plan_lists_a_narrow_door_and_refuses_a_station_behind_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_plan_lists_a_narrow_door_and_refuses_a_station_behind_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     img = np.zeros((60, 110), np.uint8)
     img[10:50, 10:50] = 255
     img[10:50, 60:100] = 255
@@ -272,11 +325,14 @@ def test_plan_lists_a_narrow_door_and_refuses_a_station_behind_it(tmp_path: Path
     assert code == 0, err
     assert "  narrow passage at (5.05, 2.95) m, 0.70 m clear: 16.7 m2 of floor behind it" in out.splitlines()
     assert json.loads((tmp_path / "p.json").read_text())["floor"]["narrow_passages"] == [
-        {"at": [5.05, 2.95], "clear_width_m": 0.7, "floor_behind_m2": 16.7}]
+        {"at": [5.05, 2.95], "clear_width_m": 0.7, "floor_behind_m2": 16.7}
+    ]
     img[30, 80] = 100  # a second station, in the room behind the door
     write_pgm(path, img)
     for cmd in ("plan", "mission"):
-        code, out, err = run([cmd, str(path), "-q"] if cmd == "plan" else [cmd, "--map", str(path), "-q", "--out", str(tmp_path)], capsys)
+        code, out, err = run(
+            [cmd, str(path), "-q"] if cmd == "plan" else [cmd, "--map", str(path), "-q", "--out", str(tmp_path)], capsys
+        )
         assert code == 2, (cmd, err)
         assert err.count("\n") == 1 and err.startswith(f"cuppe {cmd}: error: ")
         assert f"{path}: station 1 at (8.05, 2.95) m cannot be reached from the start (3.05, 2.95) m" in err
@@ -304,7 +360,9 @@ def test_plan_json_and_png(map_pgm: Path, tmp_path: Path, capsys: pytest.Capture
     assert "2 on the map: 1 reachable, 1 unreachable" in out
 
     doc = json.loads(out_json.read_text())
-    assert {"map", "robot", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "stats"} <= set(doc)
+    assert {"map", "robot", "cells", "edges", "visit_order", "coverage", "stations", "start", "cups", "stats"} <= set(
+        doc
+    )
     assert doc["map"]["width_px"] == 110 and doc["map"]["height_px"] == 60
     assert doc["map"]["resolution_m_per_px"] == 0.1
     assert doc["map"]["source"] == str(map_pgm)
@@ -368,7 +426,9 @@ def test_plan_prints_the_statistics(square_pgm: Path, capsys: pytest.CaptureFixt
     assert "time per stage" in out
 
 
-def test_plan_compares_with_the_seeds_dfs_when_asked(map_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_plan_compares_with_the_seeds_dfs_when_asked(
+    map_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out_json = tmp_path / "p.json"
     code, out, err = run(["plan", str(map_pgm), "-q", "--json", str(out_json)], capsys)
     assert code == 0, err
@@ -385,7 +445,19 @@ def test_plan_compares_with_the_seeds_dfs_when_asked(map_pgm: Path, tmp_path: Pa
 
 def test_plan_options_reach_the_plan(square_pgm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out_json = tmp_path / "p.json"
-    argv = ["plan", str(square_pgm), "-q", "--json", str(out_json), "--task", "cups", "--robot-radius", "0.3", "--start", "2,2.5"]
+    argv = [
+        "plan",
+        str(square_pgm),
+        "-q",
+        "--json",
+        str(out_json),
+        "--task",
+        "cups",
+        "--robot-radius",
+        "0.3",
+        "--start",
+        "2,2.5",
+    ]
     code, _, err = run(argv, capsys)
     assert code == 0, err
     doc = json.loads(out_json.read_text())
@@ -548,6 +620,8 @@ def test_yaml_image_missing(tmp_path: Path, square_img: np.ndarray, capsys: pyte
     code, _, err = run(["plan", str(path), "-q"], capsys)
     assert code == 2
     assert error_line(err) == f"cuppe plan: error: {tmp_path / 'gone.pgm'}: no such file"
+
+
 def test_yaml_huge_resolution(tmp_path: Path, square_img: np.ndarray, capsys: pytest.CaptureFixture[str]) -> None:
     path = yaml_map(tmp_path, "image: im.pgm\nresolution: 1" + "0" * 400 + "\n", square_img)
     code, _, err = run(["plan", str(path), "-q"], capsys)
@@ -602,6 +676,8 @@ def test_output_is_a_directory(square_pgm: Path, tmp_path: Path, capsys: pytest.
     code, _, err = run(["plan", str(square_pgm), "-q", "--png", str(tmp_path)], capsys)
     assert code == 2
     assert error_line(err) == f"cuppe plan: error: {tmp_path}: is a directory, expected a file name"
+
+
 def test_bad_map_is_one_line_without_quiet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "nope.pgm"
     code, _, err = run(["plan", str(path)], capsys)
@@ -633,7 +709,10 @@ def test_make_map_refuses_a_name_that_is_no_pgm(name: str, tmp_path: Path, capsy
     out = tmp_path / name
     code, _, err = run(["make-map", "-o", str(out)], capsys)
     assert code == 2
-    assert error_line(err) == f"cuppe make-map: error: argument -o/--output: {str(out)!r} does not end in .pgm: make-map writes PGM images only"
+    assert (
+        error_line(err)
+        == f"cuppe make-map: error: argument -o/--output: {str(out)!r} does not end in .pgm: make-map writes PGM images only"
+    )
     assert not out.exists()
     code, _, err = run(["make-map", "-o", str(tmp_path / "x.PGM"), "--width-px", "400", "--height-px", "200"], capsys)
     assert code == 0 and (tmp_path / "x.PGM").read_bytes().startswith(b"P5\n")
@@ -664,7 +743,9 @@ MAP_COMMANDS = [
 
 @pytest.mark.parametrize("case", ["missing", "empty", "truncated P5", "16 bit", "no station"])
 @pytest.mark.parametrize("command", MAP_COMMANDS, ids=[c[0] for c in MAP_COMMANDS])
-def test_every_command_refuses_a_bad_map_in_one_line(command: list[str], case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_every_command_refuses_a_bad_map_in_one_line(
+    command: list[str], case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     data, text = BAD_MAPS[case]
     path = tmp_path / "bad.pgm"
     if data is not None:
@@ -674,18 +755,29 @@ def test_every_command_refuses_a_bad_map_in_one_line(command: list[str], case: s
     assert code == 2
     line = error_line(err)
     assert line.startswith(f"cuppe {command[0]}: error: {path}: ") and text in line, err
-    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())  # no log of a mission that never ran
+    assert not (tmp_path / "runs").exists() or not any(
+        (tmp_path / "runs").iterdir()
+    )  # no log of a mission that never ran
 
 
 ZENOH_COMMANDS = [
-    ["echo", "cuppe/**"], ["record", "-o", "{tmp}/r.mcap"], ["status"], ["foxglove", "--port", "0"],
-    ["replay", str(Path(__file__).parents[1] / "data" / "golden" / "sweep-tray3.mcap")], ["scanner"], ["router"],
+    ["echo", "cuppe/**"],
+    ["record", "-o", "{tmp}/r.mcap"],
+    ["status"],
+    ["foxglove", "--port", "0"],
+    ["replay", str(Path(__file__).parents[1] / "data" / "golden" / "sweep-tray3.mcap")],
+    ["scanner"],
+    ["router"],
 ]
 
 
-@pytest.mark.parametrize("config", [None, "{ this is: not json5 ]", '{ mode: "nonsense" }'], ids=["missing", "not json5", "bad value"])
+@pytest.mark.parametrize(
+    "config", [None, "{ this is: not json5 ]", '{ mode: "nonsense" }'], ids=["missing", "not json5", "bad value"]
+)
 @pytest.mark.parametrize("command", ZENOH_COMMANDS, ids=[c[0] for c in ZENOH_COMMANDS])
-def test_a_bad_zenoh_config_is_one_line_naming_the_file(command: list[str], config: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_bad_zenoh_config_is_one_line_naming_the_file(
+    command: list[str], config: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     path = tmp_path / "zenoh.json5"
     if config is not None:
         path.write_text(config)

@@ -65,7 +65,9 @@ def small_log(data: bytes, compression: CompressionType, *, per_channel: int = 3
         elif isinstance(rec, Schema) and rec.id not in schemas:
             schemas[rec.id] = writer.register_schema(rec.name, rec.encoding, rec.data)
         elif isinstance(rec, Channel) and rec.id not in channels:
-            channels[rec.id] = writer.register_channel(rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0), dict(rec.metadata))
+            channels[rec.id] = writer.register_channel(
+                rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0), dict(rec.metadata)
+            )
             topics[rec.id] = rec.topic
         elif isinstance(rec, Message):
             count[rec.channel_id] += 1
@@ -226,7 +228,11 @@ def test_a_corrupted_zstd_chunk_is_a_log_error(seeds: dict[str, tuple[bytes, lis
     with pytest.raises(LogError, match=re.escape(f"{path}: not a readable MCAP log: ZstdError: decompression error")):
         list(messages(str(path)))
     st = recover(str(path), io.BytesIO())  # was a ZstdError too: now it keeps what came before
-    assert (st.complete, st.messages, st.stopped_by) == (False, 0, "a chunk's zstd data does not decompress (the file is damaged there)")
+    assert (st.complete, st.messages, st.stopped_by) == (
+        False,
+        0,
+        "a chunk's zstd data does not decompress (the file is damaged there)",
+    )
 
 
 def first_message_in_chunk(data: bytes, starts: list[int]) -> int:
@@ -251,7 +257,12 @@ ATTACHMENT_DATA = len(b"image/x-portable-graymap")
     ],
 )
 def test_a_huge_length_is_a_log_error(
-    seeds: dict[str, tuple[bytes, list[int]]], tmp_path: Path, read: Callable[[str], Any], where: str, size: int, error: str
+    seeds: dict[str, tuple[bytes, list[int]]],
+    tmp_path: Path,
+    read: Callable[[str], Any],
+    where: str,
+    size: int,
+    error: str,
 ) -> None:
     data, starts = seeds["small-raw"]
     if where == "attachment data":
@@ -271,7 +282,12 @@ def test_a_log_shorter_than_a_footer_is_a_log_error(tmp_path: Path, content: byt
     path = tmp_path / "short.mcap"  # was an OSError (EINVAL) from the seek to the footer
     path.write_bytes(content)
     offset = len(content) - 29 - len(MAGIC)  # the footer's record is 29 bytes
-    with pytest.raises(LogError, match=re.escape(f"{path}: not a readable MCAP log: EndOfFile: offset {offset} is outside the file ({len(content)} bytes)")):
+    with pytest.raises(
+        LogError,
+        match=re.escape(
+            f"{path}: not a readable MCAP log: EndOfFile: offset {offset} is outside the file ({len(content)} bytes)"
+        ),
+    ):
         list(messages(str(path)))
 
 
@@ -282,23 +298,37 @@ def test_an_index_offset_past_the_end_is_a_log_error(seeds: dict[str, tuple[byte
     bad[index + 9 : index + 17] = struct.pack("<Q", 2**63 + 1)  # its metadata record's offset
     path = tmp_path / "bad.mcap"  # was an OSError (EINVAL) from the seek
     path.write_bytes(bad)
-    with pytest.raises(LogError, match=re.escape(f"{path}: not a readable MCAP log: EndOfFile: offset {2**63 + 1} is outside the file ({len(data)} bytes)")):
+    with pytest.raises(
+        LogError,
+        match=re.escape(
+            f"{path}: not a readable MCAP log: EndOfFile: offset {2**63 + 1} is outside the file ({len(data)} bytes)"
+        ),
+    ):
         metadata(str(path))
 
 
-def test_the_map_of_a_log_is_a_log_error_naming_the_log(seeds: dict[str, tuple[bytes, list[int]]], tmp_path: Path) -> None:
+def test_the_map_of_a_log_is_a_log_error_naming_the_log(
+    seeds: dict[str, tuple[bytes, list[int]]], tmp_path: Path
+) -> None:
     data = seeds["small-raw"][0]
     head = data.index(b"P5\n400 200\n")  # the attached PGM's magic
     path = tmp_path / "bad.mcap"
     path.write_bytes(data[:head] + b"P6" + data[head + 2 :])
-    with pytest.raises(LogError, match=re.escape(f"{path}: the map it carries cannot be used: cups-unload30.pgm: not a PGM image: magic b'P6'")):
+    with pytest.raises(
+        LogError,
+        match=re.escape(f"{path}: the map it carries cannot be used: cups-unload30.pgm: not a PGM image: magic b'P6'"),
+    ):
         MissionLog.read(str(path)).map()
 
 
 @pytest.mark.parametrize(
     ("files", "the_map", "problem"),
     [
-        ("a.pgm", "/etc/hostname", "the map '/etc/hostname' is not one of its attached files ['a.pgm']"),  # was read from the disk
+        (
+            "a.pgm",
+            "/etc/hostname",
+            "the map '/etc/hostname' is not one of its attached files ['a.pgm']",
+        ),  # was read from the disk
         ("..", "..", "the map file '..' is not a plain file name"),  # was an IsADirectoryError
     ],
 )

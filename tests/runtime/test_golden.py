@@ -49,9 +49,19 @@ def _expected(log: MissionLog, start_ns: int) -> list[tuple[str, int, object]]:
     p = plan(grid, popts)
     mp = MissionPlan.from_plan(p)
     robot = log.metadata["cuppe.mission"].get("robot", "r1")
-    stream = MissionMessages(mp, robot=robot, tray=mopts.tray, radius_m=popts.robot_radius_m,
-                             map_name=log.metadata["cuppe.map"]["map"], task=popts.task, start_ns=start_ns)
-    out: list[tuple[str, int, object]] = [(keys.MAP_GRID, start_ns, grid_msg(grid, start_ns)), (keys.MAP_SCENE, start_ns, map_scene_msg(p, start_ns))]
+    stream = MissionMessages(
+        mp,
+        robot=robot,
+        tray=mopts.tray,
+        radius_m=popts.robot_radius_m,
+        map_name=log.metadata["cuppe.map"]["map"],
+        task=popts.task,
+        start_ns=start_ns,
+    )
+    out: list[tuple[str, int, object]] = [
+        (keys.MAP_GRID, start_ns, grid_msg(grid, start_ns)),
+        (keys.MAP_SCENE, start_ns, map_scene_msg(p, start_ns)),
+    ]
 
     def add(msgs):  # type: ignore[no-untyped-def]
         for topic, m, t, _ in msgs:
@@ -79,11 +89,14 @@ def test_todays_code_reproduces_the_golden_log(path: Path) -> None:
     if [(k, t, b) for k, t, b, _ in got] != [(k, t, b) for k, t, b, _ in want]:
         a = [_line(k, t - start, b, m) for k, t, b, m in want]
         b_ = [_line(k, t - start, b, m) for k, t, b, m in got]
-        i = next(i for i, (x, y) in enumerate(zip(a + [""], b_ + [""])) if x != y)
+        i = next(i for i, (x, y) in enumerate(zip(a + [""], b_ + [""], strict=False)) if x != y)
         diff = list(difflib.unified_diff(a, b_, "today's code", f"{path.name}", n=2, lineterm=""))
         shown = "\n".join(diff[:60]) + (f"\n... {len(diff) - 60} more diff lines" if len(diff) > 60 else "")
-        pytest.fail(f"{path.name}: {len(want)} messages today, {len(got)} recorded. First difference (message {i}):\n"
-                    f"  today:    {a[i] if i < len(a) else '(none)'}\n  recorded: {b_[i] if i < len(b_) else '(none)'}\n{shown}", pytrace=False)
+        pytest.fail(
+            f"{path.name}: {len(want)} messages today, {len(got)} recorded. First difference (message {i}):\n"
+            f"  today:    {a[i] if i < len(a) else '(none)'}\n  recorded: {b_[i] if i < len(b_) else '(none)'}\n{shown}",
+            pytrace=False,
+        )
 
 
 def test_there_are_golden_logs_and_they_are_small() -> None:

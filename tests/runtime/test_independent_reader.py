@@ -45,7 +45,6 @@ from cuppe_runtime.logs import attachments, metadata
 from cuppe_runtime.recorder import McapSink
 from cuppe_runtime.recover import RecoverStats, recover
 from schemas.cuppe.v1.mission_pb2 import MissionSummary
-
 from tests.helpers import NETWORK_ERRORS, SmallMission, npm_reason
 
 JS = Path(__file__).resolve().parent.parent / "js"
@@ -53,6 +52,8 @@ PACKAGE_FILES = ("package.json", "package-lock.json")
 SCRIPT = "read_mcap.mjs"
 NPM_TIMEOUT_S = 300
 NODE_TIMEOUT_S = 120
+
+
 def _cache_dir() -> Path:
     """Where the packages are installed: one directory per content of the package files, under
     ``$CUPPE_NODE_CACHE`` or ``~/.cache/cuppe-node-reader`` (never in the repository)."""
@@ -79,7 +80,9 @@ def _install(npm: str, target: Path) -> None:
         cmd = [npm, "ci", "--no-audit", "--no-fund", "--prefer-offline", "--ignore-scripts"]
         env = {**os.environ, "npm_config_update_notifier": "false"}
         try:
-            proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=NPM_TIMEOUT_S, stdin=subprocess.DEVNULL)
+            proc = subprocess.run(
+                cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=NPM_TIMEOUT_S, stdin=subprocess.DEVNULL
+            )
         except subprocess.TimeoutExpired:
             pytest.skip(f"npm ci of @mcap/core did not finish in {NPM_TIMEOUT_S} s (is the npm registry reachable?)")
         if proc.returncode != 0:
@@ -110,7 +113,11 @@ class NodeReader:
         naming the file and @mcap/core's error when any file cannot be read."""
         proc = subprocess.run(
             [self.node, SCRIPT, *(str(p) for p in paths)],
-            cwd=self.dir, capture_output=True, text=True, timeout=NODE_TIMEOUT_S, stdin=subprocess.DEVNULL,
+            cwd=self.dir,
+            capture_output=True,
+            text=True,
+            timeout=NODE_TIMEOUT_S,
+            stdin=subprocess.DEVNULL,
         )
         assert proc.returncode == 0, f"@mcap/core cannot read what we wrote (exit {proc.returncode}):\n{proc.stderr}"
         out: dict[str, dict[str, Any]] = {}
@@ -127,7 +134,9 @@ def node_reader() -> NodeReader:
     node, npm = shutil.which("node"), shutil.which("npm")
     missing = [name for name, found in (("node", node), ("npm", npm)) if found is None]
     if missing or node is None or npm is None:
-        pytest.skip(f"the independent MCAP reader (@mcap/core) needs node and npm: {' and '.join(missing)} not found on PATH")
+        pytest.skip(
+            f"the independent MCAP reader (@mcap/core) needs node and npm: {' and '.join(missing)} not found on PATH"
+        )
     target = _cache_dir()
     _install(npm, target)
     # The script is copied on every run (it is small): an edit to it needs no new install.
@@ -184,7 +193,9 @@ def _sink_log(path: Path, samples: list[Received], *, with_map: bool) -> None:
     with open(path, "wb") as f:
         sink = McapSink(f, metadata={"robot": "r1", "map": "tiny.pgm"})
         if with_map:
-            sink.add_map([("tiny.pgm", b"P5 2 2 255\n\x00\x01\x02\x03"), ("tiny.yaml", b"resolution: 0.1\n")], {"name": "tiny"})
+            sink.add_map(
+                [("tiny.pgm", b"P5 2 2 255\n\x00\x01\x02\x03"), ("tiny.yaml", b"resolution: 0.1\n")], {"name": "tiny"}
+            )
         for s in samples:
             sink.put(s)
         sink.close()
@@ -196,7 +207,9 @@ def test_a_log_the_recorder_writes_itself_is_read_by_mcap_core(node_reader: Node
     summary = MissionSummary(cups_collected=3).SerializeToString()
     pb = "application/protobuf;cuppe.v1.MissionSummary"
     samples = [  # with the project's attachment: the log time is the attachment's
-        Received("cuppe/r1/summary", summary, pb, ATTACHMENT.pack(pub, seq, t0 + seq * 1_000_000), t0 + seq * 1_000_000 + 500)
+        Received(
+            "cuppe/r1/summary", summary, pb, ATTACHMENT.pack(pub, seq, t0 + seq * 1_000_000), t0 + seq * 1_000_000 + 500
+        )
         for seq in (1, 2, 3)
     ] + [  # without: the log time is the receive time; a protobuf schema, and none for text
         Received("cuppe/r2/summary", summary, pb, None, t0 + 9_000_000),
@@ -206,19 +219,32 @@ def test_a_log_the_recorder_writes_itself_is_read_by_mcap_core(node_reader: Node
     _sink_log(full, samples, with_map=True)
     _sink_log(empty, [], with_map=False)
     found = node_reader.read(full, empty)
-    assert sorted_names(found[str(full)]) == python_view(full) == {
-        "messages": 5,
-        "channels": {"cuppe/r1/summary": 3, "cuppe/r2/summary": 1, "cuppe/note": 1},
-        "schemas": ["cuppe.v1.MissionSummary"],
-        "attachments": ["tiny.pgm", "tiny.yaml"],
-        "metadata": ["cuppe.map", "cuppe.mission", "cuppe.recorder"],
-        "start": str(t0 + 1_000_000),
-        "end": str(t0 + 9_000_000),
-    }
-    assert sorted_names(found[str(empty)]) == python_view(empty) == {
-        "messages": 0, "channels": {}, "schemas": [], "attachments": [],
-        "metadata": ["cuppe.mission", "cuppe.recorder"], "start": None, "end": None,
-    }
+    assert (
+        sorted_names(found[str(full)])
+        == python_view(full)
+        == {
+            "messages": 5,
+            "channels": {"cuppe/r1/summary": 3, "cuppe/r2/summary": 1, "cuppe/note": 1},
+            "schemas": ["cuppe.v1.MissionSummary"],
+            "attachments": ["tiny.pgm", "tiny.yaml"],
+            "metadata": ["cuppe.map", "cuppe.mission", "cuppe.recorder"],
+            "start": str(t0 + 1_000_000),
+            "end": str(t0 + 9_000_000),
+        }
+    )
+    assert (
+        sorted_names(found[str(empty)])
+        == python_view(empty)
+        == {
+            "messages": 0,
+            "channels": {},
+            "schemas": [],
+            "attachments": [],
+            "metadata": ["cuppe.mission", "cuppe.recorder"],
+            "start": None,
+            "end": None,
+        }
+    )
 
 
 def _last_chunk_end(data: bytes) -> int:
@@ -234,7 +260,9 @@ def _last_chunk_end(data: bytes) -> int:
     return end
 
 
-def test_recovered_logs_are_read_by_mcap_core(node_reader: NodeReader, small_mission: SmallMission, tmp_path: Path) -> None:
+def test_recovered_logs_are_read_by_mcap_core(
+    node_reader: NodeReader, small_mission: SmallMission, tmp_path: Path
+) -> None:
     data = small_mission.log.read_bytes()
     whole = python_view(small_mission.log)
     # At two thirds (a short mission's log is one chunk, and two thirds may fall inside it: then
@@ -257,4 +285,6 @@ def test_recovered_logs_are_read_by_mcap_core(node_reader: NodeReader, small_mis
         assert view["messages"] == st.messages <= whole["messages"], name
         assert "cuppe.recover" in view["metadata"], name
     after = found[str(fixed["after_chunks"][0])]
-    assert {k: after[k] for k in ("messages", "channels", "start", "end")} == {k: whole[k] for k in ("messages", "channels", "start", "end")}
+    assert {k: after[k] for k in ("messages", "channels", "start", "end")} == {
+        k: whole[k] for k in ("messages", "channels", "start", "end")
+    }

@@ -35,7 +35,13 @@ under cuppe/_ (its topics are cuppe/map/grid, /scene, /cups)."""
 WORKERS = ("planner", "scanner", "stepper", "recorder", "replay", "foxglove")
 ROBOT_KEYS = {keys.robot_key(r, t) for r in ("r1", "r7") for t in keys.ROBOT_TOPICS}
 SHARED_KEYS = {
-    keys.MAP_GRID, keys.MAP_SCENE, keys.MAP_CUPS, keys.PLANNER_MAP, keys.PLANNER_ROUTE, keys.PLANNER_PLAN, keys.SCANNER_SCAN,
+    keys.MAP_GRID,
+    keys.MAP_SCENE,
+    keys.MAP_CUPS,
+    keys.PLANNER_MAP,
+    keys.PLANNER_ROUTE,
+    keys.PLANNER_PLAN,
+    keys.SCANNER_SCAN,
     *(keys.alive_key(w, "1234-ab12cd34") for w in WORKERS),
     "cuppe/_/fleet/report",  # issue 22's fleet report, under keys.FLEET_ALL
 }
@@ -49,11 +55,18 @@ def _matches(expr: str, candidates: set[str]) -> set[str]:
 
 def test_the_shared_keys_are_these() -> None:
     # The table of the README and the CHANGELOG; a change here is a change for every user.
-    assert sorted(SHARED_KEYS - {"cuppe/_/fleet/report"}) == sorted([
-        "cuppe/_/map/grid", "cuppe/_/map/scene", "cuppe/_/map/cups",
-        "cuppe/_/planner/map", "cuppe/_/planner/route", "cuppe/_/planner/plan", "cuppe/_/scanner/scan",
-        *(f"cuppe/_/alive/{w}/1234-ab12cd34" for w in WORKERS),
-    ])
+    assert sorted(SHARED_KEYS - {"cuppe/_/fleet/report"}) == sorted(
+        [
+            "cuppe/_/map/grid",
+            "cuppe/_/map/scene",
+            "cuppe/_/map/cups",
+            "cuppe/_/planner/map",
+            "cuppe/_/planner/route",
+            "cuppe/_/planner/plan",
+            "cuppe/_/scanner/scan",
+            *(f"cuppe/_/alive/{w}/1234-ab12cd34" for w in WORKERS),
+        ]
+    )
     assert _matches(keys.FLEET_ALL, SHARED_KEYS) == {"cuppe/_/fleet/report"}
 
 
@@ -101,8 +114,11 @@ def test_a_log_from_before_reads_under_todays_keys() -> None:
     raw = _raw_topics(LEGACY)
     assert {"cuppe/map/grid", "cuppe/map/scene", "cuppe/map/cups"} <= set(raw)  # the fixture is old indeed
     got = list(messages(str(LEGACY)))
-    assert {k for k, _, _ in got} == {keys.current(t) for t in raw} == {keys.MAP_GRID, keys.MAP_SCENE, keys.MAP_CUPS} | {
-        f"cuppe/r1/{t}" for t in keys.ROBOT_TOPICS}
+    assert (
+        {k for k, _, _ in got}
+        == {keys.current(t) for t in raw}
+        == {keys.MAP_GRID, keys.MAP_SCENE, keys.MAP_CUPS} | {f"cuppe/r1/{t}" for t in keys.ROBOT_TOPICS}
+    )
     assert sum(1 for k, _, _ in got if k == keys.MAP_CUPS) == raw["cuppe/map/cups"]
     assert list(messages(str(LEGACY), "cuppe/map/**")) == []  # the old keys are gone, not aliased
     # A replay republishes it under today's keys (cuppe replay publishes what recorded() yields).
@@ -113,15 +129,22 @@ def test_a_log_from_before_reads_under_todays_keys() -> None:
     assert_valid_mission(log)
     d = describe(str(LEGACY))
     assert {c["key"]: c.get("recorded_as") for c in d["channels"] if "recorded_as" in c} == {
-        keys.MAP_GRID: "cuppe/map/grid", keys.MAP_SCENE: "cuppe/map/scene", keys.MAP_CUPS: "cuppe/map/cups"}
+        keys.MAP_GRID: "cuppe/map/grid",
+        keys.MAP_SCENE: "cuppe/map/scene",
+        keys.MAP_CUPS: "cuppe/map/cups",
+    }
     assert d["summary"]["cups_collected"] == log.summary.cups_collected
 
 
 def test_the_old_keys_map_to_the_new_and_nothing_else_moves() -> None:
     assert keys.LEGACY == {
-        "cuppe/map/grid": "cuppe/_/map/grid", "cuppe/map/scene": "cuppe/_/map/scene", "cuppe/map/cups": "cuppe/_/map/cups",
-        "cuppe/planner/map": "cuppe/_/planner/map", "cuppe/planner/route": "cuppe/_/planner/route",
-        "cuppe/planner/plan": "cuppe/_/planner/plan", "cuppe/scanner/scan": "cuppe/_/scanner/scan",
+        "cuppe/map/grid": "cuppe/_/map/grid",
+        "cuppe/map/scene": "cuppe/_/map/scene",
+        "cuppe/map/cups": "cuppe/_/map/cups",
+        "cuppe/planner/map": "cuppe/_/planner/map",
+        "cuppe/planner/route": "cuppe/_/planner/route",
+        "cuppe/planner/plan": "cuppe/_/planner/plan",
+        "cuppe/scanner/scan": "cuppe/_/scanner/scan",
     }
     assert keys.current("cuppe/alive/stepper/12-ab") == "cuppe/_/alive/stepper/12-ab"
     # An old log of a robot named map (accepted then) keeps its own keys.
@@ -132,7 +155,10 @@ def test_the_old_keys_map_to_the_new_and_nothing_else_moves() -> None:
 
 @pytest.mark.parametrize("name", sorted(keys.RESERVED) + ["Map", "FLEET"])
 def test_a_reserved_name_is_no_robot(name: str) -> None:
-    with pytest.raises(RobotNameError, match=rf"^'{name}' is reserved \(not a robot name: _, alive, clock, fleet, map, planner, scanner, traffic\)$") as e:
+    with pytest.raises(
+        RobotNameError,
+        match=rf"^'{name}' is reserved \(not a robot name: _, alive, clock, fleet, map, planner, scanner, traffic\)$",
+    ) as e:
         check_robot(name)
     assert e.value.name == name and isinstance(e.value, CuppeError)
 
@@ -151,7 +177,15 @@ def test_every_way_to_name_a_robot_refuses_the_reserved_ones() -> None:
     with pytest.raises(RobotNameError, match="'planner' is reserved"):
         StepperConfig(robot="planner")
     with pytest.raises(RobotNameError, match="'alive' is reserved"):
-        MissionMessages(MissionPlan.__new__(MissionPlan), robot="alive", tray=1, radius_m=0.4, map_name="m", task="sweep", start_ns=0)
+        MissionMessages(
+            MissionPlan.__new__(MissionPlan),
+            robot="alive",
+            tray=1,
+            radius_m=0.4,
+            map_name="m",
+            task="sweep",
+            start_ns=0,
+        )
     with pytest.raises(RobotNameError, match="'map' is reserved"):
         MissionLog.read(str(GOLDEN[0]), robot="map")
 
@@ -176,9 +210,14 @@ def _spelled_keys(path: Path) -> list[str]:
     """The string literals (f-strings by their first part) of a module that begin with cuppe/,
     docstrings left out."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    docs = {id(n.body[0].value) for n in ast.walk(tree)
-            if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and n.body
-            and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    docs = {
+        id(n.body[0].value)
+        for n in ast.walk(tree)
+        if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+        and n.body
+        and isinstance(n.body[0], ast.Expr)
+        and isinstance(n.body[0].value, ast.Constant)
+    }
     out = []
     for n in ast.walk(tree):
         if isinstance(n, ast.JoinedStr) and n.values and isinstance(n.values[0], ast.Constant):
@@ -193,7 +232,11 @@ def _spelled_keys(path: Path) -> list[str]:
 
 
 def test_no_module_but_keys_spells_a_key() -> None:
-    found = {str(p.relative_to(ROOT)): _spelled_keys(p) for p in sorted((ROOT / "cuppe_runtime").rglob("*.py")) if p.name != "keys.py"}
+    found = {
+        str(p.relative_to(ROOT)): _spelled_keys(p)
+        for p in sorted((ROOT / "cuppe_runtime").rglob("*.py"))
+        if p.name != "keys.py"
+    }
     assert {p: k for p, k in found.items() if k} == {}
 
 
@@ -201,6 +244,14 @@ def test_the_readmes_table_is_the_key_space() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     table = readme.split("### Key space and messages", 1)[1].split("\n\n", 2)[1]
     rows = [line.split("`")[1] for line in table.splitlines() if line.startswith("| `")]
-    assert rows == [*(f"cuppe/<robot>/{t}" for t in keys.ROBOT_TOPICS),
-                    keys.MAP_GRID, keys.MAP_SCENE, keys.MAP_CUPS, keys.PLANNER_MAP, keys.PLANNER_ROUTE, keys.PLANNER_PLAN,
-                    keys.SCANNER_SCAN, keys.alive_key("<worker>", "<id>")]
+    assert rows == [
+        *(f"cuppe/<robot>/{t}" for t in keys.ROBOT_TOPICS),
+        keys.MAP_GRID,
+        keys.MAP_SCENE,
+        keys.MAP_CUPS,
+        keys.PLANNER_MAP,
+        keys.PLANNER_ROUTE,
+        keys.PLANNER_PLAN,
+        keys.SCANNER_SCAN,
+        keys.alive_key("<worker>", "<id>"),
+    ]

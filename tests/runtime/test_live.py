@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import base64
 import contextlib
-import itertools
 import hashlib
+import itertools
 import json
 import logging
 import os
@@ -36,7 +36,6 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from cuppe_runtime.bus import Received
 from cuppe_runtime.errors import UsageError
 from cuppe_runtime.live import SUBPROTOCOLS, FoxgloveBridge, check_listen
-
 from tests.conftest import STATION, WALL, two_rooms_image
 from tests.helpers import CUPPE, NETWORK_ERRORS, Lines, Router, SmallMission, alive, free_endpoint, npm_reason, wait_for
 
@@ -76,7 +75,9 @@ class FoxgloveClient:
     def subscribe(self, topic: str) -> int:
         sid = len(self.subs) + 1
         self.subs[sid] = topic
-        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": sid, "channelId": self.channels[topic]["id"]}]}))
+        self.ws.send(
+            json.dumps({"op": "subscribe", "subscriptions": [{"id": sid, "channelId": self.channels[topic]["id"]}]})
+        )
         return sid
 
     def unsubscribe(self, sid: int) -> None:
@@ -110,10 +111,21 @@ def live_view(router: Router, small_mission: SmallMission, port: int) -> Iterato
     ep = router.endpoint
     procs: list[subprocess.Popen[str]] = []
     try:
-        procs.append(subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep, "--mission-start", "1000"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True))
+        procs.append(
+            subprocess.Popen(
+                [CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep, "--mission-start", "1000"],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
+        )
         wait_for(lambda: alive(ep, "planner"), timeout_s=60, what="the planner")
-        bridge = subprocess.Popen([CUPPE, "foxglove", "--port", str(port), "--connect", ep], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        bridge = subprocess.Popen(
+            [CUPPE, "foxglove", "--port", str(port), "--connect", ep],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         procs.append(bridge)
         assert bridge.stderr is not None
         err = Lines(bridge.stderr)
@@ -124,11 +136,19 @@ def live_view(router: Router, small_mission: SmallMission, port: int) -> Iterato
             name = first.name
         finally:
             first.close()
-        wait_for(lambda: bool(err.starting(f"cuppe foxglove: client {name} left")), timeout_s=30, what="the bridge to see the first client leave")
+        wait_for(
+            lambda: bool(err.starting(f"cuppe foxglove: client {name} left")),
+            timeout_s=30,
+            what="the bridge to see the first client leave",
+        )
         lines = list(err.lines)
-        assert lines[:2] == [f"Foxglove live view on ws://127.0.0.1:{port} (Open connection -> Foxglove WebSocket)",
-                             f"cuppe foxglove: client {name} connected (foxglove.sdk.v1)"], lines
-        assert len(lines) == 3 and re.fullmatch(rf"cuppe foxglove: client {name} left \(it closed the connection; \d+ messages sent\)", lines[2]), lines
+        assert lines[:2] == [
+            f"Foxglove live view on ws://127.0.0.1:{port} (Open connection -> Foxglove WebSocket)",
+            f"cuppe foxglove: client {name} connected (foxglove.sdk.v1)",
+        ], lines
+        assert len(lines) == 3 and re.fullmatch(
+            rf"cuppe foxglove: client {name} left \(it closed the connection; \d+ messages sent\)", lines[2]
+        ), lines
         yield bridge, err
     finally:
         for p in reversed(procs):
@@ -161,12 +181,18 @@ def test_the_live_view_serves_the_map_to_a_client_that_comes_late(router: Router
         finally:
             if client is not None:
                 client.close()
-        wait_for(lambda: bool(err.starting(f"cuppe foxglove: client {name} left")), timeout_s=30, what="the bridge to see the client leave")
+        wait_for(
+            lambda: bool(err.starting(f"cuppe foxglove: client {name} left")),
+            timeout_s=30,
+            what="the bridge to see the client leave",
+        )
     out = bridge.stdout.read() if bridge.stdout else ""
     assert bridge.returncode == 0 and out.startswith("served ") and "1 sent again to late subscribers" in out, out
     lines = err.rest()[3:]  # after live_view's first client (its lines checked there, the bridge's first line too)
     assert lines[:1] == [f"cuppe foxglove: client {name} connected (foxglove.sdk.v1)"], lines
-    assert len(lines) == 2 and re.fullmatch(rf"cuppe foxglove: client {name} left \(it closed the connection; \d+ messages sent\)", lines[1]), lines
+    assert len(lines) == 2 and re.fullmatch(
+        rf"cuppe foxglove: client {name} left \(it closed the connection; \d+ messages sent\)", lines[1]
+    ), lines
 
 
 @pytest.fixture
@@ -184,7 +210,12 @@ def _busy_message(port: int) -> str:
 
 def test_the_live_view_refuses_a_port_in_use_before_it_opens_the_bus(busy_port: int) -> None:
     # No router listens at --connect: the port is refused before the bus would have failed.
-    proc = subprocess.run([CUPPE, "foxglove", "--port", str(busy_port), "--connect", free_endpoint()], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [CUPPE, "foxglove", "--port", str(busy_port), "--connect", free_endpoint()],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert (proc.returncode, proc.stderr) == (2, f"cuppe foxglove: error: {_busy_message(busy_port)}\n")
 
 
@@ -210,7 +241,9 @@ def test_check_listen_names_the_busy_port(busy_port: int) -> None:
 
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("case", ["busy port", "unknown name", "not this machine's"])
-def test_mission_foxglove_refuses_a_bad_live_view_before_anything_starts(case: str, busy_port: int, tmp_path: Path) -> None:
+def test_mission_foxglove_refuses_a_bad_live_view_before_anything_starts(
+    case: str, busy_port: int, tmp_path: Path
+) -> None:
     flags, message = {
         "busy port": (["--port", str(busy_port)], _busy_message(busy_port)),
         "unknown name": (["--host", BAD_HOSTS[0][0]], BAD_HOSTS[0][1]),
@@ -218,10 +251,16 @@ def test_mission_foxglove_refuses_a_bad_live_view_before_anything_starts(case: s
     }[case]
     out = tmp_path / "runs"
     # Not -q: a router that had opened, or a worker that had started, would say so on stderr.
-    proc = subprocess.run([CUPPE, "mission", "--map", "institute", "--out", str(out), "--foxglove", *flags],
-                          capture_output=True, text=True, timeout=100)
+    proc = subprocess.run(
+        [CUPPE, "mission", "--map", "institute", "--out", str(out), "--foxglove", *flags],
+        capture_output=True,
+        text=True,
+        timeout=100,
+    )
     assert proc.returncode == 2, proc.stderr
-    assert len(proc.stderr.splitlines()) == 1 and proc.stderr.startswith(f"cuppe mission: error: {message}"), proc.stderr
+    assert len(proc.stderr.splitlines()) == 1 and proc.stderr.startswith(f"cuppe mission: error: {message}"), (
+        proc.stderr
+    )
     assert not out.exists()  # no log, not even its folder
 
 
@@ -234,13 +273,21 @@ def test_a_mission_that_fails_to_start_leaves_no_log(write_map: Any, tmp_path: P
     img[30, 80] = STATION
     m = write_map(img, "closed.pgm")
     out = tmp_path / "runs"
-    proc = subprocess.run([CUPPE, "mission", "--map", str(m), "--out", str(out), "-q", "--foxglove", "--port", "0"],
-                          capture_output=True, text=True, timeout=100)
+    proc = subprocess.run(
+        [CUPPE, "mission", "--map", str(m), "--out", str(out), "-q", "--foxglove", "--port", "0"],
+        capture_output=True,
+        text=True,
+        timeout=100,
+    )
     assert proc.returncode == 2
     lines = proc.stderr.splitlines()
-    assert len(lines) == 2 and re.fullmatch(r"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://127\.0\.0\.1:\d+", lines[0]), lines
-    assert lines[1].startswith("cuppe mission: error: the planner exited with status 2 before it came up: "
-                               f"cuppe planner: error: {m}: station 1 at (8.05, 2.95) m cannot be reached"), lines
+    assert len(lines) == 2 and re.fullmatch(
+        r"live view: in the Foxglove app, Open connection -> Foxglove WebSocket -> ws://127\.0\.0\.1:\d+", lines[0]
+    ), lines
+    assert lines[1].startswith(
+        "cuppe mission: error: the planner exited with status 2 before it came up: "
+        f"cuppe planner: error: {m}: station 1 at (8.05, 2.95) m cannot be reached"
+    ), lines
     assert sorted(p.name for p in out.iterdir()) == []
 
 
@@ -248,8 +295,13 @@ LOG_KEY, LOG_ENCODING = "cuppe/r1/log", "application/protobuf;foxglove.Log"
 
 
 def _log_sample(i: int) -> Received:
-    return Received(key=LOG_KEY, payload=Log(message=f"{i:04d}" * 500).SerializeToString(), encoding=LOG_ENCODING,
-                    raw_attachment=None, receive_time_ns=i)
+    return Received(
+        key=LOG_KEY,
+        payload=Log(message=f"{i:04d}" * 500).SerializeToString(),
+        encoding=LOG_ENCODING,
+        raw_attachment=None,
+        receive_time_ns=i,
+    )
 
 
 @contextlib.contextmanager
@@ -306,7 +358,9 @@ def _resending(bridge: FoxgloveBridge) -> contextlib.AbstractContextManager[None
 
 @pytest.mark.timeout(60)
 @pytest.mark.parametrize("how", ["drops", "unsubscribes and closes"])
-def test_a_client_that_leaves_is_one_quiet_line(how: str, capfd: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture) -> None:
+def test_a_client_that_leaves_is_one_quiet_line(
+    how: str, capfd: pytest.CaptureFixture[str], caplog: pytest.LogCaptureFixture
+) -> None:
     # Before: foxglove-sdk logged "Callback failed: AttributeError: '_Listener' object has no
     # attribute 'on_unsubscribe'" on every unsubscribe and disconnect, and an error for every
     # message it could not send to a client that had dropped (about 130 in a replay).
@@ -336,8 +390,11 @@ def test_a_client_that_leaves_is_one_quiet_line(how: str, capfd: pytest.CaptureF
 
 
 @pytest.mark.timeout(60)
-@pytest.mark.parametrize("offered", [("foxglove.sdk.v1",), ("foxglove.websocket.v1",), ("foxglove.sdk.v1", "foxglove.websocket.v1")],
-                         ids=["foxglove.sdk.v1", "foxglove.websocket.v1", "the Foxglove app's"])
+@pytest.mark.parametrize(
+    "offered",
+    [("foxglove.sdk.v1",), ("foxglove.websocket.v1",), ("foxglove.sdk.v1", "foxglove.websocket.v1")],
+    ids=["foxglove.sdk.v1", "foxglove.websocket.v1", "the Foxglove app's"],
+)
 def test_the_live_view_serves_each_subprotocol(offered: tuple[str, ...]) -> None:
     # Before, a client that offered only foxglove.websocket.v1 got HTTP 400.
     events: list[str] = []
@@ -348,7 +405,10 @@ def test_the_live_view_serves_each_subprotocol(offered: tuple[str, ...]) -> None
         try:
             assert client.ws.getsubprotocol() == offered[0]
             client.pump_until(lambda _: LOG_KEY in client.channels)
-            assert (client.channels[LOG_KEY]["encoding"], client.channels[LOG_KEY]["schemaName"]) == ("protobuf", "foxglove.Log")
+            assert (client.channels[LOG_KEY]["encoding"], client.channels[LOG_KEY]["schemaName"]) == (
+                "protobuf",
+                "foxglove.Log",
+            )
             client.subscribe(LOG_KEY)
             with _resending(bridge):
                 got = client.pump_until(lambda g: len(g) >= 1)
@@ -362,14 +422,19 @@ def test_a_client_of_foxglove_sdk_v1_1_gets_it_unchanged() -> None:
     # v1.1 advertises the schemas apart from the channels: the relay passes it on as the sdk sends it.
     with _bridge([]) as bridge:
         bridge.forward(_log_sample(7))
-        ws = websocket.create_connection(f"ws://127.0.0.1:{bridge.port}", subprotocols=["foxglove.sdk.v1.1"], timeout=30)
+        ws = websocket.create_connection(
+            f"ws://127.0.0.1:{bridge.port}", subprotocols=["foxglove.sdk.v1.1"], timeout=30
+        )
         try:
             assert ws.getsubprotocol() == "foxglove.sdk.v1.1"
             info, advertise = json.loads(ws.recv()), json.loads(ws.recv())
         finally:
             ws.close()
     assert (info["op"], info["name"]) == ("serverInfo", "cuppe")
-    assert (advertise["op"], [(sc["name"], sc["encoding"]) for sc in advertise["schemas"]]) == ("advertise", [("foxglove.Log", "protobuf")])
+    assert (advertise["op"], [(sc["name"], sc["encoding"]) for sc in advertise["schemas"]]) == (
+        "advertise",
+        [("foxglove.Log", "protobuf")],
+    )
     assert SUBPROTOCOLS == ("foxglove.sdk.v1.1", "foxglove.sdk.v1", "foxglove.websocket.v1")
 
 
@@ -384,11 +449,30 @@ def test_a_client_that_offers_no_foxglove_subprotocol_is_refused() -> None:
 @pytest.mark.timeout(180)
 def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: SmallMission, tmp_path: Path) -> None:
     port = _free_port()
-    mission = subprocess.Popen([CUPPE, "mission", "--map", str(small_mission.map), "--out", str(tmp_path), "--tray", "3", "-q",
-                                "--foxglove", "--port", str(port), "--realtime", "20"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    mission = subprocess.Popen(
+        [
+            CUPPE,
+            "mission",
+            "--map",
+            str(small_mission.map),
+            "--out",
+            str(tmp_path),
+            "--tray",
+            "3",
+            "-q",
+            "--foxglove",
+            "--port",
+            str(port),
+            "--realtime",
+            "20",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     client = None
     try:
+
         def connected() -> bool:
             nonlocal client
             try:
@@ -396,6 +480,7 @@ def test_cuppe_mission_foxglove_serves_the_mission_while_it_runs(small_mission: 
                 return True
             except (OSError, websocket.WebSocketException):  # not listening yet, or not yet answering
                 return mission.poll() is not None
+
         wait_for(connected, timeout_s=60, what="the live view's WebSocket")
         assert client is not None, mission.stderr.read() if mission.stderr else ""
         client.pump_until(lambda _: "cuppe/r1/pose" in client.channels and "cuppe/_/map/grid" in client.channels)
@@ -426,7 +511,7 @@ def test_the_launchers_router_never_takes_the_live_views_port(monkeypatch: pytes
         def __init__(self, *a: object) -> None:
             self.port = next(handed)
 
-        def __enter__(self) -> "FakeSocket":
+        def __enter__(self) -> FakeSocket:
             return self
 
         def __exit__(self, *a: object) -> None:
@@ -466,7 +551,9 @@ def foxglove_npm_client() -> tuple[str, Path]:
     node, npm = shutil.which("node"), shutil.which("npm")
     missing = [name for name, found in (("node", node), ("npm", npm)) if found is None]
     if missing or node is None or npm is None:
-        pytest.skip(f"the npm client @foxglove/ws-protocol needs node and npm: {' and '.join(missing)} not found on PATH")
+        pytest.skip(
+            f"the npm client @foxglove/ws-protocol needs node and npm: {' and '.join(missing)} not found on PATH"
+        )
     target = _ws_client_dir()
     if not (target / "node_modules").is_dir():
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -476,15 +563,27 @@ def foxglove_npm_client() -> tuple[str, Path]:
                 shutil.copyfile(WS_CLIENT / name, tmp / name)
             env = {**os.environ, "npm_config_update_notifier": "false"}
             try:
-                proc = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--prefer-offline", "--ignore-scripts"], cwd=tmp, env=env,
-                                      capture_output=True, text=True, timeout=NPM_TIMEOUT_S, stdin=subprocess.DEVNULL)
+                proc = subprocess.run(
+                    [npm, "ci", "--no-audit", "--no-fund", "--prefer-offline", "--ignore-scripts"],
+                    cwd=tmp,
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    timeout=NPM_TIMEOUT_S,
+                    stdin=subprocess.DEVNULL,
+                )
             except subprocess.TimeoutExpired:
-                pytest.skip(f"npm ci of @foxglove/ws-protocol did not finish in {NPM_TIMEOUT_S} s (is the npm registry reachable?)")
+                pytest.skip(
+                    f"npm ci of @foxglove/ws-protocol did not finish in {NPM_TIMEOUT_S} s (is the npm registry reachable?)"
+                )
             if proc.returncode != 0:
                 reason = npm_reason(proc.stderr)
                 if any(e in proc.stderr for e in NETWORK_ERRORS):
                     pytest.skip(f"npm cannot reach the registry to install @foxglove/ws-protocol: {reason}")
-                pytest.fail(f"npm ci of tests/js/ws-client failed (exit {proc.returncode}): {reason}\n{proc.stderr}", pytrace=False)
+                pytest.fail(
+                    f"npm ci of tests/js/ws-client failed (exit {proc.returncode}): {reason}\n{proc.stderr}",
+                    pytrace=False,
+                )
             with contextlib.suppress(OSError):  # another session installed it meanwhile: use that one
                 os.rename(tmp, target)
         finally:
@@ -500,19 +599,34 @@ def foxglove_npm_client() -> tuple[str, Path]:
 
 
 @pytest.mark.timeout(180)
-def test_foxglove_s_npm_client_gets_the_map_from_the_live_view(foxglove_npm_client: tuple[str, Path], router: Router, small_mission: SmallMission) -> None:
+def test_foxglove_s_npm_client_gets_the_map_from_the_live_view(
+    foxglove_npm_client: tuple[str, Path], router: Router, small_mission: SmallMission
+) -> None:
     # @foxglove/ws-protocol 0.8's FoxgloveClient offers only foxglove.websocket.v1 (HTTP 400 before).
     node, folder = foxglove_npm_client
     port = _free_port()
     with live_view(router, small_mission, port) as (bridge, err):
-        proc = subprocess.run([node, WS_CLIENT_SCRIPT, f"ws://127.0.0.1:{port}", "cuppe/_/map/grid", "60"],
-                              cwd=folder, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+        proc = subprocess.run(
+            [node, WS_CLIENT_SCRIPT, f"ws://127.0.0.1:{port}", "cuppe/_/map/grid", "60"],
+            cwd=folder,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            stdin=subprocess.DEVNULL,
+        )
         assert proc.returncode == 0, proc.stderr
-        wait_for(lambda: len(err.lines) >= 5, timeout_s=30, what="the bridge to see the client leave")  # 3 lines are live_view's
+        wait_for(
+            lambda: len(err.lines) >= 5, timeout_s=30, what="the bridge to see the client leave"
+        )  # 3 lines are live_view's
     got = json.loads(proc.stdout)
     assert (got["subprotocol"], got["server"], got["errors"]) == ("foxglove.websocket.v1", "cuppe", [])
     channels = {ch["topic"]: (ch["encoding"], ch["schemaName"]) for ch in got["channels"]}
-    assert channels["cuppe/_/map/grid"] == ("protobuf", "foxglove.Grid") and channels["cuppe/_/map/scene"] == ("protobuf", "foxglove.SceneUpdate")
+    assert channels["cuppe/_/map/grid"] == ("protobuf", "foxglove.Grid") and channels["cuppe/_/map/scene"] == (
+        "protobuf",
+        "foxglove.SceneUpdate",
+    )
     _check_grid(got["topic"], int(got["logTime"]), base64.b64decode(got["data"]))
     lines = err.rest()[3:]
-    assert lines[0].endswith(" connected (foxglove.websocket.v1)") and " left (it closed the connection; " in lines[1], lines
+    assert (
+        lines[0].endswith(" connected (foxglove.websocket.v1)") and " left (it closed the connection; " in lines[1]
+    ), lines

@@ -37,8 +37,23 @@ BENCH = Path(__file__).parents[2] / "bench" / "bench_load.py"
 def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[int, str], dict[str, Any]]:
     tmp = tmp_path_factory.mktemp("load")
     proc = subprocess.run(
-        [sys.executable, str(BENCH), "--seconds", "1", "--sizes", "100,10000", "--modes", "block,drop", "--keep", str(tmp), "--out", str(tmp / "load.json")],
-        capture_output=True, text=True, timeout=240,
+        [
+            sys.executable,
+            str(BENCH),
+            "--seconds",
+            "1",
+            "--sizes",
+            "100,10000",
+            "--modes",
+            "block,drop",
+            "--keep",
+            str(tmp),
+            "--out",
+            str(tmp / "load.json"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return {(r["size_b"], r["congestion_control"]): r for r in json.loads((tmp / "load.json").read_text())["results"]}
@@ -61,7 +76,9 @@ def read(run: dict[str, Any]) -> tuple[str, dict[str, int], dict[str, list[int]]
 
 @SIZES
 @pytest.mark.timeout(300)
-def test_with_block_every_message_of_three_publishers_is_in_the_file(runs: dict[tuple[int, str], dict[str, Any]], size: int) -> None:
+def test_with_block_every_message_of_three_publishers_is_in_the_file(
+    runs: dict[tuple[int, str], dict[str, Any]], size: int
+) -> None:
     path, sent, seqs, rec = read(runs[size, "BLOCK"])
     assert len(sent) == 3 and all(n > 0 for n in sent.values())
     assert set(seqs) == set(sent)
@@ -76,7 +93,9 @@ def test_with_block_every_message_of_three_publishers_is_in_the_file(runs: dict[
 
 @SIZES
 @pytest.mark.timeout(300)
-def test_with_drop_the_recorder_counts_every_message_missing_between_the_first_and_the_last(runs: dict[tuple[int, str], dict[str, Any]], size: int) -> None:
+def test_with_drop_the_recorder_counts_every_message_missing_between_the_first_and_the_last(
+    runs: dict[tuple[int, str], dict[str, Any]], size: int
+) -> None:
     _, sent, seqs, rec = read(runs[size, "DROP"])
     assert set(seqs) <= set(sent) and seqs, "nothing recorded"
     gaps = json.loads(rec["gaps"])

@@ -8,8 +8,8 @@ import dataclasses
 import json
 import select
 import subprocess
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pytest
@@ -20,7 +20,6 @@ from cuppe_runtime.logs import LogError, MissionLog, Pose, messages, metadata
 from cuppe_runtime.pytest_plugin import assert_valid_mission
 from planners.maps import load_map
 from schemas.cuppe.v1 import mission_pb2
-
 from tests.helpers import CUPPE, Router, SmallMission, wait_for
 
 
@@ -29,8 +28,16 @@ def test_messages_are_decoded_in_log_time_order_and_filtered_by_key(small_missio
     times = [t for _, t, _ in got]
     assert times == sorted(times)
     assert {k for k, _, _ in got} == {
-        "cuppe/r1/pose", "cuppe/r1/cups", "cuppe/r1/state", "cuppe/r1/summary", "cuppe/r1/log", "cuppe/r1/tf", "cuppe/r1/scene",
-        "cuppe/_/map/grid", "cuppe/_/map/scene", "cuppe/_/map/cups",
+        "cuppe/r1/pose",
+        "cuppe/r1/cups",
+        "cuppe/r1/state",
+        "cuppe/r1/summary",
+        "cuppe/r1/log",
+        "cuppe/r1/tf",
+        "cuppe/r1/scene",
+        "cuppe/_/map/grid",
+        "cuppe/_/map/scene",
+        "cuppe/_/map/cups",
     }
     kinds = {k: type(m).DESCRIPTOR.full_name for k, _, m in got}
     assert kinds["cuppe/r1/summary"] == "cuppe.v1.MissionSummary" and kinds["cuppe/r1/pose"] == "foxglove.PoseInFrame"
@@ -44,7 +51,12 @@ def test_messages_are_decoded_in_log_time_order_and_filtered_by_key(small_missio
 def test_unknown_schemas_are_built_from_the_file_and_raw_channels_give_bytes(tmp_path: Path) -> None:
     fd = descriptor_pb2.FileDescriptorProto(name="other/thing.proto", package="other", syntax="proto3")
     msg = fd.message_type.add(name="Thing")
-    msg.field.add(name="a", number=1, type=descriptor_pb2.FieldDescriptorProto.TYPE_INT32, label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL)
+    msg.field.add(
+        name="a",
+        number=1,
+        type=descriptor_pb2.FieldDescriptorProto.TYPE_INT32,
+        label=descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL,
+    )
     fds = descriptor_pb2.FileDescriptorSet(file=[fd]).SerializeToString()
     path = tmp_path / "foreign.mcap"
     with open(path, "wb") as f:
@@ -78,7 +90,11 @@ def test_the_log_carries_its_map_and_options_and_the_mission_is_valid(small_miss
     original = load_map(str(small_mission.map))
     g = log.map()
     assert g is not None
-    assert np.array_equal(g.free, original.free) and np.array_equal(g.cups_m, original.cups_m) and np.array_equal(g.stations_m, original.stations_m)
+    assert (
+        np.array_equal(g.free, original.free)
+        and np.array_equal(g.cups_m, original.cups_m)
+        and np.array_equal(g.stations_m, original.stations_m)
+    )
     assert log.metadata["cuppe.map"]["files"] == "small.pgm"
     assert log.options("mission_options")["tray"] == 3 and log.options("plan_options")["robot_radius_m"] == 0.4
     summary = json.loads(small_mission.summary_json.read_text())
@@ -89,7 +105,9 @@ def test_the_log_carries_its_map_and_options_and_the_mission_is_valid(small_miss
 
 def test_assert_valid_mission_names_what_broke(small_mission: SmallMission) -> None:
     log = MissionLog.read(str(small_mission.log))
-    fast = dataclasses.replace(log, poses=[log.poses[0], dataclasses.replace(log.poses[1], t_ns=log.poses[0].t_ns + 1)] + log.poses[2:])
+    fast = dataclasses.replace(
+        log, poses=[log.poses[0], dataclasses.replace(log.poses[1], t_ns=log.poses[0].t_ns + 1)] + log.poses[2:]
+    )
     with pytest.raises(AssertionError, match="faster than 5 km/h"):
         assert_valid_mission(fast)
     lost = dataclasses.replace(log, cups=[c for c in log.cups if c.kind != c.UNLOADED])
@@ -114,7 +132,10 @@ def test_cuppe_info_text_and_json(small_mission: SmallMission) -> None:
     assert d["messages"] == sum(counts.values())
     assert [a["name"] for a in d["attachments"]] == ["small.pgm"]
     summary = json.loads(small_mission.summary_json.read_text())
-    assert d["summary"]["cups_collected"] == summary["cups_collected"] and d["summary"]["unload_trips"] == summary["unload_trips"]
+    assert (
+        d["summary"]["cups_collected"] == summary["cups_collected"]
+        and d["summary"]["unload_trips"] == summary["unload_trips"]
+    )
     assert d["span_s"] == pytest.approx(summary["sim_duration_s"], abs=1e-6)
     text = subprocess.run([CUPPE, "info", str(small_mission.log)], capture_output=True, text=True, timeout=60).stdout
     assert f"cuppe/r1/pose{' ' * (32 - len('cuppe/r1/pose'))} {poses:>8d}  foxglove.PoseInFrame" in text
@@ -123,7 +144,11 @@ def test_cuppe_info_text_and_json(small_mission: SmallMission) -> None:
 def test_cuppe_info_bad_logs_are_one_line(tmp_path: Path, small_mission: SmallMission) -> None:
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(small_mission.log.read_bytes()[:5000])
-    for path, why in ((tmp_path / "missing.mcap", "no such log"), (tmp_path, "is a directory, not an MCAP log"), (cut, "not a readable MCAP log")):
+    for path, why in (
+        (tmp_path / "missing.mcap", "no such log"),
+        (tmp_path, "is a directory, not an MCAP log"),
+        (cut, "not a readable MCAP log"),
+    ):
         proc = subprocess.run([CUPPE, "info", str(path)], capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2
         lines = proc.stderr.strip().splitlines()
@@ -139,8 +164,21 @@ def test_the_pytest_plugin_offers_the_fixtures(tmp_path: Path, small_mission: Sm
         "    assert log.summary.cups_collected == log.summary.cups_reachable\n"
     )
     pytest_exe = str(Path(CUPPE).with_name("pytest"))
-    proc = subprocess.run([pytest_exe, "-q", "-p", "no:cacheprovider", "--cuppe-log", str(small_mission.log), str(tmp_path / "test_user.py")],
-                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    proc = subprocess.run(
+        [
+            pytest_exe,
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "--cuppe-log",
+            str(small_mission.log),
+            str(tmp_path / "test_user.py"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "1 passed" in proc.stdout
 
@@ -148,8 +186,12 @@ def test_the_pytest_plugin_offers_the_fixtures(tmp_path: Path, small_mission: Sm
 @contextlib.contextmanager
 def recorder_without_planner(router: Router, out: Path, map_wait_s: float) -> Iterator[subprocess.Popen[str]]:
     """``cuppe record -o out`` on ``router``, with no planner; stopped (SIGTERM) if still running at the end."""
-    rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", router.endpoint, "--map-wait", f"{map_wait_s:g}"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rec = subprocess.Popen(
+        [CUPPE, "record", "-o", str(out), "--connect", router.endpoint, "--map-wait", f"{map_wait_s:g}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         yield rec
     finally:
@@ -204,17 +246,28 @@ def test_status_lists_the_workers_and_echo_prints_json_lines(router: Router, sma
     ep = router.endpoint
     scanner = None
     try:
-        scanner = subprocess.Popen([CUPPE, "scanner", "--map", str(small_mission.map), "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        scanner = subprocess.Popen(
+            [CUPPE, "scanner", "--map", str(small_mission.map), "--connect", ep],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
 
         def status() -> list[dict[str, str]]:
-            proc = subprocess.run([CUPPE, "status", "--json", "--connect", ep], capture_output=True, text=True, timeout=30)
+            proc = subprocess.run(
+                [CUPPE, "status", "--json", "--connect", ep], capture_output=True, text=True, timeout=30
+            )
             assert proc.returncode == 0, proc.stderr
             return json.loads(proc.stdout)
 
         wait_for(lambda: [w["kind"] for w in status()] == ["scanner"], timeout_s=30, what="the scanner in cuppe status")
         (w,) = status()
         assert w["key"] == f"cuppe/_/alive/scanner/{w['id']}" and w["id"].startswith(f"{scanner.pid}-")
-        echo = subprocess.Popen([CUPPE, "echo", "cuppe/test/**", "--count", "2", "--connect", ep], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        echo = subprocess.Popen(
+            [CUPPE, "echo", "cuppe/test/**", "--count", "2", "--connect", ep],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         with open_bus(ZenohOptions(connect=(ep,))) as bus:
             known = bus.publisher("cuppe/test/summary", "cuppe.v1.MissionSummary")
             foreign = bus.publisher("cuppe/test/raw", "x.Unknown")
@@ -231,11 +284,18 @@ def test_status_lists_the_workers_and_echo_prints_json_lines(router: Router, sma
         assert set(by_key) == {"cuppe/test/summary", "cuppe/test/raw"}
         assert by_key["cuppe/test/summary"]["message"]["cups_collected"] == 7
         assert by_key["cuppe/test/summary"]["log_time_ns"] == 123
-        assert by_key["cuppe/test/raw"] == {"key": "cuppe/test/raw", "log_time_ns": 456, "encoding": "application/protobuf;x.Unknown", "size": 5}
+        assert by_key["cuppe/test/raw"] == {
+            "key": "cuppe/test/raw",
+            "log_time_ns": 456,
+            "encoding": "application/protobuf;x.Unknown",
+            "size": 5,
+        }
     finally:
         if scanner is not None:
             scanner.terminate()
             scanner.wait(timeout=30)
     bad = subprocess.run([CUPPE, "echo", "a//b", "--connect", ep], capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
-    assert bad.stderr.splitlines()[-1].startswith("cuppe echo: error: argument KEYEXPR: 'a//b' is not a valid key expression")
+    assert bad.stderr.splitlines()[-1].startswith(
+        "cuppe echo: error: argument KEYEXPR: 'a//b' is not a valid key expression"
+    )

@@ -10,8 +10,8 @@ import shutil
 import subprocess
 import time
 import venv
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import pytest
 import zenoh
@@ -20,7 +20,6 @@ from cuppe_runtime.bus import ATTACHMENT, Bus, ZenohOptions, open_bus
 from cuppe_runtime.scenes import grid_msg, map_scene_msg
 from planners.maps import load_map
 from planners.pipeline import plan
-
 from tests.helpers import CUPPE, Lines, Router, SmallMission, env_with_endpoint, running_router, wait_for
 
 START_NS = 1_700_000_000_123_456_789
@@ -41,8 +40,13 @@ def planner(small_mission: SmallMission) -> Iterator[str]:
     """A router and a planner of the small map on a free endpoint (the planner's default), up: the endpoint."""
     with running_router() as router:  # the router fixture's, for the whole module
         ep = router.endpoint
-        p = subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--mission-start", str(START_NS)],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env_with_endpoint(ep))
+        p = subprocess.Popen(
+            [CUPPE, "planner", "--map", str(small_mission.map), "--mission-start", str(START_NS)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env_with_endpoint(ep),
+        )
         try:
             assert p.stderr is not None
             err = Lines(p.stderr)
@@ -66,13 +70,16 @@ def test_a_plain_get_of_the_map_keys_returns_their_latest_sample(planner: str, s
         for key, (schema, payload) in expected.items():
             replies = [r.ok for r in s.get(key, timeout=10) if r.ok is not None]
             assert [(str(r.key_expr), str(r.encoding), r.payload.to_bytes()) for r in replies] == [
-                (key, f"application/protobuf;{schema}", payload)]
+                (key, f"application/protobuf;{schema}", payload)
+            ]
             att = replies[0].attachment
             assert att is not None
             _, sequence, log_time_ns = ATTACHMENT.unpack(att.to_bytes())
             assert (sequence, log_time_ns) == (1, START_NS)
         # A wildcard reaches both, and nothing else of the map (cuppe/_/map/cups is the stepper's).
-        assert sorted(str(r.ok.key_expr) for r in s.get("cuppe/_/map/*", timeout=10) if r.ok is not None) == sorted(expected)
+        assert sorted(str(r.ok.key_expr) for r in s.get("cuppe/_/map/*", timeout=10) if r.ok is not None) == sorted(
+            expected
+        )
 
 
 def _zenoh_cli() -> str:
@@ -90,8 +97,21 @@ def _zenoh_cli() -> str:
         shutil.rmtree(target)  # a half-made one
     venv.create(target, with_pip=True)
     try:
-        proc = subprocess.run([str(target / "bin" / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check",
-                               "zenoh-cli==0.7.0", f"eclipse-zenoh=={zv}"], capture_output=True, text=True, timeout=300)
+        proc = subprocess.run(
+            [
+                str(target / "bin" / "python"),
+                "-m",
+                "pip",
+                "install",
+                "-q",
+                "--disable-pip-version-check",
+                "zenoh-cli==0.7.0",
+                f"eclipse-zenoh=={zv}",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
     except subprocess.TimeoutExpired:
         shutil.rmtree(target, ignore_errors=True)
         pytest.skip("pip install zenoh-cli did not finish in 300 s (is PyPI reachable?)")
@@ -105,17 +125,43 @@ def _zenoh_cli() -> str:
 @pytest.mark.timeout(600)
 def test_the_zenoh_cli_gets_the_map(planner: str, small_mission: SmallMission) -> None:
     zenoh_cli = _zenoh_cli()
-    out = subprocess.run([zenoh_cli, "--mode", "client", "--connect", planner, "--cfg", "scouting/multicast/enabled:false",
-                          "get", "-s", "cuppe/_/map/grid", "--decoder", "base64", "--line", "{key} {value}"],
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [
+            zenoh_cli,
+            "--mode",
+            "client",
+            "--connect",
+            planner,
+            "--cfg",
+            "scouting/multicast/enabled:false",
+            "get",
+            "-s",
+            "cuppe/_/map/grid",
+            "--decoder",
+            "base64",
+            "--line",
+            "{key} {value}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     (line,) = out.stdout.splitlines()
     key, value = line.split(" ")
-    assert (key, base64.b64decode(value)) == ("cuppe/_/map/grid", grid_msg(load_map(str(small_mission.map)), START_NS).SerializeToString())
+    assert (key, base64.b64decode(value)) == (
+        "cuppe/_/map/grid",
+        grid_msg(load_map(str(small_mission.map)), START_NS).SerializeToString(),
+    )
 
 
 def _echo(ep: str, *argv: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([CUPPE, "echo", "cuppe/echo/**", "--connect", ep, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [CUPPE, "echo", "cuppe/echo/**", "--connect", ep, *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _lines(p: subprocess.Popen[str]) -> list[dict[str, object]]:
@@ -137,9 +183,15 @@ def test_echo_shows_live_samples_unless_asked_for_the_latest_or_the_history(rout
         live = _echo(ep, "--count", "2")
         _put_until_done(bus, live)
         got = _lines(live)
-        assert [x["key"] for x in got] == ["cuppe/echo/live"] * 2 and all(int(str(x["log_time_ns"])) >= 100 for x in got), got
-    both = subprocess.run([CUPPE, "echo", "cuppe/**", "--latest", "--history"], capture_output=True, text=True, timeout=30)
-    assert both.returncode == 2 and both.stderr.splitlines()[-1].endswith("argument --history: not allowed with argument --latest")
+        assert [x["key"] for x in got] == ["cuppe/echo/live"] * 2 and all(
+            int(str(x["log_time_ns"])) >= 100 for x in got
+        ), got
+    both = subprocess.run(
+        [CUPPE, "echo", "cuppe/**", "--latest", "--history"], capture_output=True, text=True, timeout=30
+    )
+    assert both.returncode == 2 and both.stderr.splitlines()[-1].endswith(
+        "argument --history: not allowed with argument --latest"
+    )
 
 
 def _put_until_done(bus: Bus, p: subprocess.Popen[str]) -> None:

@@ -25,8 +25,19 @@ FILES = sorted(p.name for p in DATA.glob("*.json"))
 MAGIC = b"\x89MCAP0\r\n"
 PAD = b"\x01\xff\xff"
 """What the conformance generator appends to a record with the ``pad`` feature."""
-OPCODES = {"Header": 1, "Footer": 2, "Schema": 3, "Channel": 4, "Message": 5, "Chunk": 6, "MessageIndex": 7, "ChunkIndex": 8,
-           "Statistics": 11, "SummaryOffset": 14, "DataEnd": 15}
+OPCODES = {
+    "Header": 1,
+    "Footer": 2,
+    "Schema": 3,
+    "Channel": 4,
+    "Message": 5,
+    "Chunk": 6,
+    "MessageIndex": 7,
+    "ChunkIndex": 8,
+    "Statistics": 11,
+    "SummaryOffset": 14,
+    "DataEnd": 15,
+}
 UNPADDED = {"Footer", "Message", "Chunk"}
 """Records whose last field runs to the record's end, or that the generator does not pad."""
 
@@ -39,7 +50,9 @@ def _map(m: dict[str, str], key: str = "s", value: str = "s") -> bytes:
     def enc(kind: str, v: str) -> bytes:
         return _str(v) if kind == "s" else struct.pack(kind, int(v))
 
-    body = b"".join(enc(key, k) + enc(value, v) for k, v in sorted(m.items(), key=lambda kv: int(kv[0]) if key != "s" else kv[0]))
+    body = b"".join(
+        enc(key, k) + enc(value, v) for k, v in sorted(m.items(), key=lambda kv: int(kv[0]) if key != "s" else kv[0])
+    )
     return struct.pack("<I", len(body)) + body
 
 
@@ -58,12 +71,25 @@ def _content(kind: str, f: dict[str, Any]) -> bytes:
     if kind == "DataEnd":
         return u("<I", "data_section_crc")
     if kind == "Statistics":
-        return (u("<QHIIIIQQ", "message_count", "schema_count", "channel_count", "attachment_count", "metadata_count", "chunk_count",
-                  "message_start_time", "message_end_time") + _map(f["channel_message_counts"], "<H", "<Q"))
+        return u(
+            "<QHIIIIQQ",
+            "message_count",
+            "schema_count",
+            "channel_count",
+            "attachment_count",
+            "metadata_count",
+            "chunk_count",
+            "message_start_time",
+            "message_end_time",
+        ) + _map(f["channel_message_counts"], "<H", "<Q")
     if kind == "ChunkIndex":
-        return (u("<QQQQ", "message_start_time", "message_end_time", "chunk_start_offset", "chunk_length")
-                + _map(f["message_index_offsets"], "<H", "<Q") + u("<Q", "message_index_length") + _str(f["compression"])
-                + u("<QQ", "compressed_size", "uncompressed_size"))
+        return (
+            u("<QQQQ", "message_start_time", "message_end_time", "chunk_start_offset", "chunk_length")
+            + _map(f["message_index_offsets"], "<H", "<Q")
+            + u("<Q", "message_index_length")
+            + _str(f["compression"])
+            + u("<QQ", "compressed_size", "uncompressed_size")
+        )
     if kind == "SummaryOffset":
         return u("<BQQ", "group_opcode", "group_start", "group_length")
     if kind == "Footer":
@@ -88,7 +114,11 @@ def written(description: dict[str, Any]) -> bytes:
         kind, f = r["type"], dict(r["fields"])
         if kind == "DataEnd" and chunked:
             times = [t for entries in index.values() for t, _ in entries]
-            head = struct.pack("<QQQI", min(times), max(times), len(chunk), zlib.crc32(chunk)) + _str("") + struct.pack("<Q", len(chunk))
+            head = (
+                struct.pack("<QQQI", min(times), max(times), len(chunk), zlib.crc32(chunk))
+                + _str("")
+                + struct.pack("<Q", len(chunk))
+            )
             out += _record("Chunk", head + bytes(chunk), pad)
             if "mx" in features:
                 for cid, entries in sorted(index.items()):
@@ -106,7 +136,9 @@ def written(description: dict[str, Any]) -> bytes:
         if kind == "Footer":  # its CRC covers the summary and the footer up to the CRC itself
             start = int(f["summary_start"]) or len(out)
             footer = struct.pack("<BQ", OPCODES[kind], len(content) + 4) + content
-            assert zlib.crc32(bytes(out[start:]) + footer) == int(f["summary_crc"]), "the summary is not the conformance file's"
+            assert zlib.crc32(bytes(out[start:]) + footer) == int(f["summary_crc"]), (
+                "the summary is not the conformance file's"
+            )
             content += struct.pack("<I", int(f["summary_crc"]))
         out += _record(kind, content, pad)
     return bytes(out + MAGIC)
@@ -125,7 +157,9 @@ def _expected(description: dict[str, Any]) -> list[tuple[str, str, int, int, byt
         elif r["type"] == "Channel":
             channels[f["id"]] = (f["topic"], schemas[f["schema_id"]])
         elif r["type"] == "Message":
-            msgs.append((*channels[f["channel_id"]], int(f["log_time"]), int(f["sequence"]), bytes(int(b) for b in f["data"])))
+            msgs.append(
+                (*channels[f["channel_id"]], int(f["log_time"]), int(f["sequence"]), bytes(int(b) for b in f["data"]))
+            )
     return sorted(msgs, key=lambda m: m[2])
 
 
@@ -135,19 +169,27 @@ def test_both_readers_yield_the_conformance_files_messages_in_log_time_order(nam
     data = written(description)
     expected = _expected(description)
     ours = [(ch.topic, sc.name, t, seq, bytes(d)) for sc, ch, t, seq, d in in_log_order(io.BytesIO(data))]
-    theirs = [(ch.topic, sc.name, m.log_time, m.sequence, bytes(m.data))
-              for sc, ch, m in make_reader(io.BytesIO(data)).iter_messages(log_time_order=True)]
+    theirs = [
+        (ch.topic, sc.name, m.log_time, m.sequence, bytes(m.data))
+        for sc, ch, m in make_reader(io.BytesIO(data)).iter_messages(log_time_order=True)
+    ]
     assert ours == theirs == expected
     assert [seq for _, _, _, seq, _ in ours] == [0, 2, 1, 3, 4, 6, 5, 7, 8, 9]
 
 
 def test_the_files_are_the_variants_named() -> None:
-    assert FILES == ["TenMessages-ch-chx-mx-pad-rch-rsh-st-sum.json", "TenMessages-ch-chx-mx-rch-rsh-st-sum.json", "TenMessages.json"]
+    assert FILES == [
+        "TenMessages-ch-chx-mx-pad-rch-rsh-st-sum.json",
+        "TenMessages-ch-chx-mx-rch-rsh-st-sum.json",
+        "TenMessages.json",
+    ]
     sizes = {name: len(written(json.loads((DATA / name).read_text()))) for name in FILES}
     # The chunk index's and footer's offsets in each description put the end of the file here.
-    assert sizes == {"TenMessages-ch-chx-mx-pad-rch-rsh-st-sum.json": 933 + 4 * 29 + 29 + 8,
-                     "TenMessages-ch-chx-mx-rch-rsh-st-sum.json": 912 + 4 * 26 + 29 + 8,
-                     "TenMessages.json": 8 + 17 + 34 + 47 + 10 * 34 + 13 + 29 + 8}
+    assert sizes == {
+        "TenMessages-ch-chx-mx-pad-rch-rsh-st-sum.json": 933 + 4 * 29 + 29 + 8,
+        "TenMessages-ch-chx-mx-rch-rsh-st-sum.json": 912 + 4 * 26 + 29 + 8,
+        "TenMessages.json": 8 + 17 + 34 + 47 + 10 * 34 + 13 + 29 + 8,
+    }
 
 
 def test_a_changed_byte_fails_the_crc_check() -> None:

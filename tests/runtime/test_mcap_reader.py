@@ -30,8 +30,13 @@ def ours() -> bytes:
 
 def theirs(compression: CompressionType, chunked: bool = True) -> bytes:
     buf = io.BytesIO()
-    w = Writer(buf, compression=compression, chunk_size=700, use_chunking=chunked,
-               index_types=IndexType.ALL if chunked else IndexType.NONE)
+    w = Writer(
+        buf,
+        compression=compression,
+        chunk_size=700,
+        use_chunking=chunked,
+        index_types=IndexType.ALL if chunked else IndexType.NONE,
+    )
     w.start()
     s = w.register_schema("x.A", "protobuf", b"")
     ids = [w.register_channel(f"t/{k}", "protobuf" if k else "text/plain", s if k else 0) for k in range(3)]
@@ -41,14 +46,26 @@ def theirs(compression: CompressionType, chunked: bool = True) -> bytes:
     return buf.getvalue()
 
 
-@pytest.mark.parametrize("make", [ours, lambda: theirs(CompressionType.ZSTD), lambda: theirs(CompressionType.NONE),
-                                  lambda: theirs(CompressionType.LZ4), lambda: theirs(CompressionType.NONE, chunked=False)],
-                         ids=["ours", "zstd", "uncompressed", "lz4", "unchunked"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        ours,
+        lambda: theirs(CompressionType.ZSTD),
+        lambda: theirs(CompressionType.NONE),
+        lambda: theirs(CompressionType.LZ4),
+        lambda: theirs(CompressionType.NONE, chunked=False),
+    ],
+    ids=["ours", "zstd", "uncompressed", "lz4", "unchunked"],
+)
 def test_the_order_and_the_messages_are_the_mcap_readers(make) -> None:  # type: ignore[no-untyped-def]
     data = make()
-    expected = [(sc.name if sc else None, ch.topic, m.log_time, m.sequence, bytes(m.data))
-                for sc, ch, m in make_reader(io.BytesIO(data)).iter_messages(log_time_order=True)]
-    got = [(sc.name if sc else None, ch.topic, t, seq, bytes(d)) for sc, ch, t, seq, d in in_log_order(io.BytesIO(data))]
+    expected = [
+        (sc.name if sc else None, ch.topic, m.log_time, m.sequence, bytes(m.data))
+        for sc, ch, m in make_reader(io.BytesIO(data)).iter_messages(log_time_order=True)
+    ]
+    got = [
+        (sc.name if sc else None, ch.topic, t, seq, bytes(d)) for sc, ch, t, seq, d in in_log_order(io.BytesIO(data))
+    ]
     assert got == expected
     assert len(got) == len(MESSAGES)
     assert [t for _, _, t, _, _ in got] == sorted(m[1] for m in MESSAGES)

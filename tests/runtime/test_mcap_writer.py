@@ -43,12 +43,18 @@ def written(chunk_size: int = 600) -> tuple[bytes, list[tuple[int, int, bytes, i
 def test_the_mcap_package_reads_back_every_message_schema_channel_attachment_and_metadata() -> None:
     data, msgs = written()
     r = make_reader(io.BytesIO(data))
-    got = [(m.channel_id, m.log_time, m.data, m.publish_time, m.sequence) for _, _, m in r.iter_messages(log_time_order=False)]
+    got = [
+        (m.channel_id, m.log_time, m.data, m.publish_time, m.sequence)
+        for _, _, m in r.iter_messages(log_time_order=False)
+    ]
     assert got == msgs
     assert [m.log_time for _, _, m in r.iter_messages()] == sorted(m[1] for m in msgs)
     summary = r.get_summary()
     assert summary is not None
-    assert {i: (s.name, s.encoding, s.data) for i, s in summary.schemas.items()} == {1: ("cuppe.v1.A", "protobuf", b"\x01\x02"), 2: ("cuppe.v1.B", "protobuf", b"")}
+    assert {i: (s.name, s.encoding, s.data) for i, s in summary.schemas.items()} == {
+        1: ("cuppe.v1.A", "protobuf", b"\x01\x02"),
+        2: ("cuppe.v1.B", "protobuf", b""),
+    }
     assert {i: (c.topic, c.message_encoding, c.schema_id, c.metadata) for i, c in summary.channels.items()} == {
         0: ("cuppe/a", "protobuf", 1, {"zenoh_encoding": "application/protobuf;cuppe.v1.A"}),
         1: ("cuppe/b", "protobuf", 2, {}),
@@ -56,12 +62,23 @@ def test_the_mcap_package_reads_back_every_message_schema_channel_attachment_and
     }
     st = summary.statistics
     assert st is not None
-    assert (st.message_count, st.schema_count, st.channel_count, st.attachment_count, st.metadata_count) == (500, 2, 3, 1, 2)
+    assert (st.message_count, st.schema_count, st.channel_count, st.attachment_count, st.metadata_count) == (
+        500,
+        2,
+        3,
+        1,
+        2,
+    )
     assert (st.message_start_time, st.message_end_time) == (10_000 - 7 * 499, 10_000)
     assert st.channel_message_counts == {c: sum(1 for m in msgs if m[0] == c) for c in (0, 1, 2)}
     assert st.chunk_count == len(summary.chunk_indexes) > 20
-    assert [(a.name, a.media_type, a.data, a.log_time, a.create_time) for a in r.iter_attachments()] == [("map.yaml", "application/x-yaml", b"image: map.pgm\n", 10, 11)]
-    assert [(m.name, m.metadata) for m in r.iter_metadata()] == [("first", {"k": "v", "empty": ""}), ("last", {"n": "500"})]
+    assert [(a.name, a.media_type, a.data, a.log_time, a.create_time) for a in r.iter_attachments()] == [
+        ("map.yaml", "application/x-yaml", b"image: map.pgm\n", 10, 11)
+    ]
+    assert [(m.name, m.metadata) for m in r.iter_metadata()] == [
+        ("first", {"k": "v", "empty": ""}),
+        ("last", {"n": "500"}),
+    ]
 
 
 def test_every_crc_holds_and_every_message_index_entry_points_at_its_message() -> None:
@@ -90,7 +107,7 @@ def test_every_crc_holds_and_every_message_index_entry_points_at_its_message() -
     assert entries == len(msgs)
     i = data.index(b"empty")  # in a metadata record, which only the data section's CRC covers
     with pytest.raises(CRCValidationError, match="DataEnd"):
-        list(StreamReader(io.BytesIO(data[:i] + b"EMPTY" + data[i + 5:]), validate_crcs=True).records)
+        list(StreamReader(io.BytesIO(data[:i] + b"EMPTY" + data[i + 5 :]), validate_crcs=True).records)
 
 
 def test_the_chunk_indexes_and_summary_offsets_point_at_their_records() -> None:
@@ -119,7 +136,9 @@ def test_the_chunk_indexes_and_summary_offsets_point_at_their_records() -> None:
         assert 9 + struct.unpack_from("<Q", data, ci.chunk_start_offset + 1)[0] == ci.chunk_length
         for cid, off in ci.message_index_offsets.items():
             assert data[off] == 0x07 and struct.unpack_from("<H", data, off + 9)[0] == cid
-        assert ci.message_index_length == sum(9 + struct.unpack_from("<Q", data, off + 1)[0] for off in ci.message_index_offsets.values())
+        assert ci.message_index_length == sum(
+            9 + struct.unpack_from("<Q", data, off + 1)[0] for off in ci.message_index_offsets.values()
+        )
 
 
 def test_an_empty_file_is_valid_and_a_stream_without_tell_is_enough() -> None:

@@ -17,17 +17,27 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import pytest
 
 from cuppe_runtime.logs import MissionLog
 from cuppe_runtime.pytest_plugin import assert_valid_mission
-
 from tests.helpers import (
-    CUPPE, TRAY, Procs, alive_kinds, client_config, listening, make_ca, pure_summary, router_config, small_map, strip_timestamp, wait_for,
+    CUPPE,
+    TRAY,
+    Procs,
+    alive_kinds,
+    client_config,
+    listening,
+    make_ca,
+    pure_summary,
+    router_config,
+    small_map,
+    strip_timestamp,
+    wait_for,
 )
 
 ROUTER_NAME = "router.example.lan"
@@ -111,29 +121,49 @@ def _netns(pid: int) -> str:
 
 
 @pytest.mark.timeout(90)
-def test_a_mission_across_three_hosts_over_tls_ends_as_on_one_machine(hosts: Hosts, procs: Procs, tmp_path: Path) -> None:
+def test_a_mission_across_three_hosts_over_tls_ends_as_on_one_machine(
+    hosts: Hosts, procs: Procs, tmp_path: Path
+) -> None:
     pki = make_ca(tmp_path / "pki")
     pki.issue("router", server_names=(ROUTER_NAME, ADDRESSES["router"])).issue("planner-host").issue("robot-host")
     endpoint = f"tls/{ROUTER_NAME}:{PORT}"
     router_conf = router_config(tmp_path / "router.json5", pki, [f"tls/{ADDRESSES['router']}:{PORT}"])
-    z = {h: ["--zenoh-config", str(client_config(tmp_path / f"{h}.json5", pki.ca, [endpoint], pki=pki, cert=f"{h}-host"))]
-         for h in ("planner", "robot")}
+    z = {
+        h: [
+            "--zenoh-config",
+            str(client_config(tmp_path / f"{h}.json5", pki.ca, [endpoint], pki=pki, cert=f"{h}-host")),
+        ]
+        for h in ("planner", "robot")
+    }
     m = str(small_map(tmp_path))
     log = tmp_path / "robot.mcap"
 
     router = procs.start([*hosts.run("router"), CUPPE, "router", "--zenoh-config", str(router_conf)], "router")
     wait_for(lambda: router.poll() is not None or bool(listening(router.pid)), timeout_s=20, what="the router")
     assert listening(router.pid) == {("tcp", ADDRESSES["router"], PORT)}, procs.output(router)
-    recorder = procs.start([*hosts.run("robot"), CUPPE, "record", "-o", str(log), "--until-summary", *z["robot"]], "record")
+    recorder = procs.start(
+        [*hosts.run("robot"), CUPPE, "record", "-o", str(log), "--until-summary", *z["robot"]], "record"
+    )
     planner = procs.start([*hosts.run("planner"), CUPPE, "planner", "--map", m, *z["planner"]], "planner")
     scanner = procs.start([*hosts.run("planner"), CUPPE, "scanner", "--map", m, *z["planner"]], "scanner")
     up = {"recorder", "planner", "scanner"}
-    wait_for(lambda: alive_kinds(z["robot"], hosts.run("robot")) >= up or any(p.poll() is not None for p in (recorder, planner, scanner)),
-             timeout_s=40, what="the recorder, planner and scanner, seen from the robot host")
+    wait_for(
+        lambda: (
+            alive_kinds(z["robot"], hosts.run("robot")) >= up
+            or any(p.poll() is not None for p in (recorder, planner, scanner))
+        ),
+        timeout_s=40,
+        what="the recorder, planner and scanner, seen from the robot host",
+    )
     for p in (recorder, planner, scanner):
         assert p.poll() is None, procs.output(p)
-    spaces = {name: _netns(p.pid) for name, p in {"router": router, "planner": planner, "scanner": scanner, "recorder": recorder}.items()}
-    stepper = procs.start([*hosts.run("robot"), CUPPE, "stepper", "--map", m, "--tray", str(TRAY), *z["robot"]], "stepper")
+    spaces = {
+        name: _netns(p.pid)
+        for name, p in {"router": router, "planner": planner, "scanner": scanner, "recorder": recorder}.items()
+    }
+    stepper = procs.start(
+        [*hosts.run("robot"), CUPPE, "stepper", "--map", m, "--tray", str(TRAY), *z["robot"]], "stepper"
+    )
     assert procs.wait(stepper, 45, "the stepper") == 0, procs.output(stepper)
     assert procs.wait(recorder, 20, "the recorder") == 0, procs.output(recorder)
 

@@ -15,27 +15,33 @@ from cuppe_runtime.errors import CuppeError, OptionError
 from cuppe_runtime.logs import LogError, log_span, mission_start, recorded
 from cuppe_runtime.mcap_writer import McapWriter
 from cuppe_runtime.player import Player, PlayOptions
-
 from tests.helpers import Router, wait_for
 
 GOLDEN = Path(__file__).parents[1] / "data" / "golden" / "sweep-tray3.mcap"
 NOBODY = ZenohOptions(mode="client", connect=("tcp/127.0.0.1:9",), connect_timeout_s=0.5)
 
 
-@pytest.mark.parametrize(("field", "value", "expected"), [
-    ("rate", -1, "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
-    ("rate", float("nan"), "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
-    ("rate", 1e13, "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
-    ("rate", "2", "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
-    ("rate", True, "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
-    ("start_s", -0.5, "a number of seconds from 0 to 1e+12"),
-    ("start_s", float("inf"), "a number of seconds from 0 to 1e+12"),
-    ("loop", 1, "True or False"),
-    ("serve_map", "no", "True or False"),
-    ("keys", (), "a non-empty tuple of zenoh key expressions"),
-    ("keys", "cuppe/**", "a non-empty tuple of zenoh key expressions"),
-    ("keys", ("cuppe/**", 3), "a non-empty tuple of zenoh key expressions"),
-])
+@pytest.mark.parametrize(
+    ("field", "value", "expected"),
+    [
+        ("rate", -1, "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
+        (
+            "rate",
+            float("nan"),
+            "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)",
+        ),
+        ("rate", 1e13, "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
+        ("rate", "2", "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
+        ("rate", True, "a number of log seconds per wall-clock second from 0 to 1e+12 (0: as fast as possible)"),
+        ("start_s", -0.5, "a number of seconds from 0 to 1e+12"),
+        ("start_s", float("inf"), "a number of seconds from 0 to 1e+12"),
+        ("loop", 1, "True or False"),
+        ("serve_map", "no", "True or False"),
+        ("keys", (), "a non-empty tuple of zenoh key expressions"),
+        ("keys", "cuppe/**", "a non-empty tuple of zenoh key expressions"),
+        ("keys", ("cuppe/**", 3), "a non-empty tuple of zenoh key expressions"),
+    ],
+)
 def test_a_bad_option_is_refused_naming_the_field_and_the_value(field: str, value: Any, expected: str) -> None:
     with pytest.raises(OptionError) as caught:
         PlayOptions(**{field: value})
@@ -46,7 +52,10 @@ def test_a_bad_option_is_refused_naming_the_field_and_the_value(field: str, valu
 
 
 def test_a_bad_key_expression_is_refused_with_zenohs_reason() -> None:
-    with pytest.raises(OptionError, match=r"^keys must be a zenoh key expression \('a/\$b' is not a valid key expression: .+\), got 'a/\$b'$") as caught:
+    with pytest.raises(
+        OptionError,
+        match=r"^keys must be a zenoh key expression \('a/\$b' is not a valid key expression: .+\), got 'a/\$b'$",
+    ) as caught:
         PlayOptions(keys=("cuppe/**", "a/$b"))
     assert caught.value.value == "a/$b"
 
@@ -106,11 +115,14 @@ def test_a_play_puts_every_message_of_the_keys_on_the_bus_as_recorded(router: Ro
     with open_bus(ZenohOptions(connect=(ep,)), "test") as bus:
         bus.subscribe("cuppe/**", on_sample)
         out = io.StringIO()
-        r = Player(str(GOLDEN), PlayOptions(rate=0, keys=keys)).play(ZenohOptions(mode="client", connect=(ep,)), status=out,
-                                                                     stop=threading.Event())
+        r = Player(str(GOLDEN), PlayOptions(rate=0, keys=keys)).play(
+            ZenohOptions(mode="client", connect=(ep,)), status=out, stop=threading.Event()
+        )
         wait_for(lambda: len(got) >= len(expected), timeout_s=30, what="every message played")
     assert (r.messages, r.rounds, r.stopped) == (len(expected), 1, False)
     for key in keys:  # each key's messages in the log's order (one publisher a key)
         assert [m for m in got if m[0] == key] == [m for m in expected if m[0] == key]
     assert len(got) == len(expected)
-    assert out.getvalue().endswith(f", rate max, {len(expected):,} messages\n") and out.getvalue().startswith("cuppe replay: [done] ")
+    assert out.getvalue().endswith(f", rate max, {len(expected):,} messages\n") and out.getvalue().startswith(
+        "cuppe replay: [done] "
+    )

@@ -22,13 +22,24 @@ def test_recorded_file_has_schemas_sequences_log_times_and_gap_counts() -> None:
     pub = b"p" * 16
     summary = mission_pb2.MissionSummary(distance_m=12.5).SerializeToString()
     for seq in (1, 2, 5):  # 3 and 4 are lost
-        sink.put(sample("cuppe/r1/summary", summary, "application/protobuf;cuppe.v1.MissionSummary", Attachment(pub, seq, 100 * seq), 999))
+        sink.put(
+            sample(
+                "cuppe/r1/summary",
+                summary,
+                "application/protobuf;cuppe.v1.MissionSummary",
+                Attachment(pub, seq, 100 * seq),
+                999,
+            )
+        )
     sink.put(sample("foreign/topic", b"raw", "text/plain", None, 777))  # no attachment, unknown encoding
     stats = sink.close()
     assert stats.messages == 4 and stats.gaps == {pub.hex(): 2} and stats.without_attachment == 1
     buf.seek(0)
     r = make_reader(buf)
-    msgs = [(ch.topic, ch.message_encoding, sc.name if sc else None, m.sequence, m.log_time, m.data) for sc, ch, m in r.iter_messages(log_time_order=False)]
+    msgs = [
+        (ch.topic, ch.message_encoding, sc.name if sc else None, m.sequence, m.log_time, m.data)
+        for sc, ch, m in r.iter_messages(log_time_order=False)
+    ]
     assert msgs == [
         ("cuppe/r1/summary", "protobuf", "cuppe.v1.MissionSummary", 1, 100, summary),
         ("cuppe/r1/summary", "protobuf", "cuppe.v1.MissionSummary", 2, 200, summary),
@@ -67,7 +78,9 @@ def test_a_failing_writer_is_reported_on_close() -> None:
 
     sink = McapSink(Broken(), flush_every_s=0.0)
     for i in range(200):
-        sink.put(sample("cuppe/r1/log", bytes(100), "application/protobuf;foxglove.Log", Attachment(b"p" * 16, i + 1, i), i))
+        sink.put(
+            sample("cuppe/r1/log", bytes(100), "application/protobuf;foxglove.Log", Attachment(b"p" * 16, i + 1, i), i)
+        )
     with pytest.raises(CuppeError, match="No space left on device"):
         sink.close()
 
@@ -82,7 +95,15 @@ class FakeChannel:
         out = []
         while len(out) < n and (self.n is None or self.i < self.n):
             self.i += 1
-            out.append(sample("cuppe/r1/pose", b"x", "application/protobuf;foxglove.PoseInFrame", Attachment(b"c" * 16, self.i, self.i), 0).raw())
+            out.append(
+                sample(
+                    "cuppe/r1/pose",
+                    b"x",
+                    "application/protobuf;foxglove.PoseInFrame",
+                    Attachment(b"c" * 16, self.i, self.i),
+                    0,
+                ).raw()
+            )
         return out
 
 

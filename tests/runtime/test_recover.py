@@ -12,13 +12,12 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 from mcap.records import Chunk, DataEnd
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from cuppe_runtime.logs import LogError, attachments, metadata, recorded
 from cuppe_runtime.recover import recover
-
 from tests.helpers import CUPPE, Router, wait_for
 
 
@@ -29,9 +28,14 @@ def _synthetic_log() -> bytes:
     w.start(profile="", library="test")
     w.add_attachment(1, 1, "map.pgm", "image/x-portable-graymap", b"P5 2 2 255\n\x00\x01\x02\x03")
     sid = w.register_schema("x.Raw", "", b"")
-    chans = [w.register_channel(f"cuppe/t/{i}", "application/octet-stream", sid if i else 0, {"publisher_id": f"{i:032x}"}) for i in range(3)]
+    chans = [
+        w.register_channel(f"cuppe/t/{i}", "application/octet-stream", sid if i else 0, {"publisher_id": f"{i:032x}"})
+        for i in range(3)
+    ]
     for n in range(3000):
-        w.add_message(chans[n % 3], log_time=1_000_000 * n, data=n.to_bytes(4, "little") * 8, publish_time=n, sequence=n // 3 + 1)
+        w.add_message(
+            chans[n % 3], log_time=1_000_000 * n, data=n.to_bytes(4, "little") * 8, publish_time=n, sequence=n // 3 + 1
+        )
     w.add_metadata("cuppe.mission", {"robot": "r1"})
     w.finish()
     return buf.getvalue()
@@ -39,7 +43,10 @@ def _synthetic_log() -> bytes:
 
 def _messages(data: bytes) -> list[tuple[str, int, int, int, bytes]]:
     reader = make_reader(io.BytesIO(data))
-    return [(c.topic, m.log_time, m.publish_time, m.sequence, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
+    return [
+        (c.topic, m.log_time, m.publish_time, m.sequence, m.data)
+        for _, c, m in reader.iter_messages(log_time_order=False)
+    ]
 
 
 def _chunk_ends(data: bytes) -> list[tuple[int, int]]:
@@ -112,19 +119,26 @@ def test_the_reason_for_a_cut_log_is_in_words(tmp_path: Path) -> None:
     cases = [  # the stream reader said "error: unpack requires a buffer of 8 bytes" and "EndOfFile" for these
         (17, in_a_record, f"dropped the last 17 bytes: {in_a_record}"),
         (1, in_a_record, f"dropped the last 1 byte: {in_a_record}"),
-        (0, "the file ends after a complete record, without the summary and footer of a finished log",
-         "the file ends after a complete record, without the summary and footer of a finished log"),
+        (
+            0,
+            "the file ends after a complete record, without the summary and footer of a finished log",
+            "the file ends after a complete record, without the summary and footer of a finished log",
+        ),
     ]
     for extra, reason, how in cases:
         src.write_bytes(data[: end + extra])
         st = recover(str(src), io.BytesIO())
         assert (st.stopped_by, st.messages, st.bytes_read) == (reason, kept, end)
-        proc = subprocess.run([CUPPE, "recover", str(src), "-o", str(fixed), "--force"], capture_output=True, text=True, timeout=60)
+        proc = subprocess.run(
+            [CUPPE, "recover", str(src), "-o", str(fixed), "--force"], capture_output=True, text=True, timeout=60
+        )
         assert (proc.returncode, proc.stderr) == (0, "")
         assert proc.stdout == f"recovered {kept} messages on 3 channels to {fixed}; {how}\n"
         assert metadata(str(fixed))["cuppe.recover"]["stopped_by"] == reason
     src.write_bytes(data[:20])
-    with pytest.raises(LogError, match=re.escape(f"{src}: not an MCAP log (it ends after 20 bytes, before its first complete record)")):
+    with pytest.raises(
+        LogError, match=re.escape(f"{src}: not an MCAP log (it ends after 20 bytes, before its first complete record)")
+    ):
         recover(str(src), io.BytesIO())
 
 
@@ -144,7 +158,10 @@ def test_cuppe_recover_bad_input_is_one_line_and_keeps_files(tmp_path: Path) -> 
     existing = tmp_path / "existing.mcap"
     existing.write_bytes(b"keep me")
     cases = [
-        ([str(tmp_path / "missing.mcap"), "-o", str(tmp_path / "o1.mcap")], f"{tmp_path / 'missing.mcap'}: no such log"),
+        (
+            [str(tmp_path / "missing.mcap"), "-o", str(tmp_path / "o1.mcap")],
+            f"{tmp_path / 'missing.mcap'}: no such log",
+        ),
         ([str(tmp_path), "-o", str(tmp_path / "o2.mcap")], f"{tmp_path}: is a directory, not an MCAP log"),
         ([str(junk), "-o", str(tmp_path / "o3.mcap")], f"{junk}: not an MCAP log"),
         ([str(good), "-o", str(existing)], f"{existing}: exists"),
@@ -166,10 +183,15 @@ def test_the_log_of_a_killed_recorder_is_recovered(router: Router, tmp_path: Pat
 
     ep = router.endpoint
     broken = tmp_path / "killed.mcap"
-    rec = subprocess.Popen([CUPPE, "record", "-o", str(broken), "--connect", ep, "--no-map", "-k", "cuppe/t/**"],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rec = subprocess.Popen(
+        [CUPPE, "record", "-o", str(broken), "--connect", ep, "--no-map", "-k", "cuppe/t/**"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     with open_bus(ZenohOptions(connect=(ep,))) as bus:
-        wait_for(lambda: bool(bus.alive("cuppe/_/alive/recorder/**")), timeout_s=30, what="the recorder")  # it subscribes first
+        wait_for(
+            lambda: bool(bus.alive("cuppe/_/alive/recorder/**")), timeout_s=30, what="the recorder"
+        )  # it subscribes first
         pub = bus.publisher("cuppe/t/n", "cuppe.v1.MissionSummary")
         n = 0
         # publish until a chunk has reached the file (the recorder ends one every second), then a little more
@@ -191,8 +213,12 @@ def test_the_log_of_a_killed_recorder_is_recovered(router: Router, tmp_path: Pat
     seqs = [r.log_time_ns for r in got]
     assert len(got) >= 1 and seqs == list(range(1, len(got) + 1)), "a gap in the recovered messages"
     assert proc.stdout.startswith(f"recovered {len(got)} messages on 1 channel to {fixed}; ")
-    assert proc.stdout.endswith(("the file ends in the middle of a record\n",
-                                 "the file ends after a complete record, without the summary and footer of a finished log\n")), proc.stdout
+    assert proc.stdout.endswith(
+        (
+            "the file ends in the middle of a record\n",
+            "the file ends after a complete record, without the summary and footer of a finished log\n",
+        )
+    ), proc.stdout
     info = subprocess.run([CUPPE, "info", str(fixed), "--json"], capture_output=True, text=True, timeout=60)
     assert info.returncode == 0, info.stderr
 

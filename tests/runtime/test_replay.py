@@ -14,7 +14,12 @@ from tests.helpers import CUPPE, Router, SmallMission, alive, error_line, logged
 
 
 def _start_recorder(ep: str, out: Path, *flags: str) -> subprocess.Popen[str]:
-    rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rec = subprocess.Popen(
+        [CUPPE, "record", "-o", str(out), "--connect", ep, *flags],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     wait_for(lambda: alive(ep, "recorder"), timeout_s=30, what="the recorder in cuppe status")
     return rec
 
@@ -36,12 +41,19 @@ def _as_tuples(rs: list[Recorded]) -> list[tuple[str, str, bytes | None, int, by
 
 
 @pytest.mark.timeout(120)
-def test_a_replay_recorded_again_is_the_same_messages_with_the_same_attachments(router: Router, small_mission: SmallMission, tmp_path: Path) -> None:
+def test_a_replay_recorded_again_is_the_same_messages_with_the_same_attachments(
+    router: Router, small_mission: SmallMission, tmp_path: Path
+) -> None:
     original = list(recorded(str(small_mission.log)))
     assert len({r.attachment[:16] for r in original if r.attachment}) >= 4  # several publishers, each its own id
     again = tmp_path / "again.mcap"
     rec = _start_recorder(router.endpoint, again, "--no-map")
-    proc = subprocess.run([CUPPE, "replay", str(small_mission.log), "--rate", "0", "--connect", router.endpoint], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [CUPPE, "replay", str(small_mission.log), "--rate", "0", "--connect", router.endpoint],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"replayed {len(original)} messages from {small_mission.log}"
     # Not a terminal: no status line while it runs (it takes less than 10 s), the last one at the end.
@@ -69,8 +81,27 @@ def test_replay_start_keys_and_loop(router: Router, small_mission: SmallMission,
 
     with open_bus(ZenohOptions(connect=(router.endpoint,))) as bus:
         seen = bus.channel(keys[0])
-        replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "0", "--start", "30", "--loop", "-k", keys[0], "-k", keys[1], "--connect", router.endpoint],
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        replay = subprocess.Popen(
+            [
+                CUPPE,
+                "replay",
+                log,
+                "--rate",
+                "0",
+                "--start",
+                "30",
+                "--loop",
+                "-k",
+                keys[0],
+                "-k",
+                keys[1],
+                "--connect",
+                router.endpoint,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         per_round = sum(1 for k, *_ in wanted if k == keys[0])
         count = [0]
 
@@ -94,16 +125,27 @@ def test_replay_start_keys_and_loop(router: Router, small_mission: SmallMission,
 
 
 @pytest.mark.timeout(120)
-def test_a_recorder_of_a_replay_gets_the_map_from_the_replay(router: Router, small_mission: SmallMission, tmp_path: Path) -> None:
+def test_a_recorder_of_a_replay_gets_the_map_from_the_replay(
+    router: Router, small_mission: SmallMission, tmp_path: Path
+) -> None:
     log = str(small_mission.log)
-    replay = subprocess.Popen([CUPPE, "replay", log, "--rate", "1", "--loop", "-k", "cuppe/r1/pose", "--connect", router.endpoint],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    replay = subprocess.Popen(
+        [CUPPE, "replay", log, "--rate", "1", "--loop", "-k", "cuppe/r1/pose", "--connect", router.endpoint],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         wait_for(lambda: alive(router.endpoint, "replay"), timeout_s=30, what="the replay in cuppe status")
         again = tmp_path / "late.mcap"
         rec = _start_recorder(router.endpoint, again)
         # The map's record is written once its files are (the poses of the loop end the chunks).
-        wait_for(lambda: "cuppe.map" in logged_so_far(again).metadata, timeout_s=30, what="the map in the recorder's file", poll_s=0.1)
+        wait_for(
+            lambda: "cuppe.map" in logged_so_far(again).metadata,
+            timeout_s=30,
+            what="the map in the recorder's file",
+            poll_s=0.1,
+        )
         _stop(rec)
     finally:
         _stop(replay)
@@ -118,22 +160,37 @@ def test_replay_bad_logs_are_one_line(tmp_path: Path, small_mission: SmallMissio
     empty.write_bytes(b"")
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(bytes(range(256)) * 8)
-    cases = ((tmp_path / "missing.mcap", "no such log"), (tmp_path, "is a directory, not an MCAP log"),
-             (cut, "not a readable MCAP log"), (empty, "not a readable MCAP log"), (junk, "not a readable MCAP log"))
+    cases = (
+        (tmp_path / "missing.mcap", "no such log"),
+        (tmp_path, "is a directory, not an MCAP log"),
+        (cut, "not a readable MCAP log"),
+        (empty, "not a readable MCAP log"),
+        (junk, "not a readable MCAP log"),
+    )
     for path, why in cases:
-        proc = subprocess.run([CUPPE, "replay", str(path), "--connect", "tcp/127.0.0.1:9"], capture_output=True, text=True, timeout=60)
+        proc = subprocess.run(
+            [CUPPE, "replay", str(path), "--connect", "tcp/127.0.0.1:9"], capture_output=True, text=True, timeout=60
+        )
         assert proc.returncode == 2
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith(f"cuppe replay: error: {path}: {why}"), proc.stderr
 
 
-@pytest.mark.parametrize(("flags", "message"), [
-    (["--rate", "-1"], "argument --rate: '-1' must be >= 0"),
-    (["--start", "x"], "argument --start: 'x' is not a number"),
-    (["-k", "a//b"], "argument -k/--key: 'a//b' is not a valid key expression"),
-])
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--rate", "-1"], "argument --rate: '-1' must be >= 0"),
+        (["--start", "x"], "argument --start: 'x' is not a number"),
+        (["-k", "a//b"], "argument -k/--key: 'a//b' is not a valid key expression"),
+    ],
+)
 def test_replay_bad_flags(flags: list[str], message: str, small_mission: SmallMission) -> None:
-    proc = subprocess.run([CUPPE, "replay", str(small_mission.log), *flags, "--connect", "tcp/127.0.0.1:9"], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [CUPPE, "replay", str(small_mission.log), *flags, "--connect", "tcp/127.0.0.1:9"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2
     assert error_line(proc.stderr).startswith(f"cuppe replay: error: {message}"), proc.stderr
 
@@ -146,11 +203,18 @@ def test_replaying_nothing_names_only_the_flags_given(router: Router, small_miss
     cases = [
         (["--start", "100000"], f"--start 100000 is past the end: the log's messages span {span:.1f} s"),
         (["-k", "cuppe/nobody/here"], "no message matches -k cuppe/nobody/here"),
-        (["--start", "100000", "-k", "cuppe/r1/pose"], "no message matches -k cuppe/r1/pose at or after --start 100000"),
+        (
+            ["--start", "100000", "-k", "cuppe/r1/pose"],
+            "no message matches -k cuppe/r1/pose at or after --start 100000",
+        ),
     ]
     for flags, why in cases:
-        proc = subprocess.run([CUPPE, "replay", log, "--rate", "0", "--no-map", "--connect", router.endpoint, *flags],
-                              capture_output=True, text=True, timeout=60)
+        proc = subprocess.run(
+            [CUPPE, "replay", log, "--rate", "0", "--no-map", "--connect", router.endpoint, *flags],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert proc.returncode == 0, proc.stderr
         assert proc.stdout.splitlines()[-1] == f"replayed 0 messages from {log} ({why})"
 
@@ -177,8 +241,12 @@ def _recorded_by_hand(src: Path, out: Path, late_ns: int = LATE_S * 10**9) -> Pa
             if channel.id not in channels:
                 if schema is not None and schema.id not in schemas:
                     schemas[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
-                channels[channel.id] = w.register_channel(channel.topic, channel.message_encoding,
-                                                          schemas[schema.id] if schema is not None else 0, dict(channel.metadata))
+                channels[channel.id] = w.register_channel(
+                    channel.topic,
+                    channel.message_encoding,
+                    schemas[schema.id] if schema is not None else 0,
+                    dict(channel.metadata),
+                )
             t = message.log_time + (0 if channel.topic in ("cuppe/_/map/grid", "cuppe/_/map/scene") else late_ns)
             w.add_message(channels[channel.id], t, message.data, t, message.sequence)
         for a in reader.iter_attachments():
@@ -194,12 +262,16 @@ def by_hand(small_mission: SmallMission, tmp_path_factory: pytest.TempPathFactor
     return _recorded_by_hand(small_mission.log, tmp_path_factory.mktemp("by-hand") / "by-hand.mcap")
 
 
-def test_the_mission_starts_at_the_stepper_s_first_pose_else_at_the_log_s_start(small_mission: SmallMission, by_hand: Path, tmp_path: Path) -> None:
+def test_the_mission_starts_at_the_stepper_s_first_pose_else_at_the_log_s_start(
+    small_mission: SmallMission, by_hand: Path, tmp_path: Path
+) -> None:
     from cuppe_runtime.logs import mission_start
 
     log = str(small_mission.log)
     first_pose = next(recorded(log, "cuppe/r1/pose")).log_time_ns
-    assert mission_start(log) == mission_start(log, "r1") == first_pose == first_log_time(log)  # cuppe mission: the same
+    assert (
+        mission_start(log) == mission_start(log, "r1") == first_pose == first_log_time(log)
+    )  # cuppe mission: the same
     assert first_log_time(str(by_hand)) == first_pose  # the planner's map, 100 s before the mission
     assert mission_start(str(by_hand)) == mission_start(str(by_hand), "r1") == first_pose + LATE_S * 10**9
     assert mission_start(str(by_hand), "r7") == first_pose  # no pose of r7: the log's start
@@ -207,18 +279,27 @@ def test_the_mission_starts_at_the_stepper_s_first_pose_else_at_the_log_s_start(
     assert mission_start(str(maps_only), "nobody") == first_log_time(str(maps_only))
 
 
-def test_a_snapshot_at_counts_from_the_mission_s_start(small_mission: SmallMission, by_hand: Path, tmp_path: Path) -> None:
+def test_a_snapshot_at_counts_from_the_mission_s_start(
+    small_mission: SmallMission, by_hand: Path, tmp_path: Path
+) -> None:
     from cuppe_runtime.snapshot import read_snapshot
 
     for at in (0.0, 60.0, None):
         a, b = read_snapshot(str(small_mission.log), at), read_snapshot(str(by_hand), at)
-        assert (b.t_ns - b.start_ns, b.base, b.state, b.entities) == (a.t_ns - a.start_ns, a.base, a.state, a.entities), at
+        assert (b.t_ns - b.start_ns, b.base, b.state, b.entities) == (
+            a.t_ns - a.start_ns,
+            a.base,
+            a.state,
+            a.entities,
+        ), at
     pngs = []
     at60 = read_snapshot(str(small_mission.log), 60.0)
     shown = (at60.t_ns - at60.start_ns) / 1e9  # the last message at or before 60 s
     for log in (small_mission.log, by_hand):
         png = tmp_path / f"{log.stem}.png"
-        proc = subprocess.run([CUPPE, "snapshot", str(log), "-o", str(png), "--at", "60"], capture_output=True, text=True, timeout=60)
+        proc = subprocess.run(
+            [CUPPE, "snapshot", str(log), "-o", str(png), "--at", "60"], capture_output=True, text=True, timeout=60
+        )
         assert proc.returncode == 0, proc.stderr
         assert proc.stdout == f"{png}: {log.name} at {shown:.1f} s after the mission's start\n"
         pngs.append(png.read_bytes())
@@ -226,15 +307,42 @@ def test_a_snapshot_at_counts_from_the_mission_s_start(small_mission: SmallMissi
 
 
 @pytest.mark.timeout(120)
-def test_replay_start_counts_from_the_mission_s_start(router: Router, small_mission: SmallMission, by_hand: Path) -> None:
+def test_replay_start_counts_from_the_mission_s_start(
+    router: Router, small_mission: SmallMission, by_hand: Path
+) -> None:
     from cuppe_runtime.logs import mission_start
 
     start = mission_start(str(by_hand))
     assert start is not None
     poses = [r for r in recorded(str(by_hand), "cuppe/r1/pose") if r.log_time_ns >= start + 30 * 10**9]
-    assert 0 < len(poses) == sum(1 for r in recorded(str(small_mission.log), "cuppe/r1/pose") if r.log_time_ns >= first_log_time(str(small_mission.log)) + 30 * 10**9)
-    proc = subprocess.run([CUPPE, "replay", str(by_hand), "--rate", "0", "--start", "30", "-k", "cuppe/r1/pose", "-q", "--connect", router.endpoint],
-                          capture_output=True, text=True, timeout=60)
+    assert (
+        0
+        < len(poses)
+        == sum(
+            1
+            for r in recorded(str(small_mission.log), "cuppe/r1/pose")
+            if r.log_time_ns >= first_log_time(str(small_mission.log)) + 30 * 10**9
+        )
+    )
+    proc = subprocess.run(
+        [
+            CUPPE,
+            "replay",
+            str(by_hand),
+            "--rate",
+            "0",
+            "--start",
+            "30",
+            "-k",
+            "cuppe/r1/pose",
+            "-q",
+            "--connect",
+            router.endpoint,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert (proc.returncode, proc.stderr) == (0, "")  # -q: no status line
     assert proc.stdout == f"replayed {len(poses)} messages from {by_hand}\n"
 
@@ -281,16 +389,30 @@ def test_the_status_line_is_rewritten_in_place_on_a_terminal_and_occasional_othe
 def test_replay_status_text() -> None:
     from cuppe_runtime.cli.replay import status_text
 
-    assert status_text("running", 12_500_000_000, 0, 3_600_000_000_000, 1.0, 42) == "cuppe replay: [running] 12.5 / 3600.0 s, rate 1, 42 messages"
+    assert (
+        status_text("running", 12_500_000_000, 0, 3_600_000_000_000, 1.0, 42)
+        == "cuppe replay: [running] 12.5 / 3600.0 s, rate 1, 42 messages"
+    )
     assert status_text("done", 2_000_000_000, 1_000_000_000, 3_000_000_000, 0.0, 1_234_567, round_=3) == (
-        "cuppe replay: [done] 1.0 / 2.0 s, rate max, 1,234,567 messages, round 3")
-    assert status_text("running", 0, 20_000_000_000, 30_000_000_000, 2.5, 0) == "cuppe replay: [running] -20.0 / 10.0 s, rate 2.5, 0 messages"
+        "cuppe replay: [done] 1.0 / 2.0 s, rate max, 1,234,567 messages, round 3"
+    )
+    assert (
+        status_text("running", 0, 20_000_000_000, 30_000_000_000, 2.5, 0)
+        == "cuppe replay: [running] -20.0 / 10.0 s, rate 2.5, 0 messages"
+    )
 
 
 def test_replay_and_snapshot_help_say_they_count_from_the_mission_s_start() -> None:
     for argv, flag in ((["replay"], "--start SECONDS"), (["snapshot"], "--at SECONDS")):
-        out = " ".join(subprocess.run([CUPPE, *argv, "--help"], capture_output=True, text=True, timeout=30).stdout.split())
+        out = " ".join(
+            subprocess.run([CUPPE, *argv, "--help"], capture_output=True, text=True, timeout=30).stdout.split()
+        )
         help_of_flag = out.rsplit(flag, 1)[1].split(" -", 1)[0]  # the last: the options, after the usage
-        assert "after the mission's start (the" in help_of_flag and "first pose, else the log's first message" in help_of_flag, help_of_flag
-    replay = " ".join(subprocess.run([CUPPE, "replay", "--help"], capture_output=True, text=True, timeout=30).stdout.split())
+        assert (
+            "after the mission's start (the" in help_of_flag
+            and "first pose, else the log's first message" in help_of_flag
+        ), help_of_flag
+    replay = " ".join(
+        subprocess.run([CUPPE, "replay", "--help"], capture_output=True, text=True, timeout=30).stdout.split()
+    )
     assert "-q, --quiet no status line on stderr" in replay

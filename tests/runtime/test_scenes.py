@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import collections
-
 import signal
 import subprocess
 from pathlib import Path
@@ -13,7 +12,6 @@ import pytest
 
 from cuppe_runtime.logs import MissionLog, messages
 from cuppe_runtime.scenes import OCCUPANCY
-
 from tests.helpers import CUPPE, Router, SmallMission, alive, logged_so_far, wait_for
 
 
@@ -30,7 +28,12 @@ def test_the_grid_is_the_map_bottom_up_at_the_mission_start(small_mission: Small
     assert t == by_key["cuppe/r1/pose"][0][0]
     g = MissionLog.read(str(small_mission.log)).map()
     assert g is not None
-    assert grid.frame_id == "map" and grid.column_count == g.width_px and grid.row_stride == g.width_px and grid.cell_stride == 1
+    assert (
+        grid.frame_id == "map"
+        and grid.column_count == g.width_px
+        and grid.row_stride == g.width_px
+        and grid.cell_stride == 1
+    )
     assert grid.cell_size.x == grid.cell_size.y == g.resolution_m_per_px
     assert (grid.pose.position.x, grid.pose.position.y, grid.pose.orientation.w) == (g.origin_m[0], g.origin_m[1], 1.0)
     assert [f.name for f in grid.fields] == ["occupancy"]
@@ -71,7 +74,7 @@ def test_a_collected_cup_leaves_the_scene_when_it_is_picked_up(by_key) -> None: 
     assert first_t == by_key["cuppe/r1/pose"][0][0] and not first.deletions
     assert everything == {f"cup/{c}" for c in set(c for _, c in collected) | unreachable}
     on_floor = set(everything)
-    for (t, cup), (ts, msg) in zip(collected, cups_scene[1:]):
+    for (t, cup), (ts, msg) in zip(collected, cups_scene[1:], strict=False):
         assert ts == t
         assert [(d.type, d.id) for d in msg.deletions] == [(0, f"cup/{cup}")]  # MATCHING_ID
         on_floor.discard(f"cup/{cup}")
@@ -138,12 +141,15 @@ def test_the_robot_frame_follows_the_poses_and_the_scene_follows_the_behaviour(b
     scenes = by_key["cuppe/r1/scene"]
     assert [t for t, _ in scenes] == [t for t, _ in states]
     pieces: dict[int, int] = {}
-    for (_, st), (_, sc) in zip(states, scenes):
+    for (_, st), (_, sc) in zip(states, scenes, strict=True):
         ids = [e.id for e in sc.entities]
         assert ids[:2] == ["body", "route"] and sc.entities[0].frame_id == "r1/base_link"
         if st.behaviour == st.COVER_CELL:
             k = pieces[st.cell] = pieces.get(st.cell, -1) + 1  # a cell covered in pieces: one band each
-            assert ids[2:] == [f"swath/{st.cell}" if k == 0 else f"swath/{st.cell}/{k}"] and len(sc.entities[2].lines[0].points) >= 2
+            assert (
+                ids[2:] == [f"swath/{st.cell}" if k == 0 else f"swath/{st.cell}/{k}"]
+                and len(sc.entities[2].lines[0].points) >= 2
+            )
             assert sc.entities[2].lines[0].thickness == pytest.approx(0.8)
         else:
             assert ids[2:] == []
@@ -156,18 +162,39 @@ def test_the_robot_frame_follows_the_poses_and_the_scene_follows_the_behaviour(b
 
 
 @pytest.mark.timeout(120)
-def test_a_recorder_that_starts_after_the_planner_gets_the_map(router: Router, small_mission: SmallMission, tmp_path: Path) -> None:
+def test_a_recorder_that_starts_after_the_planner_gets_the_map(
+    router: Router, small_mission: SmallMission, tmp_path: Path
+) -> None:
     ep = router.endpoint
-    planner = subprocess.Popen([CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    planner = subprocess.Popen(
+        [CUPPE, "planner", "--map", str(small_mission.map), "--connect", ep],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         # The planner declares its token once both map samples are published (workers.planner_main).
         wait_for(lambda: alive(ep, "planner"), timeout_s=60, what="the planner in cuppe status")
         out = tmp_path / "late.mcap"
-        rec = subprocess.Popen([CUPPE, "record", "-o", str(out), "--connect", ep, "-k", "cuppe/_/map/**"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        rec = subprocess.Popen(
+            [CUPPE, "record", "-o", str(out), "--connect", ep, "-k", "cuppe/_/map/**"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         wait_for(lambda: alive(ep, "recorder"), timeout_s=30, what="the recorder")
         # echo shows live samples only, unless asked for the cached ones.
-        echo = subprocess.run([CUPPE, "echo", "cuppe/_/map/scene", "--latest", "--count", "1", "--connect", ep], capture_output=True, text=True, timeout=30)
-        wait_for(lambda: logged_so_far(out).messages >= 2, timeout_s=30, what="the map's two samples in the recorder's file", poll_s=0.1)
+        echo = subprocess.run(
+            [CUPPE, "echo", "cuppe/_/map/scene", "--latest", "--count", "1", "--connect", ep],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+        wait_for(
+            lambda: logged_so_far(out).messages >= 2,
+            timeout_s=30,
+            what="the map's two samples in the recorder's file",
+            poll_s=0.1,
+        )
         rec.send_signal(signal.SIGINT)
         assert rec.wait(timeout=30) == 0, rec.stderr.read() if rec.stderr else ""
     finally:
@@ -178,7 +205,9 @@ def test_a_recorder_that_starts_after_the_planner_gets_the_map(router: Router, s
     assert sorted(keys) == ["cuppe/_/map/grid", "cuppe/_/map/scene"]
 
 
-def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: SmallMission, by_key, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_a_snapshot_applies_the_scene_messages_like_foxglove(
+    small_mission: SmallMission, by_key, tmp_path: Path
+) -> None:  # type: ignore[no-untyped-def]
     from cuppe_runtime.snapshot import draw_snapshot, read_snapshot
 
     log = str(small_mission.log)
@@ -195,7 +224,9 @@ def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: Smal
     last = by_key["cuppe/r1/pose"][-1][1].pose.position
     assert end.base is not None and end.base[:2] == (last.x, last.y)
     start = read_snapshot(log, at_s=0.0)
-    assert len([1 for key, _ in start.entities if key == "cuppe/_/map/cups"]) == len(by_key["cuppe/_/map/cups"][0][1].entities)
+    assert len([1 for key, _ in start.entities if key == "cuppe/_/map/cups"]) == len(
+        by_key["cuppe/_/map/cups"][0][1].entities
+    )
     assert not any(eid.startswith("swath/") for _, eid in start.entities)
     img = draw_snapshot(end, scale=2)
     g = end.grid
@@ -212,10 +243,24 @@ def test_a_snapshot_applies_the_scene_messages_like_foxglove(small_mission: Smal
     col = int((hx - g.pose.position.x) / g.cell_size.x * 2)
     row = int((h - (hy - g.pose.position.y) / g.cell_size.y) * 2)
     assert tuple(img[row, col]) == (25, 25, 25)  # the heading line, drawn over the body
-    proc = subprocess.run([CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png"), "--at", "60"], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0 and proc.stdout.startswith(f"{tmp_path / 's.png'}: ") and (tmp_path / "s.png").stat().st_size > 1000
-    bad = subprocess.run([CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png")], capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and bad.stderr.strip() == f"cuppe snapshot: error: {tmp_path / 's.png'}: exists; pass --force to overwrite it"
+    proc = subprocess.run(
+        [CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png"), "--at", "60"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert (
+        proc.returncode == 0
+        and proc.stdout.startswith(f"{tmp_path / 's.png'}: ")
+        and (tmp_path / "s.png").stat().st_size > 1000
+    )
+    bad = subprocess.run(
+        [CUPPE, "snapshot", log, "-o", str(tmp_path / "s.png")], capture_output=True, text=True, timeout=60
+    )
+    assert (
+        bad.returncode == 2
+        and bad.stderr.strip() == f"cuppe snapshot: error: {tmp_path / 's.png'}: exists; pass --force to overwrite it"
+    )
 
 
 def test_the_foxglove_layout_shows_what_the_log_has(small_mission: SmallMission, by_key) -> None:  # type: ignore[no-untyped-def]

@@ -12,20 +12,34 @@ import json
 import os
 import shutil
 import subprocess
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import pytest
 
 from cuppe_runtime.logs import MissionLog
 from cuppe_runtime.pytest_plugin import assert_valid_mission
 from tests.helpers import (
-    CUPPE, TRAY, Pki, Procs, alive_kinds, client_config, free_endpoint, listening, make_ca, pure_summary, router_config, small_map,
-    strip_timestamp, wait_for,
+    CUPPE,
+    TRAY,
+    Pki,
+    Procs,
+    alive_kinds,
+    client_config,
+    free_endpoint,
+    listening,
+    make_ca,
+    pure_summary,
+    router_config,
+    small_map,
+    strip_timestamp,
+    wait_for,
 )
 
-pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command to make certificates")
+pytestmark = pytest.mark.skipif(
+    shutil.which("openssl") is None, reason="needs the openssl command to make certificates"
+)
 
 
 # --- fixtures -----------------------------------------------------------------------------------------
@@ -59,7 +73,11 @@ def tls_router(pkis: tuple[Pki, Pki], tmp_path_factory: pytest.TempPathFactory) 
     try:
         router = ps.start([CUPPE, "router", "--zenoh-config", str(conf)], "router")
         port = int(ep.rsplit(":", 1)[1])
-        wait_for(lambda: router.poll() is not None or ("tcp", "127.0.0.1", port) in listening(router.pid), timeout_s=20, what="the TLS router")
+        wait_for(
+            lambda: router.poll() is not None or ("tcp", "127.0.0.1", port) in listening(router.pid),
+            timeout_s=20,
+            what="the TLS router",
+        )
         assert router.poll() is None, ps.output(router)
         wait_for(lambda: ps.output(router).strip() != "", timeout_s=10, what="the router's first line")
         assert ps.output(router).strip() == f"router listening on {ep}"  # where the file says, not the default
@@ -76,15 +94,23 @@ def test_a_mission_over_mutual_tls_is_recorded_whole(tls_router: TlsRouter, proc
     # The router listens where its file says, and only there (no plain TCP beside it).
     port = int(tls_router.endpoint.rsplit(":", 1)[1])
     assert listening(tls_router.pid) == {("tcp", "127.0.0.1", port)}
-    conf = client_config(tmp_path / "client.json5", tls_router.pki.ca, [tls_router.endpoint], pki=tls_router.pki, cert="worker")
+    conf = client_config(
+        tmp_path / "client.json5", tls_router.pki.ca, [tls_router.endpoint], pki=tls_router.pki, cert="worker"
+    )
     z = ["--zenoh-config", str(conf)]
     m = str(small_map(tmp_path))
     log = tmp_path / "tls.mcap"
     recorder = procs.start([CUPPE, "record", "-o", str(log), "--until-summary", *z], "record")
     planner = procs.start([CUPPE, "planner", "--map", m, *z], "planner")
     scanner = procs.start([CUPPE, "scanner", "--map", m, *z], "scanner")
-    wait_for(lambda: alive_kinds(z) >= {"recorder", "planner", "scanner"} or any(p.poll() is not None for p in (recorder, planner, scanner)),
-             timeout_s=30, what="the recorder, planner and scanner over TLS")
+    wait_for(
+        lambda: (
+            alive_kinds(z) >= {"recorder", "planner", "scanner"}
+            or any(p.poll() is not None for p in (recorder, planner, scanner))
+        ),
+        timeout_s=30,
+        what="the recorder, planner and scanner over TLS",
+    )
     for p in (recorder, planner, scanner):
         assert p.poll() is None, procs.output(p)
     stepper = procs.start([CUPPE, "stepper", "--map", m, "--tray", str(TRAY), *z], "stepper")
@@ -100,19 +126,29 @@ REFUSED = "no zenoh router answered within 1 s"
 
 
 @pytest.mark.timeout(40)
-def test_mutual_tls_refuses_a_client_without_a_certificate_of_its_ca(tls_router: TlsRouter, procs: Procs, tmp_path: Path) -> None:
+def test_mutual_tls_refuses_a_client_without_a_certificate_of_its_ca(
+    tls_router: TlsRouter, procs: Procs, tmp_path: Path
+) -> None:
     ca, ep = tls_router.pki.ca, tls_router.endpoint
     m = str(small_map(tmp_path))
     cases = {
         # no client certificate at all
         "scanner": (client_config(tmp_path / "nocert.json5", ca, [ep]), ["--map", m]),
         # a client certificate signed by another CA
-        "record": (client_config(tmp_path / "rogue.json5", ca, [ep], pki=tls_router.rogue, cert="intruder"), ["-o", str(tmp_path / "r.mcap")]),
+        "record": (
+            client_config(tmp_path / "rogue.json5", ca, [ep], pki=tls_router.rogue, cert="intruder"),
+            ["-o", str(tmp_path / "r.mcap")],
+        ),
         # a good client certificate, but the client does not trust the router's CA
-        "planner": (client_config(tmp_path / "distrust.json5", tls_router.rogue.ca, [ep], pki=tls_router.pki, cert="worker"), ["--map", m]),
+        "planner": (
+            client_config(tmp_path / "distrust.json5", tls_router.rogue.ca, [ep], pki=tls_router.pki, cert="worker"),
+            ["--map", m],
+        ),
     }
-    started = {cmd: procs.start([CUPPE, cmd, *args, "--zenoh-config", str(conf), "--connect-timeout", "1"], cmd)
-               for cmd, (conf, args) in cases.items()}
+    started = {
+        cmd: procs.start([CUPPE, cmd, *args, "--zenoh-config", str(conf), "--connect-timeout", "1"], cmd)
+        for cmd, (conf, args) in cases.items()
+    }
     for cmd, p in started.items():
         assert procs.wait(p, 30, cmd) == 2
         assert procs.output(p).strip().splitlines() == [f"cuppe {cmd}: error: {ep}: {REFUSED}"]
@@ -120,16 +156,30 @@ def test_mutual_tls_refuses_a_client_without_a_certificate_of_its_ca(tls_router:
 
 
 @pytest.mark.timeout(40)
-def test_user_and_password_right_ones_connect_wrong_ones_are_refused(pkis: tuple[Pki, Pki], procs: Procs, tmp_path: Path) -> None:
+def test_user_and_password_right_ones_connect_wrong_ones_are_refused(
+    pkis: tuple[Pki, Pki], procs: Procs, tmp_path: Path
+) -> None:
     pki, _ = pkis
     users = tmp_path / "users.txt"
     users.write_text("robot:s3cret-robot\nplanner:s3cret-planner\n")
     users.chmod(0o600)
     ep = "tls/" + free_endpoint().split("/", 1)[1]
     # TLS with server authentication only (no client certificates): the password is the client's proof.
-    router = procs.start([CUPPE, "router", "--zenoh-config", str(router_config(tmp_path / "router.json5", pki, [ep], mtls=False, users=users))], "router")
+    router = procs.start(
+        [
+            CUPPE,
+            "router",
+            "--zenoh-config",
+            str(router_config(tmp_path / "router.json5", pki, [ep], mtls=False, users=users)),
+        ],
+        "router",
+    )
     port = int(ep.rsplit(":", 1)[1])
-    wait_for(lambda: router.poll() is not None or ("tcp", "127.0.0.1", port) in listening(router.pid), timeout_s=20, what="the router")
+    wait_for(
+        lambda: router.poll() is not None or ("tcp", "127.0.0.1", port) in listening(router.pid),
+        timeout_s=20,
+        what="the router",
+    )
     cases = {
         "right": ("robot", "s3cret-robot"),
         "wrong": ("robot", "s3cret-planner"),
@@ -139,14 +189,18 @@ def test_user_and_password_right_ones_connect_wrong_ones_are_refused(pkis: tuple
     started = {}
     for name, user in cases.items():
         conf = client_config(tmp_path / f"{name}.json5", pki.ca, [ep], user=user)
-        started[name] = procs.start([CUPPE, "status", "--json", "--zenoh-config", str(conf), "--connect-timeout", "1"], name)
+        started[name] = procs.start(
+            [CUPPE, "status", "--json", "--zenoh-config", str(conf), "--connect-timeout", "1"], name
+        )
     for name, p in started.items():
         rc = procs.wait(p, 30, name)
         if name == "right":
             assert rc == 0 and json.loads(procs.output(p)) == [], procs.output(p)
         else:  # refused, to the client as if no router were there
             assert rc == 1
-            assert procs.output(p).strip().splitlines() == [f"cuppe status: no router answered at {ep} within 1 s"], name
+            assert procs.output(p).strip().splitlines() == [f"cuppe status: no router answered at {ep} within 1 s"], (
+                name
+            )
 
 
 def _netns_or_none() -> str | None:
@@ -180,7 +234,11 @@ def test_a_router_without_flags_listens_on_loopback_only(procs: Procs) -> None:
                     pytest.skip(f"{default} is in use and no network namespace can be made")
         prefix = ["ip", "netns", "exec", ns] if ns else []
         router = procs.start([*prefix, CUPPE, "router"], "router")
-        wait_for(lambda: router.poll() is not None or "\n" in procs.output(router), timeout_s=20, what="the router to say where it listens")
+        wait_for(
+            lambda: router.poll() is not None or "\n" in procs.output(router),
+            timeout_s=20,
+            what="the router to say where it listens",
+        )
         assert listening(router.pid) == {("tcp", "127.0.0.1", port)}
         assert procs.output(router).strip() == f"router listening on {default}"
     finally:
@@ -200,13 +258,22 @@ def test_no_worker_listens_unless_asked(procs: Procs, tmp_path: Path) -> None:
         "recorder": procs.start([CUPPE, "record", "-o", str(tmp_path / "r.mcap"), *z], "record"),
         "planner": procs.start([CUPPE, "planner", "--map", m, *z], "planner"),
         "scanner": procs.start([CUPPE, "scanner", "--map", m, *z], "scanner"),
-        "stepper": procs.start([CUPPE, "stepper", "--map", m, "--realtime", "1", *z], "stepper"),  # a slow mission: it stays up
+        "stepper": procs.start(
+            [CUPPE, "stepper", "--map", m, "--realtime", "1", *z], "stepper"
+        ),  # a slow mission: it stays up
     }
     asked = free_endpoint()
     listener = procs.start([CUPPE, "scanner", "--map", m, *z, "--listen", asked], "scanner-listen")
-    wait_for(lambda: alive_kinds(z) >= set(workers) or any(p.poll() is not None for p in workers.values()),
-             timeout_s=30, what="every worker up")
-    wait_for(lambda: listener.poll() is not None or bool(listening(listener.pid)), timeout_s=20, what="the scanner asked to listen")
+    wait_for(
+        lambda: alive_kinds(z) >= set(workers) or any(p.poll() is not None for p in workers.values()),
+        timeout_s=30,
+        what="every worker up",
+    )
+    wait_for(
+        lambda: listener.poll() is not None or bool(listening(listener.pid)),
+        timeout_s=20,
+        what="the scanner asked to listen",
+    )
     for name, p in workers.items():
         assert p.poll() is None, procs.output(p)
         assert listening(p.pid) == set(), name

@@ -8,7 +8,6 @@ import pytest
 
 from cuppe_runtime.bus import ZenohOptions, open_bus
 from cuppe_runtime.bus_defaults import BUILTIN_ENDPOINT, ENDPOINT_ENV, default_endpoint
-
 from tests.helpers import Router, error_line, free_endpoint, run, wait_for
 
 
@@ -24,19 +23,24 @@ def test_the_default_endpoint_is_7447_unless_the_environment_moves_it(monkeypatc
 
 
 @pytest.mark.parametrize("command", [["status"], ["mission"], ["router"]])
-def test_a_bad_default_endpoint_in_the_environment_is_one_line_naming_it(command: list[str], monkeypatch: pytest.MonkeyPatch,
-                                                                         tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+def test_a_bad_default_endpoint_in_the_environment_is_one_line_naming_it(
+    command: list[str], monkeypatch: pytest.MonkeyPatch, tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:  # type: ignore[no-untyped-def]
     monkeypatch.setenv(ENDPOINT_ENV, "127.0.0.1:7447")
     argv = [*command, "--out", str(tmp_path / "runs")] if command == ["mission"] else command
     code, _, err = run(argv, capsys)
     assert code == 2
-    assert error_line(err) == (f"cuppe {command[0]}: error: {ENDPOINT_ENV}: '127.0.0.1:7447' is not a zenoh endpoint "
-                               "(<protocol>/<address>, e.g. tcp/127.0.0.1:7447)")
+    assert error_line(err) == (
+        f"cuppe {command[0]}: error: {ENDPOINT_ENV}: '127.0.0.1:7447' is not a zenoh endpoint "
+        "(<protocol>/<address>, e.g. tcp/127.0.0.1:7447)"
+    )
     assert not (tmp_path / "runs").exists()
 
 
 @pytest.mark.timeout(60)
-def test_status_tells_no_router_from_a_router_without_workers(router: Router, capsys: pytest.CaptureFixture[str]) -> None:
+def test_status_tells_no_router_from_a_router_without_workers(
+    router: Router, capsys: pytest.CaptureFixture[str]
+) -> None:
     nobody = free_endpoint()
     code, out, err = run(["status", "--connect", nobody, "--connect-timeout", "0.5"], capsys)
     assert (code, out, err) == (1, "", f"cuppe status: no router answered at {nobody} within 0.5 s\n")

@@ -30,7 +30,12 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             pgm = Path(tmp) / f"{name}.pgm"  # the log carries it as an attachment
             write_pgm(pgm, generate_building(w, h, cups=cups, seed=seed))
-            proc = subprocess.run([cuppe, "mission", "--map", str(pgm), "--out", str(Path(tmp) / "runs"), "-q", *flags], capture_output=True, text=True, timeout=300)
+            proc = subprocess.run(
+                [cuppe, "mission", "--map", str(pgm), "--out", str(Path(tmp) / "runs"), "-q", *flags],
+                capture_output=True,
+                text=True,
+                timeout=300,
+            )
             if proc.returncode != 0:
                 print(proc.stderr, file=sys.stderr)
                 return 1
