@@ -1,6 +1,5 @@
-"""The C part of the build: the road map's search (planners/_roadmap.c), a rectangle's coverage
-(planners/_coverage.c) and the cuts of the cell decomposition (planners/_cells.c); see
-planners/_native.py.
+"""The C part of the build: a rectangle's coverage (planners/_coverage.c) and the cuts of the cell
+decomposition (planners/_cells.c); see planners/_native.py.
 
 Everything else is in pyproject.toml. The extensions are optional: without a C compiler the
 install still succeeds and the planners use their Python versions (the same plans, slower).
@@ -28,13 +27,13 @@ def strict_build(environ: "os._Environ[str] | dict[str, str]") -> bool:
 
 
 strict = strict_build(os.environ)
-# No fused multiply-adds: the C search must round exactly as the Python one does.
+# No fused multiply-adds: the C parts must round exactly as their Python versions do.
 flags = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off"]
 if strict and sys.platform != "win32":
     flags += ["-Wall", "-Wextra", "-Werror"]
 setup(
     ext_modules=[
         Extension(f"planners.{name}", [f"planners/{name}.c"], extra_compile_args=flags, optional=not strict)
-        for name in ("_roadmap", "_coverage", "_cells")
+        for name in ("_coverage", "_cells")
     ]
 )

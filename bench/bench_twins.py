@@ -9,10 +9,6 @@ twin       what is timed                                       as the pipeline c
 _cells     ``planners.cells._cut`` of every polygon cut        during ``decompose`` (stage "cells")
 _coverage  ``planners.coverage.rectangle_coverage`` of every   stage "coverage"
            rectangle
-_roadmap   the stages that search the road map ("order",       the whole plan, with only the road
-           "fill"), from the pipeline's own stage times        maps' search in C or in Python
-_roadmap   ``RoadMap.route`` of every leg of the tour, on a     as the planner worker answers the
-(routes)   fresh road map (nothing cached)                     stepper's route queries
 =========  ==================================================  =====================================
 
 Each figure is the median of --runs runs (after one warm-up). Prints a table, writes JSON
@@ -31,7 +27,7 @@ from collections.abc import Callable
 from typing import Any
 
 import cuppe_maps
-from planners import _native, cells, coverage, pipeline, roadmap
+from planners import _native, cells, coverage, pipeline
 from planners.maps import load_map
 from planners.pipeline import plan
 
@@ -83,27 +79,6 @@ def _recorded(grid: Any) -> tuple[list[Any], list[tuple[Any, ...]]]:
     return polys, rects
 
 
-def _roadmap_stages(grid: Any, native: bool, runs: int) -> float:
-    """Median of the stages "order" + "fill" (every octagon re-plan's too) with road maps searched
-    in C (``native``) or in Python; the other twins in C as in a normal plan."""
-    init = roadmap.RoadMap.__init__
-
-    def patched(self: Any, *a: Any, **k: Any) -> None:
-        k["native"] = native
-        init(self, *a, **k)
-
-    roadmap.RoadMap.__init__ = patched  # type: ignore[method-assign]
-    try:
-        plan(grid)
-        totals = []
-        for _ in range(runs):
-            st = plan(grid).stage_s
-            totals.append(sum(v for k, v in st.items() if k.split()[-1] in ("order", "fill")))
-    finally:
-        roadmap.RoadMap.__init__ = init  # type: ignore[method-assign]
-    return statistics.median(totals)
-
-
 def bench_map(path: str, runs: int) -> dict[str, dict[str, float]]:
     grid = load_map(path)
     polys, rects = _recorded(grid)
@@ -120,23 +95,6 @@ def bench_map(path: str, runs: int) -> dict[str, dict[str, float]]:
     for name, run, calls in (("_cells", cuts, len(polys)), ("_coverage", rectangles, len(rects))):
         c, py = _median_s(_with_c(True, run), runs), _median_s(_with_c(False, run), runs)
         out[name] = {"calls": calls, "c_s": c, "python_s": py, "speedup": py / c}
-    c, py = _roadmap_stages(grid, True, runs), _roadmap_stages(grid, False, runs)
-    out["_roadmap"] = {"c_s": c, "python_s": py, "speedup": py / c}
-    p = plan(grid)
-    legs = [(a.points[-1], b.points[0]) for a, b in zip(p.visits, p.visits[1:], strict=False)]
-
-    def routes(native: bool) -> Callable[[], object]:
-        def go() -> None:
-            rm = p.roadmap
-            router = roadmap.RoadMap(rm.router.decomposition, native=native) if rm.router is not None else None
-            fresh = roadmap.RoadMap(rm.decomposition, native=native, router=router)
-            for a, b in legs:
-                fresh.route(a, b)
-
-        return go
-
-    c, py = _median_s(routes(True), runs), _median_s(routes(False), runs)
-    out["_roadmap (routes)"] = {"calls": len(legs), "c_s": c, "python_s": py, "speedup": py / c}
     return out
 
 

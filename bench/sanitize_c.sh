@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The C twins (planners/_roadmap.c, _coverage.c, _cells.c) under AddressSanitizer and UBSan.
+# The C twins (planners/_coverage.c, _cells.c) under AddressSanitizer and UBSan.
 #
-# Copies the source tree to a temporary folder, builds the three extensions there with
+# Copies the source tree to a temporary folder, builds the two extensions there with
 # -fsanitize=address,undefined, and runs the tests that compare them with their Python versions
 # (pytest -m c_parts tests/planners) against that copy. The normal build in the tree is not
 # touched. Python itself is not instrumented, so libasan is preloaded. Exits non-zero on any
@@ -38,7 +38,7 @@ flags="-fsanitize=address,undefined -fno-omit-frame-pointer -g"
 (cd "$work" && CC=$cc CFLAGS="$flags" LDFLAGS="-fsanitize=address,undefined" \
     "$root/$python" setup.py -q build_ext --inplace >"$work/build.log" 2>&1) \
     || { cat "$work/build.log" >&2; die "the sanitized build failed"; }
-for name in _roadmap _coverage _cells; do
+for name in _coverage _cells; do
     ls "$work"/planners/"$name".*.so >/dev/null 2>&1 || { cat "$work/build.log" >&2; die "planners/$name.c was not built"; }
 done
 
@@ -54,9 +54,9 @@ status=0
     # The copy's instrumented modules, not the tree's: say where they come from, or stop.
     "$root/$python" - <<'EOF'
 import os
-from planners import _cells, _coverage, _native, _roadmap
+from planners import _cells, _coverage, _native
 here = os.getcwd()
-for m in (_roadmap, _coverage, _cells):
+for m in (_coverage, _cells):
     assert m.__file__.startswith(here + os.sep), f"{m.__name__} from {m.__file__}, not the sanitized build in {here}"
 assert _native.ENABLED, "the C parts are not enabled"
 EOF

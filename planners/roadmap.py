@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import heapq
 import math
-from array import array
 from collections.abc import Callable, Collection, Container, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -25,7 +24,6 @@ import numpy as np
 import shapely
 from shapely.geometry import Point
 
-from planners import _native
 from planners.cells import Decomposition, EdgeKind
 from planners.errors import ParameterError, RouteError
 from planners.geometry import norm, polyline_length
@@ -110,10 +108,6 @@ class RoadMap:
     The search graph is plain Python lists (no per-node numpy calls): every soft edge contributes
     its midpoint if it is at most ``short_edge_m`` long, else its two ends, its midpoint and points
     at most ``sample_spacing_m`` apart.
-
-    ``native``: search in C (``planners/_roadmap.c``; the same routes, bit for bit, about 20 x
-    faster); default: when it is built (:mod:`planners._native`). True where it is not built is a
-    :class:`ParameterError`.
     """
 
     def __init__(
@@ -122,7 +116,6 @@ class RoadMap:
         *,
         sample_spacing_m: float = 2.0,
         short_edge_m: float = 1.0,
-        native: bool | None = None,
         router: RoadMap | None = None,
     ) -> None:
         self.decomposition = d = decomposition
@@ -154,12 +147,6 @@ class RoadMap:
         # The same as (point, x, y, its edge) tuples: the search's inner loop unpacks them at once.
         self._cell_pts = [[(k, xs[k], ys[k], node_edge[k]) for k in nodes] for nodes in cell_nodes]
         self._edge_cells = [e.cells for e in d.edges]
-        if native is None:
-            native = _native.ENABLED
-        elif native and not _native.BUILT:
-            raise ParameterError("native", native, "False: the C search is not built here (no C compiler at install?)")
-        self._graph = _native.Graph(xs, ys, node_edge, self._edge_cells, cell_nodes) if native else None
-        """The search in C (``planners/_roadmap.c``; None: in Python, :meth:`_search`, its reference)."""
         self._components = self._label_components()
         self._searched: dict[tuple[XY, XY], Route] = {}
         self.hubs: frozenset[XY] = frozenset()
@@ -414,15 +401,12 @@ class RoadMap:
             cells = self.cells_at(hub)
             if not cells:
                 self.locate(hub, what="hub")
-            if self._graph is not None:
-                tree = self._graph.tree(hub[0], hub[1], cells)
-            else:
-                g: dict[int, float] = {}
-                _, _, parent = self._search(hub, cells, lambda k: None, None, g=g)
-                costs, parents = [math.inf] * len(self._x), [-2] * len(self._x)
-                for k, v in g.items():
-                    costs[k], parents[k] = v, parent[k]
-                tree = (costs, parents)
+            g: dict[int, float] = {}
+            _, _, parent = self._search(hub, cells, lambda k: None, None, g=g)
+            costs, parents = [math.inf] * len(self._x), [-2] * len(self._x)
+            for k, v in g.items():
+                costs[k], parents[k] = v, parent[k]
+            tree = (costs, parents)
             self._trees[hub] = tree
         return tree
 
@@ -457,14 +441,11 @@ class RoadMap:
         bx, by = b
         # The points next to the goal: on the soft edges of the cells that hold it.
         to_goal = {k: math.hypot(x - bx, y - by) for c in goal_cells for k, x, y, _ in self._cell_pts[c]}
-        if self._graph is not None:
-            _, path = self._graph.route(a[0], a[1], start_cells, bx, by, list(to_goal), list(to_goal.values()))
-        else:
-            _, k, parent = self._search(a, start_cells, to_goal.get, b)
-            path = []
-            while k >= 0:
-                path.append(k)
-                k = parent[k]
+        _, k, parent = self._search(a, start_cells, to_goal.get, b)
+        path: list[int] = []
+        while k >= 0:
+            path.append(k)
+            k = parent[k]
         if not path:
             raise RouteError(f"no route from ({a[0]:.3f}, {a[1]:.3f}) to ({b[0]:.3f}, {b[1]:.3f}) m", (a, b))
         chain: list[int] = []
@@ -504,12 +485,10 @@ class RoadMap:
     ) -> tuple[int, int, float]:
         """The cell of ``todo`` whose entry is nearest to ``here`` by road map: (cell, variant, cost),
         searching ``within`` those cells (default: all; see :class:`EntrySearch`)."""
-        ncells = len(self.decomposition.cells)
         bad = next((c for c in todo if c not in entries), None)
         if bad is not None:
             raise ParameterError("todo", bad, "cells with entries")
-        ents = _Entries(ncells, entries) if self._graph is not None else None
-        return self._nearest_entry(here, cells_here, todo, entries, within, ents, _mask(ncells, todo))
+        return self._nearest_entry(here, cells_here, todo, entries, within)
 
     def _nearest_entry(
         self,
@@ -518,11 +497,8 @@ class RoadMap:
         todo: set[int],
         entries: Mapping[int, Sequence[XY]],
         within: Container[int] | _Region | None,
-        ents: _Entries | None,
-        todo_mask: bytearray,
     ) -> tuple[int, int, float]:
-        """:meth:`nearest_entry`, with ``todo`` also as a byte per cell and ``entries`` as the C
-        search takes them (None: the Python search)."""
+        """:meth:`nearest_entry`, unchecked, ``within`` also as a :class:`_Region`."""
 
         def nearest(c: int, x: float, y: float) -> tuple[float, int]:
             best_d, best_v = math.inf, -1
@@ -557,25 +533,9 @@ class RoadMap:
         if len(todo) <= self.box_cells and todo:
             ex, ey = [e[0] for c in todo for e in entries[c]], [e[1] for c in todo for e in entries[c]]
             box = (min(ex), min(ey), max(ex), max(ey))
-        if self._graph is not None and ents is not None:
-            region = within if within is None or isinstance(within, _Region) else _Region(self, within)
-            cost, k, c, v = self._graph.entry(
-                here[0],
-                here[1],
-                cells_here,
-                found[0],
-                None if region is None else region.mask,
-                box,
-                todo_mask,
-                ents.span,
-                ents.xy,
-            )
-            if k >= 0 and cost < found[0]:
-                found = (cost, c, v)
-        else:
-            cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0], within=within, box=box)
-            if k >= 0 and cost < found[0]:
-                found = (cost, *via[k])
+        cost, k, _ = self._search(here, cells_here, goal_cost, None, bound=found[0], within=within, box=box)
+        if k >= 0 and cost < found[0]:
+            found = (cost, *via[k])
         if found[1] < 0:
             raise RouteError("no cell left to visit is reachable from here", here)
         return found[1], found[2], found[0]
@@ -602,78 +562,26 @@ class EntrySearch:
         self.todo = set(self.entries)
         """The cells not yet visited."""
         self._region = None if within is None else _Region(roadmap, {*within, *self.todo})
-        # For the C search: the entries in arrays, and a byte per cell for the cells that count.
-        self._ents = _Entries(ncells, self.entries) if roadmap._graph is not None else None
-        self._todo_mask, self._pool_mask = _mask(ncells, self.todo), bytearray(ncells)
 
     def nearest(self, here: XY, cells_here: Sequence[int], among: set[int] | None = None) -> tuple[int, int, float]:
         """The cell still to visit (of ``among``, default: all) whose entry is nearest to ``here``
         by road map: (cell, variant, cost). ``cells_here``: the cells ``here`` lies in."""
-        if not among:
-            return self.roadmap._nearest_entry(
-                here, cells_here, self.todo, self.entries, self._region, self._ents, self._todo_mask
-            )
-        for p in among:
-            self._pool_mask[p] = 1
-        try:
-            return self.roadmap._nearest_entry(
-                here, cells_here, among, self.entries, self._region, self._ents, self._pool_mask
-            )
-        finally:
-            for p in among:
-                self._pool_mask[p] = 0
+        return self.roadmap._nearest_entry(here, cells_here, among or self.todo, self.entries, self._region)
 
     def visited(self, cell: int) -> None:
         """``cell`` is done: later searches no longer look for it."""
         self.todo.discard(cell)
-        self._todo_mask[cell] = 0
-
-
-def _mask(ncells: int, cells: Container[int]) -> bytearray:
-    """A byte per cell: 1 for the cells of ``cells``."""
-    if isinstance(cells, (set, frozenset)):
-        out = bytearray(ncells)
-        for c in cells:
-            if 0 <= c < ncells:
-                out[c] = 1
-        return out
-    return bytearray(c in cells for c in range(ncells))
-
-
-class _Entries:
-    """Entries of cells as the C search takes them: the points of cell ``c`` are ``xy[2 i]``,
-    ``xy[2 i + 1]`` for ``span[2 c] <= i < span[2 c + 1]`` (cells outside the map have none)."""
-
-    def __init__(self, ncells: int, entries: Mapping[int, Sequence[XY]]) -> None:
-        self.span = array("i", bytes(8 * ncells))
-        self.xy = array("d")
-        n = 0
-        for c, pts in entries.items():
-            if 0 <= c < ncells:
-                self.span[2 * c] = n
-                for p in pts:
-                    self.xy.append(float(p[0]))
-                    self.xy.append(float(p[1]))
-                n += len(pts)
-                self.span[2 * c + 1] = n
 
 
 class _Region:
     """A set of cells for a search that stays inside it: per cell, the road-map points on its
     soft edges into the region (a point on a door out of it is a dead end there), found when
-    first asked for; for the C search a byte per cell."""
+    first asked for."""
 
     def __init__(self, roadmap: RoadMap, cells: Container[int]) -> None:
         self.cells: Container[int] = cells
         self._rm = roadmap
         self._nodes: dict[int, list[tuple[int, float, float, int]]] = {}
-        self._mask: bytearray | None = None
-
-    @property
-    def mask(self) -> bytearray:
-        if self._mask is None:
-            self._mask = _mask(len(self._rm.decomposition.cells), self.cells)
-        return self._mask
 
     def __getitem__(self, cell: int) -> list[tuple[int, float, float, int]]:
         got = self._nodes.get(cell)

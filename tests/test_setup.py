@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).parents[1]
-C_PARTS = ("_roadmap", "_coverage", "_cells")
+C_PARTS = ("_coverage", "_cells")
 
 
 def _copy(tmp_path: Path) -> Path:
@@ -76,14 +76,14 @@ def test_without_a_compiler_the_strict_build_fails(tmp_path: Path) -> None:
 @pytest.mark.c_parts
 def test_a_warning_fails_the_strict_build_and_only_warns_in_the_lenient_one(tmp_path: Path) -> None:
     folder = _copy(tmp_path)
-    src = folder / "planners" / "_roadmap.c"  # the first one built
+    src = folder / "planners" / "_coverage.c"  # the first one built
     lines = src.read_text().splitlines(keepends=True)
     at = lines.index("#include <Python.h>\n") + 1
     src.write_text("".join([*lines[:at], "int planted(void) { int unused; return 0; }\n", *lines[at:]]))
     strict = _build(folder, CUPPE_STRICT_C="1")
     assert strict.returncode == 1
-    (error,) = [ln for ln in strict.stderr.splitlines() if ln.startswith("planners/_roadmap.c:") and "error:" in ln]
-    assert error.startswith(f"planners/_roadmap.c:{at + 1}:") and error.endswith("[-Werror=unused-variable]"), (
+    (error,) = [ln for ln in strict.stderr.splitlines() if ln.startswith("planners/_coverage.c:") and "error:" in ln]
+    assert error.startswith(f"planners/_coverage.c:{at + 1}:") and error.endswith("[-Werror=unused-variable]"), (
         strict.stderr
     )
     assert _built(folder) == []

@@ -35,7 +35,7 @@ STAGES = (
 )
 """Lowest first: a module may import the helpers and the stages before it."""
 
-EXTENSIONS = ("_roadmap", "_coverage", "_cells")
+EXTENSIONS = ("_coverage", "_cells")
 """The C twins, imported by the native switch only."""
 
 FORBIDDEN = ("cuppe_runtime", "schemas", "zenoh", "mcap", "mcap_protobuf", "foxglove")

@@ -13,14 +13,13 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
-from planners.cells import Decomposition, decompose
+from planners.cells import decompose
 from planners.cspace import build_cspace
 from planners.errors import ParameterError, PlannerError, RouteError
 from planners.maps import GridMap
 from planners.metrics import geodesic_length
 from planners.pipeline import Plan, plan
 from planners.roadmap import EntrySearch, RoadMap
-from planners.tour import greedy_order
 from tests.planners.random_maps import Case, random_cspace, rectilinear_maps
 
 
@@ -251,7 +250,7 @@ def test_routes_to_a_hub_from_points_on_soft_edges_and_path_ends(institute_plan:
     assert checked > 300
 
 
-# --------------------------------------------------------------------------- the C search against the Python one
+# --------------------------------------------------------------------------- the C parts against the Python ones
 
 
 @pytest.mark.c_parts
@@ -260,55 +259,8 @@ def test_the_c_parts_are_built_here() -> None:
     # slower); on the machines this project runs on they must be there, else the plan is 1.5 x slower.
     from planners import _native
 
-    assert _native.BUILT, "planners/_roadmap.c and _coverage.c were not compiled: pip install -e . with a C compiler"
+    assert _native.BUILT, "planners/_coverage.c and _cells.c were not compiled: pip install -e . with a C compiler"
     assert _native.ENABLED == (not os.environ.get("CUPPE_PURE_PYTHON"))
-
-
-def _twins(dec: Decomposition) -> tuple[RoadMap, RoadMap]:
-    return RoadMap(dec, native=True), RoadMap(dec, native=False)
-
-
-@pytest.mark.c_parts
-def test_the_c_search_gives_the_python_searchs_routes_trees_and_entries(institute_plan: Plan) -> None:
-    # Bit for bit: the same points, lengths and cells of routes; the same cost and parent of every
-    # point of a station's tree; the same nearest entry, variant and cost, inside a region and not,
-    # towards the box of few cells and in all directions.
-    p = institute_plan
-    fast, slow = _twins(p.decomposition)
-    assert fast._graph is not None and slow._graph is None
-    rng = np.random.default_rng(11)
-    cells = np.asarray(p.cells_to_cover)
-    cents = [p.decomposition.cells[c].centroid for c in cells.tolist()]
-    corners = [
-        xy for c in rng.choice(cells, size=40, replace=False).tolist() for xy in p.decomposition.cells[c].polygon[:2]
-    ]
-    points = (
-        cents + corners + [(fast._x[k], fast._y[k]) for k in rng.choice(len(fast._x), size=40, replace=False).tolist()]
-    )
-    legs = [(points[i], points[j]) for i, j in rng.integers(0, len(points), size=(300, 2)).tolist()]
-    searched = 0
-    for a, b in legs:
-        ra, rb = fast.route(a, b), slow.route(a, b)
-        assert (ra.points, ra.length_m, ra.cells) == (rb.points, rb.length_m, rb.cells), (a, b)
-        searched += len(ra.cells) > 2
-    assert searched > 200 and len(fast._searched) == len(slow._searched) > 200
-    for hub in sorted({(float(x), float(y)) for x, y in p.grid.stations_m}):
-        assert fast._tree(hub) == slow._tree(hub)
-    entries = {c: [p.coverage[c].start(v) for v in range(4)] for c in p.cells_to_cover}
-    for _ in range(80):
-        todo = set(rng.choice(cells, size=int(rng.integers(1, 60)), replace=False).tolist())
-        here_cell = int(rng.choice(cells))
-        here = p.decomposition.cells[here_cell].centroid
-        within = (
-            None if rng.random() < 0.5 else set(rng.choice(cells, size=len(cells) // 2, replace=False).tolist()) | todo
-        )
-        got = []
-        for rm in (fast, slow):
-            try:
-                got.append(rm.nearest_entry(here, [here_cell], todo, entries, within=within))
-            except RouteError as e:
-                got.append(str(e))
-        assert got[0] == got[1], (here_cell, sorted(todo))
 
 
 @pytest.mark.c_parts
@@ -320,10 +272,9 @@ def test_the_c_parts_plan_what_the_python_ones_plan(two_rooms: GridMap, monkeypa
     for grid in (two_rooms, load_map(cuppe_maps.bundled())):
         plans = []
         for native in (True, False):
-            monkeypatch.setattr(_native, "ENABLED", native)  # the search and the rectangles' coverage
+            monkeypatch.setattr(_native, "ENABLED", native)  # the rectangles' coverage and the cuts
             plans.append(plan(grid))
         a, b = plans
-        assert (a.roadmap._graph is None, b.roadmap._graph is None) == (False, True)
         assert a.visits == b.visits and a.transit_routes == b.transit_routes and a.transit_m == b.transit_m
         for c in a.cells_to_cover:
             ca, cb = a.coverage[c], b.coverage[c]
@@ -331,152 +282,6 @@ def test_the_c_parts_plan_what_the_python_ones_plan(two_rooms: GridMap, monkeypa
                 (cb.points(v), cb.length_m(v)) for v in range(cb.variants)
             ]
         assert a.coverage_length_m == b.coverage_length_m and a.stats(dfs=False) == b.stats(dfs=False)
-
-
-@pytest.mark.c_parts
-@settings(max_examples=30)
-@given(rectilinear_maps(), st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=2, max_size=8))
-def test_property_the_c_search_gives_the_python_searchs_routes(
-    case: Case, fractions: list[tuple[float, float]]
-) -> None:
-    poly = random_cspace(case).polygon
-    fast, slow = _twins(decompose(poly))
-    x0, y0, x1, y1 = poly.bounds
-    points = [(x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)) for fx, fy in fractions]
-    points = [p for p in points if poly.contains(Point(p))]
-    assume(len(points) >= 2)
-    for a, b in itertools.pairwise(points):
-        ra, rb = fast.route(a, b), slow.route(a, b)
-        assert (ra.points, ra.length_m, ra.cells) == (rb.points, rb.length_m, rb.cells)
-    assert fast._tree(points[0]) == slow._tree(points[0])
-    n = len(fast.decomposition.cells)
-    entries = {c: [cell.centroid] for c, cell in enumerate(fast.decomposition.cells)}
-    assert greedy_order(fast, points[0], entries, entries) == greedy_order(slow, points[0], entries, entries)
-    todo = set(range(0, n, 2))
-    got = []
-    for rm in (fast, slow):
-        try:
-            got.append(rm.nearest_entry(points[-1], rm.cells_at(points[-1]), todo, entries))
-        except RouteError as e:
-            got.append(str(e))
-    assert got[0] == got[1]
-
-
-def test_a_road_map_asked_for_a_c_search_that_is_not_built(two_rooms: GridMap, monkeypatch: pytest.MonkeyPatch) -> None:
-    from planners import _native
-
-    dec = decompose(build_cspace(two_rooms).polygon)
-    monkeypatch.setattr(_native, "BUILT", False)
-    with pytest.raises(ParameterError, match="native") as e:
-        RoadMap(dec, native=True)
-    assert e.value.value is True
-    assert RoadMap(dec, native=False)._graph is None
-
-
-@pytest.mark.c_parts
-def test_the_c_graph_refuses_what_is_not_a_road_map() -> None:
-    from array import array
-
-    from planners._roadmap import Graph
-
-    # two points on edge 0 between cells 0 and 1
-    ok = ([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 1)], [[0, 1], [0, 1]])
-    g = Graph(*ok)
-    assert g.size == (2, 1, 2)
-    cases = [
-        (([0.0], [0.0, 0.0], [0, 0], [(0, 1)], [[0, 1], [0, 1]]), "ys: 2 values for 1 points"),
-        (([0.0, 1.0], [0.0, 0.0], [0, 1], [(0, 1)], [[0, 1], [0, 1]]), r"point_edge: 1 is not in 0 \.\. 0"),
-        (([0.0, 1.0], [0.0, 0.0], [0], [(0, 1)], [[0, 1], [0, 1]]), "point_edge: not one edge per point"),
-        (([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 2)], [[0, 1], [0, 1]]), r"edge_cells: 2 is not in 0 \.\. 1"),
-        (([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 1, 1)], [[0, 1], [0, 1]]), "edge 0 has 3 cells"),
-        (([0.0, 1.0], [0.0, 0.0], [0, 0], [(0, 1)], [[0, 5], [0, 1]]), r"cell_points: 5 is not in 0 \.\. 1"),
-    ]
-    for args, message in cases:
-        with pytest.raises(ValueError, match=message):
-            Graph(*args)
-    with pytest.raises(ValueError, match=r"start_cells: 7 is not in 0 \.\. 1"):
-        g.route(0.0, 0.0, [7], 1.0, 0.0, [1], [0.0])
-    with pytest.raises(ValueError, match=r"goal_points: 2 is not in 0 \.\. 1"):
-        g.route(0.0, 0.0, [0], 1.0, 0.0, [2], [0.0])
-    with pytest.raises(ValueError, match="differ in length"):
-        g.route(0.0, 0.0, [0], 1.0, 0.0, [1], [0.0, 1.0])
-    span, xy = array("i", [0, 1, 0, 0]), array("d", [1.0, 0.0])
-    assert g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1, 0]), span, xy) == (
-        1.0,
-        0,
-        0,
-        0,
-    )  # via point 0, which is at the start
-    with pytest.raises(ValueError, match="shorter than the cells"):
-        g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1]), span, xy)
-    with pytest.raises(ValueError, match="within: 1 bytes for 2 cells"):
-        g.entry(0.0, 0.0, [1], math.inf, bytearray([1]), None, bytearray([1, 0]), span, xy)
-    with pytest.raises(ValueError, match="not an index into entry_xy"):
-        g.entry(0.0, 0.0, [1], math.inf, None, None, bytearray([1, 0]), array("i", [0, 2, 0, 0]), xy)
-    with pytest.raises(RuntimeError, match="built once"):
-        g.__init__(*ok)
-    # after all those errors the scratch is clean: the same answers as before
-    assert g.route(0.0, 0.0, [0], 1.0, 0.0, [1], [0.0]) == (1.0, [1])  # straight to point 1, in the start cell
-    assert g.tree(0.0, 0.0, [0]) == ([0.0, 1.0], [-1, -1])
-
-
-@pytest.mark.c_parts
-def test_the_c_graph_survives_python_code_that_runs_while_it_reads() -> None:
-    # An item's __index__ or __float__ runs Python code in the middle of a call: it may empty the
-    # list being read, or search the same graph again. The C side reads immutable copies and
-    # touches its scratch only once everything is read (these crashed or answered wrongly once).
-    import gc
-    from array import array
-
-    from planners._roadmap import Graph
-
-    line = Graph([0.0, 1.0, 2.0], [0.0, 0.0, 0.0], [0, 1, 2], [(0, 1), (1, 2), (2,)], [[0, 1], [0, 1, 2], [1, 2]])
-    starts: list[object] = []
-
-    class Emptying:
-        def __index__(self) -> int:
-            starts.clear()
-            gc.collect()
-            return 0
-
-    starts.extend([Emptying()] + [0] * 1000)
-    assert line.route(0.0, 0.0, starts, 2.0, 0.0, [2], [0.0]) == (2.0, [2, 0])
-
-    class Searching:
-        def __float__(self) -> float:
-            assert line.route(0.0, 0.0, [0], 2.0, 0.0, [], []) == (math.inf, [])  # no goals of the outer call
-            return 50.0
-
-    assert line.route(0.0, 0.0, [0], 2.0, 0.0, [0, 1], [0.5, Searching()]) == (0.5, [0])
-
-    class Lying:  # says one point, holds 100,000
-        def __len__(self) -> int:
-            return 1
-
-        def __iter__(self):  # type: ignore[no-untyped-def]
-            return iter([0] * 100_000)
-
-    assert Graph([0.0], [0.0], [0], [(0,)], [Lying()]).size == (1, 1, 1)
-    half = Graph.__new__(Graph)
-    with pytest.raises(TypeError):
-        half.__init__([0.0], [0.0], [0], [(0,)], [["x"]])
-    with pytest.raises(RuntimeError, match="not built"):
-        half.route(0.0, 0.0, [0], 1.0, 1.0, [], [])
-    half.__init__([0.0], [0.0], [0], [(0,)], [[0]])  # a failed build leaves it to build again
-    assert half.tree(0.0, 0.0, [0]) == ([0.0], [-1])
-    # buffers: a byte per cell, int32 spans and float64 points; a list box
-    span, xy = array("i", [0, 1, 0, 0, 0, 0]), array("d", [2.0, 0.0])
-    todo = bytearray([1, 0, 0])
-    assert line.entry(0.0, 0.0, [1], math.inf, None, [0.0, 0.0, 3.0, 3.0], todo, span, xy)[0] == 2.0
-    for bad, message in [
-        ((array("q", [1, 1, 1]), todo, span, xy), "within: a buffer of 1-byte items"),
-        ((None, array("d", [1.0] * 3), span, xy), "todo: a buffer of 1-byte items"),
-        ((None, todo, array("q", [0, 1, 0, 0, 0, 0]), xy), "entry_span: a buffer of 4-byte items"),
-        ((None, todo, span, array("f", [2.0, 0.0])), "entry_xy: a buffer of 8-byte items"),
-        ((None, todo, np.array([0, 1, 0, 0, 0, 0], ">i4"), xy), "entry_span: a buffer of 4-byte items"),
-    ]:
-        with pytest.raises(ValueError, match=message):
-            line.entry(0.0, 0.0, [1], math.inf, bad[0], None, bad[1], bad[2], bad[3])
 
 
 def test_nearest_entry_and_an_entry_search_refuse_cells_without_entries_or_ids(two_rooms: GridMap) -> None:
