@@ -410,10 +410,9 @@ class BackgroundPuts:
     queues, and goes on while zenoh takes each sample.
 
     The thread takes what has gathered in ``linger_s`` after it was woken, so samples leave in
-    bursts that zenoh batches into few network messages. Measured on the full-size mission (four
-    interleaved runs): 15.0 s instead of 20.2 s with a put per sample from the stepper's loop, and
-    less than a third of the system time in all processes (the router and the recorder receive
-    fewer, fuller batches). A put that fails is raised again by the next :meth:`put` or
+    bursts that zenoh batches into few network messages: a mission is faster than with a put per
+    sample from the stepper's loop, and spends much less system time in every process (the router
+    and the recorder receive fewer, fuller batches). A put that fails is raised again by the next :meth:`put` or
     :meth:`flush`.
     """
 

@@ -42,7 +42,11 @@ from cuppe_runtime.mcap_reader import in_log_order
 from planners.errors import PlannerError
 from planners.maps import GridMap, load_map
 
+LogPath = str | os.PathLike[str]
+"""A log's file: a path as text, or a :class:`pathlib.Path` and the like."""
+
 __all__ = [
+    "LogPath",
     "LogError",
     "READ_ERRORS",
     "open_log",
@@ -126,8 +130,9 @@ class _LogFile(io.BufferedReader):
         return super().seek(offset, whence)
 
 
-def open_log(path: str) -> BinaryIO:
+def open_log(path: LogPath) -> BinaryIO:
     """The log file opened for reading; :class:`LogError` naming it when it cannot be."""
+    path = os.fspath(path)
     if os.path.isdir(path):
         raise LogError(f"{path}: is a directory, not an MCAP log")
     try:
@@ -138,9 +143,10 @@ def open_log(path: str) -> BinaryIO:
         raise LogError(f"{path}: cannot read: {exc.strerror}") from None
 
 
-def parts(path: str) -> list[str]:
+def parts(path: LogPath) -> list[str]:
     """The files of one mission's log: ``path`` and the parts that follow it (``<name>-part2.mcap``,
     ``-part3``, ...: written by the recorders that replaced a killed one), those that exist."""
+    path = os.fspath(path)
     out = [path]
     stem = path[: -len(".mcap")] if path.endswith(".mcap") else path
     k = 2
@@ -150,18 +156,18 @@ def parts(path: str) -> list[str]:
     return out
 
 
-def messages(path: str | Sequence[str], keys: str | Sequence[str] = ALL) -> Iterator[tuple[str, int, Any]]:
+def messages(path: LogPath | Sequence[LogPath], keys: str | Sequence[str] = ALL) -> Iterator[tuple[str, int, Any]]:
     """``(key, log_time_ns, message)`` of every message whose key matches ``keys``, by log time.
 
     ``path``: one file, or several (the parts of one log, :func:`parts`), merged by log time. A
     message that is in more than one part (same publisher id and sequence number: the recorder
     that took over asked the publishers for what they still held) comes once."""
-    if isinstance(path, str):
-        for key, t, m, _ in _messages(path, keys):
+    if isinstance(path, (str, os.PathLike)):
+        for key, t, m, _ in _messages(os.fspath(path), keys):
             yield key, t, m
         return
     seen: set[tuple[bytes, int]] = set()
-    for key, t, m, ident in heapq.merge(*(_messages(p, keys) for p in path), key=lambda r: r[1]):
+    for key, t, m, ident in heapq.merge(*(_messages(os.fspath(p), keys) for p in path), key=lambda r: r[1]):
         if ident is not None:
             if ident in seen:
                 continue
@@ -229,9 +235,10 @@ def _zenoh_encoding(schema: Any, channel: Any) -> str:
     return str(channel.message_encoding)
 
 
-def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
+def recorded(path: LogPath, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
     """Every message whose key matches ``keys``, undecoded, as it was on the bus, by log time
     (under its key of today: :func:`cuppe_runtime.keys.current`)."""
+    path = os.fspath(path)
     match = key_matcher([keys] if isinstance(keys, str) else list(keys))
     how: dict[int, tuple[str, str, bytes | None] | None] = {}
     pack = ATTACHMENT.pack
@@ -255,15 +262,17 @@ def recorded(path: str, keys: str | Sequence[str] = "**") -> Iterator[Recorded]:
             raise unreadable(path, exc) from None
 
 
-def first_log_time(path: str) -> int | None:
+def first_log_time(path: LogPath) -> int | None:
     """The log time of the log's first message (from its statistics), None for an empty log."""
+    path = os.fspath(path)
     span = log_span(path)
     return None if span is None else span[0]
 
 
-def log_span(path: str) -> tuple[int, int] | None:
+def log_span(path: LogPath) -> tuple[int, int] | None:
     """The log times of the log's first and last messages (from its statistics), None for an
     empty log."""
+    path = os.fspath(path)
     with open_log(path) as f:
         try:
             summary = make_reader(f).get_summary()
@@ -276,7 +285,7 @@ def log_span(path: str) -> tuple[int, int] | None:
     return (int(st.message_start_time), int(st.message_end_time)) if st.message_count else None
 
 
-def mission_start(path: str, robot: str | None = None) -> int | None:
+def mission_start(path: LogPath, robot: str | None = None) -> int | None:
     """The log time the mission started at: that of the stepper's first pose
     (``cuppe/<robot>/pose``; any robot's when ``robot`` is None), else the log's first message
     (:func:`first_log_time`); None for an empty log.
@@ -284,13 +293,15 @@ def mission_start(path: str, robot: str | None = None) -> int | None:
     A log recorded by hand begins when its recorder or planner started, which can be long before
     the stepper's first pose; ``cuppe mission`` gives the planner the mission's start, so in its
     logs both are the same. ``snapshot --at`` and ``replay --start`` count from here."""
+    path = os.fspath(path)
     for r in recorded(path, any_robot("pose") if robot is None else robot_key(robot, "pose")):
         return r.log_time_ns
     return first_log_time(path)
 
 
-def metadata(path: str) -> dict[str, dict[str, str]]:
+def metadata(path: LogPath) -> dict[str, dict[str, str]]:
     """The log's metadata records, by name."""
+    path = os.fspath(path)
     with open_log(path) as f:
         try:
             return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
@@ -298,8 +309,9 @@ def metadata(path: str) -> dict[str, dict[str, str]]:
             raise unreadable(path, exc) from None
 
 
-def attachments(path: str) -> dict[str, bytes]:
+def attachments(path: LogPath) -> dict[str, bytes]:
     """The log's attachments (the map's files), by name."""
+    path = os.fspath(path)
     with open_log(path) as f:
         try:
             return {a.name: bytes(a.data) for a in make_reader(f).iter_attachments()}
@@ -334,9 +346,10 @@ class MissionLog:
     """The files read: the log and the parts that follow it."""
 
     @classmethod
-    def read(cls, path: str, robot: str = "r1") -> MissionLog:
+    def read(cls, path: LogPath, robot: str = "r1") -> MissionLog:
         """The mission in ``path`` and the parts that follow it (:func:`parts`); the metadata of
         the first part, with the recorder's counts (``cuppe.recorder``) of the last."""
+        path = os.fspath(path)
         files = parts(path)
         meta = metadata(path)
         if len(files) > 1:
@@ -390,9 +403,10 @@ class MissionLog:
                 ) from None
 
 
-def map_files(path: str) -> Any:
+def map_files(path: LogPath) -> Any:
     """The log's map as a ``cuppe.v1.MapFiles`` (what the planner answers on
     ``cuppe/_/planner/map``), rebuilt from its attachments and ``cuppe.map``; None without one."""
+    path = os.fspath(path)
     from schemas.cuppe.v1 import services_pb2
 
     meta = metadata(path).get("cuppe.map", {})

@@ -43,8 +43,8 @@ def plan_to_dict(
     floor: FloorReport | None = None,
 ) -> dict[str, Any]:
     """The plan as JSON-ready dicts; ``geometry=False`` leaves out the cells, edges, paths and
-    visits (what printing the stats needs is only the rest, and rounding every point of a
-    full-size building's paths took about a second). ``dfs=False``: the seed's DFS transit only
+    visits (what printing the stats needs is only the rest, and rounding every point of a whole
+    building's paths is slow). ``dfs=False``: the seed's DFS transit only
     if the planner already has it, else null (see :meth:`Plan.stats`)."""
     grid, opt, dec = plan.grid, plan.options, plan.decomposition
     unreachable = [_pt(p) for p, ok in zip(grid.cups_m, plan.cups_reachable, strict=True) if not ok]

@@ -88,8 +88,8 @@ PARENT_ENV = "CUPPE_PARENT_PID"
 HANDOVER_CACHE = 65536
 """Samples each of the stepper's publishers keeps (zenoh.ext AdvancedPublisher) for a recorder
 that comes later: the one ``cuppe mission`` starts when a recorder dies asks for them, so what the
-dead one had not written yet and what was sent while none listened is in the next part. 65,536
-poses are 3.8 MB and, at the full-size mission's 6,000 poses per second, 10 s."""
+dead one had not written yet and what was sent while none listened is in the next part. That
+many poses are a few megabytes, and several seconds of the fastest mission."""
 
 
 class Stop(threading.Event):
@@ -180,7 +180,7 @@ class StepperConfig:
     query_timeout_s: float = 5.0
     query_retries: int = 60
     """With 0.5 s between tries when nobody answers: a worker restarted by the launcher has about
-    30 s to come back (a full-size building's planner needs about 8)."""
+    30 s to come back (a whole building's planner needs several seconds)."""
     plan_wait_s: float = 60.0
     handover_wait_s: float = 30.0
     """Before the summary of a mission that had a recorder, how long to wait for one to be back
@@ -259,7 +259,7 @@ def planner_main(
 
     bus.queryable(keys.PLANNER_ROUTE, on_route)
     bus.queryable(keys.PLANNER_PLAN, lambda _: (plan_bytes, "cuppe.v1.Plan"))
-    # The map's scene after the plan is out (0.45 s on a full-size building): the stepper, waiting
+    # The map's scene after the plan is out (slow on a whole building): the stepper, waiting
     # for the plan, starts meanwhile. It is cached, like the grid, for whoever comes later.
     scene_pub = bus.publisher(keys.MAP_SCENE, "foxglove.SceneUpdate", cache=1, answer_get=True)
     scene_pub.put(map_scene_msg(result, t_ns).SerializeToString(), t_ns)

@@ -98,8 +98,8 @@ def script() -> None:
     """The ``cuppe`` console script: :func:`main`, then exit.
 
     A command whose module sets ``EXIT_AT_ONCE`` (``cuppe plan``) leaves the process with
-    ``os._exit`` once its output is flushed: tearing down the plan of a full-size building, a few
-    hundred thousand objects, took 0.1-0.15 s after the work was done. Everything it writes is
+    ``os._exit`` once its output is flushed: tearing down the plan of a whole building, a few
+    hundred thousand objects, takes a noticeable time after the work is done. Everything it writes is
     closed before it returns.
     """
     code, module = _main(None)

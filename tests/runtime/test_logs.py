@@ -299,3 +299,19 @@ def test_status_lists_the_workers_and_echo_prints_json_lines(router: Router, sma
     assert bad.stderr.splitlines()[-1].startswith(
         "cuppe echo: error: argument KEYEXPR: 'a//b' is not a valid key expression"
     )
+
+
+def test_a_log_is_read_from_a_path_as_from_its_text() -> None:
+    """Every reader takes a pathlib.Path as well as a str, and reads the same."""
+    from cuppe_runtime.logs import attachments, log_span, mission_start, parts, recorded
+
+    golden = Path(__file__).resolve().parents[1] / "data" / "golden" / "sweep-tray3.mcap"
+    by_text, by_path = MissionLog.read(str(golden)), MissionLog.read(golden)
+    assert by_path.path == by_text.path == str(golden)
+    assert by_path.poses == by_text.poses and by_path.summary == by_text.summary
+    assert parts(golden) == parts(str(golden)) == [str(golden)]
+    assert [k for k, _, _ in messages(golden)] == [k for k, _, _ in messages(str(golden))]
+    assert [k for k, _, _ in messages([golden])] == [k for k, _, _ in messages(str(golden))]
+    assert metadata(golden) == metadata(str(golden)) and attachments(golden) == attachments(str(golden))
+    assert log_span(golden) == log_span(str(golden)) and mission_start(golden) == mission_start(str(golden))
+    assert len(list(recorded(golden))) == len(list(recorded(str(golden)))) > 0
