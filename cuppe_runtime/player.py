@@ -167,8 +167,8 @@ class Player:
         the messages sent: rewritten in place on a terminal, every 10 s otherwise; the last state
         always, when it ends."""
         from cuppe_runtime.bus import open_bus
-        from cuppe_runtime.cli._progress import StatusLine
         from cuppe_runtime.logs import recorded
+        from cuppe_runtime.status_line import StatusLine
         from cuppe_runtime.workers import stop_on_signals
 
         opts = self.options

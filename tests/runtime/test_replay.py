@@ -353,7 +353,7 @@ def test_replay_start_counts_from_the_mission_s_start(
 def test_the_status_line_is_rewritten_in_place_on_a_terminal_and_occasional_otherwise() -> None:
     import io
 
-    from cuppe_runtime.cli._progress import StatusLine
+    from cuppe_runtime.status_line import StatusLine
 
     now = [0.0]
     tty = io.StringIO()
