@@ -280,32 +280,21 @@ def test_a_killed_launcher_leaves_no_worker_and_a_finished_log(tmp_path: Path) -
     assert meta["cuppe.recorder"]["stopped_by"] == "signal"
 
 
+def _slow_mission(small_mission: SmallMission, out: Path, summary: Path | None = None) -> subprocess.Popen[str]:
+    """``cuppe mission`` of the small map at 120 x real time (slow enough to kill a worker under
+    way), its log under ``out``, its summary as JSON in ``summary``."""
+    json_args = ["--json", str(summary)] if summary is not None else []
+    cmd = [CUPPE, "mission", "--map", str(small_mission.map), "--tray", "3", "-q", "--out", str(out), *json_args]
+    return subprocess.Popen([*cmd, "--realtime", "120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize("victim", ["scanner", "planner"])
 def test_a_killed_scanner_or_planner_is_replaced_and_the_mission_ends_the_same(
     small_mission: SmallMission, tmp_path: Path, victim: str
 ) -> None:
     out = tmp_path / "runs"
-    proc = subprocess.Popen(
-        [
-            CUPPE,
-            "mission",
-            "--map",
-            str(small_mission.map),
-            "--tray",
-            "3",
-            "-q",
-            "--out",
-            str(out),
-            "--json",
-            str(tmp_path / "s.json"),
-            "--realtime",
-            "120",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = _slow_mission(small_mission, out, tmp_path / "s.json")
     (pid,) = [p for p in _wait_under_way(proc, out) if f"cuppe {victim} " in _cmdline(p)]
     os.kill(pid, signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=150)
@@ -325,26 +314,7 @@ def test_a_killed_recorder_is_replaced_by_one_writing_the_next_part(
     small_mission: SmallMission, tmp_path: Path
 ) -> None:
     out = tmp_path / "runs"
-    proc = subprocess.Popen(
-        [
-            CUPPE,
-            "mission",
-            "--map",
-            str(small_mission.map),
-            "--tray",
-            "3",
-            "-q",
-            "--out",
-            str(out),
-            "--json",
-            str(tmp_path / "s.json"),
-            "--realtime",
-            "120",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = _slow_mission(small_mission, out, tmp_path / "s.json")
     (pid,) = [p for p in _wait_under_way(proc, out) if "cuppe record " in _cmdline(p)]
     os.kill(pid, signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=150)
@@ -402,24 +372,7 @@ def test_a_killed_stepper_ends_the_mission_with_status_1_and_a_finished_log(
     small_mission: SmallMission, tmp_path: Path
 ) -> None:
     out = tmp_path / "runs"
-    proc = subprocess.Popen(
-        [
-            CUPPE,
-            "mission",
-            "--map",
-            str(small_mission.map),
-            "--tray",
-            "3",
-            "-q",
-            "--out",
-            str(out),
-            "--realtime",
-            "120",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = _slow_mission(small_mission, out)
     workers = _wait_under_way(proc, out)
     (pid,) = [p for p in workers if "cuppe stepper " in _cmdline(p)]
     os.kill(pid, signal.SIGKILL)
